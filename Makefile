@@ -1,0 +1,30 @@
+# The two commands a newcomer needs (see README): `make demo` and `make test`.
+# Both create .venv and install everything on first use.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+
+.PHONY: demo test test-all setup clean
+
+$(BIN)/workbench: pyproject.toml
+	$(PY) -m venv $(VENV)
+	# the CPU build of torch first, so the `torch>=2.2` dependency below installs nothing more
+	$(BIN)/pip install -q torch==2.13.0
+	$(BIN)/pip install -q -e '.[test]'
+	touch $@
+
+setup: $(BIN)/workbench
+
+demo: setup
+	$(BIN)/workbench demo $(ARGS)
+
+test: setup
+	$(BIN)/python -m pytest -q $(ARGS)
+
+# everything CI runs: the default selection, then slow tests
+test-all: setup
+	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -m slow
+
+clean:
+	rm -rf $(VENV) *.egg-info

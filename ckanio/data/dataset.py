@@ -1,0 +1,95 @@
+"""A dataset is a root folder of sequence folders, named by a spec ``KIND:PATH``.
+
+Kinds: ``ronin`` (RoNIN layout) and ``synthetic`` (the embedded generator's output, which is
+the RoNIN layout plus ``synthetic.json``; generated into PATH when absent). A bare PATH is
+detected by its layout.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from ckanio.data.formats.ronin import is_ronin_sequence, read_ronin
+from ckanio.data.sequence import ImuSequence
+from ckanio.data.synthetic.generate import GENERATOR_VERSION, SynthConfig, write_dataset
+from ckanio.errors import DataError
+
+READERS: dict[str, tuple[Callable[[Path], bool], Callable[[Path], ImuSequence]]] = {
+    "ronin": (is_ronin_sequence, read_ronin),
+}
+
+
+@dataclass
+class DataSpec:
+    kind: str
+    """Reader name ("ronin", "synthetic") or "auto"."""
+    path: str
+    """Dataset root folder."""
+
+    @staticmethod
+    def parse(text: str) -> "DataSpec":
+        kind, sep, path = text.partition(":")
+        if not sep:
+            return DataSpec("auto", text)
+        if kind not in READERS and kind not in ("synthetic", "auto"):
+            raise DataError(text, f"unknown dataset kind '{kind}'; known: {', '.join(sorted([*READERS, 'synthetic']))}")
+        return DataSpec(kind, path)
+
+    def __str__(self) -> str:
+        return f"{self.kind}:{self.path}"
+
+
+def sequence_folders(root: Path, kind: str) -> tuple[str, list[Path]]:
+    """The sequence folders under ``root`` and the reader kind they match."""
+    if not root.is_dir():
+        raise DataError(root, "dataset folder does not exist")
+    subdirs = sorted(p for p in root.iterdir() if p.is_dir())
+    kinds = [kind] if kind != "auto" else list(READERS)
+    for k in kinds:
+        detect = READERS[k][0]
+        found = [p for p in subdirs if detect(p)] or ([root] if detect(root) else [])
+        if found:
+            return k, found
+    wanted = " or ".join(kinds)
+    raise DataError(root, f"no sequence folders in the {wanted} layout found (looked in {len(subdirs)} sub-folders)")
+
+
+def ensure_synthetic(root: Path, n_sequences: int, seed: int, cfg: SynthConfig | None = None,
+                     progress: Callable[[int, int], None] | None = None) -> Path:
+    """Generate the synthetic dataset into ``root`` unless an identical one is cached there."""
+    cfg = cfg or SynthConfig()
+    manifest = root / "synthetic.json"
+    if manifest.is_file():
+        try:
+            m = json.loads(manifest.read_text())
+            if (m.get("generator_version") == GENERATOR_VERSION and m.get("seed") == seed
+                    and m.get("n_sequences") == n_sequences and m.get("config") == json.loads(json.dumps(cfg.to_dict()))):
+                return root
+        except json.JSONDecodeError:
+            pass
+    return write_dataset(root, n_sequences, seed, cfg, progress)
+
+
+def load_dataset(spec: DataSpec | str, names: list[str] | None = None,
+                 progress: Callable[[int, int], None] | None = None) -> list[ImuSequence]:
+    """Read every sequence (or only ``names``) of a dataset, sorted by name."""
+    spec = DataSpec.parse(spec) if isinstance(spec, str) else spec
+    root = Path(spec.path)
+    kind = "ronin" if spec.kind == "synthetic" else spec.kind
+    kind, folders = sequence_folders(root, kind)
+    if names is not None:
+        by_name = {p.name: p for p in folders}
+        missing = [n for n in names if n not in by_name]
+        if missing:
+            raise DataError(root, f"sequences not found: {', '.join(missing[:5])}")
+        folders = [by_name[n] for n in names]
+    reader = READERS[kind][1]
+    out = []
+    for i, folder in enumerate(folders):
+        out.append(reader(folder))
+        if progress:
+            progress(i + 1, len(folders))
+    return out

@@ -1,0 +1,143 @@
+"""Synthetic pedestrian recordings: body motion + device placement + phone IMU, seeded.
+
+``synthesize(seed, cfg)`` returns a :class:`SyntheticRecording` holding both the ideal
+(noise-free) signals and what a phone would log; ``write_dataset`` writes many of them in the
+RoNIN layout so the default pipeline reads them through the real RoNIN reader.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ckanio.data.formats.ronin import write_ronin
+from ckanio.data.sequence import ImuSequence
+from ckanio.data.synthetic.motion import BodyMotion, MotionConfig, walker_motion
+from ckanio.data.synthetic.placement import placement_schedule
+from ckanio.data.synthetic.sensor import (NoiseConfig, SensorErrors, corrupt, game_rotation_vector,
+                                          ideal_acc, ideal_gyro)
+from ckanio.geometry import GRAVITY_M_S2, quat_conj, quat_from_yaw, quat_mul, quat_rotate
+
+GENERATOR_VERSION = 1
+"""Bumped whenever the generator's output changes, so cached datasets are regenerated."""
+
+
+@dataclass
+class SynthConfig:
+    duration_s: float = 120.0
+    """Length of each sequence."""
+    rate_hz: float = 200.0
+    """IMU and ground-truth rate."""
+    motion: MotionConfig = field(default_factory=MotionConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    placement_segment_s: tuple[float, float] = (15.0, 45.0)
+    """Each placement lasts between these many seconds before the device is moved."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @staticmethod
+    def from_dict(d: dict) -> "SynthConfig":
+        d = dict(d)
+        d["motion"] = MotionConfig(**d.get("motion", {}))
+        d["noise"] = NoiseConfig(**d.get("noise", {}))
+        d["placement_segment_s"] = tuple(d.get("placement_segment_s", (15.0, 45.0)))
+        return SynthConfig(**d)
+
+
+@dataclass
+class SyntheticRecording:
+    name: str
+    body: BodyMotion
+    q_world_device: np.ndarray   # (N, 4) true attitude
+    gyro_true: np.ndarray        # (N, 3) rad/s, device frame, noise free
+    acc_true: np.ndarray         # (N, 3) m/s^2, device frame, noise free, gravity included
+    gyro_meas: np.ndarray        # (N, 3) as the phone logs it (uncalibrated)
+    acc_meas: np.ndarray         # (N, 3)
+    q_game: np.ndarray           # (N, 4) game-rotation-vector-like estimate
+    errors: SensorErrors
+    schedule: list[dict]         # placements over time
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.body.t
+
+    def true_sequence(self) -> ImuSequence:
+        """Noise-free IMU with the true attitude (for physics checks)."""
+        return ImuSequence(self.name, self.t, self.gyro_true, self.acc_true, self.q_world_device,
+                           self.body.p_world, self.body.v_world, source=f"synthetic:{self.name}")
+
+
+def synthesize(seed: int, cfg: SynthConfig | None = None, name: str | None = None) -> SyntheticRecording:
+    cfg = cfg or SynthConfig()
+    rng = np.random.default_rng(seed)
+    dt = 1.0 / cfg.rate_hz
+    body = walker_motion(cfg.duration_s, cfg.rate_hz, cfg.motion, rng)
+    q_walker_device, schedule = placement_schedule(body.step_phase, body.walking, cfg.rate_hz, rng,
+                                                   segment_s=cfg.placement_segment_s)
+    q_world_device = quat_mul(quat_from_yaw(body.heading), q_walker_device)
+    gyro_true = ideal_gyro(q_world_device, dt)
+    acc_true = ideal_acc(q_world_device, body.a_world)
+    gyro_m, acc_m, errors = corrupt(gyro_true, acc_true, dt, cfg.noise, rng)
+    q_game = game_rotation_vector(q_world_device, dt, cfg.noise, rng)
+    return SyntheticRecording(name or f"synth_{seed:05d}", body, q_world_device, gyro_true, acc_true,
+                              gyro_m, acc_m, q_game, errors, schedule)
+
+
+def write_recording_ronin(rec: SyntheticRecording, folder: Path, cfg: NoiseConfig, seed: int) -> Path:
+    """Write one recording in the RoNIN layout, with a slightly wrong calibration in info.json."""
+    rng = np.random.default_rng(seed + 7_919)
+    miss = cfg.calib_error_frac
+    gyro_bias_est = rec.errors.gyro_bias0 * (1 + rng.normal(0, miss, 3))
+    acc_bias_est = rec.errors.acc_bias0 * (1 + rng.normal(0, miss, 3))
+    grav_device = quat_rotate(quat_conj(rec.q_world_device), np.array([0.0, 0.0, GRAVITY_M_S2]))
+    magnet = quat_rotate(quat_conj(rec.q_world_device), np.array([0.0, 22.0, -40.0]))  # uT, mid-latitude
+    info = {
+        "device": "synthetic-phone",
+        "imu_init_gyro_bias": gyro_bias_est.tolist(),
+        "imu_acce_bias": acc_bias_est.tolist(),
+        "imu_acce_scale": rec.errors.acc_scale.tolist(),
+        "start_calibration": [1.0, 0.0, 0.0, 0.0],
+        "start_frame": 0,
+        "synthetic": {"seed": seed, "generator_version": GENERATOR_VERSION, "placements": rec.schedule},
+    }
+    extra = {
+        "synced/gyro": rec.gyro_meas - gyro_bias_est,
+        "synced/linacce": rec.acc_meas - grav_device,
+        "synced/grav": grav_device,
+        "synced/magnet": magnet,
+        "synced/rv": rec.q_world_device,
+        "pose/ekf_ori": rec.q_world_device,
+    }
+    return write_ronin(folder, t=rec.t, gyro_uncalib=rec.gyro_meas, acce=rec.acc_meas, game_rv=rec.q_game,
+                       tango_pos=rec.body.p_world, tango_ori=rec.q_world_device, info=info, extra=extra)
+
+
+def write_dataset(root: str | Path, n_sequences: int, seed: int = 0, cfg: SynthConfig | None = None,
+                  progress: Callable[[int, int], None] | None = None) -> Path:
+    """Generate ``n_sequences`` recordings into ``root/<name>/`` (RoNIN layout), atomically:
+    the dataset appears under ``root`` only when every sequence is written."""
+    cfg = cfg or SynthConfig()
+    root = Path(root)
+    tmp = root.with_name(root.name + ".partial")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    for i in range(n_sequences):
+        s = seed * 100_003 + i
+        rec = synthesize(s, cfg, name=f"synth_{i:03d}")
+        write_recording_ronin(rec, tmp / rec.name, cfg.noise, s)
+        if progress:
+            progress(i + 1, n_sequences)
+    manifest = {"format": "ronin", "generator": "ckanio.synthetic", "generator_version": GENERATOR_VERSION,
+                "n_sequences": n_sequences, "seed": seed, "config": cfg.to_dict()}
+    (tmp / "synthetic.json").write_text(json.dumps(manifest, indent=2))
+    if root.exists():
+        shutil.rmtree(root)
+    tmp.rename(root)
+    return root

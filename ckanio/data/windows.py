@@ -1,0 +1,128 @@
+"""Fixed-length IMU windows and their velocity targets (RoNIN's ResNet protocol by default).
+
+A window starting at frame s holds features[s : s+W] (W = 200 samples = 1 s at 200 Hz) and its
+target is the mean velocity over the window,
+
+    v = (p[s+W] - p[s]) / (t[s+W] - t[s])        (m/s, world frame; x-y only by default)
+
+Windows are views into one concatenated (N_total, 6) float32 feature array built once; a batch
+gathers only its own B x W x 6 samples, so no epoch copies the dataset.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Iterator, Sequence
+
+import numpy as np
+import torch
+
+from ckanio.data.sequence import ImuSequence
+from ckanio.errors import DataError
+
+
+@dataclass
+class WindowConfig:
+    window: int = 200
+    """Samples per window (1 s at 200 Hz)."""
+    stride: int = 10
+    """Frames between window starts."""
+    target_dim: int = 2
+    """2: horizontal velocity (vx, vy); 3: full 3-D velocity."""
+    remove_gravity: bool = False
+    """Subtract g from world-frame acc z (the paper's "w/o gravity" ablation)."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def window_targets(seq: ImuSequence, window: int, target_dim: int) -> np.ndarray:
+    """(N - W, D) mean velocity of the window starting at each frame."""
+    dp = seq.p_world[window:, :target_dim] - seq.p_world[:-window, :target_dim]
+    dt = (seq.t[window:] - seq.t[:-window])[:, None]
+    return dp / dt
+
+
+class WindowSet:
+    """All windows of some sequences. Index i -> (sequence, start frame)."""
+
+    def __init__(self, sequences: Sequence[ImuSequence], cfg: WindowConfig) -> None:
+        self.cfg = cfg
+        self.names = [s.name for s in sequences]
+        feats, targets, starts, seq_ids, offsets = [], [], [], [], [0]
+        for k, seq in enumerate(sequences):
+            if seq.n <= cfg.window:
+                raise DataError(seq.source or seq.name,
+                                f"sequence has {seq.n} samples, shorter than one window ({cfg.window} + 1)")
+            local = np.arange(0, seq.n - cfg.window, cfg.stride)
+            feats.append(seq.features(cfg.remove_gravity))
+            targets.append(window_targets(seq, cfg.window, cfg.target_dim)[local].astype(np.float32))
+            starts.append(offsets[-1] + local)
+            seq_ids.append(np.full(local.shape, k))
+            offsets.append(offsets[-1] + seq.n)
+        self.features = np.concatenate(feats)        # (N_total, 6) float32
+        self.targets = np.concatenate(targets)       # (M, D) float32
+        self.starts = np.concatenate(starts)         # (M,) start row in self.features
+        self.seq_ids = np.concatenate(seq_ids)       # (M,) which sequence
+        self.offsets = np.asarray(offsets)           # (S+1,) first row of each sequence
+        self._arange = np.arange(cfg.window)
+
+    def __len__(self) -> int:
+        return int(self.starts.shape[0])
+
+    def local_starts(self, seq_id: int) -> np.ndarray:
+        """Start frames (within the sequence) of sequence ``seq_id``'s windows."""
+        return self.starts[self.seq_ids == seq_id] - self.offsets[seq_id]
+
+    def channel_stats(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-channel mean and std (6,) over every sample the windows cover."""
+        return self.features.mean(axis=0), self.features.std(axis=0) + 1e-6
+
+    def gather(self, idx: np.ndarray, yaw: np.ndarray | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """Windows ``idx`` as x (B, 6, W) and y (B, D) tensors, optionally yawed by ``yaw`` (B,) rad."""
+        x = self.features[self.starts[idx][:, None] + self._arange]   # (B, W, 6), a copy of B windows only
+        y = self.targets[idx].copy()                                   # (B, D)
+        if yaw is not None:
+            x, y = rotate_yaw(x, y, yaw)
+        return torch.from_numpy(np.ascontiguousarray(x.transpose(0, 2, 1))), torch.from_numpy(y)
+
+    def batches(self, batch_size: int, rng: np.random.Generator | None = None, augment: bool = False,
+                limit: int | None = None) -> Iterator[tuple[torch.Tensor, torch.Tensor]]:
+        """Iterate over (x, y) batches; shuffled and yaw-augmented when ``rng`` is given.
+        ``limit`` caps the windows per pass (a random subset when shuffled)."""
+        order = rng.permutation(len(self)) if rng is not None else np.arange(len(self))
+        if limit is not None:
+            order = order[:limit]
+        for i in range(0, len(order), batch_size):
+            idx = order[i:i + batch_size]
+            yaw = rng.uniform(0, 2 * np.pi, len(idx)) if (augment and rng is not None) else None
+            yield self.gather(idx, yaw)
+
+
+def rotate_yaw(x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotate windows about world z. x: (B, W, 6) [gyro_w, acc_w]; y: (B, D), D >= 2; yaw: (B,)."""
+    c, s = np.cos(yaw).astype(np.float32), np.sin(yaw).astype(np.float32)
+    x = x.copy()
+    for j in (0, 3):  # gyro and acc x-y pairs
+        a, b = x[:, :, j].copy(), x[:, :, j + 1].copy()
+        x[:, :, j] = c[:, None] * a - s[:, None] * b
+        x[:, :, j + 1] = s[:, None] * a + c[:, None] * b
+    a, b = y[:, 0].copy(), y[:, 1].copy()
+    y[:, 0] = c * a - s * b
+    y[:, 1] = s * a + c * b
+    return x, y
+
+
+def split_sequences(names: Sequence[str], seed: int = 0, ratios: tuple[int, int, int] = (8, 1, 1)) -> dict[str, list[str]]:
+    """Deterministic train/val/test split by sequence (not by window, so no test frame is seen).
+
+    Names are sorted, then permuted with ``seed``; val and test each get at least one sequence."""
+    names = sorted(names)
+    if len(names) < 3:
+        raise ValueError(f"need at least 3 sequences for a train/val/test split, got {len(names)}")
+    order = [names[i] for i in np.random.default_rng(seed).permutation(len(names))]
+    total = sum(ratios)
+    n_test = max(1, int(round(len(names) * ratios[2] / total)))
+    n_val = max(1, int(round(len(names) * ratios[1] / total)))
+    return {"train": sorted(order[n_val + n_test:]), "val": sorted(order[:n_val]),
+            "test": sorted(order[n_val:n_val + n_test])}

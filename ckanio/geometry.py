@@ -1,0 +1,122 @@
+"""Rotations as unit quaternions in scalar-first order (w, x, y, z).
+
+Convention everywhere in ckanio: ``q_world_device`` rotates a vector from the device frame
+into the world frame, ``v_world = q * [0, v_device] * q^-1`` (Hamilton product). Arrays are
+shaped ``(..., 4)`` for quaternions and ``(..., 3)`` for vectors; all functions broadcast.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+GRAVITY_M_S2 = 9.80665
+"""Standard gravity. World frame is z up, so gravity is ``(0, 0, -GRAVITY_M_S2)``."""
+
+
+def quat_normalize(q: np.ndarray) -> np.ndarray:
+    """Unit quaternion(s); raises nothing, zero norms give NaN (callers validate first)."""
+    q = np.asarray(q, dtype=np.float64)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def quat_conj(q: np.ndarray) -> np.ndarray:
+    """Conjugate = inverse for unit quaternions."""
+    q = np.asarray(q, dtype=np.float64)
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` (apply b first, then a)."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(..., 4) wxyz -> (..., 3, 3) rotation matrix R with ``v_world = R @ v_device``."""
+    w, x, y, z = np.moveaxis(quat_normalize(q), -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        axis=-2,
+    )
+
+
+def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices -> (..., 4) wxyz with w >= 0 (Shepperd's method)."""
+    R = np.asarray(R, dtype=np.float64)
+    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    tr = m00 + m11 + m22
+    cand = np.stack(
+        [
+            np.stack([1 + tr, R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1),
+            np.stack([R[..., 2, 1] - R[..., 1, 2], 1 + m00 - m11 - m22, R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0]], -1),
+            np.stack([R[..., 0, 2] - R[..., 2, 0], R[..., 0, 1] + R[..., 1, 0], 1 - m00 + m11 - m22, R[..., 1, 2] + R[..., 2, 1]], -1),
+            np.stack([R[..., 1, 0] - R[..., 0, 1], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1], 1 - m00 - m11 + m22], -1),
+        ],
+        axis=-2,
+    )  # (..., 4 candidates, 4); candidate i is 4*q*q_i, best conditioned where q_i is largest
+    diag = np.stack([tr, m00, m11, m22], -1)
+    best = np.argmax(diag, axis=-1)
+    q = np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
+    q = quat_normalize(q)
+    return np.where(q[..., :1] < 0, -q, q)
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors (..., 3) by quaternions (..., 4): ``q * [0, v] * q^-1``."""
+    return np.einsum("...ij,...j->...i", quat_to_matrix(q), np.asarray(v, dtype=np.float64))
+
+
+def quat_from_rotvec(rv: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis * angle, rad) (..., 3) -> quaternion (..., 4)."""
+    rv = np.asarray(rv, dtype=np.float64)
+    angle = np.linalg.norm(rv, axis=-1, keepdims=True)
+    half = 0.5 * angle
+    # sin(half)/angle with its Taylor series near zero
+    k = np.where(angle > 1e-8, np.sin(half) / np.where(angle > 1e-8, angle, 1.0), 0.5 - angle**2 / 48.0)
+    return np.concatenate([np.cos(half), rv * k], axis=-1)
+
+
+def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
+    """Quaternion (..., 4) -> rotation vector (..., 3), angle in [0, pi]."""
+    q = quat_normalize(q)
+    q = np.where(q[..., :1] < 0, -q, q)
+    s = np.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, q[..., :1])
+    k = np.where(s > 1e-8, angle / np.where(s > 1e-8, s, 1.0), 2.0)
+    return q[..., 1:] * k
+
+
+def quat_from_yaw(yaw: np.ndarray) -> np.ndarray:
+    """Rotation about world z by ``yaw`` rad, (...,) -> (..., 4)."""
+    yaw = np.asarray(yaw, dtype=np.float64)
+    z = np.zeros_like(yaw)
+    return np.stack([np.cos(yaw / 2), z, z, np.sin(yaw / 2)], axis=-1)
+
+
+def quat_slerp(t_query: np.ndarray, t: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Spherical linear interpolation of a quaternion series ``q`` (N, 4) at times ``t`` (N,)
+    onto ``t_query`` (M,). Queries outside [t0, tN] are clamped to the ends."""
+    t = np.asarray(t, dtype=np.float64)
+    q = quat_normalize(q)
+    tq = np.clip(np.asarray(t_query, dtype=np.float64), t[0], t[-1])
+    i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, len(t) - 2)
+    u = ((tq - t[i]) / (t[i + 1] - t[i]))[:, None]
+    q0, q1 = q[i], q[i + 1]
+    q1 = np.where(np.sum(q0 * q1, -1, keepdims=True) < 0, -q1, q1)  # shortest arc
+    delta = quat_to_rotvec(quat_mul(quat_conj(q0), q1))
+    return quat_mul(q0, quat_from_rotvec(delta * u))

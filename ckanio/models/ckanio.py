@@ -1,0 +1,147 @@
+"""CKANIO = input normaliser -> ResCKAN -> EKSA -> MLP head -> velocity (paper, Fig. 1).
+
+Shapes for the defaults (window W = 200, 6 channels, 2-D velocity):
+    x (B, 6, 200) -> normalise -> stem ChebyKAN k7/s2 (B, 32, 100)
+    -> ResCKAN stage 1 (B, 32, 100) -> stage 2 s2 (B, 64, 50) -> stage 3 s2 (B, 128, 25) = X_R
+    -> transpose (B, 25, 128) -> EKSA (B, 25, 128) -> flatten (B, 3200) -> MLP 256 -> (B, 2)
+
+Choices the paper leaves open (each a config field; the measurements are in the README):
+- Input normalisation: per-channel standardisation with training-set mean/std, stored as buffers.
+  Without it tanh saturates on world-frame acc z (gravity, 9.8 m/s^2 -> tanh = 1.0 in float32).
+- Normalisation inside blocks: BatchNorm after every ChebyKAN layer, which keeps the next
+  layer's tanh input near unit scale.
+- Depth and widths: three stages (32, 64, 128) of one block each; degree 4 (the paper's n = 4).
+- Head: flatten + Linear 256 + GELU + dropout 0.2 + Linear, like RoNIN's flattening head.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+import torch.nn as nn
+
+from ckanio.models.chebykan import ChebyKANConv1d
+from ckanio.models.eksa import EKSA
+from ckanio.models.registry import register_model
+
+
+class ResCKANBlock(nn.Module):
+    """x -> KAN(k, stride) -> BN -> KAN(k) -> BN, plus a (1x1 conv + BN) shortcut when shapes change.
+
+    The Chebyshev expansion replaces "convolution + fixed activation": no ReLU anywhere."""
+
+    def __init__(self, in_ch: int, out_ch: int, stride: int, degree: int, kernel_size: int = 3,
+                 method: str = "trig") -> None:
+        super().__init__()
+        self.kan1 = ChebyKANConv1d(in_ch, out_ch, kernel_size, stride, degree, method)
+        self.bn1 = nn.BatchNorm1d(out_ch)
+        self.kan2 = ChebyKANConv1d(out_ch, out_ch, kernel_size, 1, degree, method)
+        self.bn2 = nn.BatchNorm1d(out_ch)
+        self.shortcut = nn.Identity()
+        if stride != 1 or in_ch != out_ch:
+            self.shortcut = nn.Sequential(nn.Conv1d(in_ch, out_ch, 1, stride, bias=False), nn.BatchNorm1d(out_ch))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:  # (B, C_in, L) -> (B, C_out, L / stride)
+        return self.bn2(self.kan2(self.bn1(self.kan1(x)))) + self.shortcut(x)
+
+
+@dataclass
+class CKANIOConfig:
+    in_channels: int = 6
+    """[gyro_world, acc_world]."""
+    out_dim: int = 2
+    """2-D (horizontal) or 3-D velocity."""
+    window: int = 200
+    """Samples per input window."""
+    channels: tuple[int, ...] = (32, 64, 128)
+    """Width of each ResCKAN stage; stages after the first halve the length."""
+    blocks: tuple[int, ...] = (1, 1, 1)
+    """ResCKAN blocks per stage."""
+    degree: int = 4
+    """Chebyshev degree n (the paper's n = 4)."""
+    stem_kernel: int = 7
+    kernel_size: int = 3
+    chebyshev: str = "trig"
+    """"trig" (the paper's cos(n arccos tanh x)) or "recurrence" (same values, no arccos)."""
+    eksa: bool = True
+    """False gives the paper's "w/o EKSA" ablation (ResCKAN straight into the head)."""
+    eksa_order: int = 2
+    eksa_normalize: str = "row"
+    eksa_kernel: str = "paper"
+    head_hidden: int = 256
+    dropout: float = 0.2
+
+
+class CKANIO(nn.Module):
+    """(B, in_channels, window) IMU features -> (B, out_dim) velocity in m/s."""
+
+    def __init__(self, cfg: CKANIOConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.register_buffer("input_mean", torch.zeros(cfg.in_channels))
+        self.register_buffer("input_std", torch.ones(cfg.in_channels))
+        c0 = cfg.channels[0]
+        self.stem = nn.Sequential(
+            ChebyKANConv1d(cfg.in_channels, c0, cfg.stem_kernel, 2, cfg.degree, cfg.chebyshev), nn.BatchNorm1d(c0))
+        layers, c_in = [], c0
+        for stage, (c_out, n_blocks) in enumerate(zip(cfg.channels, cfg.blocks)):
+            for b in range(n_blocks):
+                stride = 2 if (stage > 0 and b == 0) else 1
+                layers.append(ResCKANBlock(c_in, c_out, stride, cfg.degree, cfg.kernel_size, cfg.chebyshev))
+                c_in = c_out
+        self.resckan = nn.Sequential(*layers)
+        self.length_r = self._length_after_backbone()
+        self.eksa = EKSA(c_in, cfg.eksa_order, cfg.eksa_normalize, cfg.eksa_kernel) if cfg.eksa else None
+        self.head = nn.Sequential(
+            nn.Flatten(), nn.Linear(c_in * self.length_r, cfg.head_hidden), nn.GELU(), nn.Dropout(cfg.dropout),
+            nn.Linear(cfg.head_hidden, cfg.out_dim))
+
+    def _length_after_backbone(self) -> int:
+        length = (self.cfg.window + 2 * (self.cfg.stem_kernel // 2) - self.cfg.stem_kernel) // 2 + 1
+        for block in self.resckan:
+            s, k = block.kan1.stride, block.kan1.kernel_size
+            length = (length + 2 * (k // 2) - k) // s + 1
+        return length
+
+    def set_input_stats(self, mean, std) -> None:
+        """Per-channel standardisation from the training set, (in_channels,) each."""
+        self.input_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
+        self.input_std.copy_(torch.as_tensor(std, dtype=torch.float32))
+
+    def backbone(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, C, W) -> X_R (B, C_R, L_R)."""
+        x = (x - self.input_mean[:, None]) / self.input_std[:, None]
+        return self.resckan(self.stem(x))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        h = self.backbone(x).transpose(1, 2)   # (B, L_R, C_R) = X_R^T
+        if self.eksa is not None:
+            h = self.eksa(h)
+        return self.head(h)
+
+
+def _config(**kwargs) -> CKANIOConfig:
+    for key in ("channels", "blocks"):
+        if key in kwargs:
+            kwargs[key] = tuple(kwargs[key])
+    return CKANIOConfig(**kwargs)
+
+
+@register_model("ckanio")
+def ckanio(**kwargs) -> CKANIO:
+    """The full model: ResCKAN + EKSA + MLP head."""
+    return CKANIO(_config(**kwargs))
+
+
+@register_model("ckanio-noeksa")
+def ckanio_noeksa(**kwargs) -> CKANIO:
+    """The paper's ablation "CKANIO (w/o EKSA)": ResCKAN + MLP head."""
+    kwargs["eksa"] = False
+    return CKANIO(_config(**kwargs))
+
+
+def config_dict(model: CKANIO) -> dict:
+    """Plain-JSON args that rebuild ``model`` through create_model."""
+    d = asdict(model.cfg)
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}

@@ -1,0 +1,146 @@
+"""The run folder contract, ``sessions/<run>/`` (other tools read only this):
+
+- ``config.json``      plain JSON: model {name, args}, data {spec, split}, windows, train, seed, versions
+- ``checkpoint.pt``    best model on validation: {model, model_args, state_dict, epoch, val_loss};
+                       rebuilds with ``load_model`` (torch.load weights_only=True)
+- ``checkpoint_last.pt`` the latest epoch with optimizer/scheduler/RNG state, for ``--resume``
+- ``history.csv``      one row per epoch: epoch, train_loss, val_loss, lr, seconds
+- ``predictions.h5``   one group per test sequence; datasets
+                         t (M,) s; p_gt, p_pred (M, D) m, world frame (D = 2: x-y);
+                         t_window (K,) s at window centres; v_gt, v_pred (K, D) m/s
+- ``metrics.csv``      one row per test sequence: sequence, ate_m, rte_m, pde, ate_euclid_m, rte_euclid_m, ...
+- ``metrics.json``     summary: means over sequences, the conventions, trivial baselines
+
+Every file is written to ``<name>.tmp`` and renamed into place, so a crash never leaves a
+half-written file under the real name.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ckanio.errors import RunError
+from ckanio.models.registry import create_model
+
+CONFIG, CHECKPOINT, CHECKPOINT_LAST = "config.json", "checkpoint.pt", "checkpoint_last.pt"
+HISTORY, PREDICTIONS, METRICS_CSV, METRICS_JSON = "history.csv", "predictions.h5", "metrics.csv", "metrics.json"
+
+
+def _tmp(path: Path) -> Path:
+    return path.with_name(path.name + ".tmp")
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    tmp = _tmp(path)
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_write_json(path: Path, obj: Any) -> None:
+    atomic_write_bytes(path, (json.dumps(obj, indent=2, sort_keys=False) + "\n").encode())
+
+
+def atomic_write_csv(path: Path, rows: list[dict]) -> None:
+    buf = io.StringIO()
+    if rows:
+        writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    atomic_write_bytes(path, buf.getvalue().encode())
+
+
+def atomic_torch_save(path: Path, obj: Any) -> None:
+    tmp = _tmp(path)
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def _require(path: Path) -> Path:
+    if not path.is_file():
+        raise RunError(path, "missing from the run folder")
+    return path
+
+
+def read_json(path: Path) -> dict:
+    try:
+        return json.loads(_require(path).read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise RunError(path, f"corrupt JSON ({e})") from None
+
+
+def read_config(run: Path) -> dict:
+    run = Path(run)
+    if not run.is_dir():
+        raise RunError(run, "run folder does not exist")
+    return read_json(run / CONFIG)
+
+
+def load_checkpoint(path: Path) -> dict:
+    try:
+        return torch.load(_require(path), map_location="cpu", weights_only=True)
+    except RunError:
+        raise
+    except Exception as e:  # torch raises many types for a corrupt zip/pickle
+        raise RunError(path, f"corrupt checkpoint ({e.__class__.__name__}: {str(e).splitlines()[0][:120]})") from None
+
+
+def model_from_checkpoint(ckpt: dict, path: Path) -> torch.nn.Module:
+    try:
+        model = create_model(ckpt["model"], **ckpt["model_args"])
+        model.load_state_dict(ckpt["state_dict"])
+    except (KeyError, RuntimeError, TypeError) as e:
+        raise RunError(path, f"checkpoint does not rebuild its model ({e.__class__.__name__}: {e})") from None
+    return model.eval()
+
+
+def load_model(run: Path, which: str = CHECKPOINT) -> torch.nn.Module:
+    """Rebuild the best (or ``which``) model of a run, in eval mode, on the CPU."""
+    path = Path(run) / which
+    return model_from_checkpoint(load_checkpoint(path), path)
+
+
+def write_predictions(run: Path, results: list[dict]) -> None:
+    """``results``: dicts with name, t, p_gt, p_pred, t_window, v_gt, v_pred (see module doc)."""
+    import h5py
+
+    path = Path(run) / PREDICTIONS
+    tmp = _tmp(path)
+    with h5py.File(tmp, "w") as f:
+        f.attrs["frame"] = "world (gravity-aligned, z up); positions m, velocities m/s, times s"
+        for r in results:
+            g = f.create_group(r["name"])
+            for key in ("t", "p_gt", "p_pred", "t_window", "v_gt", "v_pred"):
+                g.create_dataset(key, data=np.asarray(r[key]))
+    os.replace(tmp, path)
+
+
+def read_predictions(run: Path) -> dict[str, dict[str, np.ndarray]]:
+    """predictions.h5 -> {sequence: {t, p_gt, p_pred, t_window, v_gt, v_pred}}."""
+    import h5py
+
+    path = _require(Path(run) / PREDICTIONS)
+    try:
+        with h5py.File(path, "r") as f:
+            return {name: {k: np.asarray(g[k][()]) for k in g} for name, g in f.items()}
+    except (OSError, KeyError, ValueError) as e:
+        raise RunError(path, f"corrupt predictions file ({e.__class__.__name__}: {e})") from None
+
+
+def read_metrics(run: Path) -> list[dict]:
+    path = _require(Path(run) / METRICS_CSV)
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows or "sequence" not in rows[0]:
+        raise RunError(path, "no 'sequence' column")
+    return [{k: (v if k == "sequence" else float(v)) for k, v in r.items()} for r in rows]

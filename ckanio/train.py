@@ -1,0 +1,132 @@
+"""Training: Adam, MSE on window velocity, best-on-validation, plateau LR decay, early stopping.
+
+The paper's protocol: lr 1e-4, batch 512, up to 100 epochs. Every epoch writes
+``checkpoint_last.pt`` (model, optimizer, scheduler, RNG, history) so ``resume=True`` continues a
+killed run exactly where the last finished epoch left it; ``checkpoint.pt`` holds the best model.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn as nn
+
+from ckanio.data.windows import WindowSet
+from ckanio.progress import Progress, log
+from ckanio.runs import CHECKPOINT, CHECKPOINT_LAST, HISTORY, atomic_torch_save, atomic_write_csv, load_checkpoint
+
+
+@dataclass
+class TrainConfig:
+    epochs: int = 100
+    """Upper bound on epochs (the paper: 100)."""
+    batch_size: int = 512
+    lr: float = 1e-4
+    weight_decay: float = 0.0
+    patience: int = 10
+    """Stop after this many epochs without a better validation loss."""
+    lr_patience: int = 3
+    """ReduceLROnPlateau: halve the LR after this many epochs without improvement."""
+    lr_factor: float = 0.5
+    augment_yaw: bool = True
+    """Random rotation about world z of each training window (RoNIN's augmentation)."""
+    windows_per_epoch: int | None = None
+    """Train on a random subset of this many windows per epoch (None: all)."""
+    seed: int = 0
+    device: str = "auto"
+    """"auto" (CUDA when present), "cpu" or "cuda"."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def pick_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+@torch.no_grad()
+def predict(model: nn.Module, windows: WindowSet, batch_size: int = 1024, device: torch.device | None = None) -> np.ndarray:
+    """(M, D) velocity for every window, in window order."""
+    device = device or next(model.parameters()).device
+    model.eval()
+    out = [model(x.to(device)).cpu() for x, _ in windows.batches(batch_size)]
+    return torch.cat(out).numpy() if out else np.zeros((0, windows.cfg.target_dim), np.float32)
+
+
+@torch.no_grad()
+def evaluate_loss(model: nn.Module, windows: WindowSet, batch_size: int, device: torch.device) -> float:
+    model.eval()
+    total, count = 0.0, 0
+    for x, y in windows.batches(batch_size):
+        total += float(((model(x.to(device)) - y.to(device)) ** 2).sum())
+        count += y.numel()
+    return total / max(count, 1)
+
+
+def _checkpoint(model: nn.Module, name: str, args: dict, epoch: int, val_loss: float) -> dict:
+    return {"model": name, "model_args": args, "state_dict": {k: v.cpu() for k, v in model.state_dict().items()},
+            "epoch": epoch, "val_loss": val_loss}
+
+
+def train(model: nn.Module, model_name: str, model_args: dict, train_set: WindowSet, val_set: WindowSet,
+          cfg: TrainConfig, run_dir: Path, resume: bool = False, quiet: bool = False) -> list[dict]:
+    """Train ``model`` in place and write checkpoints into ``run_dir``; returns the epoch history."""
+    run_dir = Path(run_dir)
+    device = pick_device(cfg.device)
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    model.to(device)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=cfg.lr_factor, patience=cfg.lr_patience)
+    history: list[dict] = []
+    best, stale, start_epoch = float("inf"), 0, 1
+    if resume and (run_dir / CHECKPOINT_LAST).is_file():
+        state = load_checkpoint(run_dir / CHECKPOINT_LAST)
+        model.load_state_dict(state["state_dict"])
+        opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        torch.set_rng_state(state["torch_rng"])
+        rng.bit_generator.state = state["numpy_rng"]
+        history, best, stale = state["history"], state["best_val"], state["stale"]
+        start_epoch = state["epoch"] + 1
+        log(f"resuming after epoch {state['epoch']} (best val {best:.4f})", quiet)
+
+    n_train = min(len(train_set), cfg.windows_per_epoch or len(train_set))
+    for epoch in range(start_epoch, cfg.epochs + 1):
+        if stale >= cfg.patience:
+            break
+        model.train()
+        t0, seen, loss_sum = time.monotonic(), 0, 0.0
+        bar = Progress(f"epoch {epoch}/{cfg.epochs}", n_train, "win", quiet)
+        for x, y in train_set.batches(cfg.batch_size, rng, cfg.augment_yaw, limit=n_train):
+            x, y = x.to(device, non_blocking=True), y.to(device, non_blocking=True)
+            loss = ((model(x) - y) ** 2).mean()
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            seen += len(y)
+            loss_sum += loss.item() * len(y)
+            bar.update(seen, f"loss {loss_sum / seen:.4f}")
+        val = evaluate_loss(model, val_set, 1024, device)
+        sched.step(val)
+        row = {"epoch": epoch, "train_loss": loss_sum / max(seen, 1), "val_loss": val,
+               "lr": opt.param_groups[0]["lr"], "seconds": time.monotonic() - t0}
+        history.append(row)
+        improved = val < best
+        best, stale = (val, 0) if improved else (best, stale + 1)
+        if improved:
+            atomic_torch_save(run_dir / CHECKPOINT, _checkpoint(model, model_name, model_args, epoch, val))
+        last = _checkpoint(model, model_name, model_args, epoch, val)
+        last.update(optimizer=opt.state_dict(), scheduler=sched.state_dict(), torch_rng=torch.get_rng_state(),
+                    numpy_rng=rng.bit_generator.state, history=history, best_val=best, stale=stale)
+        atomic_torch_save(run_dir / CHECKPOINT_LAST, last)
+        atomic_write_csv(run_dir / HISTORY, history)
+        log(f"epoch {epoch}: train {row['train_loss']:.4f}  val {val:.4f}{'  *best' if improved else ''}  "
+            f"lr {row['lr']:.1e}  {row['seconds']:.0f}s", quiet)
+    return history

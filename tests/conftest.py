@@ -1,0 +1,35 @@
+"""Shared fixtures: a tiny synthetic dataset (RoNIN layout) and a tiny model config, so the
+default test run stays well under 10 minutes on 2 cores."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+
+torch.set_num_threads(2)
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+TINY_MODEL = {"channels": [8, 16, 16], "head_hidden": 32}
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory) -> Path:
+    """6 synthetic sequences of 20 s at 200 Hz."""
+    root = tmp_path_factory.mktemp("data") / "tiny"
+    return write_dataset(root, n_sequences=6, seed=1, cfg=SynthConfig(duration_s=20.0))
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tiny_dataset, tmp_path_factory) -> Path:
+    """A finished 1-epoch run of a small CKANIO on the tiny dataset."""
+    from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
+
+    run = tmp_path_factory.mktemp("runs") / "tiny"
+    cfg = ExperimentConfig(data=f"ronin:{tiny_dataset}", model="ckanio", model_args=dict(TINY_MODEL),
+                           windows=WindowConfig(stride=20), train=TrainConfig(epochs=2, lr=1e-3, batch_size=64))
+    run_experiment(cfg, run, quiet=True)
+    return run

@@ -1,0 +1,99 @@
+"""End to end: dataset -> run folder, the run folder contract, resume, eval, the example."""
+
+import json
+import runpy
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from ckanio import ExperimentConfig, RunError, TrainConfig, WindowConfig, evaluate_run, run_experiment
+from ckanio.runs import load_model, read_metrics, read_predictions
+
+from conftest import TINY_MODEL
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_run_folder_contract(tiny_run):
+    files = {p.name for p in tiny_run.iterdir()}
+    assert {"config.json", "checkpoint.pt", "checkpoint_last.pt", "predictions.h5", "metrics.csv",
+            "metrics.json", "history.csv"} <= files
+    assert not [f for f in files if f.endswith(".tmp")]
+    config = json.loads((tiny_run / "config.json").read_text())
+    assert config["model"]["name"] == "ckanio" and config["windows"]["window"] == 200
+    assert set(config["data"]["split"]) == {"train", "val", "test"} and config["versions"]["torch"]
+    ckpt = torch.load(tiny_run / "checkpoint.pt", weights_only=True)
+    assert ckpt["model"] == "ckanio" and ckpt["model_args"]["channels"] == [8, 16, 16]
+    preds = read_predictions(tiny_run)
+    assert sorted(preds) == config["data"]["split"]["test"]
+    for p in preds.values():
+        assert p["p_gt"].shape == p["p_pred"].shape and p["p_gt"].shape[1] == 2
+        assert p["v_gt"].shape == p["v_pred"].shape and len(p["t_window"]) == len(p["v_gt"])
+        np.testing.assert_allclose(p["p_pred"][0], p["p_gt"][0])  # starts at the ground truth
+    rows = read_metrics(tiny_run)
+    assert [r["sequence"] for r in rows] == sorted(preds)
+    summary = json.loads((tiny_run / "metrics.json").read_text())
+    assert summary["mean"]["ate_m"] == pytest.approx(np.mean([r["ate_m"] for r in rows]))
+    assert "zero_velocity" in summary["baselines"] and "RoNIN element-wise" in summary["conventions"]["ate_m"]
+
+
+def test_eval_reproduces_the_metrics(tiny_run):
+    before = read_metrics(tiny_run)
+    evaluate_run(tiny_run, quiet=True)
+    after = read_metrics(tiny_run)
+    for a, b in zip(before, after):
+        assert a["ate_m"] == pytest.approx(b["ate_m"], rel=1e-5)
+
+
+def _cfg(data, epochs):
+    return ExperimentConfig(data=f"ronin:{data}", model_args=dict(TINY_MODEL), windows=WindowConfig(stride=40),
+                            train=TrainConfig(epochs=epochs, lr=1e-3, batch_size=64, seed=3))
+
+
+def test_resume_continues_a_killed_run(tiny_dataset, tmp_path):
+    """Two epochs straight == one epoch, 'killed', then resumed for the second."""
+    run_experiment(_cfg(tiny_dataset, 2), tmp_path / "straight", quiet=True)
+    run_experiment(_cfg(tiny_dataset, 1), tmp_path / "killed", quiet=True)
+    config = json.loads((tmp_path / "killed" / "config.json").read_text())
+    config["train"]["epochs"] = 2  # the run was meant to have 2 epochs
+    (tmp_path / "killed" / "config.json").write_text(json.dumps(config))
+    run_experiment(_cfg(tiny_dataset, 2), tmp_path / "killed", resume=True, quiet=True)
+    a = load_model(tmp_path / "straight", "checkpoint_last.pt").state_dict()
+    b = load_model(tmp_path / "killed", "checkpoint_last.pt").state_dict()
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], atol=1e-5, rtol=1e-4)
+    with pytest.raises(RunError, match="already holds a run"):
+        run_experiment(_cfg(tiny_dataset, 1), tmp_path / "killed", quiet=True)
+
+
+def test_corrupt_run_files_give_one_clear_error(tiny_run, tmp_path):
+    import shutil
+    bad = tmp_path / "bad"
+    shutil.copytree(tiny_run, bad)
+    (bad / "checkpoint.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(RunError, match="checkpoint.pt: corrupt checkpoint"):
+        load_model(bad)
+    (bad / "predictions.h5").write_bytes(b"\x00" * 10)
+    with pytest.raises(RunError, match="predictions.h5"):
+        read_predictions(bad)
+    with pytest.raises(RunError, match="does not exist"):
+        evaluate_run(tmp_path / "nope")
+
+
+def test_quickstart_example_runs(tmp_path):
+    mod = runpy.run_path(str(ROOT / "examples" / "00_quickstart.py"))
+    summary = mod["main"](tmp_path / "qs", tiny=True)
+    assert summary["n_sequences"] >= 1 and np.isfinite(summary["mean"]["ate_m"])
+
+
+def test_import_ckanio_loads_no_viewer_stack():
+    code = ("import sys, ckanio, ckanio.experiment, ckanio.models, ckanio.data.synthetic.generate; "
+            "bad = [m for m in ('rerun', 'viser', 'plotly', 'workbench') if m in sys.modules]; "
+            "print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr

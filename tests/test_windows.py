@@ -1,0 +1,73 @@
+"""Windows, targets, yaw augmentation and splits."""
+
+import numpy as np
+import pytest
+
+from ckanio.data.dataset import load_dataset
+from ckanio.data.windows import WindowConfig, WindowSet, rotate_yaw, split_sequences
+from ckanio.errors import DataError
+from ckanio.geometry import quat_from_yaw, quat_mul
+
+
+@pytest.fixture(scope="module")
+def seqs(tiny_dataset):
+    return load_dataset(f"ronin:{tiny_dataset}")
+
+
+def test_shapes_and_targets(seqs):
+    ws = WindowSet(seqs[:2], WindowConfig())
+    x, y = ws.gather(np.array([0, 5, len(ws) - 1]))
+    assert x.shape == (3, 6, 200) and y.shape == (3, 2)
+    # window 5 of sequence 0 starts at frame 50: target is the mean velocity over frames 50..250
+    s = seqs[0]
+    expect = (s.p_world[250, :2] - s.p_world[50, :2]) / (s.t[250] - s.t[50])
+    np.testing.assert_allclose(y[1].numpy(), expect, rtol=1e-5)
+    np.testing.assert_allclose(x[1].numpy(), s.features()[50:250].T)
+    # every start leaves room for the window and the end frame of the target
+    n0 = (ws.seq_ids == 0).sum()
+    assert ws.local_starts(0)[-1] + 200 < s.n and n0 == len(range(0, s.n - 200, 10))
+    assert WindowSet(seqs[:1], WindowConfig(target_dim=3)).targets.shape[1] == 3
+
+
+def test_yaw_augmentation_equals_rotating_the_world(seqs):
+    """Rotating features and targets by yaw equals recomputing them in a yawed world frame."""
+    s = seqs[0]
+    yaw = 0.7
+    ws = WindowSet([s], WindowConfig())
+    x, y = ws.gather(np.arange(4), yaw=np.full(4, yaw))
+    rotated = type(s)(s.name, s.t, s.gyro, s.acc, quat_mul(quat_from_yaw(yaw), s.q_world_device),
+                      s.p_world @ np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]]).T)
+    x2, y2 = WindowSet([rotated], WindowConfig()).gather(np.arange(4))
+    np.testing.assert_allclose(x.numpy(), x2.numpy(), atol=1e-4)
+    np.testing.assert_allclose(y.numpy(), y2.numpy(), atol=1e-5)
+    xa, ya = rotate_yaw(np.ones((2, 3, 6), np.float32), np.ones((2, 2), np.float32), np.array([0.0, np.pi]))
+    np.testing.assert_allclose(ya, [[1, 1], [-1, -1]], atol=1e-6)
+
+
+def test_batches_gather_views_not_dataset_copies(seqs):
+    ws = WindowSet(seqs, WindowConfig())
+    feats = ws.features
+    rng = np.random.default_rng(0)
+    seen = 0
+    for x, y in ws.batches(128, rng, augment=True):
+        seen += len(y)
+        assert x.shape[0] <= 128
+    assert seen == len(ws) and ws.features is feats  # the feature array is built once and reused
+    assert sum(1 for _ in ws.batches(100, rng, limit=250)) == 3
+
+
+def test_split_is_deterministic_disjoint_and_by_sequence():
+    names = [f"s{i:02d}" for i in range(20)]
+    a, b = split_sequences(names, 3), split_sequences(list(reversed(names)), 3)
+    assert a == b
+    assert (len(a["train"]), len(a["val"]), len(a["test"])) == (16, 2, 2)
+    assert set(a["train"]) | set(a["val"]) | set(a["test"]) == set(names)
+    assert not set(a["train"]) & set(a["test"])
+    assert split_sequences(names, 4) != a
+
+
+def test_sequence_shorter_than_a_window(seqs):
+    s = seqs[0]
+    short = type(s)(s.name, s.t[:150], s.gyro[:150], s.acc[:150], s.q_world_device[:150], s.p_world[:150], source="x.hdf5")
+    with pytest.raises(DataError, match="shorter than one window"):
+        WindowSet([short], WindowConfig())
