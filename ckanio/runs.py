@@ -7,7 +7,11 @@
 - ``history.csv``      one row per epoch: epoch, train_loss, val_loss, lr, seconds
 - ``predictions.h5``   one group per test sequence; datasets
                          t (M,) s; p_gt, p_pred (M, D) m, world frame (D = 2: x-y);
-                         t_window (K,) s at window centres; v_gt, v_pred (K, D) m/s
+                         t_window (K,) s at window centres; v_gt, v_pred (K, D) m/s;
+                         window_start (K,) start frame of each window in ``features``;
+                         t_features (N,) s and features (N, 6) float32, the model input
+                         [gyro_world rad/s, acc_world m/s^2] of the whole sequence
+- ``checkpoint_init.pt`` the model before training (to show how activations moved)
 - ``metrics.csv``      one row per test sequence: sequence, ate_m, rte_m, pde, ate_euclid_m, rte_euclid_m, ...
 - ``metrics.json``     summary: means over sequences, the conventions, trivial baselines
 
@@ -30,7 +34,7 @@ import torch
 from ckanio.errors import RunError
 from ckanio.models.registry import create_model
 
-CONFIG, CHECKPOINT, CHECKPOINT_LAST = "config.json", "checkpoint.pt", "checkpoint_last.pt"
+CONFIG, CHECKPOINT, CHECKPOINT_LAST, CHECKPOINT_INIT = "config.json", "checkpoint.pt", "checkpoint_last.pt", "checkpoint_init.pt"
 HISTORY, PREDICTIONS, METRICS_CSV, METRICS_JSON = "history.csv", "predictions.h5", "metrics.csv", "metrics.json"
 
 
@@ -110,6 +114,10 @@ def load_model(run: Path, which: str = CHECKPOINT) -> torch.nn.Module:
     return model_from_checkpoint(load_checkpoint(path), path)
 
 
+PREDICTION_KEYS = ("t", "p_gt", "p_pred", "t_window", "v_gt", "v_pred")
+OPTIONAL_PREDICTION_KEYS = ("window_start", "t_features", "features")
+
+
 def write_predictions(run: Path, results: list[dict]) -> None:
     """``results``: dicts with name, t, p_gt, p_pred, t_window, v_gt, v_pred (see module doc)."""
     import h5py
@@ -120,8 +128,9 @@ def write_predictions(run: Path, results: list[dict]) -> None:
         f.attrs["frame"] = "world (gravity-aligned, z up); positions m, velocities m/s, times s"
         for r in results:
             g = f.create_group(r["name"])
-            for key in ("t", "p_gt", "p_pred", "t_window", "v_gt", "v_pred"):
-                g.create_dataset(key, data=np.asarray(r[key]))
+            for key in PREDICTION_KEYS + OPTIONAL_PREDICTION_KEYS:
+                if key in r:
+                    g.create_dataset(key, data=np.asarray(r[key]))
     os.replace(tmp, path)
 
 
@@ -132,9 +141,16 @@ def read_predictions(run: Path) -> dict[str, dict[str, np.ndarray]]:
     path = _require(Path(run) / PREDICTIONS)
     try:
         with h5py.File(path, "r") as f:
-            return {name: {k: np.asarray(g[k][()]) for k in g} for name, g in f.items()}
-    except (OSError, KeyError, ValueError) as e:
+            out = {name: {k: np.asarray(g[k][()]) for k in g} for name, g in f.items()}
+    except (OSError, KeyError, ValueError, AttributeError) as e:
         raise RunError(path, f"corrupt predictions file ({e.__class__.__name__}: {e})") from None
+    for name, arrays in out.items():
+        missing = [k for k in PREDICTION_KEYS if k not in arrays]
+        if missing:
+            raise RunError(path, f"sequence '{name}' lacks {', '.join(missing)}")
+    if not out:
+        raise RunError(path, "holds no test sequences")
+    return out
 
 
 def read_metrics(run: Path) -> list[dict]:

@@ -17,7 +17,7 @@ import torch.nn as nn
 
 from ckanio.data.windows import WindowSet
 from ckanio.progress import Progress, log
-from ckanio.runs import CHECKPOINT, CHECKPOINT_LAST, HISTORY, atomic_torch_save, atomic_write_csv, load_checkpoint
+from ckanio.runs import CHECKPOINT, CHECKPOINT_INIT, CHECKPOINT_LAST, HISTORY, atomic_torch_save, atomic_write_csv, load_checkpoint
 
 
 @dataclass
@@ -96,6 +96,8 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
         history, best, stale = state["history"], state["best_val"], state["stale"]
         start_epoch = state["epoch"] + 1
         log(f"resuming after epoch {state['epoch']} (best val {best:.4f})", quiet)
+    else:
+        atomic_torch_save(run_dir / CHECKPOINT_INIT, _checkpoint(model, model_name, model_args, 0, float("nan")))
 
     n_train = min(len(train_set), cfg.windows_per_epoch or len(train_set))
     for epoch in range(start_epoch, cfg.epochs + 1):

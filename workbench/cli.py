@@ -3,6 +3,8 @@
     workbench demo [--out DIR] [--no-view]      synthetic data -> train CKANIO -> evaluate -> table
     workbench train --data KIND:PATH [...]      one training run into sessions/<run>/
     workbench eval RUN                          re-score a run's best checkpoint on its test split
+    workbench record RUN [RUN ...] [--out F]    Rerun recording of one run, or one comparison of several
+    workbench view RUN --rerun | --native       serve/open the recording (127.0.0.1, free ports)
     workbench data synth --out DIR [...]        write the synthetic dataset (RoNIN layout)
 
 Errors the user can fix (bad data, missing run) print one line and exit 2; Ctrl-C exits 130.
@@ -124,6 +126,48 @@ def cmd_data_synth(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_record(args: argparse.Namespace) -> int:
+    from workbench.recording import write_recording
+
+    out = args.out or (args.runs[0] / "recording.rrd" if len(args.runs) == 1 else Path("comparison.rrd"))
+    t0 = time.monotonic()
+    write_recording(args.runs, out, quiet=args.quiet)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, {time.monotonic() - t0:.1f} s); "
+          f"view it with: workbench view {out} --rerun")
+    return 0
+
+
+def _recording_for(target: Path, quiet: bool) -> Path:
+    """A .rrd as given, or RUN/recording.rrd (written first when missing or older than the run)."""
+    if target.suffix == ".rrd":
+        return target
+    from workbench.recording import write_recording
+
+    rrd = target / "recording.rrd"
+    newest = max((p.stat().st_mtime for p in target.glob("*") if p.suffix in (".h5", ".csv", ".json", ".pt")), default=0)
+    if not rrd.is_file() or rrd.stat().st_mtime < newest:
+        write_recording([target], rrd, quiet=quiet)
+    return rrd
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from workbench.rerun_viewer import RerunWebViewer, open_native
+
+    if not (args.rerun or args.native):
+        raise SystemExit("error: choose --rerun (web viewer on 127.0.0.1) or --native (desktop viewer)")
+    rrd = _recording_for(args.run, args.quiet)
+    if args.native:
+        return open_native(rrd)
+    with RerunWebViewer(rrd, host=args.host, web_port=args.port) as viewer:
+        print(f"Rerun web viewer for {rrd}: {viewer.url}\n(Ctrl-C stops it)", flush=True)
+        try:
+            while viewer.proc and viewer.proc.poll() is None:
+                time.sleep(0.5)
+        except KeyboardInterrupt:
+            print("stopping", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="workbench", description="Train, evaluate and inspect CKANIO inertial odometry runs.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -151,6 +195,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--device", default="auto")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_eval)
+
+    p = sub.add_parser("record", help="write a Rerun recording (.rrd) of one run or a comparison of several",
+                       description="Log trajectories, errors, PDE, velocities, IMU input, metrics, Chebyshev "
+                                   "activation shapes and EKSA maps of the runs' test sequences into ONE .rrd file.")
+    p.add_argument("runs", type=Path, nargs="+", help="run folders; several give one comparison recording")
+    p.add_argument("--out", type=Path, help="output .rrd (default: RUN/recording.rrd, or comparison.rrd for several)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_record)
+
+    p = sub.add_parser("view", help="open a run in a viewer", description="Serve a run's recording with the bundled "
+                       "Rerun web viewer (--rerun) or open the desktop viewer (--native).")
+    p.add_argument("run", type=Path, help="run folder or .rrd file")
+    p.add_argument("--rerun", action="store_true", help="serve the Rerun web viewer and print its URL")
+    p.add_argument("--native", action="store_true", help="open the Rerun desktop viewer (needs a display)")
+    p.add_argument("--host", default="127.0.0.1", help="bind address (default: 127.0.0.1)")
+    p.add_argument("--port", type=int, default=0, help="web port (default: 0 = a free port)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("data", help="dataset tools")
     dsub = p.add_subparsers(dest="data_command", required=True)

@@ -71,6 +71,8 @@ class CKANIOConfig:
     eksa_kernel: str = "paper"
     head_hidden: int = 256
     dropout: float = 0.2
+    input_norm: bool = True
+    """Standardise inputs with the stored training-set mean/std (False only for the ablation)."""
 
 
 class CKANIO(nn.Module):
@@ -111,7 +113,8 @@ class CKANIO(nn.Module):
 
     def backbone(self, x: torch.Tensor) -> torch.Tensor:
         """(B, C, W) -> X_R (B, C_R, L_R)."""
-        x = (x - self.input_mean[:, None]) / self.input_std[:, None]
+        if self.cfg.input_norm:
+            x = (x - self.input_mean[:, None]) / self.input_std[:, None]
         return self.resckan(self.stem(x))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

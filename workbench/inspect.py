@@ -1,0 +1,128 @@
+"""What a trained model computes, read from a run folder (read-only; shared by the Rerun
+recording and the Viser viewer so neither writes it twice).
+
+- ``RunView``: a run folder loaded once: config, best model, initial model, predictions, metrics.
+- ``activation_curves``: the learned phi(x) = sum_i W_i T_i(tanh x) of every ChebyKAN layer,
+  per input channel, summarised across outputs (mean, 10th and 90th percentile).
+- ``eksa_maps``: for one window, the EKSA map f_Q f_K^T and the exact kernel exp(rho^2), both
+  row-normalised as in the model.
+- ``chosen_windows``: which windows to show (evenly spaced plus the worst velocity errors).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ckanio.errors import RunError
+from ckanio.metrics import pde_curve, position_error
+from ckanio.models.chebykan import ChebyKANConv1d, chebyshev_basis
+from ckanio.runs import CHECKPOINT, CHECKPOINT_INIT, load_model, read_config, read_json, read_metrics, read_predictions
+
+X_RANGE = (-3.0, 3.0)
+"""Input range of the activation curves: past |x| = 3, tanh(x) > 0.995 and every T_n is flat."""
+
+
+@dataclass
+class RunView:
+    path: Path
+    name: str
+    config: dict
+    model: torch.nn.Module
+    init_model: torch.nn.Module | None
+    predictions: dict[str, dict[str, np.ndarray]]
+    metrics: dict[str, dict[str, float]]
+    summary: dict = field(default_factory=dict)
+
+    @staticmethod
+    def load(path: str | Path, name: str | None = None) -> "RunView":
+        path = Path(path)
+        config = read_config(path)
+        model = load_model(path, CHECKPOINT)
+        init = load_model(path, CHECKPOINT_INIT) if (path / CHECKPOINT_INIT).is_file() else None
+        predictions = read_predictions(path)
+        metrics = {r["sequence"]: r for r in read_metrics(path)}
+        missing = sorted(set(predictions) - set(metrics))
+        if missing:
+            raise RunError(path / "metrics.csv", f"no row for sequence(s) {', '.join(missing)}")
+        summary = read_json(path / "metrics.json")
+        return RunView(path, name or config["model"]["name"], config, model, init, predictions, metrics, summary)
+
+    @property
+    def window(self) -> int:
+        return int(self.config["windows"]["window"])
+
+    def sequences(self) -> list[str]:
+        return sorted(self.predictions)
+
+
+def sequence_curves(pred: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per-frame position error (m), PDE so far (m/m) and distance travelled (m) of one sequence."""
+    dist, pde = pde_curve(pred["p_pred"], pred["p_gt"])
+    return {"error_m": position_error(pred["p_pred"], pred["p_gt"]), "pde": pde, "distance_m": dist}
+
+
+def chebykan_layers(model: torch.nn.Module) -> list[tuple[str, ChebyKANConv1d]]:
+    return [(n, m) for n, m in model.named_modules() if isinstance(m, ChebyKANConv1d)]
+
+
+def x_grid(n: int = 121) -> np.ndarray:
+    return np.linspace(*X_RANGE, n)
+
+
+@torch.no_grad()
+def activation_curves(layer: ChebyKANConv1d, x: np.ndarray) -> dict[str, np.ndarray]:
+    """phi_{o,c}(x) of one layer summarised over outputs o: each (C_in, G); plus ``all`` (C_out, C_in, G)."""
+    curves = layer.activation_curves(torch.as_tensor(x, dtype=torch.float64)).cpu().numpy()
+    return {"all": curves, "mean": curves.mean(0), "p10": np.percentile(curves, 10, axis=0),
+            "p90": np.percentile(curves, 90, axis=0)}
+
+
+def basis_curves(degree: int, x: np.ndarray) -> np.ndarray:
+    """(degree+1, G) T_0..T_n(tanh x)."""
+    return chebyshev_basis(torch.as_tensor(x, dtype=torch.float64), degree).numpy()
+
+
+def basis_contributions(layer: ChebyKANConv1d, channel: int, x: np.ndarray) -> np.ndarray:
+    """(degree+1, G): the mean-over-outputs coefficient of T_i times T_i, for one input channel,
+    so the rows sum to the ``mean`` activation curve."""
+    coef = layer.coefficients().detach().double().sum(-1).mean(0)[channel].cpu().numpy()  # (n+1,)
+    return coef[:, None] * basis_curves(layer.degree, x)
+
+
+def window_input(pred: dict[str, np.ndarray], k: int, window: int) -> torch.Tensor:
+    """Model input of window k: (1, 6, W) float32, from predictions.h5 alone."""
+    if "features" not in pred:
+        raise RunError("predictions.h5", "has no 'features' (made by an older version; run `workbench eval` again)")
+    s = int(pred["window_start"][k])
+    return torch.from_numpy(np.ascontiguousarray(pred["features"][s:s + window].T))[None]
+
+
+@torch.no_grad()
+def eksa_maps(model: torch.nn.Module, x: torch.Tensor) -> tuple[np.ndarray, np.ndarray] | None:
+    """(f_Q f_K^T, exp(rho^2)) for window x (1, 6, W), each (L_R, L_R); None without EKSA."""
+    eksa = getattr(model, "eksa", None)
+    if eksa is None:
+        return None
+    h = model.backbone(x).transpose(1, 2)       # (1, L_R, C_R)
+    approx, exact = eksa.maps(h)
+    return approx[0].cpu().numpy(), exact[0].cpu().numpy()
+
+
+def chosen_windows(pred: dict[str, np.ndarray], n_even: int = 3, n_worst: int = 2) -> list[int]:
+    """Window indices to inspect: ``n_even`` evenly spaced and the ``n_worst`` largest velocity errors."""
+    k = len(pred["v_gt"])
+    err = np.linalg.norm(pred["v_pred"] - pred["v_gt"], axis=1)
+    worst = [int(i) for i in np.argsort(err)[::-1][:n_worst]]
+    even = [int(i) for i in np.linspace(0, k - 1, n_even + 2)[1:-1].round()]
+    return sorted(set(even + worst))
+
+
+def decimate(n: int, max_points: int) -> np.ndarray:
+    """Indices that keep at most ``max_points`` of n samples, first and last included."""
+    if n <= max_points:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, max_points).round().astype(int))

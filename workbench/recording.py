@@ -1,0 +1,206 @@
+"""Write one Rerun recording (.rrd) of one or several runs, every model in ONE recording so the
+views line up. The only module besides blueprint.py and rerun_viewer.py that imports rerun.
+
+Entity paths (``S`` a test sequence, ``M`` a model label; 2-D predictions are drawn in the
+z = 0 plane; positions m, world frame z up; Spatial2D views show -y, since their y points down):
+
+    /S/world/gt/path, /S/world/M/path         LineStrips3D, static (decimated for drawing)
+    /S/world/gt/now,  /S/world/M/now          Points3D + Arrows3D (heading) on the time line
+    /S/topdown/gt, /S/topdown/M               LineStrips2D, static
+    /S/error/M        Scalars, position error (m) per frame
+    /S/pde_time/M     Scalars, drift so far / distance so far (m/m)
+    /S/pde_distance/M BarChart, static: PDE (%) over distance travelled (m, the abscissa)
+    /S/velocity/{x,y[,z]}/{gt,M}              Scalars at window centres (m/s)
+    /S/imu/{gyro,acc}/{x,y,z}                 Scalars, model input (world frame)
+    /S/metrics        TextDocument (markdown table);  /S/metrics_bar/{ate_m,rte_m,pde}  BarChart
+    /model/M/chebykan/<layer>/{learned,init}  LineStrips2D, static: phi(x) per input channel
+    /model/M/chebykan/basis                   LineStrips2D, static: T_0..T_n(tanh x)
+    /model/M/eksa/S/w<k>/{approx,exact}       Tensor (L_R x L_R), static
+
+Timelines: ``time`` (duration, s) and ``frame`` (sequence, frame index in the sequence).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import uuid
+from pathlib import Path
+
+import numpy as np
+
+from ckanio.errors import CkanioError
+from ckanio.progress import Progress
+from workbench import inspect
+from workbench.blueprint import build_blueprint
+from workbench.colors import GT_COLOR, model_color
+
+APP_ID = "ckanio-workbench"
+MAX_PATH_POINTS = 5_000
+PDE_MIN_DISTANCE_M = 5.0
+MAX_SERIES_POINTS = 5_000
+"""Per time series and sequence: enough to draw 2 Hz gait in a 2-minute walk (42 Hz); metrics use full rate."""
+
+
+def _xyz(p: np.ndarray) -> np.ndarray:
+    """(N, 2|3) -> (N, 3) float32, z = 0 for 2-D positions."""
+    out = np.zeros((p.shape[0], 3), np.float32)
+    out[:, : p.shape[1]] = p
+    return out
+
+
+def _heading(p: np.ndarray) -> np.ndarray:
+    """(N, 3) -> (N, 3) unit-ish direction of travel (0.5 m arrows), from central differences."""
+    d = np.gradient(p, axis=0)
+    n = np.linalg.norm(d, axis=1, keepdims=True)
+    return np.where(n > 1e-9, d / np.maximum(n, 1e-9), 0.0).astype(np.float32) * 0.5
+
+
+def labels_for(runs: list[inspect.RunView]) -> list[str]:
+    """Unique entity-safe labels: the model name, or model.run-folder when names repeat."""
+    names = [r.name for r in runs]
+    out = [n if names.count(n) == 1 else f"{n}.{r.path.name}" for n, r in zip(names, runs)]
+    out = [re.sub(r"[^A-Za-z0-9_.\-]", "_", o) for o in out]
+    return [o if out.count(o) == 1 else f"{o}.{k}" for k, o in enumerate(out)]
+
+
+def _log_series(rec, rr, path: str, t: np.ndarray, frames: np.ndarray, values: np.ndarray,
+                color: tuple[int, int, int] | None = None, name: str | None = None) -> None:
+    """One scalar time series, decimated for drawing; NaN samples are dropped."""
+    idx = inspect.decimate(len(t), MAX_SERIES_POINTS)
+    idx = idx[np.isfinite(np.asarray(values)[idx])]
+    if color is not None:
+        rec.log(path, rr.SeriesLines(colors=[color], names=[name or path.rsplit("/", 1)[-1]]), static=True)
+    rec.send_columns(path, indexes=[rr.TimeColumn("time", duration=t[idx]), rr.TimeColumn("frame", sequence=frames[idx])],
+                     columns=rr.Scalars.columns(scalars=np.asarray(values, np.float64)[idx]))
+
+
+def _log_trajectory(rec, rr, base: str, key: str, t, frames, p3, color) -> None:
+    keep = inspect.decimate(len(p3), MAX_PATH_POINTS)
+    rec.log(f"{base}/world/{key}/path", rr.LineStrips3D([p3[keep]], colors=[color], radii=[0.05]), static=True)
+    flipped = p3[keep][:, :2] * np.array([1.0, -1.0], np.float32)
+    rec.log(f"{base}/topdown/{key}", rr.LineStrips2D([flipped], colors=[color], radii=[0.08]), static=True)
+    idx = inspect.decimate(len(t), MAX_SERIES_POINTS)
+    n = len(idx)
+    times = [rr.TimeColumn("time", duration=t[idx]), rr.TimeColumn("frame", sequence=frames[idx])]
+    rec.send_columns(f"{base}/world/{key}/now", indexes=times,
+                     columns=[*rr.Points3D.columns(positions=p3[idx]).partition([1] * n),
+                              *rr.Arrows3D.columns(vectors=_heading(p3)[idx], origins=p3[idx]).partition([1] * n)])
+    rec.log(f"{base}/world/{key}/now", rr.Points3D.from_fields(colors=[color], radii=[0.25]),
+            rr.Arrows3D.from_fields(colors=[color]), static=True)
+
+
+def _pde_by_distance(rr, distance: np.ndarray, pde: np.ndarray, color, n_bins: int = 100):
+    """PDE (%) against distance travelled (m) as a bar chart on a distance abscissa."""
+    ok = np.isfinite(pde)
+    if not ok.any():
+        return rr.BarChart(np.zeros(1), abscissa=np.zeros(1), color=color)
+    edges = np.linspace(distance[ok][0], distance[ok][-1], n_bins + 1)
+    at = np.clip(np.searchsorted(distance, edges[1:]), 0, len(distance) - 1)  # PDE at each bin's end
+    return rr.BarChart(100 * np.nan_to_num(pde[at]), abscissa=edges[1:], widths=np.diff(edges) * 0.9, color=color)
+
+
+def _log_sequence(rec, rr, seq: str, runs: list[inspect.RunView], labels: list[str]) -> None:
+    first = runs[0].predictions[seq]
+    t, d = first["t"], first["p_gt"].shape[1]
+    start_frame = int(first["window_start"][0]) + runs[0].window // 2 if "window_start" in first else 0
+    frames = np.arange(len(t)) + start_frame
+    _log_trajectory(rec, rr, f"/{seq}", "gt", t, frames, _xyz(first["p_gt"]), GT_COLOR)
+    tw = first["t_window"]
+    fw = (first["window_start"] + runs[0].window // 2) if "window_start" in first else np.arange(len(tw))
+    for a, axis in enumerate("xyz"[:d]):
+        _log_series(rec, rr, f"/{seq}/velocity/{axis}/gt", tw, fw, first["v_gt"][:, a], GT_COLOR, f"v{axis} gt")
+    rows = ["| model | ate_m | rte_m | pde | ate_euclid_m | rte_euclid_m |", "|---|---|---|---|---|---|"]
+    for run, label, k in zip(runs, labels, range(len(runs))):
+        pred, color = run.predictions[seq], model_color(k)
+        curves = inspect.sequence_curves(pred)
+        _log_trajectory(rec, rr, f"/{seq}", label, pred["t"], frames, _xyz(pred["p_pred"]), color)
+        _log_series(rec, rr, f"/{seq}/error/{label}", pred["t"], frames, curves["error_m"], color, label)
+        # PDE = drift / distance is meaningless over the first metres; drawn from PDE_MIN_DISTANCE_M on
+        pde = np.where(curves["distance_m"] >= PDE_MIN_DISTANCE_M, curves["pde"], np.nan)
+        _log_series(rec, rr, f"/{seq}/pde_time/{label}", pred["t"], frames, pde, color, label)
+        rec.log(f"/{seq}/pde_distance/{label}", _pde_by_distance(rr, curves["distance_m"], pde, color), static=True)
+        for a, axis in enumerate("xyz"[:d]):
+            _log_series(rec, rr, f"/{seq}/velocity/{axis}/{label}", pred["t_window"], fw, pred["v_pred"][:, a],
+                        color, f"v{axis} {label}")
+        m = run.metrics[seq]
+        rows.append(f"| {label} | {m['ate_m']:.3f} | {m['rte_m']:.3f} | {m['pde']:.4f} | "
+                    f"{m['ate_euclid_m']:.3f} | {m['rte_euclid_m']:.3f} |")
+    for metric in ("ate_m", "rte_m", "pde"):
+        rec.log(f"/{seq}/metrics_bar/{metric}", rr.BarChart([runs[k].metrics[seq][metric] for k in range(len(runs))]),
+                static=True)
+    text = (f"## {seq}\n\nModels, in bar order: {', '.join(labels)}.\n\n" + "\n".join(rows) +
+            "\n\n`ate_m`/`rte_m`: RoNIN element-wise RMSE (m); `*_euclid_m`: Euclidean RMSE (m); `pde`: m/m.")
+    rec.log(f"/{seq}/metrics", rr.TextDocument(text, media_type="text/markdown"), static=True)
+    if "features" in first:
+        tf, feats = first["t_features"], first["features"]
+        for j, (group, axis) in enumerate([(g, a) for g in ("gyro", "acc") for a in "xyz"]):
+            _log_series(rec, rr, f"/{seq}/imu/{group}/{axis}", tf, np.arange(len(tf)), feats[:, j])
+
+
+def _log_model(rec, rr, run: inspect.RunView, label: str, seqs: list[str]) -> None:
+    x = inspect.x_grid()
+    for name, layer in inspect.chebykan_layers(run.model):
+        learned = inspect.activation_curves(layer, x)["mean"]
+        strips = [np.stack([x, -c], 1).astype(np.float32) for c in learned]
+        rec.log(f"/model/{label}/chebykan/{name}/learned", rr.LineStrips2D(strips, radii=[0.02]), static=True)
+        if run.init_model is not None:
+            init_layer = dict(inspect.chebykan_layers(run.init_model))[name]
+            init = inspect.activation_curves(init_layer, x)["mean"]
+            rec.log(f"/model/{label}/chebykan/{name}/init",
+                    rr.LineStrips2D([np.stack([x, -c], 1).astype(np.float32) for c in init], colors=[(128, 128, 128)],
+                                    radii=[0.01]), static=True)
+    degree = inspect.chebykan_layers(run.model)[0][1].degree
+    basis = inspect.basis_curves(degree, x)
+    rec.log(f"/model/{label}/chebykan/basis", rr.LineStrips2D([np.stack([x, -b], 1).astype(np.float32) for b in basis],
+                                                              labels=[f"T{i}" for i in range(degree + 1)], radii=[0.02]),
+            static=True)
+    for seq in seqs:
+        pred = run.predictions[seq]
+        for k in inspect.chosen_windows(pred):
+            maps = inspect.eksa_maps(run.model, inspect.window_input(pred, k, run.window))
+            if maps is None:
+                break
+            for kind, arr in zip(("approx", "exact"), maps):
+                rec.log(f"/model/{label}/eksa/{seq}/w{k:05d}/{kind}", rr.Tensor(arr.astype(np.float32), dim_names=["query", "key"]),
+                        static=True)
+
+
+def recording_id(runs: list[inspect.RunView]) -> str:
+    """Deterministic: the same runs give the same recording id (so re-recording is identical)."""
+    h = hashlib.sha256()
+    for r in runs:
+        h.update((r.path / "config.json").read_bytes())
+        h.update((r.path / "metrics.csv").read_bytes())
+    return str(uuid.UUID(h.hexdigest()[:32]))
+
+
+def write_recording(run_paths: list[Path], out: Path, quiet: bool = False) -> Path:
+    """Load the runs, log everything, and write ``out`` atomically (nothing left on failure)."""
+    import rerun as rr
+
+    runs = [inspect.RunView.load(p) for p in run_paths]
+    labels = labels_for(runs)
+    seqs = sorted(set.intersection(*[set(r.sequences()) for r in runs]))
+    if not seqs:
+        raise CkanioError("the runs share no test sequence; record them separately")
+    out = Path(out)
+    tmp = out.with_name(out.name + ".tmp")
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id(runs), send_properties=False)
+    try:
+        rec.save(tmp, default_blueprint=build_blueprint(seqs, labels, runs))
+        bar = Progress("record", len(seqs) + len(runs), "item", quiet)
+        for i, seq in enumerate(seqs):
+            _log_sequence(rec, rr, seq, runs, labels)
+            bar.update(i + 1)
+        for k, (run, label) in enumerate(zip(runs, labels)):
+            _log_model(rec, rr, run, label, seqs)
+            bar.update(len(seqs) + k + 1)
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, out)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return out

@@ -1,0 +1,103 @@
+"""Serve a recording with the Rerun viewer bundled in rerun-sdk, and stop every process it started.
+
+The ``rerun`` console script is a Python wrapper; signalling it would orphan the real binary,
+so we start the binary itself (it sits next to the ``rerun_cli`` package) in its own process
+group and kill the whole group. Ports are picked free and bound to 127.0.0.1 by default.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+from urllib.parse import quote
+
+from ckanio.errors import CkanioError
+
+
+def rerun_binary() -> Path:
+    import rerun_cli
+
+    path = Path(rerun_cli.__file__).with_name("rerun")
+    if not path.is_file():
+        raise CkanioError(f"{path}: the Rerun viewer binary is missing from rerun-sdk")
+    return path
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+class RerunWebViewer:
+    """``with RerunWebViewer(rrd) as v: print(v.url)`` serves until the block ends."""
+
+    def __init__(self, rrd: Path, host: str = "127.0.0.1", web_port: int = 0, grpc_port: int = 0) -> None:
+        self.rrd, self.host = Path(rrd), host
+        self.web_port = web_port or free_port(host)
+        self.grpc_port = grpc_port or free_port(host)
+        while self.grpc_port == self.web_port:
+            self.grpc_port = free_port(host)
+        self.proc: subprocess.Popen | None = None
+
+    @property
+    def url(self) -> str:
+        grpc = f"rerun+http://{self.host}:{self.grpc_port}/proxy"
+        return f"http://{self.host}:{self.web_port}/?url={quote(grpc, safe='')}"
+
+    def start(self, timeout_s: float = 30.0) -> "RerunWebViewer":
+        if not self.rrd.is_file():
+            raise CkanioError(f"{self.rrd}: recording does not exist (run `workbench record` first)")
+        cmd = [str(rerun_binary()), "--web-viewer", "--bind", self.host, "--web-viewer-port", str(self.web_port),
+               "--port", str(self.grpc_port), str(self.rrd)]
+        env = {**os.environ, "BROWSER": "true"}  # never open a browser from here
+        self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                     start_new_session=True)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                err = self.proc.stderr.read().decode(errors="replace").strip().splitlines()
+                raise CkanioError(f"rerun viewer exited: {err[-1] if err else self.proc.returncode}")
+            try:
+                with socket.create_connection((self.host, self.web_port), timeout=0.5):
+                    return self
+            except OSError:
+                time.sleep(0.2)
+        self.stop()
+        raise CkanioError(f"rerun web viewer did not listen on {self.host}:{self.web_port} within {timeout_s:.0f} s")
+
+    def stop(self) -> None:
+        if self.proc and self.proc.poll() is None:
+            try:
+                os.killpg(self.proc.pid, signal.SIGTERM)
+                self.proc.wait(timeout=5)
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                try:
+                    os.killpg(self.proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                self.proc.wait(timeout=5)
+        self.proc = None
+
+    def __enter__(self) -> "RerunWebViewer":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def open_native(rrd: Path) -> int:
+    """Open the desktop viewer where a display exists; blocks until it closes."""
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise CkanioError("no display for the native viewer (DISPLAY is unset); use `workbench view RUN --rerun`")
+    proc = subprocess.Popen([str(rerun_binary()), "--port", str(free_port()), str(rrd)], start_new_session=True)
+    try:
+        return proc.wait()
+    except KeyboardInterrupt:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=5)
+        return 130
