@@ -4,7 +4,8 @@
     workbench train --data KIND:PATH [...]      one training run into sessions/<run>/
     workbench eval RUN                          re-score a run's best checkpoint on its test split
     workbench record RUN [RUN ...] [--out F]    Rerun recording of one run, or one comparison of several
-    workbench view RUN --rerun | --native       serve/open the recording (127.0.0.1, free ports)
+    workbench view RUN [RUN ...]                the browser workbench (Viser) on 127.0.0.1
+    workbench view RUN --rerun | --native       serve/open the Rerun recording instead
     workbench data synth --out DIR [...]        write the synthetic dataset (RoNIN layout)
 
 Errors the user can fix (bad data, missing run) print one line and exit 2; Ctrl-C exits 130.
@@ -89,7 +90,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(format_run(run))
     print(f"\nrun folder: {run}   wall time: {time.monotonic() - t0:.0f} s")
     if not args.no_view:
-        print("(the interactive viewer is not part of this release yet; the run folder holds everything)")
+        return serve_viser([run], args.host, args.port)
     return 0
 
 
@@ -150,12 +151,26 @@ def _recording_for(target: Path, quiet: bool) -> Path:
     return rrd
 
 
+def serve_viser(runs: list[Path], host: str, port: int) -> int:
+    """The browser workbench; blocks until Ctrl-C."""
+    from workbench.viewer.app import ViewerApp
+
+    app = ViewerApp(runs, host=host, port=port)
+    print(f"workbench for {', '.join(map(str, runs))}: {app.url}  "
+          f"({len(app.data.labels)} model(s), {len(app.data.sequences)} sequences, loaded in {app.load_seconds:.1f} s; "
+          f"Ctrl-C stops it)", flush=True)
+    app.serve_forever()
+    return 0
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     from workbench.rerun_viewer import RerunWebViewer, open_native
 
     if not (args.rerun or args.native):
-        raise SystemExit("error: choose --rerun (web viewer on 127.0.0.1) or --native (desktop viewer)")
-    rrd = _recording_for(args.run, args.quiet)
+        return serve_viser(args.runs, args.host, args.port)
+    if len(args.runs) != 1:
+        raise SystemExit("error: --rerun/--native take one run or .rrd (record several into one file first)")
+    rrd = _recording_for(args.runs[0], args.quiet)
     if args.native:
         return open_native(rrd)
     with RerunWebViewer(rrd, host=args.host, web_port=args.port) as viewer:
@@ -179,7 +194,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data-dir", type=Path, default=DEFAULT_DATA, help=f"synthetic dataset cache (default: {DEFAULT_DATA})")
     p.add_argument("--sequences", type=int, default=30, help="synthetic sequences of 120 s (default: 30)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
-    p.add_argument("--no-view", action="store_true", help="do not open the viewer at the end")
+    p.add_argument("--no-view", action="store_true", help="do not serve the browser workbench at the end")
+    p.add_argument("--host", default="127.0.0.1", help="viewer bind address (default: 127.0.0.1)")
+    p.add_argument("--port", type=int, default=0, help="viewer port (default: 0 = a free port)")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("train", help="train and evaluate one model on a dataset",
@@ -204,9 +221,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_record)
 
-    p = sub.add_parser("view", help="open a run in a viewer", description="Serve a run's recording with the bundled "
-                       "Rerun web viewer (--rerun) or open the desktop viewer (--native).")
-    p.add_argument("run", type=Path, help="run folder or .rrd file")
+    p = sub.add_parser("view", help="open runs in the browser workbench (or Rerun)",
+                       description="Serve the browser workbench (Viser) for one or several runs, or a folder of runs, "
+                                   "side by side; or the run's Rerun recording (--rerun / --native).")
+    p.add_argument("runs", type=Path, nargs="+", help="run folders, a folder of runs, or (with --rerun) a .rrd file")
     p.add_argument("--rerun", action="store_true", help="serve the Rerun web viewer and print its URL")
     p.add_argument("--native", action="store_true", help="open the Rerun desktop viewer (needs a display)")
     p.add_argument("--host", default="127.0.0.1", help="bind address (default: 127.0.0.1)")

@@ -26,6 +26,7 @@ import hashlib
 import os
 import re
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -37,10 +38,18 @@ from workbench.blueprint import build_blueprint
 from workbench.colors import GT_COLOR, model_color
 
 APP_ID = "ckanio-workbench"
-MAX_PATH_POINTS = 5_000
 PDE_MIN_DISTANCE_M = 5.0
-MAX_SERIES_POINTS = 5_000
-"""Per time series and sequence: enough to draw 2 Hz gait in a 2-minute walk (42 Hz); metrics use full rate."""
+DEFAULT_LIMITS = {"path": 5_000, "series": 5_000}
+"""Points drawn per static path and per time series of a sequence: enough for 2 Hz gait in a
+2-minute walk (42 Hz). Metrics always use the full rate; ``full_rate=True`` logs every frame."""
+
+
+@dataclass
+class _Sink:
+    """Where one recording goes: the stream, the rerun module, and this recording's draw limits."""
+    rec: object
+    rr: object
+    limits: dict[str, int]
 
 
 def _xyz(p: np.ndarray) -> np.ndarray:
@@ -65,95 +74,95 @@ def labels_for(runs: list[inspect.RunView]) -> list[str]:
     return [o if out.count(o) == 1 else f"{o}.{k}" for k, o in enumerate(out)]
 
 
-def _log_series(rec, rr, path: str, t: np.ndarray, frames: np.ndarray, values: np.ndarray,
+def _log_series(s, path: str, t: np.ndarray, frames: np.ndarray, values: np.ndarray,
                 color: tuple[int, int, int] | None = None, name: str | None = None) -> None:
     """One scalar time series, decimated for drawing; NaN samples are dropped."""
-    idx = inspect.decimate(len(t), MAX_SERIES_POINTS)
+    idx = inspect.decimate(len(t), s.limits["series"])
     idx = idx[np.isfinite(np.asarray(values)[idx])]
     if color is not None:
-        rec.log(path, rr.SeriesLines(colors=[color], names=[name or path.rsplit("/", 1)[-1]]), static=True)
-    rec.send_columns(path, indexes=[rr.TimeColumn("time", duration=t[idx]), rr.TimeColumn("frame", sequence=frames[idx])],
-                     columns=rr.Scalars.columns(scalars=np.asarray(values, np.float64)[idx]))
+        s.rec.log(path, s.rr.SeriesLines(colors=[color], names=[name or path.rsplit("/", 1)[-1]]), static=True)
+    s.rec.send_columns(path, indexes=[s.rr.TimeColumn("time", duration=t[idx]), s.rr.TimeColumn("frame", sequence=frames[idx])],
+                     columns=s.rr.Scalars.columns(scalars=np.asarray(values, np.float64)[idx]))
 
 
-def _log_trajectory(rec, rr, base: str, key: str, t, frames, p3, color) -> None:
-    keep = inspect.decimate(len(p3), MAX_PATH_POINTS)
-    rec.log(f"{base}/world/{key}/path", rr.LineStrips3D([p3[keep]], colors=[color], radii=[0.05]), static=True)
+def _log_trajectory(s, base: str, key: str, t, frames, p3, color) -> None:
+    keep = inspect.decimate(len(p3), s.limits["path"])
+    s.rec.log(f"{base}/world/{key}/path", s.rr.LineStrips3D([p3[keep]], colors=[color], radii=[0.05]), static=True)
     flipped = p3[keep][:, :2] * np.array([1.0, -1.0], np.float32)
-    rec.log(f"{base}/topdown/{key}", rr.LineStrips2D([flipped], colors=[color], radii=[0.08]), static=True)
-    idx = inspect.decimate(len(t), MAX_SERIES_POINTS)
+    s.rec.log(f"{base}/topdown/{key}", s.rr.LineStrips2D([flipped], colors=[color], radii=[0.08]), static=True)
+    idx = inspect.decimate(len(t), s.limits["series"])
     n = len(idx)
-    times = [rr.TimeColumn("time", duration=t[idx]), rr.TimeColumn("frame", sequence=frames[idx])]
-    rec.send_columns(f"{base}/world/{key}/now", indexes=times,
-                     columns=[*rr.Points3D.columns(positions=p3[idx]).partition([1] * n),
-                              *rr.Arrows3D.columns(vectors=_heading(p3)[idx], origins=p3[idx]).partition([1] * n)])
-    rec.log(f"{base}/world/{key}/now", rr.Points3D.from_fields(colors=[color], radii=[0.25]),
-            rr.Arrows3D.from_fields(colors=[color]), static=True)
+    times = [s.rr.TimeColumn("time", duration=t[idx]), s.rr.TimeColumn("frame", sequence=frames[idx])]
+    s.rec.send_columns(f"{base}/world/{key}/now", indexes=times,
+                     columns=[*s.rr.Points3D.columns(positions=p3[idx]).partition([1] * n),
+                              *s.rr.Arrows3D.columns(vectors=_heading(p3)[idx], origins=p3[idx]).partition([1] * n)])
+    s.rec.log(f"{base}/world/{key}/now", s.rr.Points3D.from_fields(colors=[color], radii=[0.25]),
+            s.rr.Arrows3D.from_fields(colors=[color]), static=True)
 
 
-def _pde_by_distance(rr, distance: np.ndarray, pde: np.ndarray, color, n_bins: int = 100):
+def _pde_by_distance(s, distance: np.ndarray, pde: np.ndarray, color, n_bins: int = 100):
     """PDE (%) against distance travelled (m) as a bar chart on a distance abscissa."""
     ok = np.isfinite(pde)
     if not ok.any():
-        return rr.BarChart(np.zeros(1), abscissa=np.zeros(1), color=color)
+        return s.rr.BarChart(np.zeros(1), abscissa=np.zeros(1), color=color)
     edges = np.linspace(distance[ok][0], distance[ok][-1], n_bins + 1)
     at = np.clip(np.searchsorted(distance, edges[1:]), 0, len(distance) - 1)  # PDE at each bin's end
-    return rr.BarChart(100 * np.nan_to_num(pde[at]), abscissa=edges[1:], widths=np.diff(edges) * 0.9, color=color)
+    return s.rr.BarChart(100 * np.nan_to_num(pde[at]), abscissa=edges[1:], widths=np.diff(edges) * 0.9, color=color)
 
 
-def _log_sequence(rec, rr, seq: str, runs: list[inspect.RunView], labels: list[str]) -> None:
+def _log_sequence(s, seq: str, runs: list[inspect.RunView], labels: list[str]) -> None:
     first = runs[0].predictions[seq]
     t, d = first["t"], first["p_gt"].shape[1]
     start_frame = int(first["window_start"][0]) + runs[0].window // 2 if "window_start" in first else 0
     frames = np.arange(len(t)) + start_frame
-    _log_trajectory(rec, rr, f"/{seq}", "gt", t, frames, _xyz(first["p_gt"]), GT_COLOR)
+    _log_trajectory(s, f"/{seq}", "gt", t, frames, _xyz(first["p_gt"]), GT_COLOR)
     tw = first["t_window"]
     fw = (first["window_start"] + runs[0].window // 2) if "window_start" in first else np.arange(len(tw))
     for a, axis in enumerate("xyz"[:d]):
-        _log_series(rec, rr, f"/{seq}/velocity/{axis}/gt", tw, fw, first["v_gt"][:, a], GT_COLOR, f"v{axis} gt")
+        _log_series(s, f"/{seq}/velocity/{axis}/gt", tw, fw, first["v_gt"][:, a], GT_COLOR, f"v{axis} gt")
     rows = ["| model | ate_m | rte_m | pde | ate_euclid_m | rte_euclid_m |", "|---|---|---|---|---|---|"]
     for run, label, k in zip(runs, labels, range(len(runs))):
         pred, color = run.predictions[seq], model_color(k)
         curves = inspect.sequence_curves(pred)
-        _log_trajectory(rec, rr, f"/{seq}", label, pred["t"], frames, _xyz(pred["p_pred"]), color)
-        _log_series(rec, rr, f"/{seq}/error/{label}", pred["t"], frames, curves["error_m"], color, label)
+        _log_trajectory(s, f"/{seq}", label, pred["t"], frames, _xyz(pred["p_pred"]), color)
+        _log_series(s, f"/{seq}/error/{label}", pred["t"], frames, curves["error_m"], color, label)
         # PDE = drift / distance is meaningless over the first metres; drawn from PDE_MIN_DISTANCE_M on
         pde = np.where(curves["distance_m"] >= PDE_MIN_DISTANCE_M, curves["pde"], np.nan)
-        _log_series(rec, rr, f"/{seq}/pde_time/{label}", pred["t"], frames, pde, color, label)
-        rec.log(f"/{seq}/pde_distance/{label}", _pde_by_distance(rr, curves["distance_m"], pde, color), static=True)
+        _log_series(s, f"/{seq}/pde_time/{label}", pred["t"], frames, pde, color, label)
+        s.rec.log(f"/{seq}/pde_distance/{label}", _pde_by_distance(s, curves["distance_m"], pde, color), static=True)
         for a, axis in enumerate("xyz"[:d]):
-            _log_series(rec, rr, f"/{seq}/velocity/{axis}/{label}", pred["t_window"], fw, pred["v_pred"][:, a],
+            _log_series(s, f"/{seq}/velocity/{axis}/{label}", pred["t_window"], fw, pred["v_pred"][:, a],
                         color, f"v{axis} {label}")
         m = run.metrics[seq]
         rows.append(f"| {label} | {m['ate_m']:.3f} | {m['rte_m']:.3f} | {m['pde']:.4f} | "
                     f"{m['ate_euclid_m']:.3f} | {m['rte_euclid_m']:.3f} |")
     for metric in ("ate_m", "rte_m", "pde"):
-        rec.log(f"/{seq}/metrics_bar/{metric}", rr.BarChart([runs[k].metrics[seq][metric] for k in range(len(runs))]),
+        s.rec.log(f"/{seq}/metrics_bar/{metric}", s.rr.BarChart([runs[k].metrics[seq][metric] for k in range(len(runs))]),
                 static=True)
     text = (f"## {seq}\n\nModels, in bar order: {', '.join(labels)}.\n\n" + "\n".join(rows) +
             "\n\n`ate_m`/`rte_m`: RoNIN element-wise RMSE (m); `*_euclid_m`: Euclidean RMSE (m); `pde`: m/m.")
-    rec.log(f"/{seq}/metrics", rr.TextDocument(text, media_type="text/markdown"), static=True)
+    s.rec.log(f"/{seq}/metrics", s.rr.TextDocument(text, media_type="text/markdown"), static=True)
     if "features" in first:
         tf, feats = first["t_features"], first["features"]
         for j, (group, axis) in enumerate([(g, a) for g in ("gyro", "acc") for a in "xyz"]):
-            _log_series(rec, rr, f"/{seq}/imu/{group}/{axis}", tf, np.arange(len(tf)), feats[:, j])
+            _log_series(s, f"/{seq}/imu/{group}/{axis}", tf, np.arange(len(tf)), feats[:, j])
 
 
-def _log_model(rec, rr, run: inspect.RunView, label: str, seqs: list[str]) -> None:
+def _log_model(s, run: inspect.RunView, label: str, seqs: list[str]) -> None:
     x = inspect.x_grid()
     for name, layer in inspect.chebykan_layers(run.model):
         learned = inspect.activation_curves(layer, x)["mean"]
         strips = [np.stack([x, -c], 1).astype(np.float32) for c in learned]
-        rec.log(f"/model/{label}/chebykan/{name}/learned", rr.LineStrips2D(strips, radii=[0.02]), static=True)
+        s.rec.log(f"/model/{label}/chebykan/{name}/learned", s.rr.LineStrips2D(strips, radii=[0.02]), static=True)
         if run.init_model is not None:
             init_layer = dict(inspect.chebykan_layers(run.init_model))[name]
             init = inspect.activation_curves(init_layer, x)["mean"]
-            rec.log(f"/model/{label}/chebykan/{name}/init",
-                    rr.LineStrips2D([np.stack([x, -c], 1).astype(np.float32) for c in init], colors=[(128, 128, 128)],
+            s.rec.log(f"/model/{label}/chebykan/{name}/init",
+                    s.rr.LineStrips2D([np.stack([x, -c], 1).astype(np.float32) for c in init], colors=[(128, 128, 128)],
                                     radii=[0.01]), static=True)
     degree = inspect.chebykan_layers(run.model)[0][1].degree
     basis = inspect.basis_curves(degree, x)
-    rec.log(f"/model/{label}/chebykan/basis", rr.LineStrips2D([np.stack([x, -b], 1).astype(np.float32) for b in basis],
+    s.rec.log(f"/model/{label}/chebykan/basis", s.rr.LineStrips2D([np.stack([x, -b], 1).astype(np.float32) for b in basis],
                                                               labels=[f"T{i}" for i in range(degree + 1)], radii=[0.02]),
             static=True)
     for seq in seqs:
@@ -163,7 +172,7 @@ def _log_model(rec, rr, run: inspect.RunView, label: str, seqs: list[str]) -> No
             if maps is None:
                 break
             for kind, arr in zip(("approx", "exact"), maps):
-                rec.log(f"/model/{label}/eksa/{seq}/w{k:05d}/{kind}", rr.Tensor(arr.astype(np.float32), dim_names=["query", "key"]),
+                s.rec.log(f"/model/{label}/eksa/{seq}/w{k:05d}/{kind}", s.rr.Tensor(arr.astype(np.float32), dim_names=["query", "key"]),
                         static=True)
 
 
@@ -176,9 +185,10 @@ def recording_id(runs: list[inspect.RunView]) -> str:
     return str(uuid.UUID(h.hexdigest()[:32]))
 
 
-def write_recording(run_paths: list[Path], out: Path, quiet: bool = False) -> Path:
+def write_recording(run_paths: list[Path], out: Path, quiet: bool = False, full_rate: bool = False) -> Path:
     """Load the runs, log everything, and write ``out`` atomically (nothing left on failure)."""
     import rerun as rr
+
 
     runs = [inspect.RunView.load(p) for p in run_paths]
     labels = labels_for(runs)
@@ -188,14 +198,15 @@ def write_recording(run_paths: list[Path], out: Path, quiet: bool = False) -> Pa
     out = Path(out)
     tmp = out.with_name(out.name + ".tmp")
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id(runs), send_properties=False)
+    sink = _Sink(rec, rr, {k: (1 << 62 if full_rate else v) for k, v in DEFAULT_LIMITS.items()})
     try:
         rec.save(tmp, default_blueprint=build_blueprint(seqs, labels, runs))
         bar = Progress("record", len(seqs) + len(runs), "item", quiet)
         for i, seq in enumerate(seqs):
-            _log_sequence(rec, rr, seq, runs, labels)
+            _log_sequence(sink, seq, runs, labels)
             bar.update(i + 1)
         for k, (run, label) in enumerate(zip(runs, labels)):
-            _log_model(rec, rr, run, label, seqs)
+            _log_model(sink, run, label, seqs)
             bar.update(len(seqs) + k + 1)
         rec.flush()
         rec.disconnect()

@@ -1,0 +1,95 @@
+"""Plotly figures of a run: PDE curves, velocities, Chebyshev activations, EKSA maps.
+
+Every function takes plain arrays or viewer data and returns a ``plotly.graph_objects.Figure``;
+curves are decimated by the caller (``SequenceData.drawn``), so figures stay small.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import plotly.graph_objects as go
+from plotly.subplots import make_subplots
+
+from workbench import inspect
+from workbench.colors import GT_COLOR, hex_color
+
+LAYOUT = dict(margin=dict(l=50, r=10, t=30, b=40), height=260, template="plotly_white",
+              legend=dict(orientation="h", y=-0.25), font=dict(size=11))
+
+
+def _nan_to_none(a: np.ndarray) -> list:
+    return [None if not np.isfinite(v) else float(v) for v in a]
+
+
+def pde_figure(seq, visible: set[str], by: str = "time", now_s: float | None = None) -> go.Figure:
+    """PDE (%) of every visible model over time (s) or over distance travelled (m)."""
+    idx = seq.drawn
+    x = seq.t[idx] if by == "time" else seq.distance_m[idx]
+    fig = go.Figure()
+    for tr in seq.tracks:
+        if tr.label in visible:
+            fig.add_trace(go.Scatter(x=x, y=_nan_to_none(100 * tr.pde[idx]), name=tr.label, mode="lines",
+                                     line=dict(color=hex_color(tr.color))))
+    if now_s is not None:
+        x_now = now_s if by == "time" else float(seq.distance_m[seq.frame_at(now_s)])
+        fig.add_vline(x=x_now, line=dict(color="#888", dash="dot"))
+    fig.update_layout(title=f"PDE over {by}", xaxis_title="time (s)" if by == "time" else "distance travelled (m)",
+                      yaxis_title="PDE (%)", **LAYOUT)
+    return fig
+
+
+def velocity_figure(seq, visible: set[str], now_s: float | None = None) -> go.Figure:
+    """Ground-truth vs predicted window velocity per axis (m/s)."""
+    d = seq.v_gt.shape[1]
+    fig = make_subplots(rows=d, cols=1, shared_xaxes=True, vertical_spacing=0.06)
+    keep = inspect.decimate(len(seq.t_window), 1000)
+    tw = seq.t_window[keep]
+    for a in range(d):
+        fig.add_trace(go.Scatter(x=tw, y=seq.v_gt[keep, a], name=f"v{'xyz'[a]} gt", mode="lines",
+                                 line=dict(color=hex_color(GT_COLOR))), row=a + 1, col=1)
+        for tr in seq.tracks:
+            if tr.label in visible:
+                fig.add_trace(go.Scatter(x=tw, y=tr.v[keep, a], name=f"v{'xyz'[a]} {tr.label}", mode="lines",
+                                         line=dict(color=hex_color(tr.color), width=1)), row=a + 1, col=1)
+        fig.update_yaxes(title_text=f"v{'xyz'[a]} (m/s)", row=a + 1, col=1)
+    if now_s is not None:
+        fig.add_vline(x=now_s, line=dict(color="#888", dash="dot"))
+    fig.update_layout(title="velocity: ground truth vs predicted", **{**LAYOUT, "height": 120 + 120 * d})
+    fig.update_xaxes(title_text="time (s)", row=d, col=1)
+    return fig
+
+
+def activation_figure(run: inspect.RunView, layer_name: str, channel: int) -> go.Figure:
+    """One input channel of one ChebyKAN layer: learned phi(x) (mean over outputs, 10-90 % band),
+    its basis contributions c_i T_i(tanh x), and the activation at initialisation."""
+    layers = dict(inspect.chebykan_layers(run.model))
+    layer = layers[layer_name]
+    x = inspect.x_grid()
+    curves = inspect.activation_curves(layer, x)
+    fig = go.Figure()
+    fig.add_trace(go.Scatter(x=np.concatenate([x, x[::-1]]), y=np.concatenate([curves["p90"][channel], curves["p10"][channel][::-1]]),
+                             fill="toself", fillcolor="rgba(31,119,180,0.15)", line=dict(width=0), name="10-90 % of outputs"))
+    for i, contrib in enumerate(inspect.basis_contributions(layer, channel, x)):
+        fig.add_trace(go.Scatter(x=x, y=contrib, mode="lines", name=f"c{i}·T{i}", line=dict(width=1, dash="dot")))
+    if run.init_model is not None:
+        init = inspect.activation_curves(dict(inspect.chebykan_layers(run.init_model))[layer_name], x)
+        fig.add_trace(go.Scatter(x=x, y=init["mean"][channel], mode="lines", name="at initialisation",
+                                 line=dict(color="#999", dash="dash")))
+    fig.add_trace(go.Scatter(x=x, y=curves["mean"][channel], mode="lines", name="learned φ(x)",
+                             line=dict(color="#1f77b4", width=3)))
+    fig.update_layout(title=f"{layer_name or 'layer'} · input channel {channel}", xaxis_title="x (layer input)",
+                      yaxis_title="φ(x), mean over outputs", **{**LAYOUT, "height": 300})
+    return fig
+
+
+def eksa_figure(approx: np.ndarray, exact: np.ndarray, title: str = "") -> go.Figure:
+    """The EKSA map f_Q f_K^T beside the exact kernel exp(rho^2), both row-normalised (L_R x L_R)."""
+    fig = make_subplots(rows=1, cols=2, subplot_titles=("EKSA f_Q f_Kᵀ (paper's map)", "exact exp(ρ²)"),
+                        horizontal_spacing=0.12)
+    fig.add_trace(go.Heatmap(z=approx, colorscale="Viridis", colorbar=dict(x=0.44, len=0.9)), row=1, col=1)
+    fig.add_trace(go.Heatmap(z=exact, colorscale="Viridis", colorbar=dict(x=1.0, len=0.9)), row=1, col=2)
+    for c in (1, 2):
+        fig.update_xaxes(title_text="key", row=1, col=c)
+        fig.update_yaxes(title_text="query", autorange="reversed", row=1, col=c)
+    fig.update_layout(title=title, **{**LAYOUT, "height": 300})
+    return fig

@@ -1,0 +1,1 @@
+"""The browser workbench on Viser: `workbench view RUN [RUN ...]`."""

@@ -1,0 +1,125 @@
+"""What the browser viewer shows, computed once from run folders and shared (read-only) by every
+browser tab: decimated trajectories, error/PDE curves, metrics tables.
+
+Several runs may be compared; each becomes a "model" with its own label and colour. Only the
+test sequences that every run has are offered.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ckanio.errors import RunError
+from ckanio.runs import CONFIG
+from workbench import inspect
+from workbench.colors import model_color
+from workbench.recording import labels_for
+
+MAX_DRAWN_POINTS = 2_000
+"""Points per drawn trajectory and per plotted curve; the full-rate arrays stay for lookups."""
+
+
+@dataclass
+class ModelTrack:
+    """One model's prediction on one sequence."""
+    label: str
+    color: tuple[int, int, int]
+    p: np.ndarray            # (M, 3) full-rate positions, m (z = 0 for 2-D predictions)
+    error_m: np.ndarray      # (M,) position error, m
+    pde: np.ndarray          # (M,) drift so far / distance so far, m/m (NaN near the start)
+    v: np.ndarray            # (K, D) window velocities, m/s
+    metrics: dict[str, float]
+
+
+@dataclass
+class SequenceData:
+    name: str
+    t: np.ndarray            # (M,) s, shared by ground truth and every model
+    p_gt: np.ndarray         # (M, 3) m
+    distance_m: np.ndarray   # (M,) travelled along the ground truth
+    t_window: np.ndarray     # (K,) s, window centres
+    v_gt: np.ndarray         # (K, D) m/s
+    window_start: np.ndarray  # (K,) frames into features
+    t_features: np.ndarray | None
+    features: np.ndarray | None  # (N, 6) float32 model input
+    tracks: list[ModelTrack]
+    drawn: np.ndarray        # indices of the frames that are drawn
+
+    def frame_at(self, time_s: float) -> int:
+        return int(np.clip(np.searchsorted(self.t, time_s), 0, len(self.t) - 1))
+
+    def window_at(self, time_s: float) -> int:
+        return int(np.clip(np.searchsorted(self.t_window, time_s), 0, len(self.t_window) - 1))
+
+
+def _xyz(p: np.ndarray) -> np.ndarray:
+    out = np.zeros((p.shape[0], 3))
+    out[:, : p.shape[1]] = p
+    return out
+
+
+def expand_runs(paths: list[Path]) -> list[Path]:
+    """Run folders as given, or every run folder below a folder that is not one itself
+    (a `reproduce` output). Raises RunError when none is found."""
+    out: list[Path] = []
+    for path in paths:
+        path = Path(path)
+        if not path.exists():
+            raise RunError(path, "run folder does not exist")
+        if (path / CONFIG).is_file():
+            out.append(path)
+            continue
+        found = sorted(p.parent for p in path.rglob(CONFIG))
+        if not found:
+            raise RunError(path, "is not a run folder (no config.json) and holds none")
+        out.extend(found)
+    return out
+
+
+class ViewerData:
+    """Every run, loaded and preprocessed once."""
+
+    def __init__(self, run_paths: list[Path]) -> None:
+        self.runs = [inspect.RunView.load(p) for p in expand_runs(run_paths)]
+        self.labels = labels_for(self.runs)
+        self.colors = [model_color(k) for k in range(len(self.runs))]
+        names = sorted(set.intersection(*[set(r.sequences()) for r in self.runs]))
+        if not names:
+            raise RunError(self.runs[0].path, "the runs share no test sequence")
+        self.sequences = {n: self._sequence(n) for n in names}
+
+    def _sequence(self, name: str) -> SequenceData:
+        first = self.runs[0].predictions[name]
+        tracks = []
+        for run, label, color in zip(self.runs, self.labels, self.colors):
+            pred = run.predictions[name]
+            if len(pred["t"]) != len(first["t"]):
+                raise RunError(run.path / "predictions.h5", f"sequence '{name}' has other frames than in {self.runs[0].path}")
+            curves = inspect.sequence_curves(pred)
+            pde = np.where(curves["distance_m"] >= 5.0, curves["pde"], np.nan)
+            tracks.append(ModelTrack(label, color, _xyz(pred["p_pred"]), curves["error_m"], pde, pred["v_pred"],
+                                     run.metrics[name]))
+        return SequenceData(
+            name=name, t=first["t"], p_gt=_xyz(first["p_gt"]),
+            distance_m=inspect.sequence_curves(first)["distance_m"], t_window=first["t_window"], v_gt=first["v_gt"],
+            window_start=first.get("window_start", np.arange(len(first["t_window"]))),
+            t_features=first.get("t_features"), features=first.get("features"), tracks=tracks,
+            drawn=inspect.decimate(len(first["t"]), MAX_DRAWN_POINTS))
+
+    def sorted_names(self, key: str = "name") -> list[str]:
+        """Sequence names sorted by name, or by a metric of the first model, worst first."""
+        names = list(self.sequences)
+        if key == "name":
+            return sorted(names)
+        return sorted(names, key=lambda n: -np.mean([t.metrics[key] for t in self.sequences[n].tracks]))
+
+    def split_means(self) -> dict[str, dict[str, float]]:
+        """Mean metrics over the whole test split, per model label."""
+        out = {}
+        for k, label in enumerate(self.labels):
+            rows = [s.tracks[k].metrics for s in self.sequences.values()]
+            out[label] = {m: float(np.mean([r[m] for r in rows])) for m in ("ate_m", "rte_m", "pde", "ate_euclid_m", "rte_euclid_m")}
+        return out
