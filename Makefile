@@ -21,10 +21,11 @@ demo: setup
 test: setup
 	$(BIN)/python -m pytest -q $(ARGS)
 
-# everything CI runs: the default selection, then slow tests
+# everything CI runs: the default selection, slow tests, browser tests (need `apt-get install chromium`)
 test-all: setup
 	$(BIN)/python -m pytest -q
 	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m browser
 
 clean:
 	rm -rf $(VENV) *.egg-info

@@ -18,9 +18,9 @@ TINY_MODEL = {"channels": [8, 16, 16], "head_hidden": 32}
 
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory) -> Path:
-    """6 synthetic sequences of 20 s at 200 Hz."""
+    """15 synthetic sequences of 20 s at 200 Hz (split 12/1/2: two test sequences)."""
     root = tmp_path_factory.mktemp("data") / "tiny"
-    return write_dataset(root, n_sequences=6, seed=1, cfg=SynthConfig(duration_s=20.0))
+    return write_dataset(root, n_sequences=15, seed=1, cfg=SynthConfig(duration_s=20.0))
 
 
 @pytest.fixture(scope="session")
@@ -33,3 +33,18 @@ def tiny_run(tiny_dataset, tmp_path_factory) -> Path:
                            windows=WindowConfig(stride=20), train=TrainConfig(epochs=2, lr=1e-3, batch_size=64))
     run_experiment(cfg, run, quiet=True)
     return run
+
+
+@pytest.fixture(scope="session")
+def two_runs(tiny_run, tmp_path_factory) -> list[Path]:
+    """The tiny run and a copy whose predictions are shifted by 1 m in x, as a second 'model'."""
+    import shutil
+
+    import h5py
+
+    other = tmp_path_factory.mktemp("cmp") / "shifted"
+    shutil.copytree(tiny_run, other)
+    with h5py.File(other / "predictions.h5", "r+") as f:
+        for g in f.values():
+            g["p_pred"][:, 0] += 1.0
+    return [tiny_run, other]

@@ -17,28 +17,21 @@ LAYOUT = dict(margin=dict(l=50, r=10, t=30, b=40), height=260, template="plotly_
               legend=dict(orientation="h", y=-0.25), font=dict(size=11))
 
 
-def _nan_to_none(a: np.ndarray) -> list:
-    return [None if not np.isfinite(v) else float(v) for v in a]
-
-
-def pde_figure(seq, visible: set[str], by: str = "time", now_s: float | None = None) -> go.Figure:
+def pde_figure(seq, visible: set[str], by: str = "time") -> go.Figure:
     """PDE (%) of every visible model over time (s) or over distance travelled (m)."""
     idx = seq.drawn
     x = seq.t[idx] if by == "time" else seq.distance_m[idx]
     fig = go.Figure()
     for tr in seq.tracks:
         if tr.label in visible:
-            fig.add_trace(go.Scatter(x=x, y=_nan_to_none(100 * tr.pde[idx]), name=tr.label, mode="lines",
+            fig.add_trace(go.Scatter(x=x, y=100 * tr.pde[idx], name=tr.label, mode="lines",
                                      line=dict(color=hex_color(tr.color))))
-    if now_s is not None:
-        x_now = now_s if by == "time" else float(seq.distance_m[seq.frame_at(now_s)])
-        fig.add_vline(x=x_now, line=dict(color="#888", dash="dot"))
     fig.update_layout(title=f"PDE over {by}", xaxis_title="time (s)" if by == "time" else "distance travelled (m)",
                       yaxis_title="PDE (%)", **LAYOUT)
     return fig
 
 
-def velocity_figure(seq, visible: set[str], now_s: float | None = None) -> go.Figure:
+def velocity_figure(seq, visible: set[str]) -> go.Figure:
     """Ground-truth vs predicted window velocity per axis (m/s)."""
     d = seq.v_gt.shape[1]
     fig = make_subplots(rows=d, cols=1, shared_xaxes=True, vertical_spacing=0.06)
@@ -52,8 +45,6 @@ def velocity_figure(seq, visible: set[str], now_s: float | None = None) -> go.Fi
                 fig.add_trace(go.Scatter(x=tw, y=tr.v[keep, a], name=f"v{'xyz'[a]} {tr.label}", mode="lines",
                                          line=dict(color=hex_color(tr.color), width=1)), row=a + 1, col=1)
         fig.update_yaxes(title_text=f"v{'xyz'[a]} (m/s)", row=a + 1, col=1)
-    if now_s is not None:
-        fig.add_vline(x=now_s, line=dict(color="#888", dash="dot"))
     fig.update_layout(title="velocity: ground truth vs predicted", **{**LAYOUT, "height": 120 + 120 * d})
     fig.update_xaxes(title_text="time (s)", row=d, col=1)
     return fig
@@ -92,4 +83,13 @@ def eksa_figure(approx: np.ndarray, exact: np.ndarray, title: str = "") -> go.Fi
         fig.update_xaxes(title_text="key", row=1, col=c)
         fig.update_yaxes(title_text="query", autorange="reversed", row=1, col=c)
     fig.update_layout(title=title, **{**LAYOUT, "height": 300})
+    return fig
+
+
+def set_eksa(fig: go.Figure, approx: np.ndarray, exact: np.ndarray, title: str) -> go.Figure:
+    """Swap the maps of an ``eksa_figure`` in place (much cheaper than building a new one)."""
+    with fig.batch_update():
+        fig.data[0].z = approx
+        fig.data[1].z = exact
+        fig.layout.title.text = title
     return fig

@@ -44,14 +44,13 @@ class WorkbenchSession:
         self.markers: dict[str, object] = {}
         self.windows: dict[str, object] = {}
         self._last_window: tuple[str, int] | None = None
-        self._last_plot_time: float | None = None
         self._build_gui()
         self.select(self.sequence_dd.value)
 
     # ---- GUI -------------------------------------------------------------------------------
     def _build_gui(self) -> None:
         gui, data = self.gui, self.data
-        gui.configure_theme(control_layout="fixed", control_width="large", show_share_button=False)
+        gui.configure_theme(control_width="large", show_share_button=False)
         self.scene.add_grid("/grid", width=200.0, height=200.0, cell_size=1.0, section_size=10.0, plane="xy")
         with gui.add_folder("Sequence"):
             self.sort_dd = gui.add_dropdown("sort by", SORT_KEYS, initial_value="name",
@@ -78,7 +77,8 @@ class WorkbenchSession:
             self.act_channel = gui.add_slider("input channel", 0, 5, 1, 0)
             self.act_plot = gui.add_plotly(plots.activation_figure(data.runs[0], self.act_layer.value, 0), aspect=1.4)
             self.eksa_md = gui.add_markdown("")
-            self.eksa_plot = gui.add_plotly(plots.eksa_figure(np.zeros((2, 2)), np.zeros((2, 2))), aspect=2.0)
+            self._eksa_fig = plots.eksa_figure(np.zeros((2, 2)), np.zeros((2, 2)))
+            self.eksa_plot = gui.add_plotly(self._eksa_fig, aspect=2.0)
         self._sync_channel_slider()
 
         self.sort_dd.on_update(lambda _: self._resort())
@@ -163,11 +163,12 @@ class WorkbenchSession:
             self._update_plots()
 
     def _update_plots(self) -> None:
-        seq, visible, now = self._seq(), self.visible_models(), float(self.time_slider.value)
-        self._last_plot_time = now
-        self.pde_time_plot.figure = plots.pde_figure(seq, visible, "time", now)
-        self.pde_dist_plot.figure = plots.pde_figure(seq, visible, "distance", now)
-        self.vel_plot.figure = plots.velocity_figure(seq, visible, now)
+        """Re-drawn on selection and visibility changes only: plotly figures are too heavy to
+        rebuild on every slider move (the 3-D markers show the time)."""
+        seq, visible = self._seq(), self.visible_models()
+        self.pde_time_plot.figure = plots.pde_figure(seq, visible, "time")
+        self.pde_dist_plot.figure = plots.pde_figure(seq, visible, "distance")
+        self.vel_plot.figure = plots.velocity_figure(seq, visible)
 
     def _update_metrics(self) -> None:
         seq = self._seq()
@@ -196,9 +197,6 @@ class WorkbenchSession:
             if self._last_window != (seq.name, k):
                 self._last_window = (seq.name, k)
                 self._update_window(seq, k)
-            # the plots' dotted "now" line follows in steps of 1 s, so scrubbing stays fluid
-            if self._last_plot_time is None or abs(time_s - self._last_plot_time) >= 1.0:
-                self._update_plots()
 
     def _update_window(self, seq: SequenceData, k: int) -> None:
         """The stretch of trajectory the IMU window k covers, drawn thick; and its EKSA map."""
@@ -225,7 +223,7 @@ class WorkbenchSession:
         err = float(np.linalg.norm(pred["v_pred"][k] - pred["v_gt"][k]))
         self.eksa_md.content = (f"EKSA of window {k} (t = {seq.t_window[k]:.2f} s, velocity error {err:.2f} m/s); "
                                 f"rows are queries, normalised to sum to 1.")
-        self.eksa_plot.figure = plots.eksa_figure(*maps, title=f"{self.act_model.value}: window {k}")
+        self.eksa_plot.figure = plots.set_eksa(self._eksa_fig, *maps, title=f"{self.act_model.value}: window {k}")
 
     def _model_changed(self) -> None:
         self.act_layer.options = self._layer_names(self.act_model.value)

@@ -1,0 +1,85 @@
+"""In a real browser: Debian's headless Chromium driven by playwright (never a downloaded
+browser). Marked `browser`; CI installs chromium and runs them."""
+
+import shutil
+import time
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.browser
+
+
+def _not_blank(png: bytes) -> None:
+    import io
+
+    from PIL import Image
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
+    assert img.std() > 10, "screenshot is (nearly) one colour"
+    assert len(np.unique(img.reshape(-1, 3)[::97], axis=0)) > 50, "screenshot has too few colours to be a rendered page"
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    if not shutil.which("chromium"):
+        pytest.skip("Debian chromium is not installed (apt-get install chromium)")
+
+
+def _wait(cond, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        time.sleep(0.1)
+    return cond()
+
+
+def test_viser_page_connects_renders_and_checkbox_hides_line(chromium, two_runs, tmp_path):
+    from workbench.browser import browser_page
+    from workbench.viewer.app import ViewerApp
+
+    app = ViewerApp(two_runs, port=0)
+    try:
+        with browser_page(1400, 900) as page:
+            page.goto(app.url, wait_until="load", timeout=60_000)
+            page.get_by_text("Connected").wait_for(timeout=30_000)
+            assert _wait(lambda: len(app.sessions) == 1)
+            session = next(iter(app.sessions.values()))
+            page.get_by_text("whole test split").wait_for(timeout=30_000)
+            page.wait_for_timeout(3000)
+            png = page.screenshot(path=str(tmp_path / "viser.png"))
+            _not_blank(png)
+            label = app.data.labels[0]
+            assert session.lines[label].visible
+            page.get_by_role("checkbox", name=label, exact=True).click()
+            assert _wait(lambda: not session.lines[label].visible)
+            assert session.lines[app.data.labels[1]].visible
+
+            # a second tab gets its own session: changing it leaves the first alone
+            second = page.context.new_page()
+            second.goto(app.url, wait_until="load", timeout=60_000)
+            second.get_by_text("whole test split").wait_for(timeout=30_000)
+            assert _wait(lambda: len(app.sessions) == 2)
+            other = [s for s in app.sessions.values() if s is not session][0]
+            names = app.data.sorted_names()
+            other.sequence_dd.value = names[1]
+            assert _wait(lambda: other._seq().name == names[1])
+            assert session.sequence_dd.value == names[0] and not session.lines[label].visible
+            assert other.lines[label].visible
+            second.close()
+    finally:
+        app.stop()
+
+
+def test_rerun_web_viewer_renders_the_recording(chromium, tiny_run, tmp_path):
+    """The bundled Rerun web viewer shows the recording's blueprint (SwiftShader needs ~40 s)."""
+    from workbench.browser import browser_page
+    from workbench.recording import write_recording
+    from workbench.rerun_viewer import RerunWebViewer
+
+    rrd = write_recording([tiny_run], tmp_path / "rec.rrd", quiet=True)
+    with RerunWebViewer(rrd) as viewer, browser_page(1400, 900) as page:
+        page.goto(viewer.url, wait_until="load", timeout=60_000)
+        page.wait_for_timeout(45_000)
+        png = page.screenshot(path=str(tmp_path / "rerun.png"))
+    _not_blank(png)

@@ -1,0 +1,139 @@
+"""The Viser workbench in-process: GUI handles driven from Python fire their callbacks and the
+scene and plots follow. (tests/test_browser.py drives it from a real browser.)"""
+
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ckanio.errors import RunError
+from workbench.viewer.data import ViewerData, expand_runs
+from workbench.viewer.session import WorkbenchSession
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def wait_for(cond, timeout=10.0):
+    """Callbacks run on viser's thread pool: poll briefly."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        time.sleep(0.05)
+    return cond()
+
+
+@pytest.fixture()
+def app(two_runs):
+    import viser
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    data = ViewerData(two_runs)
+    session = WorkbenchSession(data, server.gui, server.scene)
+    yield server, data, session
+    session.close()
+    server.stop()
+
+
+def test_selecting_a_sequence_swaps_the_trajectories(app):
+    server, data, s = app
+    names = data.sorted_names()
+    assert s.sequence_dd.value == names[0] and len(names) >= 2
+    seq0 = data.sequences[names[0]]
+    np.testing.assert_allclose(s.lines["gt"].points[:, 0], seq0.p_gt[seq0.drawn][:-1], atol=1e-5)
+    s.sequence_dd.value = names[1]
+    seq1 = data.sequences[names[1]]
+    assert wait_for(lambda: s.lines["gt"].points.shape[0] == len(seq1.drawn) - 1 and
+                    np.allclose(s.lines["gt"].points[:, 0], seq1.p_gt[seq1.drawn][:-1], atol=1e-5))
+    label = data.labels[1]
+    track = s._seq().tracks[1]
+    np.testing.assert_allclose(s.lines[label].points[:, 0], track.p[s._seq().drawn][:-1], atol=1e-5)
+
+
+def test_toggling_a_model_hides_it_and_its_plot_traces(app):
+    server, data, s = app
+    label = data.labels[0]
+    assert s.lines[label].visible
+    s.model_cbs[label].value = False
+    assert wait_for(lambda: not s.lines[label].visible and not s.markers[label].visible)
+    assert wait_for(lambda: label not in {t.name for t in s.pde_time_plot.figure.data})
+    assert s.lines[data.labels[1]].visible
+    s.model_cbs[label].value = True
+    assert wait_for(lambda: s.lines[label].visible)
+    s.color_by_error.value = True
+    assert wait_for(lambda: np.asarray(s.lines[label].colors).shape == s.lines[label].points.shape)
+
+
+def test_slider_moves_markers_to_the_right_positions(app):
+    server, data, s = app
+    seq = s._seq()
+    t = float(seq.t[len(seq.t) // 2]) + 0.001
+    s.time_slider.value = t
+    f = seq.frame_at(t)
+    assert wait_for(lambda: np.allclose(s.markers["gt"].position, seq.p_gt[f], atol=1e-5))
+    for tr in seq.tracks:
+        np.testing.assert_allclose(s.markers[tr.label].position, tr.p[f], atol=1e-5)
+    # the highlighted IMU window covers the window under the slider
+    k = seq.window_at(t)
+    pts = s.windows[data.labels[0]].points.reshape(-1, 3)
+    centre = seq.frame_at(float(seq.t_window[k]))
+    assert np.linalg.norm(pts - seq.tracks[0].p[centre], axis=1).min() < 0.5
+
+
+def test_plots_hold_the_right_data(app):
+    server, data, s = app
+    seq = s._seq()
+    fig = s.pde_time_plot.figure
+    trace = [d for d in fig.data if d.name == data.labels[0]][0]
+    expect = 100 * seq.tracks[0].pde[seq.drawn]
+    got = np.asarray(trace.y, float)
+    np.testing.assert_allclose(got[np.isfinite(expect)], expect[np.isfinite(expect)])
+    np.testing.assert_allclose(trace.x, seq.t[seq.drawn])
+    vel = s.vel_plot.figure
+    gt = [d for d in vel.data if d.name == "vx gt"][0]
+    assert len(gt.y) == min(len(seq.v_gt), 1000)
+    # activation explorer: the learned curve is the layer's own phi for that channel
+    from workbench import inspect
+    layer = dict(inspect.chebykan_layers(data.runs[0].model))[s.act_layer.value]
+    s.act_channel.value = 2
+    curve = inspect.activation_curves(layer, inspect.x_grid())["mean"][2]
+    assert wait_for(lambda: np.allclose([d for d in s.act_plot.figure.data if d.name == "learned φ(x)"][0].y, curve))
+    # EKSA panel shows the map of the window under the slider, exact kernel beside it
+    heat = [d for d in s.eksa_plot.figure.data if d.type == "heatmap"]
+    assert len(heat) == 2 and np.asarray(heat[0].z).shape[0] == np.asarray(heat[0].z).shape[1] > 1
+    np.testing.assert_allclose(np.asarray(heat[0].z).sum(1), 1.0, rtol=1e-4)
+
+
+def test_sort_by_metric_worst_first(app):
+    server, data, s = app
+    s.sort_dd.value = "ate_m"
+    worst = max(data.sequences, key=lambda n: np.mean([t.metrics["ate_m"] for t in data.sequences[n].tracks]))
+    assert wait_for(lambda: list(s.sequence_dd.options)[0] == worst)
+
+
+def test_server_port_is_freed_after_stop(two_runs):
+    from workbench.viewer.app import ViewerApp
+    app = ViewerApp(two_runs, port=0)
+    port = app.server.get_port()
+    app.stop()
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", port))  # raises if still taken
+
+
+def test_bad_runs_give_one_clear_error(tiny_run, tmp_path):
+    with pytest.raises(RunError, match="does not exist"):
+        expand_runs([tmp_path / "nope"])
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(RunError, match="no config.json"):
+        expand_runs([empty])
+    bad = tmp_path / "nopred"
+    shutil.copytree(tiny_run, bad)
+    (bad / "predictions.h5").unlink()
+    r = subprocess.run([sys.executable, "-m", "workbench.cli", "view", str(bad)], capture_output=True, text=True,
+                       cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, timeout=60)
+    assert r.returncode == 2 and "predictions.h5: missing" in r.stderr and "Traceback" not in r.stderr
