@@ -74,15 +74,17 @@ def activation_figure(run: inspect.RunView, layer_name: str, channel: int) -> go
 
 
 def eksa_figure(approx: np.ndarray, exact: np.ndarray, title: str = "") -> go.Figure:
-    """The EKSA map f_Q f_K^T beside the exact kernel exp(rho^2), both row-normalised (L_R x L_R)."""
-    fig = make_subplots(rows=1, cols=2, subplot_titles=("EKSA f_Q f_Kᵀ (paper's map)", "exact exp(ρ²)"),
-                        horizontal_spacing=0.12)
-    fig.add_trace(go.Heatmap(z=approx, colorscale="Viridis", colorbar=dict(x=0.44, len=0.9)), row=1, col=1)
-    fig.add_trace(go.Heatmap(z=exact, colorscale="Viridis", colorbar=dict(x=1.0, len=0.9)), row=1, col=2)
-    for c in (1, 2):
-        fig.update_xaxes(title_text="key", row=1, col=c)
-        fig.update_yaxes(title_text="query", autorange="reversed", row=1, col=c)
-    fig.update_layout(title=title, **{**LAYOUT, "height": 300})
+    """The EKSA map f_Q f_K^T above the exact kernel exp(rho^2), both row-normalised (L_R x L_R),
+    stacked so they stay legible in a narrow panel; each has its own colour scale."""
+    fig = make_subplots(rows=2, cols=1, subplot_titles=("EKSA f_Q f_Kᵀ (the paper's map)", "exact kernel exp(ρ²)"),
+                        vertical_spacing=0.14)
+    fig.add_trace(go.Heatmap(z=approx, colorscale="Viridis", colorbar=dict(y=0.79, len=0.42)), row=1, col=1)
+    fig.add_trace(go.Heatmap(z=exact, colorscale="Viridis", colorbar=dict(y=0.21, len=0.42)), row=2, col=1)
+    for r in (1, 2):
+        fig.update_xaxes(title_text="key", row=r, col=1)
+        fig.update_yaxes(title_text="query", autorange="reversed", row=r, col=1)
+    fig.update_layout(title=dict(text=title, y=0.995, font=dict(size=11)),
+                      **{**LAYOUT, "height": 560, "margin": dict(l=50, r=10, t=60, b=40)})
     return fig
 
 

@@ -78,7 +78,7 @@ class WorkbenchSession:
             self.act_plot = gui.add_plotly(plots.activation_figure(data.runs[0], self.act_layer.value, 0), aspect=1.4)
             self.eksa_md = gui.add_markdown("")
             self._eksa_fig = plots.eksa_figure(np.zeros((2, 2)), np.zeros((2, 2)))
-            self.eksa_plot = gui.add_plotly(self._eksa_fig, aspect=2.0)
+            self.eksa_plot = gui.add_plotly(self._eksa_fig, aspect=1.8)  # viser: height / width
         self._sync_channel_slider()
 
         self.sort_dd.on_update(lambda _: self._resort())
@@ -134,8 +134,8 @@ class WorkbenchSession:
                 self.lines[tr.label] = self.scene.add_line_segments(f"/traj/{tr.label}", _segments(tr.p[idx]), tr.color,
                                                                     thickness=0.08)
             for key, color in [("gt", GT_COLOR)] + [(tr.label, tr.color) for tr in seq.tracks]:
-                self.markers[key] = self.scene.add_frame(f"/now/{key}", axes_length=0.8, axes_radius=0.06,
-                                                         origin_radius=0.25, origin_color=color)
+                self.markers[key] = self.scene.add_frame(f"/now/{key}", axes_length=1.5, axes_radius=0.08,
+                                                         origin_radius=0.5, origin_color=color)
             self.time_slider.min, self.time_slider.max = float(seq.t[0]), float(seq.t[-1])
             self.time_slider.value = float(seq.t[0])
             self._last_window = None
