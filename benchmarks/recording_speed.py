@@ -1,8 +1,9 @@
 """Rerun recording speed: one hour of 200 Hz trajectories (720,000 poses) into a .rrd.
 
 Builds a run folder around a 1-hour synthetic walk (ground truth from the generator, a
-prediction that drifts like a real one), then times ``write_recording`` with every frame logged
-(``full_rate=True``, the goal: <= 3 s) and with the default drawing limits. Prints the figures
+prediction that drifts like a real one), then times: the trajectories alone at full rate (the
+goal: <= 3 s), and the whole ``write_recording`` (trajectories, error, PDE, velocity, IMU,
+metrics, model curves, EKSA maps) with the default drawing limits and with every frame logged. Prints the figures
 and writes benchmarks/recording_speed.json.
 
     python benchmarks/recording_speed.py [--minutes 60]
@@ -17,19 +18,45 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from fake_runs import make_run
 
 
+def poses_only(run: Path, out: Path) -> dict:
+    """Just the trajectories (what the goal counts), through the recording's own logging code."""
+    import rerun as rr
+
+    from workbench import inspect
+    from workbench.recording import APP_ID, _Sink, _log_trajectory, _xyz
+
+    pred = next(iter(inspect.RunView.load(run).predictions.values()))
+    rec = rr.RecordingStream(APP_ID, recording_id="bench", send_properties=False)
+    sink = _Sink(rec, rr, {"path": 1 << 62, "series": 1 << 62})
+    t0 = time.perf_counter()
+    rec.save(out)
+    frames = np.arange(len(pred["t"]))
+    _log_trajectory(sink, "/walk", "gt", pred["t"], frames, _xyz(pred["p_gt"]), (128, 128, 128))
+    _log_trajectory(sink, "/walk", "model", pred["t"], frames, _xyz(pred["p_pred"]), (31, 119, 180))
+    rec.flush()
+    rec.disconnect()
+    return {"seconds": time.perf_counter() - t0, "megabytes": out.stat().st_size / 1e6}
+
+
 def main(minutes: float = 60.0) -> dict:
     from workbench.recording import write_recording
+
+    import rerun  # noqa: F401  (imported before timing: its first import alone takes about 1 s)
 
     with tempfile.TemporaryDirectory() as tmp:
         run = Path(tmp) / "run"
         n = make_run(run, [minutes])
         out = {"poses": n, "minutes": minutes, "torch": torch.__version__, "cpus": os.cpu_count()}
-        for label, full in (("full_rate", True), ("default_limits", False)):
+        out["poses_only"] = poses_only(run, Path(tmp) / "poses.rrd")
+        print(f"poses only      {n:,} GT + {n:,} predicted poses (points + heading arrows, 3-D and top-down) "
+              f"at full rate: {out['poses_only']['seconds']:.2f} s, {out['poses_only']['megabytes']:.1f} MB", flush=True)
+        for label, full in (("default_limits", False), ("full_rate", True)):
             rrd = Path(tmp) / f"{label}.rrd"
             t0 = time.perf_counter()
             write_recording([run], rrd, quiet=True, full_rate=full)
