@@ -35,6 +35,7 @@ def sequence_result(seq: ImuSequence, windows: WindowSet, v_pred: np.ndarray) ->
         "name": seq.name, "t": seq.t[frames], "p_gt": p_gt, "p_pred": p_pred,
         "t_window": seq.t[centres], "v_gt": windows.targets.astype(np.float64), "v_pred": v_pred.astype(np.float64),
         "window_start": starts, "t_features": seq.t, "features": windows.features,
+        "imu_device": np.concatenate([seq.gyro, seq.acc], axis=1).astype(np.float32),
         "metrics": trajectory_metrics(p_pred, p_gt, seq.rate_hz),
     }
 

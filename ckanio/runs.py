@@ -10,7 +10,8 @@
                          t_window (K,) s at window centres; v_gt, v_pred (K, D) m/s;
                          window_start (K,) start frame of each window in ``features``;
                          t_features (N,) s and features (N, 6) float32, the model input
-                         [gyro_world rad/s, acc_world m/s^2] of the whole sequence
+                         [gyro_world rad/s, acc_world m/s^2] of the whole sequence;
+                         imu_device (N, 6) float32, the raw calibrated [gyro, acc] in the device frame
 - ``checkpoint_init.pt`` the model before training (to show how activations moved)
 - ``metrics.csv``      one row per test sequence: sequence, ate_m, rte_m, pde, ate_euclid_m, rte_euclid_m, ...
 - ``metrics.json``     summary: means over sequences, the conventions, trivial baselines
@@ -115,7 +116,7 @@ def load_model(run: Path, which: str = CHECKPOINT) -> torch.nn.Module:
 
 
 PREDICTION_KEYS = ("t", "p_gt", "p_pred", "t_window", "v_gt", "v_pred")
-OPTIONAL_PREDICTION_KEYS = ("window_start", "t_features", "features")
+OPTIONAL_PREDICTION_KEYS = ("window_start", "t_features", "features", "imu_device")
 
 
 def write_predictions(run: Path, results: list[dict]) -> None:

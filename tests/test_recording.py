@@ -41,7 +41,7 @@ def test_verify_and_entities(rrd, logged, tiny_run):
     for seq in view.sequences():
         for suffix in ("world/gt/path", "world/ckanio/path", "world/ckanio/now", "topdown/ckanio", "error/ckanio",
                        "pde_time/ckanio", "pde_distance/ckanio", "velocity/x/gt", "velocity/y/ckanio",
-                       "imu/gyro/x", "imu/acc/z", "metrics", "metrics_bar/ate_m"):
+                       "imu/world/gyro/x", "imu/world/acc/z", "imu/device/gyro/y", "metrics", "metrics_bar/ate_m"):
             assert f"/{seq}/{suffix}" in logged, f"/{seq}/{suffix} missing"
     assert "/model/ckanio/chebykan/basis" in logged
 

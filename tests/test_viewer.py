@@ -77,6 +77,10 @@ def test_slider_moves_markers_to_the_right_positions(app):
     assert wait_for(lambda: np.allclose(s.markers["gt"].position, seq.p_gt[f], atol=1e-5))
     for tr in seq.tracks:
         np.testing.assert_allclose(s.markers[tr.label].position, tr.p[f], atol=1e-5)
+    # the IMU plot shows the 6 channels of the window under the slider
+    k = seq.window_at(t)
+    s0 = int(seq.window_start[k])
+    assert wait_for(lambda: np.allclose(s.imu_plot.figure.data[3].y, seq.features[s0:s0 + 200, 3]))
     # the highlighted IMU window covers the window under the slider
     k = seq.window_at(t)
     pts = s.windows[data.labels[0]].points.reshape(-1, 3)
@@ -137,3 +141,29 @@ def test_bad_runs_give_one_clear_error(tiny_run, tmp_path):
     r = subprocess.run([sys.executable, "-m", "workbench.cli", "view", str(bad)], capture_output=True, text=True,
                        cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, timeout=60)
     assert r.returncode == 2 and "predictions.h5: missing" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_view_cli_serves_until_ctrl_c_and_frees_the_port(tiny_run):
+    import re
+    import signal
+    import urllib.request
+    proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", "view", str(tiny_run)], cwd=ROOT,
+                            env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        port = None
+        for _ in range(30):
+            line = proc.stdout.readline()
+            m = re.search(r"workbench for .*: http://127\.0\.0\.1:(\d+)", line)
+            if m:
+                port = int(m.group(1))
+                break
+        assert port, "no URL printed"
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as resp:
+            assert resp.status == 200
+    finally:
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(timeout=20)
+    assert rc == 0
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", port))

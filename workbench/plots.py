@@ -95,3 +95,27 @@ def set_eksa(fig: go.Figure, approx: np.ndarray, exact: np.ndarray, title: str) 
         fig.data[1].z = exact
         fig.layout.title.text = title
     return fig
+
+
+IMU_CHANNELS = ("gyro x", "gyro y", "gyro z", "acc x", "acc y", "acc z")
+
+
+def imu_window_figure(t: np.ndarray, x: np.ndarray, title: str = "") -> go.Figure:
+    """The 6 channels of one IMU window: t (W,) s, x (W, 6) [gyro rad/s, acc m/s^2], world frame."""
+    fig = make_subplots(rows=2, cols=1, shared_xaxes=True, vertical_spacing=0.08)
+    for j, name in enumerate(IMU_CHANNELS):
+        fig.add_trace(go.Scatter(x=t, y=x[:, j], name=name, mode="lines", line=dict(width=1)), row=1 + j // 3, col=1)
+    fig.update_yaxes(title_text="gyro (rad/s)", row=1, col=1)
+    fig.update_yaxes(title_text="acc (m/s²)", row=2, col=1)
+    fig.update_xaxes(title_text="time (s)", row=2, col=1)
+    fig.update_layout(title=dict(text=title, font=dict(size=11)), **{**LAYOUT, "height": 320})
+    return fig
+
+
+def set_imu_window(fig: go.Figure, t: np.ndarray, x: np.ndarray, title: str) -> go.Figure:
+    """Swap the window shown by an ``imu_window_figure`` in place."""
+    with fig.batch_update():
+        for j in range(6):
+            fig.data[j].x, fig.data[j].y = t, x[:, j]
+        fig.layout.title.text = title
+    return fig

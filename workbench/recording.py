@@ -11,7 +11,8 @@ z = 0 plane; positions m, world frame z up; Spatial2D views show -y, since their
     /S/pde_time/M     Scalars, drift so far / distance so far (m/m)
     /S/pde_distance/M BarChart, static: PDE (%) over distance travelled (m, the abscissa)
     /S/velocity/{x,y[,z]}/{gt,M}              Scalars at window centres (m/s)
-    /S/imu/{gyro,acc}/{x,y,z}                 Scalars, model input (world frame)
+    /S/imu/world/{gyro,acc}/{x,y,z}           Scalars, the model input (world frame, rad/s and m/s^2)
+    /S/imu/device/{gyro,acc}/{x,y,z}          Scalars, the raw calibrated IMU (device frame)
     /S/metrics        TextDocument (markdown table);  /S/metrics_bar/{ate_m,rte_m,pde}  BarChart
     /model/M/chebykan/<layer>/{learned,init}  LineStrips2D, static: phi(x) per input channel
     /model/M/chebykan/basis                   LineStrips2D, static: T_0..T_n(tanh x)
@@ -142,10 +143,12 @@ def _log_sequence(s, seq: str, runs: list[inspect.RunView], labels: list[str]) -
     text = (f"## {seq}\n\nModels, in bar order: {', '.join(labels)}.\n\n" + "\n".join(rows) +
             "\n\n`ate_m`/`rte_m`: RoNIN element-wise RMSE (m); `*_euclid_m`: Euclidean RMSE (m); `pde`: m/m.")
     s.rec.log(f"/{seq}/metrics", s.rr.TextDocument(text, media_type="text/markdown"), static=True)
-    if "features" in first:
-        tf, feats = first["t_features"], first["features"]
-        for j, (group, axis) in enumerate([(g, a) for g in ("gyro", "acc") for a in "xyz"]):
-            _log_series(s, f"/{seq}/imu/{group}/{axis}", tf, np.arange(len(tf)), feats[:, j])
+    channels = [(g, a) for g in ("gyro", "acc") for a in "xyz"]
+    for frame_name, key in (("world", "features"), ("device", "imu_device")):
+        if key in first:
+            tf = first["t_features"]
+            for j, (group, axis) in enumerate(channels):
+                _log_series(s, f"/{seq}/imu/{frame_name}/{group}/{axis}", tf, np.arange(len(tf)), first[key][:, j])
 
 
 def _log_model(s, run: inspect.RunView, label: str, seqs: list[str]) -> None:

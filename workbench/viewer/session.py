@@ -6,7 +6,7 @@ hiding a model never changes another tab.
 
 Scene (world frame, z up; 2-D predictions lie in z = 0): /grid, /traj/gt, /traj/<model> line
 segments; /now/<key> marker frames at the slider time; /window/<key> the stretch of trajectory
-covered by the IMU window under the slider.
+covered by the IMU window under the slider (whose 6 channels the "IMU window" plot shows).
 """
 
 from __future__ import annotations
@@ -71,6 +71,8 @@ class WorkbenchSession:
             self.pde_time_plot = gui.add_plotly(plots.pde_figure(self._seq(), set(), "time"), aspect=1.6)
             self.pde_dist_plot = gui.add_plotly(plots.pde_figure(self._seq(), set(), "distance"), aspect=1.6)
             self.vel_plot = gui.add_plotly(plots.velocity_figure(self._seq(), set()), aspect=1.2)
+            self._imu_fig = plots.imu_window_figure(np.zeros(2), np.zeros((2, 6)))
+            self.imu_plot = gui.add_plotly(self._imu_fig, aspect=1.0)
         with gui.add_folder("Inside the model"):
             self.act_model = gui.add_dropdown("model", data.labels)
             self.act_layer = gui.add_dropdown("ChebyKAN layer", self._layer_names(data.labels[0]))
@@ -211,6 +213,12 @@ class WorkbenchSession:
             seg = _segments(tr.p[a:b + 1:4]) if b - a >= 8 else _segments(tr.p[a:b + 1])
             self.windows[tr.label] = self.scene.add_line_segments(f"/window/{tr.label}", seg, (255, 215, 0),
                                                                   thickness=0.25, visible=tr.label in visible)
+        if seq.features is not None:
+            s0 = int(seq.window_start[k])
+            w = self.data.runs[0].window
+            self.imu_plot.figure = plots.set_imu_window(
+                self._imu_fig, seq.t_features[s0:s0 + w], seq.features[s0:s0 + w],
+                f"IMU window {k} under the slider (model input, world frame)")
         self._update_eksa(seq, k)
 
     def _update_eksa(self, seq: SequenceData, k: int) -> None:
