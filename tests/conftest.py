@@ -48,3 +48,15 @@ def two_runs(tiny_run, tmp_path_factory) -> list[Path]:
         for g in f.values():
             g["p_pred"][:, 0] += 1.0
     return [tiny_run, other]
+
+
+@pytest.fixture(scope="session")
+def resnet_run(tiny_dataset, tmp_path_factory) -> Path:
+    """A 1-epoch RoNIN ResNet run on the tiny dataset (a model without ChebyKAN layers)."""
+    from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
+
+    run = tmp_path_factory.mktemp("runs") / "resnet"
+    cfg = ExperimentConfig(data=f"ronin:{tiny_dataset}", model="ronin-resnet", windows=WindowConfig(stride=20),
+                           train=TrainConfig(epochs=1, lr=1e-3, batch_size=64))
+    run_experiment(cfg, run, quiet=True)
+    return run

@@ -23,6 +23,11 @@ def test_forward_backward(name, out_dim):
     assert not missing, f"parameters without a finite gradient: {missing}"
 
 
+def test_baselines_match_the_original_parameter_counts():
+    # from the original projects' own classes (../shared/notes/datasets-and-metrics.md)
+    assert sum(p.numel() for p in create_model("ronin-resnet").parameters()) == 4_634_882
+
+
 def test_default_ckanio_is_the_documented_architecture():
     model = create_model("ckanio")
     assert model.length_r == 25 and model.eksa is not None

@@ -164,3 +164,11 @@ def test_view_rerun_serves_and_ctrl_c_stops_everything(rrd):
     time.sleep(0.5)
     assert not subprocess.run(["pgrep", "-f", "--", f"--web-viewer-port {web}"], capture_output=True, text=True).stdout.split()
     assert _port_free(web) and _port_free(grpc)
+
+
+def test_baseline_without_chebykan_records_and_compares(tiny_run, resnet_run, tmp_path):
+    out = write_recording([tiny_run, resnet_run], tmp_path / "mixed.rrd", quiet=True)
+    logged = read_rrd(out)
+    seq = inspect.RunView.load(tiny_run).sequences()[0]
+    assert f"/{seq}/world/ronin-resnet/path" in logged and f"/{seq}/world/ckanio/path" in logged
+    assert not [e for e in logged if e.startswith("/model/ronin-resnet")]

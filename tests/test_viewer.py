@@ -167,3 +167,32 @@ def test_view_cli_serves_until_ctrl_c_and_frees_the_port(tiny_run):
     assert rc == 0
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", port))
+
+
+def test_viewer_with_a_baseline_side_by_side(tiny_run, resnet_run):
+    import viser
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        data = ViewerData([tiny_run, resnet_run])
+        s = WorkbenchSession(data, server.gui, server.scene)
+        assert data.labels == ["ckanio", "ronin-resnet"] and s.kan_labels == ["ckanio"]
+        assert s.lines["ronin-resnet"].visible
+        s.model_cbs["ronin-resnet"].value = False
+        assert wait_for(lambda: not s.lines["ronin-resnet"].visible and s.lines["ckanio"].visible)
+        only_resnet = WorkbenchSession(ViewerData([resnet_run]), server.gui, server.scene)
+        assert only_resnet.act_model is None and "None of these models" in only_resnet.eksa_md.content
+    finally:
+        server.stop()
+
+
+def test_runs_on_other_frames_are_refused_with_a_clear_error(tiny_run, tmp_path):
+    import h5py
+    other = tmp_path / "other"
+    shutil.copytree(tiny_run, other)
+    with h5py.File(other / "predictions.h5", "r+") as f:
+        g = next(iter(f.values()))
+        t = g["t"][()]
+        del g["t"]
+        g["t"] = t + 0.5
+    with pytest.raises(RunError, match="same --window and --stride"):
+        ViewerData([tiny_run, other])

@@ -45,5 +45,7 @@ def build_blueprint(seqs: list[str], labels: list[str], runs):
     import rerun.blueprint as rrb
 
     tabs = [_sequence_tab(rrb, s) for s in seqs[:MAX_SEQUENCE_TABS]]
-    tabs += [_model_tab(rrb, label, run, seqs) for label, run in zip(labels, runs)]
+    from workbench import inspect
+
+    tabs += [_model_tab(rrb, label, run, seqs) for label, run in zip(labels, runs) if inspect.chebykan_layers(run.model)]
     return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(state="expanded"), collapse_panels=False)

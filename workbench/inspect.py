@@ -65,6 +65,17 @@ def sequence_curves(pred: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return {"error_m": position_error(pred["p_pred"], pred["p_gt"]), "pde": pde, "distance_m": dist}
 
 
+def check_comparable(runs: list[RunView], seq: str) -> None:
+    """Runs compared on one sequence must share its evaluated frames (same window and stride)."""
+    first = runs[0].predictions[seq]["t"]
+    for run in runs[1:]:
+        t = run.predictions[seq]["t"]
+        if t.shape != first.shape or not np.allclose(t, first):
+            raise RunError(run.path / "predictions.h5",
+                           f"sequence '{seq}' was evaluated on other frames than in {runs[0].path} "
+                           f"(compare runs made with the same --window and --stride)")
+
+
 def chebykan_layers(model: torch.nn.Module) -> list[tuple[str, ChebyKANConv1d]]:
     return [(n, m) for n, m in model.named_modules() if isinstance(m, ChebyKANConv1d)]
 

@@ -112,6 +112,7 @@ def _pde_by_distance(s, distance: np.ndarray, pde: np.ndarray, color, n_bins: in
 
 
 def _log_sequence(s, seq: str, runs: list[inspect.RunView], labels: list[str]) -> None:
+    inspect.check_comparable(runs, seq)
     first = runs[0].predictions[seq]
     t, d = first["t"], first["p_gt"].shape[1]
     start_frame = int(first["window_start"][0]) + runs[0].window // 2 if "window_start" in first else 0
@@ -163,10 +164,12 @@ def _log_model(s, run: inspect.RunView, label: str, seqs: list[str]) -> None:
             s.rec.log(f"/model/{label}/chebykan/{name}/init",
                     s.rr.LineStrips2D([np.stack([x, -c], 1).astype(np.float32) for c in init], colors=[(128, 128, 128)],
                                     radii=[0.01]), static=True)
-    degree = inspect.chebykan_layers(run.model)[0][1].degree
-    basis = inspect.basis_curves(degree, x)
+    layers = inspect.chebykan_layers(run.model)
+    if not layers:
+        return  # a baseline: no learned activations, no EKSA
+    basis = inspect.basis_curves(layers[0][1].degree, x)
     s.rec.log(f"/model/{label}/chebykan/basis", s.rr.LineStrips2D([np.stack([x, -b], 1).astype(np.float32) for b in basis],
-                                                              labels=[f"T{i}" for i in range(degree + 1)], radii=[0.02]),
+                                                              labels=[f"T{i}" for i in range(len(basis))], radii=[0.02]),
             static=True)
     for seq in seqs:
         pred = run.predictions[seq]

@@ -93,11 +93,10 @@ class ViewerData:
 
     def _sequence(self, name: str) -> SequenceData:
         first = self.runs[0].predictions[name]
+        inspect.check_comparable(self.runs, name)
         tracks = []
         for run, label, color in zip(self.runs, self.labels, self.colors):
             pred = run.predictions[name]
-            if len(pred["t"]) != len(first["t"]):
-                raise RunError(run.path / "predictions.h5", f"sequence '{name}' has other frames than in {self.runs[0].path}")
             curves = inspect.sequence_curves(pred)
             pde = np.where(curves["distance_m"] >= 5.0, curves["pde"], np.nan)
             tracks.append(ModelTrack(label, color, _xyz(pred["p_pred"]), curves["error_m"], pde, pred["v_pred"],

@@ -73,15 +73,21 @@ class WorkbenchSession:
             self.vel_plot = gui.add_plotly(plots.velocity_figure(self._seq(), set()), aspect=1.2)
             self._imu_fig = plots.imu_window_figure(np.zeros(2), np.zeros((2, 6)))
             self.imu_plot = gui.add_plotly(self._imu_fig, aspect=1.0)
+        # models with Chebyshev-KAN layers (the baselines have none)
+        self.kan_labels = [l for l, r in zip(data.labels, data.runs) if inspect.chebykan_layers(r.model)]
+        self.act_model = self.act_layer = self.act_channel = self.act_plot = self.eksa_plot = None
         with gui.add_folder("Inside the model"):
-            self.act_model = gui.add_dropdown("model", data.labels)
-            self.act_layer = gui.add_dropdown("ChebyKAN layer", self._layer_names(data.labels[0]))
-            self.act_channel = gui.add_slider("input channel", 0, 5, 1, 0)
-            self.act_plot = gui.add_plotly(plots.activation_figure(data.runs[0], self.act_layer.value, 0), aspect=1.4)
             self.eksa_md = gui.add_markdown("")
-            self._eksa_fig = plots.eksa_figure(np.zeros((2, 2)), np.zeros((2, 2)))
-            self.eksa_plot = gui.add_plotly(self._eksa_fig, aspect=1.8)  # viser: height / width
-        self._sync_channel_slider()
+            if self.kan_labels:
+                self.act_model = gui.add_dropdown("model", self.kan_labels)
+                self.act_layer = gui.add_dropdown("ChebyKAN layer", self._layer_names(self.kan_labels[0]))
+                self.act_channel = gui.add_slider("input channel", 0, 5, 1, 0)
+                self.act_plot = gui.add_plotly(plots.activation_figure(self._run(), self.act_layer.value, 0), aspect=1.4)
+                self._eksa_fig = plots.eksa_figure(np.zeros((2, 2)), np.zeros((2, 2)))
+                self.eksa_plot = gui.add_plotly(self._eksa_fig, aspect=1.8)  # viser: height / width
+                self._sync_channel_slider()
+            else:
+                self.eksa_md.content = "*None of these models has Chebyshev-KAN layers or EKSA to look inside.*"
 
         self.sort_dd.on_update(lambda _: self._resort())
         self.sequence_dd.on_update(lambda _: self.select(self.sequence_dd.value))
@@ -89,9 +95,10 @@ class WorkbenchSession:
         self.play_btn.on_click(lambda _: self.toggle_play())
         for cb in [self.gt_cb, self.color_by_error, *self.model_cbs.values()]:
             cb.on_update(lambda _: self._refresh_visibility())
-        self.act_model.on_update(lambda _: self._model_changed())
-        self.act_layer.on_update(lambda _: (self._sync_channel_slider(), self._update_activation()))
-        self.act_channel.on_update(lambda _: self._update_activation())
+        if self.act_model is not None:
+            self.act_model.on_update(lambda _: self._model_changed())
+            self.act_layer.on_update(lambda _: (self._sync_channel_slider(), self._update_activation()))
+            self.act_channel.on_update(lambda _: self._update_activation())
 
     def _legend_md(self) -> str:
         rows = [f"<span style='color:{hex_color(GT_COLOR)}'>■</span> ground truth"]
@@ -222,6 +229,8 @@ class WorkbenchSession:
         self._update_eksa(seq, k)
 
     def _update_eksa(self, seq: SequenceData, k: int) -> None:
+        if self.act_model is None:
+            return
         run = self._run()
         if seq.features is None or getattr(run.model, "eksa", None) is None:
             self.eksa_md.content = f"*{self.act_model.value} has no EKSA map to show*"
