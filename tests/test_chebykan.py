@@ -18,9 +18,16 @@ def test_basis_is_chebyshev_of_tanh():
         np.testing.assert_allclose(got[n], np.polynomial.chebyshev.chebval(u, np.eye(5)[n]), atol=1e-5)
 
 
-def test_trig_and_recurrence_agree():
+def test_trig_recurrence_and_fused_agree_in_value_and_gradient():
     x = torch.randn(4, 3, 50) * 2
     torch.testing.assert_close(chebyshev_basis(x, 4, "trig"), chebyshev_basis(x, 4, "recurrence"), atol=2e-5, rtol=0)
+    torch.testing.assert_close(chebyshev_basis(x, 4, "fused"), chebyshev_basis(x, 4, "recurrence"))
+    xd = (torch.randn(2, 3, 7, dtype=torch.float64) * 2).requires_grad_()
+    assert torch.autograd.gradcheck(lambda z: chebyshev_basis(z, 4, "fused"), (xd,))
+    g = torch.randn(2, 3, 5, 7, dtype=torch.float64)
+    ga, = torch.autograd.grad((chebyshev_basis(xd, 4, "trig") * g).sum(), xd)
+    gb, = torch.autograd.grad((chebyshev_basis(xd, 4, "fused") * g).sum(), xd)
+    torch.testing.assert_close(ga, gb, atol=1e-4, rtol=1e-6)  # same derivative inside the arccos clip
 
 
 def test_gradients_finite_near_saturation():

@@ -25,17 +25,46 @@ import torch.nn.functional as F
 CLIP_EPS = 1e-6
 
 
+class _FusedChebyshev(torch.autograd.Function):
+    """T_0..T_n(tanh x) by the three-term recurrence, with an analytic backward:
+    dT_n/du = n U_{n-1}(u) (Chebyshev polynomials of the second kind, by their own recurrence),
+    du/dx = 1 - u^2. Saves only u for backward instead of every intermediate."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, degree: int) -> torch.Tensor:
+        u = torch.tanh(x)
+        terms = [torch.ones_like(u), u]
+        for _ in range(2, degree + 1):
+            terms.append(2 * u * terms[-1] - terms[-2])
+        ctx.save_for_backward(u)
+        ctx.degree = degree
+        return torch.stack(terms[: degree + 1], dim=-2)
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        (u,) = ctx.saved_tensors
+        gu = torch.zeros_like(u)
+        u_prev, u_cur = torch.ones_like(u), 2 * u  # U_0, U_1
+        for n in range(1, ctx.degree + 1):
+            gu.add_(grad[..., n, :] * (n * u_prev))  # dT_n/du = n U_{n-1}
+            u_prev, u_cur = u_cur, 2 * u * u_cur - u_prev
+        return gu * (1 - u * u), None
+
+
 def chebyshev_basis(x: torch.Tensor, degree: int, method: str = "trig") -> torch.Tensor:
     """T_0..T_degree of tanh(x): (..., L) -> (..., degree+1, L).
 
     ``method="trig"`` is the paper's form cos(n arccos(tanh x)); ``"recurrence"`` computes the
-    same polynomials by T_{n+1} = 2 u T_n - T_{n-1} (u = tanh x) without arccos.
+    same polynomials by T_{n+1} = 2 u T_n - T_{n-1} (u = tanh x) without arccos, through autograd;
+    ``"fused"`` does the same with a hand-written backward that keeps only u (fastest).
     """
     u = torch.tanh(x)
     if method == "trig":
         theta = torch.arccos(u.clamp(-1 + CLIP_EPS, 1 - CLIP_EPS))  # X', eq. (1)
         n = torch.arange(degree + 1, device=x.device, dtype=x.dtype)
         return torch.cos(theta.unsqueeze(-2) * n.view(-1, 1))      # eq. (3)
+    if method == "fused":
+        return _FusedChebyshev.apply(x, degree)
     if method == "recurrence":
         terms = [torch.ones_like(u), u]
         for _ in range(2, degree + 1):

@@ -1,0 +1,132 @@
+"""EKSA's cost against sequence length, side by side with exact attention.
+
+Methods, all on (B=1, L, C=64) queries/keys/values, forward + backward:
+- ``eksa``:      the paper's linear form f_Q (f_K^T V), O(L C^2), never an L x L matrix;
+- ``softmax``:   torch's scaled_dot_product_attention (the fastest exact attention a user has);
+- ``pearson``:   the exact quadratic kernel attention exp(rho^2) V, O(L^2 C).
+
+Each (method, L) runs in a fresh subprocess so its peak memory is its own: on the CPU the peak
+resident set size above the process's level just before the timed step (ru_maxrss), on CUDA
+torch.cuda.max_memory_allocated. Prints wall time, peak memory and the log-log slope of each
+method over L >= 1024, and the ratios at L = 4096 and 16384. Writes attention_scaling.json.
+
+    python benchmarks/attention_scaling.py [--device cpu|cuda] [--max-l 16384]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+C = 64
+LENGTHS = [256, 512, 1024, 2048, 4096, 8192, 16384]
+METHODS = ["eksa", "softmax", "pearson"]
+
+
+def _one(method: str, length: int, device: str, repeats: int) -> dict:
+    """Runs inside the subprocess."""
+    import resource
+    import time
+
+    import torch
+    import torch.nn.functional as F
+
+    from ckanio.models.eksa import eksa_linear, pearson_attention
+
+    torch.set_num_threads(2)
+    dev = torch.device(device)
+    q, k, v = (torch.randn(1, length, C, device=dev, requires_grad=True) for _ in range(3))
+    fn = {"eksa": lambda: eksa_linear(q, k, v, order=2),
+          "softmax": lambda: F.scaled_dot_product_attention(q, k, v),
+          "pearson": lambda: pearson_attention(q, k, v)}[method]
+
+    def step():
+        out = fn()
+        out.sum().backward()
+        if dev.type == "cuda":
+            torch.cuda.synchronize()
+
+    # warm up on a tiny problem first (thread pool, kernels), so the peak below is the method's own
+    q0, k0, v0 = q, k, v
+    q, k, v = (torch.randn(1, 16, C, device=dev, requires_grad=True) for _ in range(3))
+    step()
+    q, k, v = q0, k0, v0
+    if dev.type == "cuda":
+        step()
+        torch.cuda.reset_peak_memory_stats()
+        base = torch.cuda.memory_allocated()
+    else:
+        base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        step()
+        times.append(time.perf_counter() - t0)
+    if dev.type == "cuda":
+        peak = torch.cuda.max_memory_allocated() - base
+    else:
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
+    return {"seconds": float(min(times)), "peak_bytes": int(max(peak, 0))}
+
+
+def measure(method: str, length: int, device: str) -> dict:
+    repeats = 5 if length <= 2048 else 2
+    code = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+            f"from attention_scaling import _one; print(json.dumps(_one({method!r}, {length}, {device!r}, {repeats})))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    if r.returncode != 0:
+        return {"error": r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"exit {r.returncode}"}
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def slope(lengths: list[int], values: list[float]) -> float:
+    x, y = np.log(lengths), np.log(np.maximum(values, 1e-12))
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def main(device: str = "cpu", max_l: int = 16384) -> dict:
+    import torch
+
+    lengths = [l for l in LENGTHS if l <= max_l]
+    res: dict = {"device": device, "torch": torch.__version__, "threads": 2, "C": C, "B": 1, "methods": {}}
+    print(f"attention fwd+bwd, B=1, C={C}, device {device}, torch {torch.__version__}, 2 threads")
+    print(f"{'L':>6} " + " ".join(f"{m + ' ms':>12} {m + ' MB':>11}" for m in METHODS))
+    rows = {m: {} for m in METHODS}
+    for length in lengths:
+        cells = []
+        for m in METHODS:
+            r = measure(m, length, device)
+            rows[m][length] = r
+            cells.append(f"{1e3 * r['seconds']:12.1f} {r['peak_bytes'] / 2**20:11.1f}" if "seconds" in r
+                         else f"{'failed':>12} {'':>11}")
+        print(f"{length:6d} " + " ".join(cells), flush=True)
+    for m in METHODS:
+        ok = [l for l in lengths if l >= 1024 and "seconds" in rows[m][l]]
+        res["methods"][m] = {"by_length": rows[m],
+                             "time_slope": slope(ok, [rows[m][l]["seconds"] for l in ok]) if len(ok) > 1 else None,
+                             "memory_slope": slope(ok, [max(rows[m][l]["peak_bytes"], 1) for l in ok]) if len(ok) > 1 else None}
+    for length in (4096, 16384):
+        e, s = rows["eksa"].get(length, {}), rows["softmax"].get(length, {})
+        if "seconds" in e and "seconds" in s:
+            res[f"speedup_vs_softmax_L{length}"] = s["seconds"] / e["seconds"]
+            res[f"memory_ratio_vs_softmax_L{length}"] = s["peak_bytes"] / max(e["peak_bytes"], 1)
+            print(f"L={length}: EKSA {res[f'speedup_vs_softmax_L{length}']:.1f}x faster, "
+                  f"{res[f'memory_ratio_vs_softmax_L{length}']:.1f}x less peak memory than softmax attention")
+    for m in METHODS:
+        print(f"log-log slope over L >= 1024, {m}: time {res['methods'][m]['time_slope']:.2f}, "
+              f"memory {res['methods'][m]['memory_slope']:.2f}")
+    Path(__file__).with_name("attention_scaling.json").write_text(json.dumps(res, indent=2))
+    return res
+
+
+if __name__ == "__main__":
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--max-l", type=int, default=16384)
+    a = p.parse_args()
+    main(a.device, a.max_l)
