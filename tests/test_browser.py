@@ -2,10 +2,11 @@
 browser). Marked `browser`; CI installs chromium and runs them."""
 
 import shutil
-import time
 
 import numpy as np
 import pytest
+
+from polling import wait_for
 
 pytestmark = pytest.mark.browser
 
@@ -25,15 +26,6 @@ def chromium():
         pytest.skip("Debian chromium is not installed (apt-get install chromium)")
 
 
-def _wait(cond, timeout=20.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        time.sleep(0.1)
-    return cond()
-
-
 def test_viser_page_connects_renders_and_checkbox_hides_line(chromium, two_runs, tmp_path):
     from workbench.browser import browser_page
     from workbench.viewer.app import ViewerApp
@@ -43,7 +35,7 @@ def test_viser_page_connects_renders_and_checkbox_hides_line(chromium, two_runs,
         with browser_page(1400, 900) as page:
             page.goto(app.url, wait_until="load", timeout=60_000)
             page.get_by_text("Connected").wait_for(timeout=30_000)
-            assert _wait(lambda: len(app.sessions) == 1)
+            assert wait_for(lambda: len(app.sessions) == 1, timeout=20)
             session = next(iter(app.sessions.values()))
             page.get_by_text("whole test split").wait_for(timeout=30_000)
             page.wait_for_timeout(3000)
@@ -52,18 +44,18 @@ def test_viser_page_connects_renders_and_checkbox_hides_line(chromium, two_runs,
             label = app.data.labels[0]
             assert session.lines[label].visible
             page.get_by_role("checkbox", name=label, exact=True).click()
-            assert _wait(lambda: not session.lines[label].visible)
+            assert wait_for(lambda: not session.lines[label].visible)
             assert session.lines[app.data.labels[1]].visible
 
             # a second tab gets its own session: changing it leaves the first alone
             second = page.context.new_page()
             second.goto(app.url, wait_until="load", timeout=60_000)
             second.get_by_text("whole test split").wait_for(timeout=30_000)
-            assert _wait(lambda: len(app.sessions) == 2)
+            assert wait_for(lambda: len(app.sessions) == 2, timeout=20)
             other = [s for s in app.sessions.values() if s is not session][0]
             names = app.data.sorted_names()
             other.sequence_dd.value = names[1]
-            assert _wait(lambda: other._seq().name == names[1])
+            assert wait_for(lambda: other._seq().name == names[1], timeout=20)
             assert session.sequence_dd.value == names[0] and not session.lines[label].visible
             assert other.lines[label].visible
             second.close()

@@ -15,17 +15,9 @@ from ckanio.errors import RunError
 from workbench.viewer.data import ViewerData, expand_runs
 from workbench.viewer.session import WorkbenchSession
 
+from polling import wait_for
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def wait_for(cond, timeout=10.0):
-    """Callbacks run on viser's thread pool: poll briefly."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        time.sleep(0.05)
-    return cond()
 
 
 @pytest.fixture()
