@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from ckanio.data.formats.euroc import is_euroc_sequence, read_euroc
 from ckanio.data.formats.ronin import is_ronin_sequence, read_ronin
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.generate import GENERATOR_VERSION, SynthConfig, write_dataset
@@ -19,6 +20,7 @@ from ckanio.errors import DataError
 
 READERS: dict[str, tuple[Callable[[Path], bool], Callable[[Path], ImuSequence]]] = {
     "ronin": (is_ronin_sequence, read_ronin),
+    "euroc": (is_euroc_sequence, read_euroc),
 }
 
 
