@@ -1,8 +1,9 @@
 """A dataset is a root folder of sequence folders, named by a spec ``KIND:PATH``.
 
-Kinds: ``ronin`` (RoNIN layout) and ``synthetic`` (the embedded generator's output, which is
-the RoNIN layout plus ``synthetic.json``; generated into PATH when absent). A bare PATH is
-detected by its layout.
+Kinds: ``ronin``, ``ridi``, ``imunet``, ``tlio``, ``euroc`` (one module each under
+ckanio/data/formats/) and ``synthetic`` (the embedded generator's output, the RoNIN layout plus
+``synthetic.json``; generated into PATH when absent). A bare PATH is detected by its layout
+(RIDI-style folders are read as ``ridi``; name ``imunet:`` to label them IMUNet).
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ from pathlib import Path
 from typing import Callable
 
 from ckanio.data.formats.euroc import is_euroc_sequence, read_euroc
+from ckanio.data.formats.ridi import is_ridi_sequence, read_imunet, read_ridi
 from ckanio.data.formats.ronin import is_ronin_sequence, read_ronin
+from ckanio.data.formats.tlio import is_tlio_sequence, read_tlio
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.generate import GENERATOR_VERSION, SynthConfig, write_dataset
 from ckanio.errors import DataError
@@ -21,6 +24,9 @@ from ckanio.errors import DataError
 READERS: dict[str, tuple[Callable[[Path], bool], Callable[[Path], ImuSequence]]] = {
     "ronin": (is_ronin_sequence, read_ronin),
     "euroc": (is_euroc_sequence, read_euroc),
+    "ridi": (is_ridi_sequence, read_ridi),
+    "imunet": (is_ridi_sequence, read_imunet),
+    "tlio": (is_tlio_sequence, read_tlio),
 }
 
 

@@ -1,0 +1,36 @@
+"""Write a synthetic recording in each published layout (RoNIN lives in generate.py), so every
+reader is tested on a round trip. Conventions per layout follow the readers' docstrings."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ckanio.data.formats.ridi import write_ridi
+from ckanio.data.formats.tlio import write_tlio
+from ckanio.data.synthetic.generate import SyntheticRecording
+from ckanio.geometry import quat_rotate
+
+
+def write_recording_ridi(rec: SyntheticRecording, folder: Path) -> Path:
+    """RIDI/IMUNet processed csv: calibrated gyro, raw acce, Tango pose, game rotation vector."""
+    t_ns = np.round(rec.t * 1e9).astype(np.int64) + 1_500_000_000_000_000_000
+    return write_ridi(folder, t_ns=t_ns, gyro=rec.gyro_meas - rec.errors.gyro_bias0, acce=rec.acc_meas,
+                      pos=rec.body.p_world, ori=rec.q_world_device, rv=rec.q_game)
+
+
+def tlio_world_signals(rec: SyntheticRecording) -> tuple[np.ndarray, np.ndarray]:
+    """TLIO's bias-compensated world-frame gyro and acc (gravity kept), (N, 3) each."""
+    gyro = rec.gyro_meas - rec.errors.gyro_bias0
+    acc = (rec.acc_meas - rec.errors.acc_bias0) * rec.errors.acc_scale
+    return quat_rotate(rec.q_world_device, gyro), quat_rotate(rec.q_world_device, acc)
+
+
+def write_recording_tlio(rec: SyntheticRecording, folder: Path) -> Path:
+    gyro_w, acc_w = tlio_world_signals(rec)
+    return write_tlio(folder, ts_us=np.round(rec.t * 1e6) + 1e12, gyro_world=gyro_w, acc_world=acc_w,
+                      q_wxyz=rec.q_world_device, pos=rec.body.p_world, vel=rec.body.v_world)
+
+
+WRITERS = {"ridi": write_recording_ridi, "imunet": write_recording_ridi, "tlio": write_recording_tlio}
