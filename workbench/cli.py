@@ -183,6 +183,33 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_data_inspect(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from ckanio.data.inspect import inspect_dataset
+
+    rows = inspect_dataset(args.path)
+    with pd.option_context("display.float_format", "{:.2f}".format, "display.width", 200, "display.max_colwidth", 120):
+        print(pd.DataFrame(rows).set_index("sequence").to_string())
+    bad = [r for r in rows if r["status"] != "ok"]
+    return 2 if bad and len(bad) == len(rows) else 0
+
+
+def cmd_data_convert(args: argparse.Namespace) -> int:
+    from ckanio.data.dataset import load_dataset
+    from ckanio.data.formats.canonical import write_canonical
+    from ckanio.progress import Progress
+
+    sequences = load_dataset(args.path)  # everything is validated before anything is written
+    out = Path(args.to)
+    bar = Progress("convert", len(sequences), "seq", args.quiet)
+    for i, seq in enumerate(sequences):
+        write_canonical(seq, out / seq.name)
+        bar.update(i + 1)
+    print(f"wrote {len(sequences)} sequences to {out} (read them back with --data ckanio:{out})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="workbench", description="Train, evaluate and inspect CKANIO inertial odometry runs.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -241,6 +268,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_data_synth)
+    s = dsub.add_parser("inspect", help="per sequence: format, rate, duration, samples, gaps, path length, speeds")
+    s.add_argument("path", help="dataset, KIND:PATH or a bare PATH (layout auto-detected)")
+    s.set_defaults(func=cmd_data_inspect)
+    s = dsub.add_parser("convert", help="write a dataset in ckanio's canonical HDF5 layout")
+    s.add_argument("path", help="dataset, KIND:PATH or a bare PATH")
+    s.add_argument("--to", type=Path, required=True, help="output dataset root")
+    s.add_argument("--quiet", action="store_true")
+    s.set_defaults(func=cmd_data_convert)
     return parser
 
 

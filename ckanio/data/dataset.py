@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from ckanio.data.formats.canonical import is_canonical_sequence, read_canonical
 from ckanio.data.formats.euroc import is_euroc_sequence, read_euroc
 from ckanio.data.formats.ridi import is_ridi_sequence, read_imunet, read_ridi
 from ckanio.data.formats.ronin import is_ronin_sequence, read_ronin
@@ -27,6 +28,7 @@ READERS: dict[str, tuple[Callable[[Path], bool], Callable[[Path], ImuSequence]]]
     "ridi": (is_ridi_sequence, read_ridi),
     "imunet": (is_ridi_sequence, read_imunet),
     "tlio": (is_tlio_sequence, read_tlio),
+    "ckanio": (is_canonical_sequence, read_canonical),
 }
 
 

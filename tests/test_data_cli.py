@@ -1,0 +1,58 @@
+"""`workbench data inspect` / `data convert`, and training from another layout (RIDI)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ckanio.data.dataset import load_dataset
+from ckanio.data.synthetic.generate import SynthConfig, synthesize
+from ckanio.data.synthetic.layouts import write_recording_ridi
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def wb(*args):
+    return subprocess.run([sys.executable, "-m", "workbench.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def ridi_root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ridi")
+    for i in range(5):
+        write_recording_ridi(synthesize(50 + i, SynthConfig(duration_s=15.0)), root / f"walk_{i}")
+    return root
+
+
+def test_inspect_reports_every_sequence_and_flags_a_bad_one(ridi_root, tmp_path):
+    r = wb("data", "inspect", f"ridi:{ridi_root}")
+    assert r.returncode == 0, r.stderr
+    for i in range(5):
+        assert f"walk_{i}" in r.stdout
+    assert "200.00" in r.stdout and r.stdout.count(" ok") == 5
+    import shutil
+    bad = tmp_path / "bad"
+    shutil.copytree(ridi_root, bad)
+    (bad / "walk_2" / "processed" / "data.csv").write_text("time,gyro_x\n1,2\n")
+    r = wb("data", "inspect", str(bad))
+    assert r.returncode == 0 and "error:" in r.stdout and "missing column" in r.stdout
+
+
+def test_convert_round_trips_to_the_canonical_layout(ridi_root, tmp_path):
+    r = wb("data", "convert", f"ridi:{ridi_root}", "--to", tmp_path / "canon", "--quiet")
+    assert r.returncode == 0, r.stderr
+    a, b = load_dataset(f"ridi:{ridi_root}"), load_dataset(f"ckanio:{tmp_path / 'canon'}")
+    assert [s.name for s in a] == [s.name for s in b]
+    for x, y in zip(a, b):
+        for key in ("t", "gyro", "acc", "q_world_device", "p_world"):
+            np.testing.assert_array_equal(getattr(x, key), getattr(y, key))
+
+
+def test_train_from_a_ridi_dataset(ridi_root, tmp_path):
+    r = wb("train", "--data", f"ridi:{ridi_root}", "--epochs", 1, "--lr", 1e-3, "--batch-size", 64, "--stride", 40,
+           "--model-arg", "channels=[8,16,16]", "--model-arg", "head_hidden=16", "--out", tmp_path / "run", "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "run" / "metrics.csv").is_file() and "ate_m" in r.stdout
