@@ -139,3 +139,35 @@ def test_tlio_bad_input(tmp_path, case, message):
     with pytest.raises(DataError) as e:
         read_tlio(folder)
     assert message in str(e.value) and str(folder) in str(e.value)
+
+
+def test_rnin_round_trip_resamples_to_100_hz(tmp_path):
+    from ckanio.data.formats.rnin import read_rnin
+    from ckanio.data.synthetic.layouts import write_recording_rnin
+    seq = read_rnin(write_recording_rnin(REC, tmp_path / "r"))
+    assert abs(seq.rate_hz - 100.0) < 1e-6 and seq.n == (len(REC.t) - 1) // 2 + 1
+    np.testing.assert_allclose(seq.gyro, (REC.gyro_meas - REC.errors.gyro_bias0)[::2], atol=1e-9)  # grid hits every other sample
+    np.testing.assert_allclose(seq.acc, (REC.acc_meas - REC.errors.acc_bias0)[::2], atol=1e-9)
+    np.testing.assert_allclose(seq.p_world, REC.body.p_world[::2], atol=1e-9)
+    np.testing.assert_allclose(np.abs(np.sum(seq.q_world_device * REC.q_world_device[::2], 1)), 1.0, atol=1e-9)
+
+
+def test_rnin_hand_made_with_vio_fallback_and_bad_input(tmp_path):
+    from ckanio.data.formats.rnin import read_rnin
+    folder = tmp_path / "h"
+    folder.mkdir()
+    head = ("time,gyro_x,gyro_y,gyro_z,acce_x,acce_y,acce_z,vio_q_w,vio_q_x,vio_q_y,vio_q_z,vio_p_x,vio_p_y,vio_p_z,"
+            "vio_gyro_bias_x,vio_gyro_bias_y,vio_gyro_bias_z,vio_acce_bias_x,vio_acce_bias_y,vio_acce_bias_z")
+    rows = [f"{i * 0.005},0.1,0,0,0,0,9.9,1,0,0,0,{i * 0.005},0,0,0.1,0,0,0,0,0.1" for i in range(401)]
+    (folder / "SenseINS.csv").write_text(head + "\n" + "\n".join(rows) + "\n")
+    seq = read_rnin(folder)
+    assert seq.meta["ground_truth"] == "vio" and seq.n == 201
+    np.testing.assert_allclose(seq.gyro, 0, atol=1e-12)
+    np.testing.assert_allclose(seq.acc[:, 2], 9.8, atol=1e-12)
+    np.testing.assert_allclose(seq.p_world[:, 0], seq.t, atol=1e-12)
+    (folder / "SenseINS.csv").write_text(head + "\n" + "\n".join(rows[:5] + [rows[5].replace("9.9", "inf")] + rows[6:]))
+    with pytest.raises(DataError, match="NaN/Inf"):
+        read_rnin(folder)
+    (folder / "SenseINS.csv").write_text(head.replace("acce_z", "acc_z") + "\n" + "\n".join(rows))
+    with pytest.raises(DataError, match="missing column"):
+        read_rnin(folder)

@@ -1,6 +1,6 @@
 """A dataset is a root folder of sequence folders, named by a spec ``KIND:PATH``.
 
-Kinds: ``ronin``, ``ridi``, ``imunet``, ``tlio``, ``euroc`` (one module each under
+Kinds: ``ronin``, ``ridi``, ``imunet``, ``tlio``, ``rnin``, ``euroc`` (one module each under
 ckanio/data/formats/) and ``synthetic`` (the embedded generator's output, the RoNIN layout plus
 ``synthetic.json``; generated into PATH when absent). A bare PATH is detected by its layout
 (RIDI-style folders are read as ``ridi``; name ``imunet:`` to label them IMUNet).
@@ -16,6 +16,7 @@ from typing import Callable
 from ckanio.data.formats.canonical import is_canonical_sequence, read_canonical
 from ckanio.data.formats.euroc import is_euroc_sequence, read_euroc
 from ckanio.data.formats.ridi import is_ridi_sequence, read_imunet, read_ridi
+from ckanio.data.formats.rnin import is_rnin_sequence, read_rnin
 from ckanio.data.formats.ronin import is_ronin_sequence, read_ronin
 from ckanio.data.formats.tlio import is_tlio_sequence, read_tlio
 from ckanio.data.sequence import ImuSequence
@@ -28,6 +29,7 @@ READERS: dict[str, tuple[Callable[[Path], bool], Callable[[Path], ImuSequence]]]
     "ridi": (is_ridi_sequence, read_ridi),
     "imunet": (is_ridi_sequence, read_imunet),
     "tlio": (is_tlio_sequence, read_tlio),
+    "rnin": (is_rnin_sequence, read_rnin),
     "ckanio": (is_canonical_sequence, read_canonical),
 }
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ckanio.data.formats.ridi import write_ridi
+from ckanio.data.formats.rnin import write_rnin
 from ckanio.data.formats.tlio import write_tlio
 from ckanio.data.synthetic.generate import SyntheticRecording
 from ckanio.geometry import quat_rotate
@@ -33,4 +34,12 @@ def write_recording_tlio(rec: SyntheticRecording, folder: Path) -> Path:
                       q_wxyz=rec.q_world_device, pos=rec.body.p_world, vel=rec.body.v_world)
 
 
-WRITERS = {"ridi": write_recording_ridi, "imunet": write_recording_ridi, "tlio": write_recording_tlio}
+def write_recording_rnin(rec: SyntheticRecording, folder: Path) -> Path:
+    """SenseINS.csv at the generator's 200 Hz (the reader resamples to 100 Hz), with VIO biases."""
+    n = len(rec.t)
+    return write_rnin(folder, t=rec.t + 1000.0, gyro=rec.gyro_meas, acce=rec.acc_meas, q=rec.q_world_device,
+                      p=rec.body.p_world, gyro_bias=np.tile(rec.errors.gyro_bias0, (n, 1)),
+                      acce_bias=np.tile(rec.errors.acc_bias0, (n, 1)))
+
+
+WRITERS = {"rnin": write_recording_rnin, "ridi": write_recording_ridi, "imunet": write_recording_ridi, "tlio": write_recording_tlio}
