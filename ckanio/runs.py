@@ -143,7 +143,7 @@ def read_predictions(run: Path) -> dict[str, dict[str, np.ndarray]]:
     try:
         with h5py.File(path, "r") as f:
             out = {name: {k: np.asarray(g[k][()]) for k in g} for name, g in f.items()}
-    except (OSError, KeyError, ValueError, AttributeError) as e:
+    except (OSError, KeyError, ValueError, AttributeError, RuntimeError) as e:
         raise RunError(path, f"corrupt predictions file ({e.__class__.__name__}: {e})") from None
     for name, arrays in out.items():
         missing = [k for k in PREDICTION_KEYS if k not in arrays]

@@ -30,7 +30,7 @@ def write_euroc(folder: Path) -> Path:
     (folder / "mav0" / "gt0").mkdir(parents=True)
     ts = (1_400_000_000_000_000_000 + np.round(REC.t * 1e9)).astype(np.int64)
     imu = ["#timestamp [ns],w_RS_S_x,w_RS_S_y,w_RS_S_z,a_RS_S_x,a_RS_S_y,a_RS_S_z"]
-    imu += [f"{ts[i]}," + ",".join(map(repr, [*REC.gyro_meas[i], *REC.acc_meas[i]])) for i in range(len(ts))]
+    imu += [f"{ts[i]}," + ",".join(map(repr, map(float, [*REC.gyro_meas[i], *REC.acc_meas[i]]))) for i in range(len(ts))]
     (folder / "mav0" / "imu0" / "data.csv").write_text("\n".join(imu) + "\n")
     cols = ["p_RS_R_x", "p_RS_R_y", "p_RS_R_z", "q_RS_w", "q_RS_x", "q_RS_y", "q_RS_z", "v_RS_R_x", "v_RS_R_y",
             "v_RS_R_z", "b_w_RS_S_x", "b_w_RS_S_y", "b_w_RS_S_z", "b_a_RS_S_x", "b_a_RS_S_y", "b_a_RS_S_z"]

@@ -50,6 +50,6 @@ def read_canonical(folder: str | Path) -> ImuSequence:
             meta = json.loads(f.attrs.get("meta", "{}"))
     except DataError:
         raise
-    except (OSError, ValueError, KeyError, json.JSONDecodeError) as e:
+    except (OSError, ValueError, KeyError, RuntimeError, json.JSONDecodeError) as e:
         raise DataError(path, f"cannot read HDF5 ({e.__class__.__name__}: {e})") from None
     return ImuSequence(name=Path(folder).name, source=str(path), meta={**meta, "converted": True}, **arrays).validate()

@@ -82,7 +82,7 @@ def read_ronin(folder: str | Path) -> ImuSequence:
                 arrays[key] = np.asarray(f[key][()], dtype=np.float64)
     except DataError:
         raise
-    except (OSError, ValueError, TypeError, KeyError) as e:
+    except (OSError, ValueError, TypeError, KeyError, RuntimeError) as e:  # h5py raises all of these
         raise DataError(data_path, f"cannot read HDF5 ({e.__class__.__name__}: {e})") from None
 
     n = arrays["synced/time"].shape[0]
