@@ -15,6 +15,7 @@ from typing import Callable
 
 from ckanio.data.formats.canonical import is_canonical_sequence, read_canonical
 from ckanio.data.formats.euroc import is_euroc_sequence, read_euroc
+from ckanio.data.formats.foot import is_foot_sequence, read_foot_walk
 from ckanio.data.formats.ridi import is_ridi_sequence, read_imunet, read_ridi
 from ckanio.data.formats.rnin import is_rnin_sequence, read_rnin
 from ckanio.data.formats.ronin import is_ronin_sequence, read_ronin
@@ -31,6 +32,7 @@ READERS: dict[str, tuple[Callable[[Path], bool], Callable[[Path], ImuSequence]]]
     "tlio": (is_tlio_sequence, read_tlio),
     "rnin": (is_rnin_sequence, read_rnin),
     "ckanio": (is_canonical_sequence, read_canonical),
+    "foot": (is_foot_sequence, read_foot_walk),
 }
 
 
