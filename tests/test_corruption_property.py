@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 
 from ckanio.data.dataset import READERS
 from ckanio.data.synthetic.generate import SynthConfig, synthesize, write_recording_ronin
-from ckanio.data.synthetic.layouts import write_recording_ridi, write_recording_rnin, write_recording_tlio
+from ckanio.data.synthetic.layouts import (write_recording_euroc, write_recording_ridi, write_recording_rnin,
+                                           write_recording_tlio)
 from ckanio.errors import DataError
 
 REC = synthesize(9, SynthConfig(duration_s=3.0))
@@ -20,26 +21,10 @@ LAYOUTS = {
     "ridi": (lambda f: write_recording_ridi(REC, f), "processed/data.csv"),
     "tlio": (lambda f: write_recording_tlio(REC, f), "imu0_resampled.npy"),
     "rnin": (lambda f: write_recording_rnin(REC, f), "SenseINS.csv"),
-    "euroc": (lambda f: write_euroc(f), "mav0/imu0/data.csv"),
+    "euroc": (lambda f: write_recording_euroc(REC, f), "mav0/imu0/data.csv"),
 }
 
 
-def write_euroc(folder: Path) -> Path:
-    """The IMU and a 40 Hz ground truth of REC in the EuRoC ASL csv layout."""
-    (folder / "mav0" / "imu0").mkdir(parents=True)
-    (folder / "mav0" / "gt0").mkdir(parents=True)
-    ts = (1_400_000_000_000_000_000 + np.round(REC.t * 1e9)).astype(np.int64)
-    imu = ["#timestamp [ns],w_RS_S_x,w_RS_S_y,w_RS_S_z,a_RS_S_x,a_RS_S_y,a_RS_S_z"]
-    imu += [f"{ts[i]}," + ",".join(map(repr, map(float, [*REC.gyro_meas[i], *REC.acc_meas[i]]))) for i in range(len(ts))]
-    (folder / "mav0" / "imu0" / "data.csv").write_text("\n".join(imu) + "\n")
-    cols = ["p_RS_R_x", "p_RS_R_y", "p_RS_R_z", "q_RS_w", "q_RS_x", "q_RS_y", "q_RS_z", "v_RS_R_x", "v_RS_R_y",
-            "v_RS_R_z", "b_w_RS_S_x", "b_w_RS_S_y", "b_w_RS_S_z", "b_a_RS_S_x", "b_a_RS_S_y", "b_a_RS_S_z"]
-    gt = ["#timestamp," + ",".join(cols)]
-    for i in range(0, len(ts), 5):
-        vals = [*REC.body.p_world[i], *REC.q_world_device[i], *REC.body.v_world[i], 0, 0, 0, 0, 0, 0]
-        gt.append(f"{ts[i]}," + ",".join(map(repr, map(float, vals))))
-    (folder / "mav0" / "gt0" / "data.csv").write_text("\n".join(gt) + "\n")
-    return folder
 
 
 @pytest.fixture(scope="module")

@@ -59,7 +59,7 @@ def test_hand_made_file_reads_with_interpolation_and_bias_removal(tmp_path):
 @pytest.mark.parametrize("case, message", [
     ("empty", "empty file"), ("missing_column", "missing column(s) 'a_RS_S_z'"),
     ("truncated", "fields, expected 7"), ("nan", "NaN/Inf"), ("decreasing", "not strictly increasing"),
-    ("no_gt", "no ground truth"), ("text", "non-numeric"),
+    ("no_gt", "no ground truth"), ("text", "non-numeric"), ("rate", "far from this layout's 200 Hz"),
 ])
 def test_bad_input(tmp_path, case, message):
     t0 = 1_403_715_523_912_140_000
@@ -76,6 +76,8 @@ def test_bad_input(tmp_path, case, message):
         rows[100], rows[101] = rows[101], rows[100]
     elif case == "text":
         rows[50] = rows[50].replace("9.8", "nine")
+    elif case == "rate":
+        rows = [IMU_HEAD] + [f"{t0 + i * 2_000_000},0,0,0,0,0,9.8" for i in range(600)]  # 500 Hz
     root = hand_made(tmp_path / case, imu_rows=rows)
     if case == "no_gt":
         (root / "mav0" / "state_groundtruth_estimate0" / "data.csv").unlink()

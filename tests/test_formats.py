@@ -92,7 +92,8 @@ RIDI_CASES = {
     "truncated": (lambda l, c: l[:200] + [l[200][:20]] + l[201:], "fields, expected"),
     "missing_column": (_drop_column, "missing column(s) 'acce_z'"),
     "nan": (lambda l, c: l[:50] + [l[50].replace(",0.2,", ",nan,", 1)] + l[51:], "NaN/Inf"),
-    "duplicate_time": (lambda l, c: l[:10] + [l[9]] + l[11:], "not strictly increasing"),
+    "decreasing_time": (lambda l, c: l[:10] + [l[8]] + l[11:], "not strictly increasing"),
+    "many_duplicates": (lambda l, c: [x for line in l for x in (line, line)][1:], "duplicates"),
     "zero_quaternion": (lambda l, c: l[:5] + [",".join(l[5].split(",")[:-4] + ["0", "0", "0", "0"])] + l[6:], "not a usable quaternion"),
     "empty": (lambda l, c: l[:1], "empty file"),
     "other_format": (lambda l, c: ["#timestamp [ns],w_RS_S_x"] + ["1,2"] * 5, "missing column(s)"),
@@ -116,6 +117,7 @@ def test_ridi_rate_far_from_expected(tmp_path):
 @pytest.mark.parametrize("case, message", [
     ("text", "not a readable .npy"), ("columns", "expected a numeric (N, 17) array"), ("empty", "empty array"),
     ("nan", "NaN/Inf"), ("decreasing", "not strictly increasing"), ("zero_quaternion", "no usable quaternion"),
+    ("rate", "far from this layout's 200 Hz"),
 ])
 def test_tlio_bad_input(tmp_path, case, message):
     folder = write_recording_tlio(REC, tmp_path / case)
@@ -131,7 +133,10 @@ def test_tlio_bad_input(tmp_path, case, message):
         a[7, 5] = np.inf
         np.save(path, a)
     elif case == "decreasing":
-        a[9, 0] = a[8, 0]
+        a[9, 0] = a[7, 0]
+        np.save(path, a)
+    elif case == "rate":
+        a[:, 0] = a[0, 0] + np.arange(len(a)) * 20_000.0  # 50 Hz
         np.save(path, a)
     elif case == "zero_quaternion":
         a[3, 7:11] = 0
@@ -171,3 +176,52 @@ def test_rnin_hand_made_with_vio_fallback_and_bad_input(tmp_path):
     (folder / "SenseINS.csv").write_text(head.replace("acce_z", "acc_z") + "\n" + "\n".join(rows))
     with pytest.raises(DataError, match="missing column"):
         read_rnin(folder)
+
+
+def test_a_few_duplicate_timestamps_are_repaired_and_reported(tmp_path):
+    folder = ridi_by_hand(tmp_path / "dup", edit=lambda l, c: l[:10] + [l[9]] + l[10:])  # row 9 written twice
+    seq = read_ridi(folder)
+    assert seq.n == 400 and seq.meta["repairs"] == ["dropped 1 sample(s) with a duplicate timestamp"]
+    from ckanio.data.inspect import inspect_dataset
+    rows = inspect_dataset(f"ridi:{tmp_path}")
+    assert "repaired: dropped 1 sample" in rows[0]["status"]
+
+
+def test_euroc_round_trip(tmp_path):
+    from ckanio.data.formats.euroc import read_euroc
+    from ckanio.data.synthetic.layouts import write_recording_euroc
+    seq = read_euroc(write_recording_euroc(REC, tmp_path / "e"))
+    assert seq.n == len(REC.t)
+    np.testing.assert_allclose(seq.gyro, REC.gyro_meas - REC.errors.gyro_bias0, atol=1e-12)
+    np.testing.assert_allclose(seq.acc, REC.acc_meas - REC.errors.acc_bias0, atol=1e-12)
+    # ground truth at 40 Hz, interpolated back to 200 Hz: close to the 200 Hz truth
+    np.testing.assert_allclose(seq.p_world, REC.body.p_world, atol=2e-3)
+    dots = np.abs(np.sum(seq.q_world_device * REC.q_world_device, 1))
+    assert np.degrees(2 * np.arccos(np.clip(dots, -1, 1))).max() < 1.0
+
+
+@pytest.mark.parametrize("layout", ["ronin", "ridi", "imunet", "tlio", "rnin", "euroc"])
+def test_training_runs_end_to_end_on_every_layout(layout, tmp_path):
+    """Synthetic walks written in each layout -> `workbench train --data <layout>:PATH`."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from ckanio.data.synthetic.generate import write_recording_ronin
+    from ckanio.data.synthetic.layouts import WRITERS
+    root = tmp_path / "data"
+    for i in range(4):
+        rec = synthesize(70 + i, SynthConfig(duration_s=12.0))
+        if layout == "ronin":
+            write_recording_ronin(rec, root / f"w{i}", SynthConfig().noise, 70 + i)
+        else:
+            WRITERS[layout](rec, root / f"w{i}")
+    window = ["--window", "100"] if layout == "rnin" else []
+    top = Path(__file__).resolve().parents[1]
+    r = subprocess.run([sys.executable, "-m", "workbench.cli", "train", "--data", f"{layout}:{root}", "--epochs", "1",
+                        "--lr", "1e-3", "--batch-size", "64", "--stride", "40", *window, "--model-arg", "channels=[8,8,8]",
+                        "--model-arg", "head_hidden=8", "--out", str(tmp_path / "run"), "--quiet"],
+                       capture_output=True, text=True, cwd=top, env={"PYTHONPATH": str(top), "PATH": "/usr/bin:/bin"},
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-1500:]
+    assert (tmp_path / "run" / "predictions.h5").is_file()

@@ -76,6 +76,7 @@ def test_round_trip_of_synthetic_recording(tmp_path):
     ("bad_shape", "has shape"),
     ("not_hdf5", "cannot read HDF5"),
     ("bad_json", "cannot read JSON"),
+    ("rate", "far from this layout's 200 Hz"),
 ])
 def test_bad_input_names_file_and_problem(tmp_path, case, message):
     folder = tmp_path / case
@@ -99,6 +100,8 @@ def test_bad_input_names_file_and_problem(tmp_path, case, message):
     elif case == "bad_json":
         hand_made(folder)
         (folder / "info.json").write_text("{not json")
+    elif case == "rate":
+        hand_made(folder, data={"synced/time": np.arange(n) / 50.0})
     with pytest.raises(DataError) as e:
         read_ronin(folder)
     assert message in str(e.value)

@@ -23,7 +23,8 @@ def describe(seq: ImuSequence) -> dict:
             "max_gap_s": float(dt.max()) if len(dt) else 0.0,
             "path_m": float(np.sum(np.linalg.norm(np.diff(seq.p_world[:, :2], axis=0), axis=1))),
             "speed_min_m_s": float(speed.min()) if len(speed) else float("nan"),
-            "speed_max_m_s": float(speed.max()) if len(speed) else float("nan"), "status": "ok"}
+            "speed_max_m_s": float(speed.max()) if len(speed) else float("nan"),
+            "status": "ok" + "".join(f"; repaired: {r}" for r in seq.meta.get("repairs", []))}
 
 
 def inspect_dataset(spec: DataSpec | str) -> list[dict]:

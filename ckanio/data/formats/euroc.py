@@ -20,6 +20,7 @@ import numpy as np
 
 from ckanio.data.formats.csvio import read_numeric_csv
 from ckanio.data.sequence import ImuSequence
+from ckanio.data.timestamps import check_rate, keep_increasing
 from ckanio.errors import DataError
 from ckanio.geometry import quat_normalize, quat_slerp
 
@@ -46,16 +47,19 @@ def read_euroc(folder: str | Path) -> ImuSequence:
         raise DataError(folder / "mav0", "no ground truth (state_groundtruth_estimate0/data.csv or gt0/data.csv)")
     imu = read_numeric_csv(imu_path, IMU_COLS, int_columns=("timestamp",))
     gt = read_numeric_csv(gt_path, GT_COLS, int_columns=("timestamp",))
-    for path, ts in ((imu_path, imu["timestamp"]), (gt_path, gt["timestamp"])):
-        if (np.diff(ts) <= 0).any():
-            i = int(np.argmax(np.diff(ts) <= 0)) + 1
-            raise DataError(path, f"timestamps are not strictly increasing (row {i + 1})")
+    repairs = []
+    for path, cols in ((imu_path, imu), (gt_path, gt)):
+        mask, notes = keep_increasing(cols["timestamp"], path, row_offset=2)
+        for key in cols:
+            cols[key] = cols[key][mask]
+        repairs += [f"{path.name}: {n}" for n in notes]
     t_imu, t_gt = imu["timestamp"], gt["timestamp"]
     keep = (t_imu >= t_gt[0]) & (t_imu <= t_gt[-1])
     if keep.sum() < 2:
         raise DataError(imu_path, "IMU and ground truth do not overlap in time")
     t0 = t_imu[keep][0]
     t = (t_imu[keep] - t0).astype(np.float64) * 1e-9   # int64 ns differences are exact
+    check_rate(t, 200.0, imu_path)
     tg = (t_gt - t0).astype(np.float64) * 1e-9
     q_gt = _stack(gt, [f"q_RS_{a}" for a in "wxyz"])
     norms = np.linalg.norm(q_gt, axis=1)
@@ -73,5 +77,5 @@ def read_euroc(folder: str | Path) -> ImuSequence:
         acc=_stack(imu, IMU_COLS[4:7])[keep] - b_a,
         q_world_device=quat_normalize(quat_slerp(t, tg, q_gt)),
         p_world=lerp([f"p_RS_R_{a}" for a in "xyz"]), v_world=lerp([f"v_RS_R_{a}" for a in "xyz"]),
-        source=str(imu_path), meta={"format": "euroc", "t0_ns": int(t0), "ground_truth": str(gt_path)})
+        source=str(imu_path), meta={"format": "euroc", "t0_ns": int(t0), "ground_truth": str(gt_path), "repairs": repairs})
     return seq.validate()

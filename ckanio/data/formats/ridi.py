@@ -18,6 +18,7 @@ import numpy as np
 
 from ckanio.data.formats.csvio import read_numeric_csv
 from ckanio.data.sequence import ImuSequence
+from ckanio.data.timestamps import keep_increasing
 from ckanio.errors import DataError
 from ckanio.geometry import quat_conj, quat_mul, quat_normalize
 
@@ -39,10 +40,9 @@ def read_ridi(folder: str | Path, kind: str = "ridi") -> ImuSequence:
     folder = Path(folder)
     path = folder / DATA
     cols = read_numeric_csv(path, COLS, int_columns=("time",))
+    mask, repairs = keep_increasing(cols["time"], path, row_offset=2)
+    cols = {k: v[mask] for k, v in cols.items()}
     t_ns = cols["time"]
-    if (np.diff(t_ns) <= 0).any():
-        i = int(np.argmax(np.diff(t_ns) <= 0)) + 1
-        raise DataError(path, f"timestamps are not strictly increasing (data row {i + 1})")
     t = (t_ns - t_ns[0]).astype(np.float64) * 1e-9
     if len(t) > 1:
         rate = 1.0 / np.median(np.diff(t))
@@ -60,7 +60,7 @@ def read_ridi(folder: str | Path, kind: str = "ridi") -> ImuSequence:
     q = quat_normalize(quat_mul(quat_mul(ori[0], quat_conj(rv[0])), rv))
     seq = ImuSequence(name=folder.name, t=t, gyro=_stack(cols, "gyro", "xyz"), acc=_stack(cols, "acce", "xyz"),
                       q_world_device=q, p_world=_stack(cols, "pos", "xyz"), source=str(path),
-                      meta={"format": kind, "t0_ns": int(t_ns[0])})
+                      meta={"format": kind, "t0_ns": int(t_ns[0]), "repairs": repairs})
     return seq.validate()
 
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from ckanio.data.formats.csvio import clean_name, read_numeric_csv
 from ckanio.data.sequence import ImuSequence
+from ckanio.data.timestamps import keep_increasing
 from ckanio.errors import DataError
 from ckanio.geometry import quat_normalize, quat_slerp
 
@@ -51,10 +52,12 @@ def read_rnin(folder: str | Path) -> ImuSequence:
     required = [time_col] + vec("gyro", "xyz") + vec("acce", "xyz") + vec(f"{src}_q", "wxyz") + vec(f"{src}_p", "xyz")
     biases = [c for c in vec("vio_gyro_bias", "xyz") + vec("vio_acce_bias", "xyz") if c in names]
     cols = read_numeric_csv(path, required + biases)
+    mask, repairs = keep_increasing(cols[time_col], path, row_offset=2)
+    cols = {k: v[mask] for k, v in cols.items()}
     t = cols[time_col] * (1e-9 if np.nanmax(np.abs(cols[time_col])) > 1e12 else 1.0)
-    if (np.diff(t) <= 0).any():
-        i = int(np.argmax(np.diff(t) <= 0)) + 1
-        raise DataError(path, f"timestamps are not strictly increasing (data row {i + 1})")
+    if len(t) > 1 and not 20.0 <= 1.0 / np.median(np.diff(t)) <= 2000.0:
+        raise DataError(path, f"sample rate {1.0 / np.median(np.diff(t)):.1f} Hz is implausible for a phone IMU "
+                              f"(20-2000 Hz expected before resampling to {RATE_HZ:g} Hz)")
     stack = lambda names_: np.stack([cols[n] for n in names_], axis=1)  # noqa: E731
     zero = np.zeros((len(t), 3))
     gyro = stack(vec("gyro", "xyz")) - (stack(vec("vio_gyro_bias", "xyz")) if len(biases) == 6 else zero)
@@ -74,7 +77,7 @@ def read_rnin(folder: str | Path) -> ImuSequence:
     seq = ImuSequence(name=folder.name, t=grid, gyro=interp(gyro), acc=interp(acc),
                       q_world_device=quat_normalize(quat_slerp(grid, t - t0, quat_normalize(q))),
                       p_world=interp(stack(vec(f"{src}_p", "xyz"))), source=str(path),
-                      meta={"format": "rnin", "ground_truth": src, "t0_s": float(t0)})
+                      meta={"format": "rnin", "ground_truth": src, "t0_s": float(t0), "repairs": repairs})
     return seq.validate()
 
 

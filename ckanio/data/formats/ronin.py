@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ckanio.data.sequence import ImuSequence
+from ckanio.data.timestamps import check_rate, keep_increasing
 from ckanio.errors import DataError
 from ckanio.geometry import quat_conj, quat_mul, quat_normalize
 
@@ -97,7 +98,11 @@ def read_ronin(folder: str | Path) -> ImuSequence:
         if not np.isfinite(norms).all() or (norms < 0.5).any():
             i = int(np.argmax(~np.isfinite(norms) | (norms < 0.5)))
             raise DataError(data_path, f"'{key}' row {i} is not a usable quaternion (norm {norms[i]:.3g})")
-    sl = slice(start, None)
+    mask, repairs = keep_increasing(arrays["synced/time"], data_path, row_offset=0)
+    mask[:start] = False
+    arrays = {k: v[mask] for k, v in arrays.items()}
+    check_rate(arrays["synced/time"] - arrays["synced/time"][0], 200.0, data_path)
+    sl = slice(None)
     game_rv = quat_normalize(arrays["synced/game_rv"][sl])
     tango_ori = quat_normalize(arrays["pose/tango_ori"][sl])
     init = quat_mul(quat_mul(tango_ori[0], quat_normalize(q_calib)), quat_conj(game_rv[0]))
@@ -109,7 +114,7 @@ def read_ronin(folder: str | Path) -> ImuSequence:
         q_world_device=quat_normalize(quat_mul(init, game_rv)),
         p_world=arrays["pose/tango_pos"][sl],
         source=str(data_path),
-        meta={"format": "ronin", "device": str(info.get("device", ""))},
+        meta={"format": "ronin", "device": str(info.get("device", "")), "repairs": repairs},
     )
     return seq.validate()
 

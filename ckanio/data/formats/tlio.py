@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ckanio.data.sequence import ImuSequence
+from ckanio.data.timestamps import check_rate, keep_increasing
 from ckanio.errors import DataError
 from ckanio.geometry import quat_conj, quat_normalize, quat_rotate
 
@@ -42,10 +43,10 @@ def read_tlio(folder: str | Path) -> ImuSequence:
     a = a.astype(np.float64)
     if a.shape[0] == 0:
         raise DataError(path, "empty array (no samples)")
+    mask, repairs = keep_increasing(a[:, 0], path, row_offset=0)
+    a = a[mask]
     ts_us = a[:, 0]
-    if (np.diff(ts_us) <= 0).any():
-        i = int(np.argmax(np.diff(ts_us) <= 0)) + 1
-        raise DataError(path, f"timestamps are not strictly increasing (row {i})")
+    check_rate((ts_us - ts_us[0]) * 1e-6, 200.0, path)
     q_xyzw = a[:, 7:11]
     norms = np.linalg.norm(q_xyzw, axis=1)
     bad = ~np.isfinite(norms) | (norms < 0.5)
@@ -56,7 +57,7 @@ def read_tlio(folder: str | Path) -> ImuSequence:
     q_inv = quat_conj(q)
     seq = ImuSequence(name=folder.name, t=(ts_us - ts_us[0]) * 1e-6, gyro=quat_rotate(q_inv, a[:, 1:4]),
                       acc=quat_rotate(q_inv, a[:, 4:7]), q_world_device=q, p_world=a[:, 11:14], v_world=a[:, 14:17],
-                      source=str(path), meta={"format": "tlio", "t0_us": float(ts_us[0])})
+                      source=str(path), meta={"format": "tlio", "t0_us": float(ts_us[0]), "repairs": repairs})
     return seq.validate()
 
 
