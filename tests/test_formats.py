@@ -182,7 +182,7 @@ def test_a_few_duplicate_timestamps_are_repaired_and_reported(tmp_path):
     folder = ridi_by_hand(tmp_path / "dup", edit=lambda l, c: l[:10] + [l[9]] + l[10:])  # row 9 written twice
     seq = read_ridi(folder)
     assert seq.n == 400 and seq.meta["repairs"] == ["dropped 1 sample(s) with a duplicate timestamp"]
-    from ckanio.data.inspect import inspect_dataset
+    from ckanio.data.summary import inspect_dataset
     rows = inspect_dataset(f"ridi:{tmp_path}")
     assert "repaired: dropped 1 sample" in rows[0]["status"]
 

@@ -186,7 +186,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 def cmd_data_inspect(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from ckanio.data.inspect import inspect_dataset
+    from ckanio.data.summary import inspect_dataset
 
     rows = inspect_dataset(args.path)
     with pd.option_context("display.float_format", "{:.2f}".format, "display.width", 200, "display.max_colwidth", 120):

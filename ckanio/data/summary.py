@@ -1,5 +1,6 @@
-"""What `workbench data inspect` reports per sequence: format, rate, duration, samples, gaps,
-path length and speed range; a sequence that fails to load reports its error instead."""
+"""What `workbench data inspect` reports per sequence (a dataset summary): format, rate,
+duration, samples, gaps, path length and speed range, and any repair; a sequence that fails to
+load reports its error instead."""
 
 from __future__ import annotations
 
