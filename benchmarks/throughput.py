@@ -3,10 +3,12 @@ ratios hold, plus: achieved FLOP/s against this machine's fp32 matmul peak, wher
 goes (torch.profiler), single-window latency, and the window pipeline's rate.
 
 - training: windows/s of Adam steps on batch 512 (forward + backward + step);
-- inference: one hour of 200 Hz IMU at stride 10 = 72,000 windows, batch 1024, no grad;
+- inference: one hour of 200 Hz IMU at stride 10 = 72,000 windows, batch 1024, no grad (measured
+  in full for ckanio and ronin-resnet; other models on 8,192 windows, scaled to the hour);
 - latency: one window (batch 1), median of 200 calls;
 - FLOPs: torch.utils.flop_counter (counts matmul/conv FLOPs only, not element-wise ops such as
-  the Chebyshev expansion's tanh/arccos/cos, which therefore show as "time without FLOPs");
+  the Chebyshev expansion's tanh/arccos/cos, which therefore show as "time without FLOPs"; it
+  counts nothing inside the fused LSTM kernel, so ronin-lstm shows 0);
 - pipeline: WindowSet.batches (gather + yaw augmentation) in windows/s, against CKANIO training.
 
     python benchmarks/throughput.py [--device cpu|cuda] [--inference-windows 72000]
@@ -27,6 +29,8 @@ from ckanio.models import create_model, list_models
 VARIANTS = {name: (name, {}) for name in list_models()}
 VARIANTS["ckanio (recurrence)"] = ("ckanio", {"chebyshev": "recurrence"})
 VARIANTS["ckanio (fused)"] = ("ckanio", {"chebyshev": "fused"})
+FULL_HOUR = {"ckanio", "ronin-resnet"}
+"""Models whose inference time is measured on the whole hour (the goal compares them)."""
 
 
 def sync(dev: torch.device) -> None:
@@ -51,16 +55,20 @@ def train_rate(model: torch.nn.Module, dev: torch.device, batch: int = 512, step
     model.train().to(dev)
     opt = torch.optim.Adam(model.parameters(), 1e-4)
     x, y = torch.randn(batch, 6, 200, device=dev), torch.randn(batch, 2, device=dev)
-    times = []
-    for i in range(steps + 2):
+    times: list[float] = []
+    i = 0
+    while len(times) < steps:
         sync(dev)
         t0 = time.perf_counter()
         opt.zero_grad(set_to_none=True)
         ((model(x) - y) ** 2).mean().backward()
         opt.step()
         sync(dev)
-        if i >= 2:
+        if i == 0 and time.perf_counter() - t0 > 3.0:
+            steps = 2  # a slow model (the LSTM on CPU): fewer timed steps keep run_all under 15 min
+        if i >= 2 or (i >= 1 and steps == 2):
             times.append(time.perf_counter() - t0)
+        i += 1
     step = float(np.median(times))
     return batch / step, step
 
@@ -142,11 +150,15 @@ def main(device: str = "cpu", inference_windows: int = 72_000) -> dict:
         n_params = sum(p.numel() for p in model.parameters())
         rate, step = train_rate(model, dev)
         flops = train_flops(model, dev)
-        inf_s, lat_ms = inference(model, dev, inference_windows)
+        # the goal's models run the full hour; the others 8,192 windows, scaled to the hour
+        measured = inference_windows if name in FULL_HOUR or label == name == "ckanio" else min(8192, inference_windows)
+        inf_s, lat_ms = inference(model, dev, measured)
+        inf_s *= inference_windows / measured
         row = {"parameters": n_params, "train_windows_per_s": rate, "train_step_s": step,
                "train_gflop_per_step": flops / 1e9, "achieved_gflops": flops / step / 1e9,
                "fraction_of_peak": flops / step / peak, f"inference_{inference_windows}_windows_s": inf_s,
-               "realtime_factor": (inference_windows * 10 / 200) / inf_s, "latency_batch1_ms": lat_ms}
+               "realtime_factor": (inference_windows * 10 / 200) / inf_s, "latency_batch1_ms": lat_ms,
+               "inference_windows_measured": measured}
         out["models"][label] = row
         print(f"{label:22s} {n_params:>10,} params  train {rate:7.0f} win/s  {flops / step / 1e9:6.1f} GFLOP/s "
               f"({100 * row['fraction_of_peak']:4.1f} % of peak)  inference {inference_windows:,} windows in "

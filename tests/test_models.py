@@ -26,6 +26,7 @@ def test_forward_backward(name, out_dim):
 def test_baselines_match_the_original_parameter_counts():
     # from the original projects' own classes (../shared/notes/datasets-and-metrics.md)
     assert sum(p.numel() for p in create_model("ronin-resnet").parameters()) == 4_634_882
+    assert sum(p.numel() for p in create_model("ronin-lstm").parameters()) == 205_832
 
 
 def test_default_ckanio_is_the_documented_architecture():

@@ -1,0 +1,36 @@
+"""RoNIN's LSTM baseline (Herath et al., ICRA 2020; ``LSTMSeqNetwork``): 3 stacked LSTM layers of
+100 units over the window, then Linear 100 -> 10 -> out. 205,832 parameters, as the original.
+
+RoNIN trains it sequence to sequence (window 400, stride 100, a velocity per frame, loss on
+cumulative positions). Under the paper's uniform protocol every method sees the same 1-s windows
+and regresses the window's mean velocity, so here the head reads the last time step's hidden
+state; the sequence protocol is left for the baselines issue.
+
+    x (B, 6, W) -> transpose (B, W, 6) -> LSTM (B, W, 100) -> last step (B, 100) -> (B, out_dim)
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn as nn
+
+from ckanio.models.registry import register_model
+
+
+class RoninLSTM(nn.Module):
+    def __init__(self, in_channels: int = 6, out_dim: int = 2, window: int = 200, hidden: int = 100,
+                 layers: int = 3, dropout: float = 0.0) -> None:
+        super().__init__()
+        self.lstm = nn.LSTM(in_channels, hidden, layers, batch_first=True, dropout=dropout)
+        self.linear1 = nn.Linear(hidden, 10)
+        self.linear2 = nn.Linear(10, out_dim)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        h, _ = self.lstm(x.transpose(1, 2))          # (B, W, hidden)
+        return self.linear2(self.linear1(h[:, -1]))  # (B, out_dim)
+
+
+@register_model("ronin-lstm")
+def ronin_lstm(**kwargs) -> RoninLSTM:
+    """RoNIN LSTM (3 x 100), window-to-velocity under the uniform protocol."""
+    return RoninLSTM(**kwargs)
