@@ -29,7 +29,7 @@ def poses_only(run: Path, out: Path) -> dict:
     import rerun as rr
 
     from workbench import inspect
-    from workbench.recording import APP_ID, _Sink, _log_trajectory, _xyz
+    from workbench.recording import APP_ID, _Sink, _log_trajectory
 
     pred = next(iter(inspect.RunView.load(run).predictions.values()))
     rec = rr.RecordingStream(APP_ID, recording_id="bench", send_properties=False)
@@ -37,8 +37,8 @@ def poses_only(run: Path, out: Path) -> dict:
     t0 = time.perf_counter()
     rec.save(out)
     frames = np.arange(len(pred["t"]))
-    _log_trajectory(sink, "/walk", "gt", pred["t"], frames, _xyz(pred["p_gt"]), (128, 128, 128))
-    _log_trajectory(sink, "/walk", "model", pred["t"], frames, _xyz(pred["p_pred"]), (31, 119, 180))
+    _log_trajectory(sink, "/walk", "gt", pred["t"], frames, inspect.as_xyz(pred["p_gt"], np.float32), (128, 128, 128))
+    _log_trajectory(sink, "/walk", "model", pred["t"], frames, inspect.as_xyz(pred["p_pred"], np.float32), (31, 119, 180))
     rec.flush()
     rec.disconnect()
     return {"seconds": time.perf_counter() - t0, "megabytes": out.stat().st_size / 1e6}

@@ -40,25 +40,29 @@ def sequence_result(seq: ImuSequence, windows: WindowSet, v_pred: np.ndarray) ->
     }
 
 
+def per_sequence_windows(sequences: Sequence[ImuSequence], cfg: WindowConfig) -> list[WindowSet]:
+    """One WindowSet per sequence (evaluation integrates each sequence on its own)."""
+    return [WindowSet([seq], cfg) for seq in sequences]
+
+
 def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: WindowConfig,
-                   device: str = "auto", quiet: bool = False) -> list[dict]:
+                   device: str = "auto", quiet: bool = False, windows: list[WindowSet] | None = None) -> list[dict]:
     """One result dict per sequence (see ``sequence_result``), in the given order."""
     dev = pick_device(device)
     model.to(dev)
     bar = Progress("evaluate", len(sequences), "seq", quiet)
     out = []
-    for i, seq in enumerate(sequences):
-        windows = WindowSet([seq], cfg)
-        out.append(sequence_result(seq, windows, predict(model, windows, device=dev)))
+    for i, (seq, ws) in enumerate(zip(sequences, windows or per_sequence_windows(sequences, cfg))):
+        out.append(sequence_result(seq, ws, predict(model, ws, device=dev)))
         bar.update(i + 1)
     return out
 
 
-def trivial_baselines(sequences: Sequence[ImuSequence], cfg: WindowConfig, mean_speed: float) -> dict[str, dict]:
+def trivial_baselines(sequences: Sequence[ImuSequence], cfg: WindowConfig, mean_speed: float,
+                      windows_list: list[WindowSet] | None = None) -> dict[str, dict]:
     """Mean metrics of the zero-velocity and mean-speed straight-line baselines."""
     rows: dict[str, list[dict]] = {"zero_velocity": [], "straight_line": []}
-    for seq in sequences:
-        windows = WindowSet([seq], cfg)
+    for seq, windows in zip(sequences, windows_list or per_sequence_windows(sequences, cfg)):
         speeds = np.linalg.norm(windows.targets[:, :2], axis=1)
         moving = np.flatnonzero(speeds > 0.2)
         first = moving[0] if moving.size else int(np.argmax(speeds))
@@ -68,7 +72,7 @@ def trivial_baselines(sequences: Sequence[ImuSequence], cfg: WindowConfig, mean_
         straight = np.broadcast_to(direction * mean_speed, windows.targets.shape)
         rows["zero_velocity"].append(sequence_result(seq, windows, np.zeros_like(windows.targets))["metrics"])
         rows["straight_line"].append(sequence_result(seq, windows, np.array(straight))["metrics"])
-    return {k: summarize([m for m in v]) for k, v in rows.items()}
+    return {k: summarize(v) for k, v in rows.items()}
 
 
 def summarize(metrics: list[dict]) -> dict[str, float]:

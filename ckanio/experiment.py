@@ -19,9 +19,9 @@ import torch
 
 from ckanio.data.dataset import DataSpec, ensure_synthetic, load_dataset
 from ckanio.data.synthetic.generate import SynthConfig
-from ckanio.data.windows import WindowConfig, WindowSet, split_sequences
+from ckanio.data.windows import WindowConfig, WindowSet, require_window, split_sequences
 from ckanio.errors import CkanioError, RunError
-from ckanio.evaluate import evaluate_model, trivial_baselines, write_results
+from ckanio.evaluate import evaluate_model, per_sequence_windows, trivial_baselines, write_results
 from ckanio.models.registry import create_model
 from ckanio.progress import Progress, log
 from ckanio.runs import CHECKPOINT, CHECKPOINT_LAST, CONFIG, atomic_write_json, load_model, read_config
@@ -90,7 +90,8 @@ def run_experiment(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, q
     by_name = {s.name: s for s in sequences}
     parts = {k: [by_name[n] for n in names] for k, names in split.items()}
     train_set, val_set = WindowSet(parts["train"], cfg.windows), WindowSet(parts["val"], cfg.windows)
-    WindowSet(parts["test"], cfg.windows)  # validates test lengths before anything is written
+    for seq in parts["test"]:  # before anything is written
+        require_window(seq, cfg.windows.window)
     torch.manual_seed(cfg.train.seed)  # the initial weights are part of the seeded run
     args = {"in_channels": 6, "out_dim": cfg.windows.target_dim, "window": cfg.windows.window, **cfg.model_args}
     try:
@@ -106,23 +107,27 @@ def run_experiment(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, q
     run_dir.mkdir(parents=True, exist_ok=True)
     config = {
         "model": {"name": cfg.model, "args": args, "n_parameters": n_params},
-        "data": {"spec": cfg.data, "split_seed": cfg.split_seed, "split": split, "synthetic": asdict(cfg.synthetic)},
+        "data": {"spec": cfg.data, "split_seed": cfg.split_seed, "split": split, "synthetic": asdict(cfg.synthetic),
+                 "train_mean_speed_m_s": mean_speed(train_set)},
         "windows": cfg.windows.to_dict(), "train": cfg.train.to_dict(), "seed": cfg.train.seed,
         "versions": versions(), "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     if not resume:
         atomic_write_json(run_dir / CONFIG, config)
     history = train(model, cfg.model, args, train_set, val_set, cfg.train, run_dir, resume=resume, quiet=quiet)
-    mean_speed = float(np.mean(np.linalg.norm(train_set.targets[:, :2], axis=1)))
-    summary = evaluate_run(run_dir, parts["test"], quiet=quiet, mean_speed=mean_speed)
+    summary = evaluate_run(run_dir, parts["test"], quiet=quiet)
     summary["train_seconds"] = float(sum(h["seconds"] for h in history))
     summary["wall_seconds"] = time.monotonic() - t_start
     atomic_write_json(run_dir / "metrics.json", summary)
     return summary
 
 
-def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, mean_speed: float | None = None,
-                 device: str = "auto") -> dict:
+def mean_speed(windows: WindowSet) -> float:
+    """Mean horizontal speed of the windows' targets, m/s (the straight-line baseline's speed)."""
+    return float(np.mean(np.linalg.norm(windows.targets[:, :2], axis=1)))
+
+
+def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str = "auto") -> dict:
     """Score the best checkpoint of a run on its test split (read from config.json when not given)."""
     run_dir = Path(run_dir)
     config = read_config(run_dir)
@@ -130,11 +135,13 @@ def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, mean_speed:
     if sequences is None:
         sequences = load_dataset(DataSpec.parse(cfg.data), names=config["data"]["split"]["test"])
     model = load_model(run_dir, CHECKPOINT)
-    results = evaluate_model(model, sequences, cfg.windows, device=device, quiet=quiet)
+    windows = per_sequence_windows(sequences, cfg.windows)
+    results = evaluate_model(model, sequences, cfg.windows, device=device, quiet=quiet, windows=windows)
     extra = {"model": cfg.model, "data": cfg.data}
-    if mean_speed is None:
+    speed = config["data"].get("train_mean_speed_m_s")
+    if speed is None:  # runs made before config.json recorded it: read the training split again
         train_seqs = load_dataset(DataSpec.parse(cfg.data), names=config["data"]["split"]["train"])
-        mean_speed = float(np.mean(np.linalg.norm(WindowSet(train_seqs, cfg.windows).targets[:, :2], axis=1)))
-    extra["baselines"] = trivial_baselines(sequences, cfg.windows, mean_speed)
-    extra["baseline_mean_speed_m_s"] = mean_speed
+        speed = mean_speed(WindowSet(train_seqs, cfg.windows))
+    extra["baselines"] = trivial_baselines(sequences, cfg.windows, speed, windows)
+    extra["baseline_mean_speed_m_s"] = speed
     return write_results(run_dir, results, extra)

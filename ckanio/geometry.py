@@ -19,6 +19,17 @@ def quat_normalize(q: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
+def first_unusable_quaternion(q: np.ndarray) -> tuple[int, float] | None:
+    """(row, norm) of the first quaternion a reader must refuse (non-finite or norm < 0.5, i.e.
+    not a rotation even after normalising), or None. Small norm errors are normalised away."""
+    norms = np.linalg.norm(np.asarray(q, dtype=np.float64), axis=-1)
+    bad = ~np.isfinite(norms) | (norms < 0.5)
+    if not bad.any():
+        return None
+    i = int(np.argmax(bad))
+    return i, float(norms[i])
+
+
 def quat_conj(q: np.ndarray) -> np.ndarray:
     """Conjugate = inverse for unit quaternions."""
     q = np.asarray(q, dtype=np.float64)

@@ -76,6 +76,13 @@ def check_comparable(runs: list[RunView], seq: str) -> None:
                            f"(compare runs made with the same --window and --stride)")
 
 
+def as_xyz(p: np.ndarray, dtype=np.float64) -> np.ndarray:
+    """(N, 2|3) positions -> (N, 3), z = 0 for 2-D predictions (they are drawn in the z = 0 plane)."""
+    out = np.zeros((p.shape[0], 3), dtype)
+    out[:, : p.shape[1]] = p
+    return out
+
+
 def chebykan_layers(model: torch.nn.Module) -> list[tuple[str, ChebyKANConv1d]]:
     return [(n, m) for n, m in model.named_modules() if isinstance(m, ChebyKANConv1d)]
 

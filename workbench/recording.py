@@ -53,13 +53,6 @@ class _Sink:
     limits: dict[str, int]
 
 
-def _xyz(p: np.ndarray) -> np.ndarray:
-    """(N, 2|3) -> (N, 3) float32, z = 0 for 2-D positions."""
-    out = np.zeros((p.shape[0], 3), np.float32)
-    out[:, : p.shape[1]] = p
-    return out
-
-
 def _heading(p: np.ndarray) -> np.ndarray:
     """(N, 3) -> (N, 3) unit-ish direction of travel (0.5 m arrows), from central differences."""
     d = np.gradient(p, axis=0)
@@ -117,7 +110,7 @@ def _log_sequence(s, seq: str, runs: list[inspect.RunView], labels: list[str]) -
     t, d = first["t"], first["p_gt"].shape[1]
     start_frame = int(first["window_start"][0]) + runs[0].window // 2 if "window_start" in first else 0
     frames = np.arange(len(t)) + start_frame
-    _log_trajectory(s, f"/{seq}", "gt", t, frames, _xyz(first["p_gt"]), GT_COLOR)
+    _log_trajectory(s, f"/{seq}", "gt", t, frames, inspect.as_xyz(first["p_gt"], np.float32), GT_COLOR)
     tw = first["t_window"]
     fw = (first["window_start"] + runs[0].window // 2) if "window_start" in first else np.arange(len(tw))
     for a, axis in enumerate("xyz"[:d]):
@@ -126,7 +119,7 @@ def _log_sequence(s, seq: str, runs: list[inspect.RunView], labels: list[str]) -
     for run, label, k in zip(runs, labels, range(len(runs))):
         pred, color = run.predictions[seq], model_color(k)
         curves = inspect.sequence_curves(pred)
-        _log_trajectory(s, f"/{seq}", label, pred["t"], frames, _xyz(pred["p_pred"]), color)
+        _log_trajectory(s, f"/{seq}", label, pred["t"], frames, inspect.as_xyz(pred["p_pred"], np.float32), color)
         _log_series(s, f"/{seq}/error/{label}", pred["t"], frames, curves["error_m"], color, label)
         # PDE = drift / distance is meaningless over the first metres; drawn from PDE_MIN_DISTANCE_M on
         pde = np.where(curves["distance_m"] >= PDE_MIN_DISTANCE_M, curves["pde"], np.nan)

@@ -36,6 +36,12 @@ class WindowConfig:
         return asdict(self)
 
 
+def require_window(seq: ImuSequence, window: int) -> None:
+    """DataError naming the sequence's file when it cannot hold one window and its target."""
+    if seq.n <= window:
+        raise DataError(seq.source or seq.name, f"sequence has {seq.n} samples, shorter than one window ({window} + 1)")
+
+
 def window_targets(seq: ImuSequence, window: int, target_dim: int) -> np.ndarray:
     """(N - W, D) mean velocity of the window starting at each frame."""
     dp = seq.p_world[window:, :target_dim] - seq.p_world[:-window, :target_dim]
@@ -51,9 +57,7 @@ class WindowSet:
         self.names = [s.name for s in sequences]
         feats, targets, starts, seq_ids, offsets = [], [], [], [], [0]
         for k, seq in enumerate(sequences):
-            if seq.n <= cfg.window:
-                raise DataError(seq.source or seq.name,
-                                f"sequence has {seq.n} samples, shorter than one window ({cfg.window} + 1)")
+            require_window(seq, cfg.window)
             local = np.arange(0, seq.n - cfg.window, cfg.stride)
             feats.append(seq.features(cfg.remove_gravity))
             targets.append(window_targets(seq, cfg.window, cfg.target_dim)[local].astype(np.float32))

@@ -55,12 +55,6 @@ class SequenceData:
         return int(np.clip(np.searchsorted(self.t_window, time_s), 0, len(self.t_window) - 1))
 
 
-def _xyz(p: np.ndarray) -> np.ndarray:
-    out = np.zeros((p.shape[0], 3))
-    out[:, : p.shape[1]] = p
-    return out
-
-
 def expand_runs(paths: list[Path]) -> list[Path]:
     """Run folders as given, or every run folder below a folder that is not one itself
     (a `reproduce` output). Raises RunError when none is found."""
@@ -94,16 +88,17 @@ class ViewerData:
     def _sequence(self, name: str) -> SequenceData:
         first = self.runs[0].predictions[name]
         inspect.check_comparable(self.runs, name)
-        tracks = []
+        tracks, distance = [], None
         for run, label, color in zip(self.runs, self.labels, self.colors):
             pred = run.predictions[name]
             curves = inspect.sequence_curves(pred)
+            distance = curves["distance_m"] if distance is None else distance  # along the shared GT
             pde = np.where(curves["distance_m"] >= 5.0, curves["pde"], np.nan)
-            tracks.append(ModelTrack(label, color, _xyz(pred["p_pred"]), curves["error_m"], pde, pred["v_pred"],
+            tracks.append(ModelTrack(label, color, inspect.as_xyz(pred["p_pred"]), curves["error_m"], pde, pred["v_pred"],
                                      run.metrics[name]))
         return SequenceData(
-            name=name, t=first["t"], p_gt=_xyz(first["p_gt"]),
-            distance_m=inspect.sequence_curves(first)["distance_m"], t_window=first["t_window"], v_gt=first["v_gt"],
+            name=name, t=first["t"], p_gt=inspect.as_xyz(first["p_gt"]),
+            distance_m=distance, t_window=first["t_window"], v_gt=first["v_gt"],
             window_start=first.get("window_start", np.arange(len(first["t_window"]))),
             t_features=first.get("t_features"), features=first.get("features"), tracks=tracks,
             drawn=inspect.decimate(len(first["t"]), MAX_DRAWN_POINTS))

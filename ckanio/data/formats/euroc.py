@@ -22,7 +22,7 @@ from ckanio.data.formats.csvio import read_numeric_csv
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.timestamps import check_rate, keep_increasing
 from ckanio.errors import DataError
-from ckanio.geometry import quat_normalize, quat_slerp
+from ckanio.geometry import first_unusable_quaternion, quat_normalize, quat_slerp
 
 IMU = Path("mav0/imu0/data.csv")
 GT_CANDIDATES = (Path("mav0/state_groundtruth_estimate0/data.csv"), Path("mav0/gt0/data.csv"))
@@ -62,10 +62,9 @@ def read_euroc(folder: str | Path) -> ImuSequence:
     check_rate(t, 200.0, imu_path)
     tg = (t_gt - t0).astype(np.float64) * 1e-9
     q_gt = _stack(gt, [f"q_RS_{a}" for a in "wxyz"])
-    norms = np.linalg.norm(q_gt, axis=1)
-    if not np.isfinite(norms).all() or (norms < 0.5).any():
-        i = int(np.argmax(~np.isfinite(norms) | (norms < 0.5)))
-        raise DataError(gt_path, f"row {i + 2} is not a usable quaternion (norm {norms[i]:.3g})")
+    bad = first_unusable_quaternion(q_gt)
+    if bad:
+        raise DataError(gt_path, f"row {bad[0] + 2} is not a usable quaternion (norm {bad[1]:.3g})")
 
     def lerp(names: list[str]) -> np.ndarray:
         return np.stack([np.interp(t, tg, gt[n]) for n in names], axis=1)

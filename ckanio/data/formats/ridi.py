@@ -20,7 +20,7 @@ from ckanio.data.formats.csvio import read_numeric_csv
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.timestamps import keep_increasing
 from ckanio.errors import DataError
-from ckanio.geometry import quat_conj, quat_mul, quat_normalize
+from ckanio.geometry import first_unusable_quaternion, quat_conj, quat_mul, quat_normalize
 
 DATA = Path("processed/data.csv")
 COLS = (["time"] + [f"gyro_{a}" for a in "xyz"] + [f"acce_{a}" for a in "xyz"] + [f"pos_{a}" for a in "xyz"]
@@ -51,11 +51,9 @@ def read_ridi(folder: str | Path, kind: str = "ridi") -> ImuSequence:
                                   f"this layout is resampled to")
     ori, rv = _stack(cols, "ori", "wxyz"), _stack(cols, "rv", "wxyz")
     for name, q in (("ori", ori), ("rv", rv)):
-        norms = np.linalg.norm(q, axis=1)
-        bad = ~np.isfinite(norms) | (norms < 0.5)
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise DataError(path, f"'{name}_w/x/y/z' row {i + 1} is not a usable quaternion (norm {norms[i]:.3g})")
+        bad = first_unusable_quaternion(q)
+        if bad:
+            raise DataError(path, f"'{name}_w/x/y/z' row {bad[0] + 1} is not a usable quaternion (norm {bad[1]:.3g})")
     ori, rv = quat_normalize(ori), quat_normalize(rv)
     q = quat_normalize(quat_mul(quat_mul(ori[0], quat_conj(rv[0])), rv))
     seq = ImuSequence(name=folder.name, t=t, gyro=_stack(cols, "gyro", "xyz"), acc=_stack(cols, "acce", "xyz"),

@@ -22,7 +22,7 @@ from ckanio.data.formats.csvio import clean_name, read_numeric_csv
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.timestamps import keep_increasing
 from ckanio.errors import DataError
-from ckanio.geometry import quat_normalize, quat_slerp
+from ckanio.geometry import first_unusable_quaternion, quat_normalize, quat_slerp
 
 DATA = "SenseINS.csv"
 RATE_HZ = 100.0
@@ -63,11 +63,9 @@ def read_rnin(folder: str | Path) -> ImuSequence:
     gyro = stack(vec("gyro", "xyz")) - (stack(vec("vio_gyro_bias", "xyz")) if len(biases) == 6 else zero)
     acc = stack(vec("acce", "xyz")) - (stack(vec("vio_acce_bias", "xyz")) if len(biases) == 6 else zero)
     q = stack(vec(f"{src}_q", "wxyz"))
-    norms = np.linalg.norm(q, axis=1)
-    bad = ~np.isfinite(norms) | (norms < 0.5)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise DataError(path, f"'{src}_q' row {i + 1} is not a usable quaternion (norm {norms[i]:.3g})")
+    bad = first_unusable_quaternion(q)
+    if bad:
+        raise DataError(path, f"'{src}_q' row {bad[0] + 1} is not a usable quaternion (norm {bad[1]:.3g})")
     for name, arr in (("gyro/acce", np.concatenate([gyro, acc], 1)), (f"{src}_p", stack(vec(f"{src}_p", "xyz")))):
         if not np.isfinite(arr).all():
             raise DataError(path, f"{name} has NaN/Inf values")

@@ -26,7 +26,7 @@ import numpy as np
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.timestamps import check_rate, keep_increasing
 from ckanio.errors import DataError
-from ckanio.geometry import quat_conj, quat_mul, quat_normalize
+from ckanio.geometry import first_unusable_quaternion, quat_conj, quat_mul, quat_normalize
 
 INFO = "info.json"
 DATA = "data.hdf5"
@@ -94,10 +94,9 @@ def read_ronin(folder: str | Path) -> ImuSequence:
     if not 0 <= start < n:
         raise DataError(info_path, f"start_frame {start} is outside the {n} samples")
     for key in ("synced/game_rv", "pose/tango_ori"):
-        norms = np.linalg.norm(arrays[key], axis=1)
-        if not np.isfinite(norms).all() or (norms < 0.5).any():
-            i = int(np.argmax(~np.isfinite(norms) | (norms < 0.5)))
-            raise DataError(data_path, f"'{key}' row {i} is not a usable quaternion (norm {norms[i]:.3g})")
+        bad = first_unusable_quaternion(arrays[key])
+        if bad:
+            raise DataError(data_path, f"'{key}' row {bad[0]} is not a usable quaternion (norm {bad[1]:.3g})")
     mask, repairs = keep_increasing(arrays["synced/time"], data_path, row_offset=0)
     mask[:start] = False
     arrays = {k: v[mask] for k, v in arrays.items()}

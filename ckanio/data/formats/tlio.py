@@ -19,7 +19,7 @@ import numpy as np
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.timestamps import check_rate, keep_increasing
 from ckanio.errors import DataError
-from ckanio.geometry import quat_conj, quat_normalize, quat_rotate
+from ckanio.geometry import first_unusable_quaternion, quat_conj, quat_normalize, quat_rotate
 
 DATA = "imu0_resampled.npy"
 N_COLS = 17
@@ -48,11 +48,9 @@ def read_tlio(folder: str | Path) -> ImuSequence:
     ts_us = a[:, 0]
     check_rate((ts_us - ts_us[0]) * 1e-6, 200.0, path)
     q_xyzw = a[:, 7:11]
-    norms = np.linalg.norm(q_xyzw, axis=1)
-    bad = ~np.isfinite(norms) | (norms < 0.5)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise DataError(path, f"row {i} has no usable quaternion (norm {norms[i]:.3g})")
+    bad = first_unusable_quaternion(q_xyzw)
+    if bad:
+        raise DataError(path, f"row {bad[0]} has no usable quaternion (norm {bad[1]:.3g})")
     q = quat_normalize(q_xyzw[:, [3, 0, 1, 2]])  # x,y,z,w -> w,x,y,z
     q_inv = quat_conj(q)
     seq = ImuSequence(name=folder.name, t=(ts_us - ts_us[0]) * 1e-6, gyro=quat_rotate(q_inv, a[:, 1:4]),
