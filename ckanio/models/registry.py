@@ -37,5 +37,9 @@ def list_models() -> list[str]:
 def _load_builtin() -> None:
     """Import the modules that register the built-in models (idempotent)."""
     import ckanio.models.ckanio  # noqa: F401
+    import ckanio.models.imunet  # noqa: F401
+    import ckanio.models.rnin  # noqa: F401
     import ckanio.models.ronin_lstm  # noqa: F401
     import ckanio.models.ronin_resnet  # noqa: F401
+    import ckanio.models.ronin_tcn  # noqa: F401
+    import ckanio.models.tlio  # noqa: F401
