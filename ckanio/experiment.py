@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ckanio import distributed as dist
 from ckanio.data.dataset import DataSpec, ensure_synthetic, load_dataset
 from ckanio.data.synthetic.generate import SynthConfig
 from ckanio.data.windows import WindowConfig, WindowSet, require_window, split_sequences
@@ -25,7 +26,7 @@ from ckanio.evaluate import evaluate_model, per_sequence_windows, trivial_baseli
 from ckanio.models.registry import create_model
 from ckanio.progress import Progress, log
 from ckanio.runs import CHECKPOINT, CHECKPOINT_LAST, CONFIG, atomic_write_json, load_model, read_config
-from ckanio.train import TrainConfig, train
+from ckanio.train import TrainConfig, pick_device, train
 
 
 @dataclass
@@ -80,24 +81,32 @@ def prepare_sequences(cfg: ExperimentConfig, quiet: bool = False):
 def run_experiment(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, quiet: bool = False) -> dict:
     """Train and evaluate; everything lands in ``run_dir``. Returns the metrics summary."""
     run_dir = Path(run_dir)
+    dist.init_from_env(pick_device(cfg.train.device))  # under torchrun: every rank runs this function
     if resume:
         cfg = ExperimentConfig.from_dict(read_config(run_dir))
     elif (run_dir / CHECKPOINT_LAST).exists() or (run_dir / CONFIG).exists():
         raise RunError(run_dir, "already holds a run; pass --resume to continue it or choose another --out")
+    dist.barrier()  # every rank has checked before rank 0 writes
+    quiet = quiet or not dist.is_main()
     t_start = time.monotonic()
-    sequences = prepare_sequences(cfg, quiet)
+    if dist.is_main():  # rank 0 generates a missing synthetic dataset; the others then read it
+        sequences = prepare_sequences(cfg, quiet)
+    dist.barrier()
+    if not dist.is_main():
+        sequences = prepare_sequences(cfg, quiet)
     split = split_sequences([s.name for s in sequences], cfg.split_seed)
     by_name = {s.name: s for s in sequences}
     parts = {k: [by_name[n] for n in names] for k, names in split.items()}
-    train_set, val_set = WindowSet(parts["train"], cfg.windows), WindowSet(parts["val"], cfg.windows)
-    for seq in parts["test"]:  # before anything is written
-        require_window(seq, cfg.windows.window)
     torch.manual_seed(cfg.train.seed)  # the initial weights are part of the seeded run
     args = {"in_channels": 6, "out_dim": cfg.windows.target_dim, "window": cfg.windows.window, **cfg.model_args}
     try:
         model = create_model(cfg.model, **args)
-    except (KeyError, TypeError) as e:
+    except (KeyError, TypeError, ValueError) as e:
         raise CkanioError(f"model '{cfg.model}': {e}") from None
+    cfg.windows.history = getattr(model, "context_windows", 1)  # RNIN reads a sequence of windows
+    train_set, val_set = WindowSet(parts["train"], cfg.windows), WindowSet(parts["val"], cfg.windows)
+    for seq in parts["test"]:  # before anything is written
+        require_window(seq, cfg.windows.window)
     if hasattr(model, "set_input_stats"):
         model.set_input_stats(*train_set.channel_stats())
     n_params = sum(p.numel() for p in model.parameters())
@@ -112,13 +121,19 @@ def run_experiment(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, q
         "windows": cfg.windows.to_dict(), "train": cfg.train.to_dict(), "seed": cfg.train.seed,
         "versions": versions(), "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-    if not resume:
+    config["processes"] = dist.world_size()
+    if not resume and dist.is_main():
         atomic_write_json(run_dir / CONFIG, config)
     history = train(model, cfg.model, args, train_set, val_set, cfg.train, run_dir, resume=resume, quiet=quiet)
+    if not dist.is_main():  # rank 0 evaluates
+        dist.barrier()
+        return {}
     summary = evaluate_run(run_dir, parts["test"], quiet=quiet)
     summary["train_seconds"] = float(sum(h["seconds"] for h in history))
     summary["wall_seconds"] = time.monotonic() - t_start
+    summary["processes"] = dist.world_size()
     atomic_write_json(run_dir / "metrics.json", summary)
+    dist.barrier()
     return summary
 
 

@@ -1,6 +1,10 @@
 """Training: Adam, MSE on window velocity, best-on-validation, plateau LR decay, early stopping.
 
-The paper's protocol: lr 1e-4, batch 512, up to 100 epochs. Every epoch writes
+The paper's protocol: lr 1e-4, batch 512, up to 100 epochs, MSE for every method. TLIO's own
+loss, the Gaussian negative log-likelihood of its (mean, log sigma) heads, is ``loss="nll"``
+(after ``nll_warmup_epochs`` of MSE, as TLIO warms up); the validation loss that picks the best
+epoch is the MSE in both cases. Under torchrun each step is split across processes
+(ckanio/distributed.py). Every epoch writes
 ``checkpoint_last.pt`` (model, optimizer, scheduler, RNG, history) so ``resume=True`` continues a
 killed run exactly where the last finished epoch left it; ``checkpoint.pt`` holds the best model.
 """
@@ -15,6 +19,7 @@ import numpy as np
 import torch
 import torch.nn as nn
 
+from ckanio import distributed as dist
 from ckanio.data.windows import WindowSet
 from ckanio.progress import Progress, log
 from ckanio.runs import CHECKPOINT, CHECKPOINT_INIT, CHECKPOINT_LAST, HISTORY, atomic_torch_save, atomic_write_csv, load_checkpoint
@@ -36,6 +41,12 @@ class TrainConfig:
     """Random rotation about world z of each training window (RoNIN's augmentation)."""
     windows_per_epoch: int | None = None
     """Train on a random subset of this many windows per epoch (None: all)."""
+    val_windows: int | None = None
+    """Validate on this many evenly spaced validation windows (None: all), the same every epoch."""
+    loss: str = "mse"
+    """"mse" (the uniform protocol) or "nll" (TLIO's Gaussian NLL; models with ``forward_with_sigma``)."""
+    nll_warmup_epochs: int = 0
+    """With loss="nll": train this many epochs on MSE first."""
     seed: int = 0
     device: str = "auto"
     """"auto" (CUDA when present), "cpu" or "cuda"."""
@@ -55,15 +66,23 @@ def predict(model: nn.Module, windows: WindowSet, batch_size: int = 1024, device
     """(M, D) velocity for every window, in window order."""
     device = device or next(model.parameters()).device
     model.eval()
+    batch_size = max(1, batch_size // windows.cfg.history)  # an RNIN input holds `history` windows
     out = [model(x.to(device)).cpu() for x, _ in windows.batches(batch_size)]
     return torch.cat(out).numpy() if out else np.zeros((0, windows.cfg.target_dim), np.float32)
 
 
 @torch.no_grad()
-def evaluate_loss(model: nn.Module, windows: WindowSet, batch_size: int, device: torch.device) -> float:
+def evaluate_loss(model: nn.Module, windows: WindowSet, batch_size: int, device: torch.device,
+                  limit: int | None = None) -> float:
+    """Mean squared error over all windows, or ``limit`` evenly spaced ones."""
     model.eval()
+    batch_size = max(1, batch_size // windows.cfg.history)
     total, count = 0.0, 0
-    for x, y in windows.batches(batch_size):
+    idx = np.arange(len(windows))
+    if limit is not None and limit < len(idx):
+        idx = np.unique(np.linspace(0, len(idx) - 1, limit).round().astype(int))
+    for i in range(0, len(idx), batch_size):
+        x, y = windows.gather(idx[i:i + batch_size])
         total += float(((model(x.to(device)) - y.to(device)) ** 2).sum())
         count += y.numel()
     return total / max(count, 1)
@@ -74,14 +93,42 @@ def _checkpoint(model: nn.Module, name: str, args: dict, epoch: int, val_loss: f
             "epoch": epoch, "val_loss": val_loss}
 
 
+class StepLoss(nn.Module):
+    """The training loss as a module, so DistributedDataParallel wraps one forward.
+    x (B, 6, L), y (B, D) -> scalar; ``nll`` switches MSE to TLIO's Gaussian NLL,
+    mean over components of (y - mu)^2 / (2 sigma^2) + log sigma."""
+
+    def __init__(self, model: nn.Module) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, x: torch.Tensor, y: torch.Tensor, nll: bool = False) -> torch.Tensor:
+        if not nll:
+            return ((self.model(x) - y) ** 2).mean()
+        mean, log_sigma = self.model.forward_with_sigma(x)
+        return (0.5 * (y - mean) ** 2 * torch.exp(-2 * log_sigma) + log_sigma).mean()
+
+
 def train(model: nn.Module, model_name: str, model_args: dict, train_set: WindowSet, val_set: WindowSet,
           cfg: TrainConfig, run_dir: Path, resume: bool = False, quiet: bool = False) -> list[dict]:
-    """Train ``model`` in place and write checkpoints into ``run_dir``; returns the epoch history."""
+    """Train ``model`` in place and write checkpoints into ``run_dir``; returns the epoch history.
+    Under torchrun only rank 0 writes and logs."""
     run_dir = Path(run_dir)
     device = pick_device(cfg.device)
+    dist.init_from_env(device)
+    main, rank, world = dist.is_main(), dist.rank(), dist.world_size()
+    quiet = quiet or not main
+    if cfg.loss not in ("mse", "nll"):
+        raise ValueError(f"unknown loss '{cfg.loss}' (mse or nll)")
+    if cfg.loss == "nll" and not hasattr(model, "forward_with_sigma"):
+        raise ValueError(f"loss 'nll' needs a model with a log-sigma head (tlio, rnin), not '{model_name}'")
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     model.to(device)
+    step_loss: nn.Module = StepLoss(model)
+    if world > 1:
+        step_loss = nn.parallel.DistributedDataParallel(
+            step_loss, find_unused_parameters=hasattr(model, "forward_with_sigma"))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=cfg.lr_factor, patience=cfg.lr_patience)
     history: list[dict] = []
@@ -96,7 +143,7 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
         history, best, stale = state["history"], state["best_val"], state["stale"]
         start_epoch = state["epoch"] + 1
         log(f"resuming after epoch {state['epoch']} (best val {best:.4f})", quiet)
-    else:
+    elif main:
         atomic_torch_save(run_dir / CHECKPOINT_INIT, _checkpoint(model, model_name, model_args, 0, float("nan")))
 
     n_train = min(len(train_set), cfg.windows_per_epoch or len(train_set))
@@ -104,31 +151,36 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
         if stale >= cfg.patience:
             break
         model.train()
+        nll = cfg.loss == "nll" and epoch > cfg.nll_warmup_epochs
         t0, seen, loss_sum = time.monotonic(), 0, 0.0
         bar = Progress(f"epoch {epoch}/{cfg.epochs}", n_train, "win", quiet)
         for x, y in train_set.batches(cfg.batch_size, rng, cfg.augment_yaw, limit=n_train):
+            n = len(y)
+            x, y = x[rank::world], y[rank::world]  # this rank's slice of the global batch
             x, y = x.to(device, non_blocking=True), y.to(device, non_blocking=True)
-            loss = ((model(x) - y) ** 2).mean()
+            loss = step_loss(x, y, nll)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
-            seen += len(y)
-            loss_sum += loss.item() * len(y)
+            seen += n
+            loss_sum += loss.item() * n
             bar.update(seen, f"loss {loss_sum / seen:.4f}")
-        val = evaluate_loss(model, val_set, 1024, device)
+        val = dist.broadcast_float(evaluate_loss(model, val_set, 1024, device, cfg.val_windows) if main else 0.0)
         sched.step(val)
         row = {"epoch": epoch, "train_loss": loss_sum / max(seen, 1), "val_loss": val,
                "lr": opt.param_groups[0]["lr"], "seconds": time.monotonic() - t0}
         history.append(row)
         improved = val < best
         best, stale = (val, 0) if improved else (best, stale + 1)
-        if improved:
-            atomic_torch_save(run_dir / CHECKPOINT, _checkpoint(model, model_name, model_args, epoch, val))
-        last = _checkpoint(model, model_name, model_args, epoch, val)
-        last.update(optimizer=opt.state_dict(), scheduler=sched.state_dict(), torch_rng=torch.get_rng_state(),
-                    numpy_rng=rng.bit_generator.state, history=history, best_val=best, stale=stale)
-        atomic_torch_save(run_dir / CHECKPOINT_LAST, last)
-        atomic_write_csv(run_dir / HISTORY, history)
+        if main:
+            if improved:
+                atomic_torch_save(run_dir / CHECKPOINT, _checkpoint(model, model_name, model_args, epoch, val))
+            last = _checkpoint(model, model_name, model_args, epoch, val)
+            last.update(optimizer=opt.state_dict(), scheduler=sched.state_dict(), torch_rng=torch.get_rng_state(),
+                        numpy_rng=rng.bit_generator.state, history=history, best_val=best, stale=stale)
+            atomic_torch_save(run_dir / CHECKPOINT_LAST, last)
+            atomic_write_csv(run_dir / HISTORY, history)
         log(f"epoch {epoch}: train {row['train_loss']:.4f}  val {val:.4f}{'  *best' if improved else ''}  "
             f"lr {row['lr']:.1e}  {row['seconds']:.0f}s", quiet)
+    dist.barrier()
     return history

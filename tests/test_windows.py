@@ -71,3 +71,21 @@ def test_sequence_shorter_than_a_window(seqs):
     short = type(s)(s.name, s.t[:150], s.gyro[:150], s.acc[:150], s.q_world_device[:150], s.p_world[:150], source="x.hdf5")
     with pytest.raises(DataError, match="shorter than one window"):
         WindowSet([short], WindowConfig())
+
+
+def test_history_prepends_the_windows_before_and_repeats_the_first_sample(seqs):
+    plain = WindowSet(seqs[:2], WindowConfig())
+    ws = WindowSet(seqs[:2], WindowConfig(history=3))
+    assert len(ws) == len(plain) and np.array_equal(ws.targets, plain.targets)  # same windows, same targets
+    s0, s1 = seqs[0].features(), seqs[1].features()
+    first_of_1 = int(np.flatnonzero(ws.seq_ids == 1)[0])
+    idx = np.array([0, 50, first_of_1 + 2])                       # starts 0, 500 (seq 0) and 20 (seq 1)
+    x, y = ws.gather(idx)
+    xp, yp = plain.gather(idx)
+    assert x.shape == (3, 6, 600)
+    np.testing.assert_array_equal(x[:, :, -200:], xp)             # the last 200 samples are the window
+    np.testing.assert_allclose(x[1].numpy(), s0[100:700].T)       # window at 500 with the 400 before it
+    # before a sequence's first sample: that sample repeated, never the previous sequence's data
+    np.testing.assert_allclose(x[0, :, :400].numpy(), np.repeat(s0[:1].T, 400, axis=1))
+    np.testing.assert_allclose(x[2, :, :380].numpy(), np.repeat(s1[:1].T, 380, axis=1))
+    np.testing.assert_allclose(x[2, :, 380:].numpy(), s1[:220].T)

@@ -31,6 +31,10 @@ class WindowConfig:
     """2: horizontal velocity (vx, vy); 3: full 3-D velocity."""
     remove_gravity: bool = False
     """Subtract g from world-frame acc z (the paper's "w/o gravity" ablation)."""
+    history: int = 1
+    """Windows per model input: the target window and the ``history - 1`` windows before it, end
+    to end (RNIN's sequence of windows); an input is then (6, history * window). Samples before a
+    sequence's start repeat its first sample. The windows and targets themselves do not change."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -69,7 +73,7 @@ class WindowSet:
         self.starts = np.concatenate(starts)         # (M,) start row in self.features
         self.seq_ids = np.concatenate(seq_ids)       # (M,) which sequence
         self.offsets = np.asarray(offsets)           # (S+1,) first row of each sequence
-        self._arange = np.arange(cfg.window)
+        self._arange = np.arange(-(cfg.history - 1) * cfg.window, cfg.window)
 
     def __len__(self) -> int:
         return int(self.starts.shape[0])
@@ -83,8 +87,12 @@ class WindowSet:
         return self.features.mean(axis=0), self.features.std(axis=0) + 1e-6
 
     def gather(self, idx: np.ndarray, yaw: np.ndarray | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        """Windows ``idx`` as x (B, 6, W) and y (B, D) tensors, optionally yawed by ``yaw`` (B,) rad."""
-        x = self.features[self.starts[idx][:, None] + self._arange]   # (B, W, 6), a copy of B windows only
+        """Windows ``idx`` as x (B, 6, H W) and y (B, D) tensors (H = cfg.history), optionally
+        yawed by ``yaw`` (B,) rad."""
+        rows = self.starts[idx][:, None] + self._arange                # (B, H W)
+        if self.cfg.history > 1:  # history before a sequence's first sample repeats that sample
+            rows = np.maximum(rows, self.offsets[self.seq_ids[idx]][:, None])
+        x = self.features[rows]                                        # (B, H W, 6), a copy of B windows only
         y = self.targets[idx].copy()                                   # (B, D)
         if yaw is not None:
             x, y = rotate_yaw(x, y, yaw)
