@@ -25,6 +25,8 @@ test: setup
 test-all: setup
 	$(BIN)/python -m pytest -q
 	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/pip install -q -e '.[evo]'
+	$(BIN)/python -m pytest -q tests/test_export.py
 	$(BIN)/python -m pytest -q -m browser
 
 clean:

@@ -7,6 +7,10 @@
     workbench view RUN [RUN ...]                the browser workbench (Viser) on 127.0.0.1
     workbench view RUN --rerun | --native       serve/open the Rerun recording instead
     workbench data synth --out DIR [...]        write the synthetic dataset (RoNIN layout)
+    workbench reproduce --out DIR [...]         the method x dataset matrix behind Table 1
+    workbench table DIR [--paper]               Table 1 of a matrix: Markdown, CSV, LaTeX, HTML
+    workbench export RUN --format tum           trajectories for evo and other odometry tools
+    torchrun --nproc_per_node N -m workbench train ...   training across processes
 
 Errors the user can fix (bad data, missing run) print one line and exit 2; Ctrl-C exits 130.
 Heavy imports happen inside the command that needs them, so ``--help`` is instant.
@@ -52,6 +56,10 @@ def _add_training_args(p: argparse.ArgumentParser, epochs: int, lr: float, windo
     g.add_argument("--windows-per-epoch", type=int, default=windows_per_epoch,
                    help="random subset of training windows per epoch (default: all)" if windows_per_epoch is None
                    else f"random subset of training windows per epoch (default: {windows_per_epoch})")
+    g.add_argument("--loss", choices=("mse", "nll"), default="mse",
+                   help="mse (the uniform protocol) or nll (TLIO's Gaussian NLL; tlio, rnin)")
+    g.add_argument("--nll-warmup-epochs", type=int, default=0, help="with --loss nll: MSE epochs first")
+    g.add_argument("--val-windows", type=int, default=None, help="validate on this many evenly spaced windows (default: all)")
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--device", default="auto", help="auto (CUDA when present), cpu or cuda")
     w = p.add_argument_group("windows")
@@ -70,7 +78,8 @@ def _experiment(args: argparse.Namespace, data: str, synthetic=None):
         data=data, model=args.model, model_args=_model_args(args.model_arg),
         windows=WindowConfig(args.window, args.stride, args.target_dim, args.remove_gravity),
         train=TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, patience=args.patience,
-                          windows_per_epoch=args.windows_per_epoch, seed=args.seed, device=args.device),
+                          windows_per_epoch=args.windows_per_epoch, val_windows=args.val_windows, loss=args.loss,
+                          nll_warmup_epochs=args.nll_warmup_epochs, seed=args.seed, device=args.device),
         split_seed=args.seed, synthetic=synthetic or SyntheticSpec())
 
 
@@ -100,8 +109,12 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     if args.resume and not args.out:
         raise SystemExit("error: --resume needs --out RUN (the run folder to continue)")
+    from ckanio import distributed
+
     run = _run_dir(args)
     run_experiment(_experiment(args, args.data), run, resume=args.resume, quiet=args.quiet)
+    if not distributed.is_main():  # under torchrun rank 0 reports
+        return 0
     print(format_run(run))
     print(f"\nrun folder: {run}")
     return 0
@@ -276,6 +289,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--to", type=Path, required=True, help="output dataset root")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_data_convert)
+    from workbench.cli_matrix import add_matrix_commands
+    add_matrix_commands(sub)
     return parser
 
 

@@ -37,6 +37,8 @@ class SynthConfig:
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     placement_segment_s: tuple[float, float] = (15.0, 45.0)
     """Each placement lasts between these many seconds before the device is moved."""
+    placements: tuple[str, ...] | None = None
+    """Placements to draw from (None: all of ckanio.data.synthetic.placement.PLACEMENTS)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -47,6 +49,8 @@ class SynthConfig:
         d["motion"] = MotionConfig(**d.get("motion", {}))
         d["noise"] = NoiseConfig(**d.get("noise", {}))
         d["placement_segment_s"] = tuple(d.get("placement_segment_s", (15.0, 45.0)))
+        if d.get("placements") is not None:
+            d["placements"] = tuple(d["placements"])
         return SynthConfig(**d)
 
 
@@ -79,7 +83,8 @@ def synthesize(seed: int, cfg: SynthConfig | None = None, name: str | None = Non
     dt = 1.0 / cfg.rate_hz
     body = walker_motion(cfg.duration_s, cfg.rate_hz, cfg.motion, rng)
     q_walker_device, schedule = placement_schedule(body.step_phase, body.walking, cfg.rate_hz, rng,
-                                                   segment_s=cfg.placement_segment_s)
+                                                   segment_s=cfg.placement_segment_s,
+                                                   placements=cfg.placements)
     q_world_device = quat_mul(quat_from_yaw(body.heading), q_walker_device)
     gyro_true = ideal_gyro(q_world_device, dt)
     acc_true = ideal_acc(q_world_device, body.a_world)

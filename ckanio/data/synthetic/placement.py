@@ -69,18 +69,23 @@ def _blend(qa: np.ndarray, qb: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 def placement_schedule(step_phase: np.ndarray, walking: np.ndarray, rate_hz: float,
                        rng: np.random.Generator, segment_s: tuple[float, float] = (15.0, 45.0),
-                       transition_s: float = 1.5) -> tuple[np.ndarray, list[dict]]:
-    """Placements that change within the sequence, blended smoothly over ``transition_s``.
+                       transition_s: float = 1.5, placements: tuple[str, ...] | None = None) -> tuple[np.ndarray, list[dict]]:
+    """Placements drawn from ``placements`` (default: all) that change within the sequence,
+    blended smoothly over ``transition_s``; with one placement the device is re-seated in it.
 
     Returns q_walker_device (N, 4) and the schedule [{"placement", "start_s", "end_s"}, ...].
     """
+    pool = tuple(placements or PLACEMENTS)
+    unknown = [k for k in pool if k not in PLACEMENTS]
+    if unknown:
+        raise ValueError(f"unknown placement(s) {unknown}; choose from {PLACEMENTS}")
     n = step_phase.shape[0]
     bounds = [0]
     while bounds[-1] < n:
         bounds.append(min(n, bounds[-1] + int(rng.uniform(*segment_s) * rate_hz)))
-    kinds = [str(rng.choice(PLACEMENTS))]
+    kinds = [str(rng.choice(pool))]
     for _ in range(len(bounds) - 2):
-        kinds.append(str(rng.choice([k for k in PLACEMENTS if k != kinds[-1]])))
+        kinds.append(str(rng.choice([k for k in pool if k != kinds[-1]] or list(pool))))
     q = placement_attitude(kinds[0], step_phase, walking, rng)
     half = int(transition_s * rate_hz / 2)
     idx = np.arange(n)

@@ -1,0 +1,236 @@
+"""The experiment matrix behind Table 1: every method x dataset cell, trained and evaluated
+under one protocol, each into ``DIR/<dataset>/<method>/`` (an ordinary run folder).
+
+    MatrixConfig -> cells (dataset column x method) -> run_experiment per cell -> DIR/...
+    DIR/matrix.json  the settings, the columns and their data specs (checked on every rerun)
+
+A column is a dataset spec plus ``remove_gravity``: the paper's gravity ablation is the same
+data with g subtracted from the world-frame acceleration ("<name> (w/o gravity)"); as in the
+paper it holds the comparison methods, not the component ablation (``ckanio-noeksa``).
+
+Resumable: a cell with metrics.json is done and skipped; a cell with config.json continues from
+its checkpoint_last.pt (or its first epoch); a cell folder without config.json is an attempt
+that died before writing anything and is started again. Cells run in ``jobs`` worker processes
+(torch threads split between them), the slowest methods first.
+
+Without data arguments the columns are the synthetic benchmark: synthetic pedestrian datasets
+that differ in placement mix, speed range, noise and sequence length (``SYNTHETIC_BENCHMARK``).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field, replace
+from multiprocessing import get_context
+from pathlib import Path
+
+from ckanio.data.dataset import DataSpec, ensure_synthetic
+from ckanio.data.synthetic.generate import SynthConfig
+from ckanio.data.synthetic.motion import MotionConfig
+from ckanio.data.synthetic.sensor import NoiseConfig
+from ckanio.data.windows import WindowConfig
+from ckanio.errors import CkanioError, RunError
+from ckanio.progress import log
+from ckanio.runs import CONFIG, METRICS_JSON, atomic_write_json, read_json
+from ckanio.train import TrainConfig
+
+COMPARISON = ["ronin-resnet", "ronin-lstm", "ronin-tcn", "rnin", "imunet", "tlio", "ckanio"]
+ABLATION = ["ckanio-noeksa"]
+METHODS = COMPARISON + ABLATION
+COST_ORDER = ["rnin", "ronin-lstm", "tlio", "ronin-resnet", "ckanio", "imunet", "ronin-tcn", "ckanio-noeksa"]
+"""Slowest first (benchmarks/throughput.py), so parallel workers finish together."""
+
+
+@dataclass
+class SyntheticDataset:
+    """One synthetic benchmark column: how to generate it."""
+    name: str
+    what: str
+    n_sequences: int
+    duration_s: float
+    seed: int
+    config: dict = field(default_factory=dict)
+    """SynthConfig overrides: motion / noise dicts, placements, placement_segment_s."""
+
+    def synth_config(self) -> SynthConfig:
+        c = dict(self.config)
+        motion = MotionConfig(**c.pop("motion", {}))
+        noise = NoiseConfig(**c.pop("noise", {}))
+        return replace(SynthConfig(duration_s=self.duration_s, motion=motion, noise=noise), **c)
+
+
+_NOISY = {"gyro_noise_rad_s": 0.012, "gyro_bias_rad_s": 0.015, "acc_noise_m_s2": 0.12, "acc_bias_m_s2": 0.15,
+          "yaw_drift_deg_min": 2.0, "yaw_walk_deg_sqrt_s": 0.06}
+SYNTHETIC_BENCHMARK = [
+    SyntheticDataset("synth-mixed", "all four placements changing every 15-45 s, 0.3-2 m/s, default sensor errors",
+                     20, 60.0, 101),
+    SyntheticDataset("synth-handheld", "handheld only, slow walking 0.3-1.2 m/s, default sensor errors",
+                     20, 60.0, 202, {"placements": ["handheld"], "motion": {"speed_max_m_s": 1.2}}),
+    SyntheticDataset("synth-noisy", "pocket/bag/swing, brisk 0.8-2 m/s, 3x sensor noise, bias and yaw drift, "
+                     "longer walks", 14, 90.0, 303,
+                     {"placements": ["pocket", "bag", "swing"], "motion": {"speed_min_m_s": 0.8}, "noise": _NOISY}),
+]
+GRAVITY_ABLATION_OF = "synth-mixed"
+
+
+@dataclass
+class Column:
+    name: str
+    data: str
+    """Dataset spec KIND:PATH."""
+    remove_gravity: bool = False
+    base: str | None = None
+    """For a w/o-gravity column: the with-gravity column it is compared against."""
+
+
+@dataclass
+class MatrixConfig:
+    columns: list[Column]
+    methods: list[str] = field(default_factory=lambda: list(METHODS))
+    train: TrainConfig = field(default_factory=TrainConfig)
+    windows: WindowConfig = field(default_factory=WindowConfig)
+    split_seed: int = 0
+    synthetic: list[SyntheticDataset] = field(default_factory=list)
+    """The synthetic columns' recipes (generated into DIR/_data/<name> before any cell runs)."""
+    method_train: dict[str, dict] = field(default_factory=dict)
+    """Per-method TrainConfig overrides, e.g. {"tlio": {"loss": "nll"}} (an original's own loss)."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @staticmethod
+    def from_dict(d: dict) -> "MatrixConfig":
+        return MatrixConfig(columns=[Column(**c) for c in d["columns"]], methods=list(d["methods"]),
+                            train=TrainConfig(**d["train"]), windows=WindowConfig(**d["windows"]),
+                            split_seed=d["split_seed"], synthetic=[SyntheticDataset(**s) for s in d["synthetic"]],
+                            method_train=d.get("method_train", {}))
+
+
+def synthetic_columns(out: Path, datasets: list[SyntheticDataset] = SYNTHETIC_BENCHMARK,
+                      gravity_of: str | None = GRAVITY_ABLATION_OF) -> list[Column]:
+    # generated (by ``prepare``) in the RoNIN layout, so the cells read them with the RoNIN reader
+    cols = [Column(d.name, f"ronin:{out / '_data' / d.name}") for d in datasets]
+    cols += [Column(f"{c.name} (w/o gravity)", c.data, True, c.name) for c in list(cols) if c.name == gravity_of]
+    return cols
+
+
+def data_columns(specs: list[str], gravity_of: str | None = None) -> list[Column]:
+    """Columns for user datasets KIND:PATH (named after the folder); ``gravity_of`` adds that
+    column's w/o-gravity ablation."""
+    cols = []
+    for spec in specs:
+        s = DataSpec.parse(spec)
+        cols.append(Column(Path(s.path).name or s.kind, spec))
+    names = [c.name for c in cols]
+    if len(set(names)) != len(names):
+        raise CkanioError(f"two datasets share a folder name ({', '.join(names)}); column names must differ")
+    if gravity_of is not None:
+        if gravity_of not in names:
+            raise CkanioError(f"--gravity-ablation {gravity_of!r} is not one of the columns ({', '.join(names)})")
+        cols.append(Column(f"{gravity_of} (w/o gravity)", cols[names.index(gravity_of)].data, True, gravity_of))
+    return cols
+
+
+def cells(cfg: MatrixConfig) -> list[tuple[Column, str]]:
+    """(column, method) pairs; w/o-gravity columns hold only the comparison methods."""
+    out = [(c, m) for c in cfg.columns for m in cfg.methods if not (c.remove_gravity and m in ABLATION)]
+    return sorted(out, key=lambda cm: COST_ORDER.index(cm[1]) if cm[1] in COST_ORDER else -1)
+
+
+def cell_dir(out: Path, column: Column, method: str) -> Path:
+    return Path(out) / column.name.replace(" ", "_").replace("(", "").replace(")", "").replace("/", "") / method
+
+
+def cell_state(path: Path) -> str:
+    """'done', 'partial' (resume it), 'stale' (start it again) or 'new'."""
+    if (path / METRICS_JSON).is_file():
+        return "done"
+    if (path / CONFIG).is_file():
+        return "partial"
+    return "stale" if path.exists() else "new"
+
+
+def _experiment(cfg: MatrixConfig, column: Column, method: str):
+    from ckanio.experiment import ExperimentConfig
+    return ExperimentConfig(data=column.data, model=method, windows=replace(cfg.windows, remove_gravity=column.remove_gravity),
+                            train=replace(cfg.train, **cfg.method_train.get(method, {})), split_seed=cfg.split_seed)
+
+
+def run_cell(cfg_dict: dict, column_name: str, method: str, out: str, threads: int | None = None) -> dict:
+    """Train + evaluate one cell (in a worker process or in-process). Returns its summary."""
+    import torch
+
+    from ckanio.experiment import run_experiment
+    if threads:
+        torch.set_num_threads(threads)
+    cfg = MatrixConfig.from_dict(cfg_dict)
+    column = next(c for c in cfg.columns if c.name == column_name)
+    path = cell_dir(Path(out), column, method)
+    state = cell_state(path)
+    if state == "done":
+        return read_json(path / METRICS_JSON)
+    if state == "stale":
+        shutil.rmtree(path)
+    return run_experiment(_experiment(cfg, column, method), path, resume=(state == "partial"), quiet=threads is not None)
+
+
+def prepare(cfg: MatrixConfig, out: Path, quiet: bool = False) -> None:
+    """Write or check DIR/matrix.json and generate the synthetic columns' data."""
+    out = Path(out)
+    manifest = out / "matrix.json"
+    if manifest.is_file():
+        old = read_json(manifest)
+        if old != _jsonable(cfg.to_dict()):
+            raise RunError(manifest, "holds a matrix with other settings; use another --out or the same options")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(manifest, cfg.to_dict())
+    from ckanio.progress import Progress
+    for d in cfg.synthetic:
+        bar = Progress(f"generate {d.name}", d.n_sequences, "seq", quiet)
+        ensure_synthetic(out / "_data" / d.name, d.n_sequences, d.seed, d.synth_config(), lambda i, n: bar.update(i))
+
+
+def _jsonable(d: dict) -> dict:
+    import json
+    return json.loads(json.dumps(d))
+
+
+def run_matrix(cfg: MatrixConfig, out: Path, jobs: int = 1, quiet: bool = False) -> dict:
+    """Run every pending cell; returns {"cells": n, "ran": n, "skipped": n, "wall_seconds": s}."""
+    out = Path(out)
+    t0 = time.monotonic()
+    prepare(cfg, out, quiet)
+    todo = cells(cfg)
+    pending = [(c, m) for c, m in todo if cell_state(cell_dir(out, c, m)) != "done"]
+    log(f"matrix: {len(todo)} cells, {len(todo) - len(pending)} already done, {len(pending)} to run "
+        f"in {jobs} process(es)", quiet)
+    cfg_dict = _jsonable(cfg.to_dict())
+    done = 0
+
+    def report(c: Column, m: str, s: dict, t: float) -> None:
+        nonlocal done
+        done += 1
+        mean = s.get("mean", {})
+        log(f"[{done}/{len(pending)}] {c.name} / {m}: ATE {mean.get('ate_m', float('nan')):.2f} m, "
+            f"RTE {mean.get('rte_m', float('nan')):.2f} m ({t:.0f} s since start)", quiet)
+
+    if jobs <= 1:
+        for c, m in pending:
+            report(c, m, run_cell(cfg_dict, c.name, m, str(out)), time.monotonic() - t0)
+    else:
+        threads = max(1, (os.cpu_count() or 1) // jobs)
+        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+            futures = {pool.submit(run_cell, cfg_dict, c.name, m, str(out), threads): (c, m) for c, m in pending}
+            for f in as_completed(futures):
+                c, m = futures[f]
+                report(c, m, f.result(), time.monotonic() - t0)
+    timing = {"cells": len(todo), "ran": len(pending), "skipped": len(todo) - len(pending), "jobs": jobs,
+              "wall_seconds": time.monotonic() - t0, "cpu_count": os.cpu_count(),
+              "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    history = read_json(out / "timing.json")["invocations"] if (out / "timing.json").is_file() else []
+    atomic_write_json(out / "timing.json", {"invocations": history + [timing]})
+    return timing

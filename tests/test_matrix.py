@@ -1,0 +1,121 @@
+"""The experiment matrix: cells, gravity-ablation columns, resumption (a killed `workbench
+reproduce` picks up where it stopped), parallel workers, and the table it renders."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+from ckanio.matrix import (MatrixConfig, SyntheticDataset, cell_dir, cell_state, cells, data_columns, run_cell,
+                           run_matrix, synthetic_columns)
+from ckanio.runs import CHECKPOINT_INIT, CONFIG, METRICS_JSON
+from ckanio.train import TrainConfig
+from ckanio.data.windows import WindowConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+FAST = dict(epochs=1, windows_per_epoch=64, batch_size=32, lr=1e-3, val_windows=32)
+
+
+@pytest.fixture(scope="module")
+def second_dataset(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("data2") / "walks"
+    return write_dataset(root, n_sequences=5, seed=7, cfg=SynthConfig(duration_s=15.0))
+
+
+def test_columns_and_cells(tmp_path, tiny_dataset, second_dataset):
+    cols = data_columns([f"ronin:{tiny_dataset}", f"ronin:{second_dataset}"], gravity_of="walks")
+    assert [c.name for c in cols] == ["tiny", "walks", "walks (w/o gravity)"]
+    assert cols[2].remove_gravity and cols[2].base == "walks" and cols[2].data == cols[1].data
+    cfg = MatrixConfig(cols, methods=["ckanio", "ckanio-noeksa", "ronin-lstm"])
+    pairs = [(c.name, m) for c, m in cells(cfg)]
+    assert len(pairs) == 3 + 3 + 2 and ("walks (w/o gravity)", "ckanio-noeksa") not in pairs  # no ablation there
+    assert pairs[0][1] == "ronin-lstm"  # the slowest method first
+    syn = synthetic_columns(tmp_path)
+    assert len(syn) == 4 and syn[-1].name == "synth-mixed (w/o gravity)" and syn[0].data.startswith("ronin:")
+    with pytest.raises(Exception, match="not one of the columns"):
+        data_columns([f"ronin:{tiny_dataset}"], gravity_of="nope")
+
+
+def test_synthetic_benchmark_columns_differ(tmp_path):
+    from ckanio.data.dataset import load_dataset
+    small = [SyntheticDataset("a", "", 3, 10.0, 1, {"placements": ["handheld"], "motion": {"speed_max_m_s": 0.8}}),
+             SyntheticDataset("b", "", 3, 12.0, 2, {"noise": {"acc_noise_m_s2": 0.5}})]
+    cfg = MatrixConfig(synthetic_columns(tmp_path, small, gravity_of=None), synthetic=small)
+    from ckanio.matrix import prepare
+    prepare(cfg, tmp_path, quiet=True)
+    a, b = load_dataset(cfg.columns[0].data), load_dataset(cfg.columns[1].data)
+    assert len(a) == len(b) == 3 and a[0].duration_s == pytest.approx(10.0, abs=0.1) and b[0].duration_s == pytest.approx(12.0, abs=0.1)
+    info = json.loads(next((tmp_path / "_data" / "a").glob("*/info.json")).read_text())
+    assert {p["placement"] for p in info["synthetic"]["placements"]} == {"handheld"}
+    # a rerun with other settings is refused instead of mixing two matrices in one folder
+    with pytest.raises(Exception, match="other settings"):
+        prepare(MatrixConfig(cfg.columns, methods=["ckanio"], synthetic=small), tmp_path, quiet=True)
+
+
+def test_matrix_runs_resumes_a_partial_cell_and_restarts_a_stale_one(tmp_path, tiny_dataset):
+    cfg = MatrixConfig(data_columns([f"ronin:{tiny_dataset}"], gravity_of="tiny"), methods=["ckanio-noeksa", "tlio"],
+                       train=TrainConfig(**FAST), windows=WindowConfig(stride=20))
+    timing = run_matrix(cfg, tmp_path, jobs=2, quiet=True)  # two worker processes
+    assert timing["ran"] == 3 and timing["skipped"] == 0
+    d = {m: cell_dir(tmp_path, cfg.columns[0], m) for m in cfg.methods}
+    assert all(cell_state(p) == "done" for p in d.values())
+    g = cell_dir(tmp_path, cfg.columns[1], "tlio")
+    assert json.loads((g / CONFIG).read_text())["windows"]["remove_gravity"] is True
+    # a cell killed after its last epoch (config + checkpoints, no metrics) resumes, not restarts
+    init_mtime = (d["tlio"] / CHECKPOINT_INIT).stat().st_mtime_ns
+    (d["tlio"] / METRICS_JSON).unlink()
+    assert cell_state(d["tlio"]) == "partial"
+    # a cell folder that died before writing its config starts again
+    stale = d["ckanio-noeksa"]
+    for f in stale.iterdir():
+        f.unlink()
+    (stale / "checkpoint_init.pt.tmp").write_bytes(b"half")
+    assert cell_state(stale) == "stale"
+    done_mtime = (g / METRICS_JSON).stat().st_mtime_ns
+    timing = run_matrix(cfg, tmp_path, jobs=1, quiet=True)
+    assert timing["ran"] == 2 and timing["skipped"] == 1
+    assert (d["tlio"] / CHECKPOINT_INIT).stat().st_mtime_ns == init_mtime          # resumed
+    assert (d["tlio"] / METRICS_JSON).is_file() and not (stale / "checkpoint_init.pt.tmp").exists()
+    assert (g / METRICS_JSON).stat().st_mtime_ns == done_mtime                     # skipped
+    runs = json.loads((tmp_path / "timing.json").read_text())["invocations"]
+    assert [r["ran"] for r in runs] == [3, 2]
+
+
+def test_nll_override_reaches_the_cell(tmp_path, tiny_dataset):
+    cfg = MatrixConfig(data_columns([f"ronin:{tiny_dataset}"]), methods=["tlio"], train=TrainConfig(**FAST),
+                       windows=WindowConfig(stride=20), method_train={"tlio": {"loss": "nll"}})
+    from ckanio.matrix import prepare
+    prepare(cfg, tmp_path, quiet=True)
+    s = run_cell(json.loads(json.dumps(cfg.to_dict())), "tiny", "tlio", str(tmp_path))
+    config = json.loads((cell_dir(tmp_path, cfg.columns[0], "tlio") / CONFIG).read_text())
+    assert config["train"]["loss"] == "nll" and s["n_sequences"] == 2
+
+
+def test_killed_reproduce_resumes_from_the_cli(tmp_path, tiny_dataset, second_dataset):
+    out = tmp_path / "m"
+    args = [sys.executable, "-m", "workbench", "reproduce", "--out", str(out), "--data", f"ronin:{tiny_dataset}",
+            "--data", f"ronin:{second_dataset}", "--methods", "ckanio-noeksa,ronin-resnet", "--epochs", "1",
+            "--windows-per-epoch", "64", "--batch-size", "32", "--lr", "1e-3", "--val-windows", "32", "--quiet"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and not list(out.glob("*/*/metrics.json")):
+        assert proc.poll() is None, proc.stderr.read().decode()
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    first = list(out.glob("*/*/metrics.json"))
+    assert 1 <= len(first) < 4, "kill the matrix while cells are left"
+    mtimes = {p: p.stat().st_mtime_ns for p in first}
+    r = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert len(list(out.glob("*/*/metrics.json"))) == 4
+    assert all(p.stat().st_mtime_ns == t for p, t in mtimes.items())  # finished cells were not rerun
+    assert f"{len(first)} already done" in r.stdout and "| RoNIN ResNet |" in r.stdout
+    assert (out / "table" / "table1.md").is_file()

@@ -1,0 +1,89 @@
+"""Table 1 from a small hand-made matrix: layout, best per column, gravity arrows, the ablation
+block, the four output formats, and the paper's numbers beside ours."""
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from ckanio.matrix import Column, MatrixConfig, cell_dir
+from workbench.table1 import build, collect, paper_frame, to_latex, to_markdown, write_tables
+
+from conftest import SHARED
+
+# (column, method) -> (ATE, RTE)
+VALUES = {("A", "ronin-resnet"): (5.0, 3.0), ("A", "tlio"): (4.0, 3.5), ("A", "ckanio"): (3.0, 3.2),
+          ("A", "ckanio-noeksa"): (3.5, 3.1),
+          ("B", "ronin-resnet"): (2.0, 2.5), ("B", "tlio"): (2.5, 2.4), ("B", "ckanio"): (2.2, 2.6),
+          ("B", "ckanio-noeksa"): (2.4, 2.7),
+          ("B (w/o gravity)", "ronin-resnet"): (1.5, 2.6), ("B (w/o gravity)", "tlio"): (2.6, 2.0),
+          ("B (w/o gravity)", "ckanio"): (1.9, 2.6)}
+
+
+@pytest.fixture
+def matrix(tmp_path) -> Path:
+    cols = [Column("A", "ronin:/a"), Column("B", "ronin:/b"), Column("B (w/o gravity)", "ronin:/b", True, "B")]
+    cfg = MatrixConfig(cols, methods=["ronin-resnet", "tlio", "ckanio", "ckanio-noeksa"])
+    (tmp_path / "matrix.json").write_text(json.dumps(cfg.to_dict()))
+    for (col, method), (ate, rte) in VALUES.items():
+        d = cell_dir(tmp_path, next(c for c in cols if c.name == col), method)
+        d.mkdir(parents=True)
+        (d / "config.json").write_text(json.dumps({"train": {"loss": "mse"}, "seed": 0}))
+        (d / "metrics.json").write_text(json.dumps({"mean": {"ate_m": ate, "rte_m": rte, "pde": 0.05},
+                                                    "n_sequences": 2, "wall_seconds": 10.0}))
+    return tmp_path
+
+
+def test_layout_best_arrows_and_ablation(matrix):
+    df, cfg = collect(matrix)
+    t = build(df, "ours")
+    assert t.columns == ["A", "B", "B (w/o gravity)"]
+    assert [lab for _, lab in t.rows] == ["RoNIN ResNet", "TLIO", "CKANIO", "CKANIO (w/o EKSA)", "Full CKANIO"]
+    assert t.marks[("CKANIO", "A", "ate_m")] == "best" and t.marks[("RoNIN ResNet", "A", "rte_m")] == "best"
+    assert t.marks[("RoNIN ResNet", "B", "ate_m")] == "best" and t.marks[("TLIO", "B", "rte_m")] == "best"
+    assert t.marks[("RoNIN ResNet", "B (w/o gravity)", "ate_m")] == "best"
+    # arrows: w/o gravity vs the same method with gravity
+    assert t.text("RoNIN ResNet", "B (w/o gravity)", "ate_m") == "1.500↓"
+    assert t.text("TLIO", "B (w/o gravity)", "ate_m") == "2.600↑"
+    assert t.text("CKANIO", "B (w/o gravity)", "rte_m") == "2.600"   # equal: no arrow
+    # ablation block: the better of w/o EKSA and Full CKANIO underlined, no w/o-gravity entries
+    assert t.marks[("Full CKANIO", "A", "ate_m")] == "better" and t.marks[("CKANIO (w/o EKSA)", "A", "rte_m")] == "better"
+    assert t.text("CKANIO (w/o EKSA)", "B (w/o gravity)", "ate_m") == "-"
+    md = to_markdown(t)
+    assert "| CKANIO | **3.000** | 3.200 |" in md and "<u>3.000</u>" in md and "| *ablation* |" in md
+    tex = to_latex(t)
+    assert r"\textbf{3.000}" in tex and r"\underline{3.100}" in tex and r"\multicolumn{2}{c}{\textbf{B (w/o gravity)}}" in tex
+
+
+def test_write_tables_all_formats_with_the_paper(matrix, tmp_path):
+    paper = tmp_path / "paper.csv"
+    paper.write_text("method,dataset,ate_m,rte_m,block\nCKANIO,RoNIN,3.814,3.272,comparison\n"
+                     "TLIO,RoNIN,6.481,3.746,comparison\nCKANIO,TLIO,1.420,3.509,comparison\n"
+                     "CKANIO,TLIO (w/o gravity),1.322,1.118,gravity\n")
+    paths = write_tables(tmp_path / "out", matrix, paper)
+    md = paths["md"].read_text()
+    assert "Ours:" in md and "Paper (reported" in md and "RoNIN element-wise" in md
+    assert "1.322↓" in md  # the paper's w/o-gravity column is compared with its TLIO column
+    rows = list(csv.DictReader(paths["csv"].open()))
+    assert {r["source"] for r in rows} == {"ours", "paper"}
+    assert any(r["source"] == "ours" and r["method"] == "CKANIO" and r["dataset"] == "A" and r["mark"] == "best"
+               for r in rows)
+    page = paths["html"].read_text()
+    assert "<table>" in page and "plotly" in page.lower() and page.count("<h2>") == 2
+    assert r"\begin{tabular}" in paths["tex"].read_text()
+
+
+@pytest.mark.skipif(not (SHARED / "paper" / "table1.csv").is_file(), reason="../shared is absent")
+def test_the_papers_own_table_marks_ckanio_best_on_ronin():
+    t = build(paper_frame(SHARED / "paper" / "table1.csv"), "paper")
+    assert t.columns[-1] == "TLIO (w/o gravity)" and t.marks[("CKANIO", "RoNIN", "ate_m")] == "best"
+    assert t.text("RoNIN TCN", "TLIO (w/o gravity)", "ate_m") == "3.939↑"  # as printed in the paper
+    assert t.marks[("IMUNet", "TLIO", "rte_m")] == "best"
+
+
+def test_table_cli_and_missing_matrix(matrix, tmp_path):
+    from workbench.cli import main
+    assert main(["table", str(matrix)]) == 0
+    assert (matrix / "table" / "table1.html").is_file()
+    assert main(["table", str(tmp_path / "nothing")]) == 2

@@ -1,0 +1,239 @@
+"""Table 1 of a matrix (``workbench reproduce``) in the paper's layout, and the paper's own.
+
+    DIR/<column>/<method>/metrics.json -> long frame (method, dataset, ATE, RTE, ...) -> Table
+    -> Markdown / CSV / LaTeX / HTML (+ plotly bars)
+
+Layout (../shared/paper/ckanio.tex, Table 1): one row per method, ATE and RTE per dataset; the
+comparison block (best per column in bold), the w/o-gravity columns with arrows (↑ error
+increased, ↓ decreased, relative to the same method on the with-gravity column), and the
+ablation block "CKANIO (w/o EKSA)" vs "Full CKANIO" (the better one underlined).
+Metric convention: the RoNIN element-wise forms (ate_m, rte_m), like the paper's baselines.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from ckanio.errors import RunError
+from ckanio.matrix import ABLATION, MatrixConfig, cell_dir
+from ckanio.runs import METRICS_JSON, read_json
+
+DISPLAY = {"ronin-resnet": "RoNIN ResNet", "ronin-lstm": "RoNIN LSTM", "ronin-tcn": "RoNIN TCN", "rnin": "RNIN",
+           "imunet": "IMUNet", "tlio": "TLIO", "ckanio": "CKANIO", "ckanio-noeksa": "CKANIO (w/o EKSA)"}
+CONVENTION = "ATE / RTE in metres, RoNIN element-wise RMSE (sqrt of the mean over x and y), RTE over 60 s windows"
+METRICS = ("ate_m", "rte_m")
+
+
+def collect(out: Path) -> tuple[pd.DataFrame, MatrixConfig]:
+    """One row per finished cell: method (display name), model, dataset, ate_m, rte_m, pde, seconds."""
+    out = Path(out)
+    cfg = MatrixConfig.from_dict(read_json(out / "matrix.json"))
+    rows = []
+    for col in cfg.columns:
+        for method in cfg.methods:
+            path = cell_dir(out, col, method) / METRICS_JSON
+            if not path.is_file():
+                continue
+            s = read_json(path)
+            config = read_json(path.parent / "config.json")
+            rows.append({"method": DISPLAY.get(method, method), "model": method, "dataset": col.name,
+                         "base": col.base, "ate_m": s["mean"]["ate_m"], "rte_m": s["mean"]["rte_m"],
+                         "pde": s["mean"]["pde"], "n_test": s["n_sequences"], "loss": config["train"].get("loss", "mse"),
+                         "seed": config["seed"], "wall_seconds": s.get("wall_seconds", float("nan")),
+                         "block": "ablation" if method in ABLATION else "comparison"})
+    if not rows:
+        raise RunError(out, "holds no finished cells (run `workbench reproduce --out DIR` first)")
+    return pd.DataFrame(rows), cfg
+
+
+def paper_frame(path: Path) -> pd.DataFrame:
+    """../shared/paper/table1.csv as the same long frame (the w/o-gravity column's base is TLIO)."""
+    path = Path(path)
+    if not path.is_file():
+        raise RunError(path, "paper table not found")
+    df = pd.read_csv(path)
+    missing = {"method", "dataset", "ate_m", "rte_m", "block"} - set(df.columns)
+    if missing:
+        raise RunError(path, f"lacks column(s) {', '.join(sorted(missing))}")
+    df["base"] = df["dataset"].str.extract(r"^(.*) \(w/o gravity\)$")[0]
+    df["block"] = df["block"].replace({"gravity": "comparison"})
+    return df
+
+
+@dataclass
+class Table:
+    title: str
+    columns: list[str]
+    bases: dict[str, str]                       # w/o-gravity column -> its with-gravity column
+    rows: list[tuple[str, str]]                 # (block, label)
+    values: dict[tuple[str, str, str], float]   # (label, column, metric) -> value
+    marks: dict[tuple[str, str, str], str] = field(default_factory=dict)  # "best" / "better" / "up" / "down"
+    notes: list[str] = field(default_factory=list)
+
+    def text(self, label: str, col: str, metric: str) -> str:
+        v = self.values.get((label, col, metric))
+        if v is None:
+            return "-"
+        arrow = {"up": "↑", "down": "↓"}.get(self.marks.get((label, col, metric, "arrow")), "")
+        return f"{v:.3f}{arrow}"
+
+
+def build(df: pd.DataFrame, title: str, notes: list[str] | None = None) -> Table:
+    """Arrange a long frame in Table 1's layout and mark it."""
+    columns = list(dict.fromkeys(df["dataset"]))
+    bases = {c: b for c, b in zip(df["dataset"], df["base"]) if isinstance(b, str)}
+    columns = [c for c in columns if c not in bases] + [c for c in columns if c in bases]
+    comparison = [m for m in dict.fromkeys(df.loc[df.block == "comparison", "method"])]
+    ablation = [m for m in dict.fromkeys(df.loc[df.block == "ablation", "method"])]
+    values = {(r.method, r.dataset, m): float(getattr(r, m)) for r in df.itertuples() for m in METRICS}
+    rows = [("comparison", m) for m in comparison]
+    if ablation and "CKANIO" in comparison:
+        for col in columns:
+            for m in METRICS:
+                if ("CKANIO", col, m) in values and col not in bases:
+                    values[("Full CKANIO", col, m)] = values[("CKANIO", col, m)]
+        rows += [("ablation", m) for m in ablation] + [("ablation", "Full CKANIO")]
+    t = Table(title, columns, bases, rows, values, notes=list(notes or []))
+    for col in columns:
+        for m in METRICS:
+            for block in ("comparison", "ablation"):
+                cands = [(values[(lab, col, m)], lab) for b, lab in rows if b == block and (lab, col, m) in values]
+                if len(cands) > 1:
+                    t.marks[(min(cands)[1], col, m)] = "best" if block == "comparison" else "better"
+            if col in bases:
+                for _, lab in rows:
+                    v, ref = values.get((lab, col, m)), values.get((lab, bases[col], m))
+                    if v is not None and ref is not None and v != ref:
+                        t.marks[(lab, col, m, "arrow")] = "up" if v > ref else "down"
+    return t
+
+
+def to_markdown(t: Table) -> str:
+    head = "| Method | " + " | ".join(f"{c} ATE | {c} RTE" for c in t.columns) + " |"
+    lines = [f"**{t.title}**", "", head, "|" + "---|" * (1 + 2 * len(t.columns))]
+    block = None
+    for b, lab in t.rows:
+        if block is not None and b != block:
+            lines.append("| *ablation* |" + " |" * (2 * len(t.columns)))
+        block = b
+        cells = []
+        for c in t.columns:
+            for m in METRICS:
+                s, mark = t.text(lab, c, m), t.marks.get((lab, c, m))
+                cells.append(f"**{s}**" if mark == "best" else f"<u>{s}</u>" if mark == "better" else s)
+        lines.append(f"| {lab} | " + " | ".join(cells) + " |")
+    return "\n".join(lines + [""] + [f"- {n}" for n in t.notes]) + "\n"
+
+
+def to_latex(t: Table) -> str:
+    esc = lambda s: s.replace("_", r"\_").replace("&", r"\&")  # noqa: E731
+    spec = "l " + " ".join("cc" for _ in t.columns)
+    head = " & ".join([r"\textbf{Method}"] + [rf"\multicolumn{{2}}{{c}}{{\textbf{{{esc(c)}}}}}" for c in t.columns])
+    sub = " & ".join([""] + ["ATE & RTE" for _ in t.columns])
+    out = [r"\begin{tabular}{" + spec + "}", r"\toprule", head + r" \\", sub + r" \\", r"\midrule"]
+    block = None
+    for b, lab in t.rows:
+        if block is not None and b != block:
+            out.append(r"\midrule")
+        block = b
+        cells = []
+        for c in t.columns:
+            for m in METRICS:
+                s, mark = t.text(lab, c, m), t.marks.get((lab, c, m))
+                cells.append(rf"\textbf{{{s}}}" if mark == "best" else rf"\underline{{{s}}}" if mark == "better" else s)
+        out.append(" & ".join([esc(lab)] + cells) + r" \\")
+    out += [r"\bottomrule", r"\end{tabular}"]
+    return f"% {t.title}\n" + "".join(f"% {n}\n" for n in t.notes) + "\n".join(out) + "\n"
+
+
+def to_rows(t: Table, source: str) -> list[dict]:
+    """CSV rows: source, block, method, dataset, metric, value, mark."""
+    rows = []
+    for b, lab in t.rows:
+        for c in t.columns:
+            for m in METRICS:
+                if (lab, c, m) in t.values:
+                    mark = t.marks.get((lab, c, m)) or t.marks.get((lab, c, m, "arrow")) or ""
+                    rows.append({"source": source, "block": b, "method": lab, "dataset": c, "metric": m,
+                                 "value": round(t.values[(lab, c, m)], 6), "mark": mark})
+    return rows
+
+
+def to_html_table(t: Table) -> str:
+    head = "<tr><th rowspan=2>Method</th>" + "".join(f"<th colspan=2>{html.escape(c)}</th>" for c in t.columns) + "</tr>"
+    head += "<tr>" + "<th>ATE</th><th>RTE</th>" * len(t.columns) + "</tr>"
+    body = []
+    for b, lab in t.rows:
+        cells = []
+        for c in t.columns:
+            for m in METRICS:
+                s, mark = html.escape(t.text(lab, c, m)), t.marks.get((lab, c, m))
+                cells.append(f"<td><b>{s}</b></td>" if mark == "best" else f"<td><u>{s}</u></td>" if mark == "better" else f"<td>{s}</td>")
+        body.append(f"<tr class='{b}'><td>{html.escape(lab)}</td>{''.join(cells)}</tr>")
+    notes = "".join(f"<li>{html.escape(n)}</li>" for n in t.notes)
+    return f"<h2>{html.escape(t.title)}</h2><table>{head}{''.join(body)}</table><ul>{notes}</ul>"
+
+
+def bars_figure(df: pd.DataFrame, title: str):
+    """Grouped bars: ATE and RTE per dataset, one colour per method."""
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    fig = make_subplots(rows=1, cols=2, subplot_titles=("ATE (m)", "RTE (m)"))
+    for i, (method, g) in enumerate(df.groupby("method", sort=False)):
+        for j, m in enumerate(METRICS):
+            fig.add_trace(go.Bar(x=g["dataset"], y=g[m], name=method, legendgroup=method, showlegend=j == 0,
+                                 marker_color=f"hsl({(i * 47) % 360},60%,50%)"), row=1, col=j + 1)
+    fig.update_layout(title=title, barmode="group", template="plotly_white", height=420,
+                      legend=dict(orientation="h", y=-0.2))
+    return fig
+
+
+def matrix_notes(df: pd.DataFrame, cfg: MatrixConfig) -> list[str]:
+    tr = cfg.train
+    seeds = sorted(set(df["seed"]))
+    nll = sorted(set(df.loc[df["loss"] == "nll", "method"]))
+    wall = df["wall_seconds"].sum()
+    return [CONVENTION,
+            f"protocol: every method on the same windows ({cfg.windows.window} samples, stride {cfg.windows.stride}, "
+            f"{cfg.windows.target_dim}-D mean velocity), Adam lr {tr.lr:g}, batch {tr.batch_size}, up to {tr.epochs} epochs"
+            + (f" x {tr.windows_per_epoch} windows" if tr.windows_per_epoch else "") + ", best on validation; loss MSE"
+            + (f" (NLL for {', '.join(nll)})" if nll else ""),
+            f"{len(seeds)} seed(s) ({', '.join(map(str, seeds))}); test sequences per column: "
+            + ", ".join(f"{d} {n}" for d, n in df.groupby("dataset", sort=False)["n_test"].first().items()),
+            f"cells: {len(df)}; summed cell wall time {wall / 60:.1f} min"]
+
+
+def write_tables(out_dir: Path, matrix_dir: Path, paper: Path | None = None) -> dict[str, Path]:
+    """Render the matrix (and the paper's table) into out_dir/table1.{md,csv,tex,html}."""
+    df, cfg = collect(matrix_dir)
+    ours = build(df, f"Ours: {Path(matrix_dir).name}", matrix_notes(df, cfg))
+    tables = [("ours", ours, df)]
+    if paper is not None:
+        pdf = paper_frame(paper)
+        tables.append(("paper", build(pdf, "Paper (reported, Table 1 of ckanio.tex; not rerun here)",
+                                      ["as reported by the paper, RoNIN element-wise convention"]), pdf))
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {k: out_dir / f"table1.{k}" for k in ("md", "csv", "tex", "html")}
+    from ckanio.runs import atomic_write_bytes, atomic_write_csv
+    atomic_write_bytes(paths["md"], "\n".join(to_markdown(t) for _, t, _ in tables).encode())
+    atomic_write_csv(paths["csv"], [r for s, t, _ in tables for r in to_rows(t, s)])
+    atomic_write_bytes(paths["tex"], "\n".join(to_latex(t) for _, t, _ in tables).encode())
+    parts = []
+    for i, (_, t, frame) in enumerate(tables):
+        fig = bars_figure(frame, t.title)
+        parts.append(to_html_table(t) + fig.to_html(full_html=False, include_plotlyjs=(i == 0)))
+    style = ("body{font-family:sans-serif;margin:24px}table{border-collapse:collapse;font-size:13px}"
+             "td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}td:first-child{text-align:left}"
+             "tr.ablation{background:#f6f6f6}")
+    page = (f"<!doctype html><html><head><meta charset='utf-8'><title>Table 1</title><style>{style}</style></head>"
+            f"<body><h1>Table 1 — {html.escape(str(matrix_dir))}</h1>{''.join(parts)}"
+            f"<script type='application/json' id='table-data'>{json.dumps(to_rows(ours, 'ours'))}</script></body></html>")
+    atomic_write_bytes(paths["html"], page.encode())
+    return paths
