@@ -70,7 +70,7 @@ SYNTHETIC_BENCHMARK = [
     SyntheticDataset("synth-handheld", "handheld only, slow walking 0.3-1.2 m/s, default sensor errors",
                      20, 60.0, 202, {"placements": ["handheld"], "motion": {"speed_max_m_s": 1.2}}),
     SyntheticDataset("synth-noisy", "pocket/bag/swing, brisk 0.8-2 m/s, 3x sensor noise, bias and yaw drift, "
-                     "longer walks", 14, 90.0, 303,
+                     "longer walks", 16, 90.0, 303,
                      {"placements": ["pocket", "bag", "swing"], "motion": {"speed_min_m_s": 0.8}, "noise": _NOISY}),
 ]
 GRAVITY_ABLATION_OF = "synth-mixed"
