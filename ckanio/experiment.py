@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import platform
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -99,12 +99,19 @@ def run_experiment(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, q
     parts = {k: [by_name[n] for n in names] for k, names in split.items()}
     torch.manual_seed(cfg.train.seed)  # the initial weights are part of the seeded run
     args = {"in_channels": 6, "out_dim": cfg.windows.target_dim, "window": cfg.windows.window, **cfg.model_args}
+    if cfg.train.protocol == "sequence":  # trained per frame: a window's velocity is its frames' mean
+        args["readout"] = "mean"
     try:
         model = create_model(cfg.model, **args)
     except (KeyError, TypeError, ValueError) as e:
+        if cfg.train.protocol == "sequence" and "readout" in str(e):
+            e = "protocol 'sequence' trains per-frame models only (ronin-lstm, ronin-tcn)"
         raise CkanioError(f"model '{cfg.model}': {e}") from None
     cfg.windows.history = getattr(model, "context_windows", 1)  # RNIN reads a sequence of windows
-    train_set, val_set = WindowSet(parts["train"], cfg.windows), WindowSet(parts["val"], cfg.windows)
+    train_windows = cfg.windows
+    if cfg.train.protocol == "sequence":  # RoNIN's LSTM/TCN protocol; validation keeps the uniform windows
+        train_windows = replace(cfg.windows, window=cfg.train.seq_window, stride=cfg.train.seq_stride, frame_targets=True)
+    train_set, val_set = WindowSet(parts["train"], train_windows), WindowSet(parts["val"], cfg.windows)
     for seq in parts["test"]:  # before anything is written
         require_window(seq, cfg.windows.window)
     if hasattr(model, "set_input_stats"):

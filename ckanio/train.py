@@ -43,6 +43,13 @@ class TrainConfig:
     """Train on a random subset of this many windows per epoch (None: all)."""
     val_windows: int | None = None
     """Validate on this many evenly spaced validation windows (None: all), the same every epoch."""
+    protocol: str = "window"
+    """"window": the uniform protocol (every method, window -> mean velocity). "sequence": RoNIN's
+    sequence-to-sequence training of its LSTM and TCN: ``seq_window``-frame windows every
+    ``seq_stride`` frames, a velocity per frame, loss = MSE of the cumulative sums of the per-frame
+    velocities (RoNIN's GlobalPosLoss, mode "full", in frame x m/s units as the original)."""
+    seq_window: int = 400
+    seq_stride: int = 100
     loss: str = "mse"
     """"mse" (the uniform protocol) or "nll" (TLIO's Gaussian NLL; models with ``forward_with_sigma``)."""
     nll_warmup_epochs: int = 0
@@ -103,6 +110,9 @@ class StepLoss(nn.Module):
         self.model = model
 
     def forward(self, x: torch.Tensor, y: torch.Tensor, nll: bool = False) -> torch.Tensor:
+        if y.ndim == 3:  # per-frame targets (B, W, D): RoNIN's loss on cumulative positions
+            pred = self.model.forward_frames(x)
+            return ((torch.cumsum(pred[:, 1:], 1) - torch.cumsum(y[:, 1:], 1)) ** 2).mean()
         if not nll:
             return ((self.model(x) - y) ** 2).mean()
         mean, log_sigma = self.model.forward_with_sigma(x)
@@ -120,6 +130,9 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
     quiet = quiet or not main
     if cfg.loss not in ("mse", "nll"):
         raise ValueError(f"unknown loss '{cfg.loss}' (mse or nll)")
+    if cfg.protocol == "sequence" and not (hasattr(model, "forward_frames") and train_set.frame_v is not None):
+        raise ValueError(f"protocol 'sequence' needs a per-frame model (ronin-lstm, ronin-tcn) and per-frame targets, "
+                         f"not '{model_name}'")
     if cfg.loss == "nll" and not hasattr(model, "forward_with_sigma"):
         raise ValueError(f"loss 'nll' needs a model with a log-sigma head (tlio, rnin), not '{model_name}'")
     torch.manual_seed(cfg.seed)

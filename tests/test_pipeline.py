@@ -97,3 +97,37 @@ def test_import_ckanio_loads_no_viewer_stack():
             "print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("model", ["ronin-tcn", "ronin-lstm"])
+def test_ronin_sequence_protocol(tiny_dataset, tmp_path, model):
+    """RoNIN's own LSTM/TCN training: 400/100 windows, per-frame targets, loss on cumulative
+    positions; evaluated on the uniform windows through the mean of the per-frame outputs."""
+    import json
+
+    import torch
+
+    from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
+    from ckanio.runs import load_model
+
+    cfg = ExperimentConfig(data=f"ronin:{tiny_dataset}", model=model, windows=WindowConfig(stride=20),
+                           train=TrainConfig(epochs=1, lr=1e-3, batch_size=32, windows_per_epoch=64, val_windows=32,
+                                             protocol="sequence"))
+    summary = run_experiment(cfg, tmp_path / "run", quiet=True)
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert config["model"]["args"]["readout"] == "mean" and config["train"]["protocol"] == "sequence"
+    assert config["windows"]["window"] == 200 and summary["n_sequences"] == 2
+    m = load_model(tmp_path / "run")
+    x = torch.randn(2, 6, 200)
+    with torch.no_grad():
+        torch.testing.assert_close(m(x), m.forward_frames(x).mean(1))
+
+
+def test_sequence_protocol_refuses_window_models(tiny_dataset, tmp_path):
+    from ckanio import ExperimentConfig, TrainConfig, run_experiment
+    from ckanio.errors import CkanioError
+
+    cfg = ExperimentConfig(data=f"ronin:{tiny_dataset}", model="ckanio", train=TrainConfig(epochs=1, protocol="sequence"))
+    with pytest.raises(CkanioError, match="per-frame models only"):
+        run_experiment(cfg, tmp_path / "run", quiet=True)
+    assert not (tmp_path / "run").exists()

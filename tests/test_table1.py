@@ -29,7 +29,7 @@ def matrix(tmp_path) -> Path:
     for (col, method), (ate, rte) in VALUES.items():
         d = cell_dir(tmp_path, next(c for c in cols if c.name == col), method)
         d.mkdir(parents=True)
-        (d / "config.json").write_text(json.dumps({"train": {"loss": "mse"}, "seed": 0}))
+        (d / "config.json").write_text(json.dumps({"train": {"loss": "mse", "protocol": "window"}, "seed": 0}))
         (d / "metrics.json").write_text(json.dumps({"mean": {"ate_m": ate, "rte_m": rte, "pde": 0.05},
                                                     "n_sequences": 2, "wall_seconds": 10.0}))
     return tmp_path

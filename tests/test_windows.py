@@ -89,3 +89,19 @@ def test_history_prepends_the_windows_before_and_repeats_the_first_sample(seqs):
     np.testing.assert_allclose(x[0, :, :400].numpy(), np.repeat(s0[:1].T, 400, axis=1))
     np.testing.assert_allclose(x[2, :, :380].numpy(), np.repeat(s1[:1].T, 380, axis=1))
     np.testing.assert_allclose(x[2, :, 380:].numpy(), s1[:220].T)
+
+
+def test_frame_targets_are_per_frame_velocities_whose_mean_is_the_window_target(seqs):
+    cfg = WindowConfig(window=400, stride=100, frame_targets=True)
+    ws = WindowSet(seqs[:1], cfg)
+    x, y = ws.gather(np.arange(5))
+    assert x.shape == (5, 6, 400) and y.shape == (5, 400, 2)
+    s = seqs[0]
+    np.testing.assert_allclose(y[1, 10].numpy(), (s.p_world[111, :2] - s.p_world[109, :2]) / (s.t[111] - s.t[109]), rtol=1e-4)
+    # the mean of the per-frame velocities is the window's mean velocity (up to the end frames)
+    np.testing.assert_allclose(y.numpy().mean(1), ws.targets[:5], atol=0.02)
+    # yaw augmentation rotates every frame's velocity like the window target
+    yaw = np.array([0.3, 1.0, 2.0, -1.0, 3.0])
+    xr, yr = rotate_yaw(x.numpy().transpose(0, 2, 1), y.numpy(), yaw)
+    _, ywin = rotate_yaw(x.numpy().transpose(0, 2, 1), y.numpy().mean(1), yaw)
+    np.testing.assert_allclose(yr.mean(1), ywin, atol=1e-5)

@@ -56,6 +56,8 @@ def _add_training_args(p: argparse.ArgumentParser, epochs: int, lr: float, windo
     g.add_argument("--windows-per-epoch", type=int, default=windows_per_epoch,
                    help="random subset of training windows per epoch (default: all)" if windows_per_epoch is None
                    else f"random subset of training windows per epoch (default: {windows_per_epoch})")
+    g.add_argument("--protocol", choices=("window", "sequence"), default="window",
+                   help="window: the uniform protocol; sequence: RoNIN's per-frame LSTM/TCN training (400/100 windows)")
     g.add_argument("--loss", choices=("mse", "nll"), default="mse",
                    help="mse (the uniform protocol) or nll (TLIO's Gaussian NLL; tlio, rnin)")
     g.add_argument("--nll-warmup-epochs", type=int, default=0, help="with --loss nll: MSE epochs first")
@@ -78,7 +80,7 @@ def _experiment(args: argparse.Namespace, data: str, synthetic=None):
         data=data, model=args.model, model_args=_model_args(args.model_arg),
         windows=WindowConfig(args.window, args.stride, args.target_dim, args.remove_gravity),
         train=TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, patience=args.patience,
-                          windows_per_epoch=args.windows_per_epoch, val_windows=args.val_windows, loss=args.loss,
+                          windows_per_epoch=args.windows_per_epoch, val_windows=args.val_windows, loss=args.loss, protocol=args.protocol,
                           nll_warmup_epochs=args.nll_warmup_epochs, seed=args.seed, device=args.device),
         split_seed=args.seed, synthetic=synthetic or SyntheticSpec())
 

@@ -15,6 +15,9 @@ REDUCED = dict(epochs=6, windows_per_epoch=1500, batch_size=128, lr=1e-3, val_wi
 """The reduced setting: about 45 min for the synthetic benchmark on 2 CPU cores (README)."""
 PAPER = dict(epochs=100, windows_per_epoch=None, batch_size=512, lr=1e-4, val_windows=None, patience=10)
 """The paper's uniform protocol."""
+ORIGINAL_PROTOCOLS = {"ronin-lstm": {"protocol": "sequence"}, "ronin-tcn": {"protocol": "sequence"},
+                      "tlio": {"loss": "nll"}, "rnin": {"loss": "nll"}}
+"""How the originals trained where it differs from the uniform protocol (``--original-protocols``)."""
 
 
 def _methods(text: str | None) -> list[str]:
@@ -47,7 +50,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         gravity = None if args.no_gravity_ablation else (args.gravity_ablation or "synth-mixed")
         columns, synthetic = synthetic_columns(args.out, SYNTHETIC_BENCHMARK, gravity), list(SYNTHETIC_BENCHMARK)
     cfg = MatrixConfig(columns=columns, methods=_methods(args.methods), train=train, split_seed=args.seed,
-                       synthetic=synthetic, method_train={m: {"loss": "nll"} for m in ("tlio", "rnin")} if args.nll else {})
+                       synthetic=synthetic, method_train=ORIGINAL_PROTOCOLS if args.original_protocols else {})
     timing = run_matrix(cfg, args.out, jobs=args.jobs, quiet=args.quiet)
     paths = write_tables(args.out / "table", args.out)
     print(paths["md"].read_text())
@@ -89,7 +92,9 @@ def add_matrix_commands(sub) -> None:
     p.add_argument("--methods", help="comma-separated registry names (default: all eight)")
     p.add_argument("--reduced", action="store_true",
                    help="the reduced setting: " + ", ".join(f"{k} {v}" for k, v in REDUCED.items()))
-    p.add_argument("--nll", action="store_true", help="tlio and rnin train with their Gaussian NLL (their original loss)")
+    p.add_argument("--original-protocols", action="store_true",
+                   help="where an original trained differently: RoNIN LSTM/TCN sequence to sequence, TLIO and RNIN "
+                        "with their Gaussian NLL (default: the uniform protocol for every method)")
     for key, typ in (("epochs", int), ("windows_per_epoch", int), ("batch_size", int), ("lr", float),
                      ("val_windows", int), ("patience", int)):
         p.add_argument("--" + key.replace("_", "-"), type=typ, default=None, help=f"override (paper: {PAPER[key]})")

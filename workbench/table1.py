@@ -44,6 +44,7 @@ def collect(out: Path) -> tuple[pd.DataFrame, MatrixConfig]:
             rows.append({"method": DISPLAY.get(method, method), "model": method, "dataset": col.name,
                          "base": col.base, "ate_m": s["mean"]["ate_m"], "rte_m": s["mean"]["rte_m"],
                          "pde": s["mean"]["pde"], "n_test": s["n_sequences"], "loss": config["train"].get("loss", "mse"),
+                         "protocol": config["train"].get("protocol", "window"),
                          "seed": config["seed"], "wall_seconds": s.get("wall_seconds", float("nan")),
                          "block": "ablation" if method in ABLATION else "comparison"})
     if not rows:
@@ -198,12 +199,15 @@ def matrix_notes(df: pd.DataFrame, cfg: MatrixConfig) -> list[str]:
     tr = cfg.train
     seeds = sorted(set(df["seed"]))
     nll = sorted(set(df.loc[df["loss"] == "nll", "method"]))
+    seq = sorted(set(df.loc[df.get("protocol", pd.Series("window", index=df.index)) == "sequence", "method"]))
     wall = df["wall_seconds"].sum()
     return [CONVENTION,
             f"protocol: every method on the same windows ({cfg.windows.window} samples, stride {cfg.windows.stride}, "
             f"{cfg.windows.target_dim}-D mean velocity), Adam lr {tr.lr:g}, batch {tr.batch_size}, up to {tr.epochs} epochs"
             + (f" x {tr.windows_per_epoch} windows" if tr.windows_per_epoch else "") + ", best on validation; loss MSE"
-            + (f" (NLL for {', '.join(nll)})" if nll else ""),
+            + (f" (NLL for {', '.join(nll)})" if nll else "")
+            + (f"; RoNIN's sequence protocol (400/100 windows, per-frame loss on cumulative positions) for "
+               f"{', '.join(seq)}" if seq else "") + ("" if nll or seq else " for every method (the uniform protocol)"),
             f"{len(seeds)} seed(s) ({', '.join(map(str, seeds))}); test sequences per column: "
             + ", ".join(f"{d} {n}" for d, n in df.groupby("dataset", sort=False)["n_test"].first().items()),
             f"cells: {len(df)}; summed cell wall time {wall / 60:.1f} min"]

@@ -31,6 +31,9 @@ class WindowConfig:
     """2: horizontal velocity (vx, vy); 3: full 3-D velocity."""
     remove_gravity: bool = False
     """Subtract g from world-frame acc z (the paper's "w/o gravity" ablation)."""
+    frame_targets: bool = False
+    """Per-frame velocity targets (B, W, D) instead of the window mean (B, D): RoNIN's
+    sequence-to-sequence protocol for its LSTM and TCN (``TrainConfig.protocol = "sequence"``)."""
     history: int = 1
     """Windows per model input: the target window and the ``history - 1`` windows before it, end
     to end (RNIN's sequence of windows); an input is then (6, history * window). Samples before a
@@ -46,6 +49,12 @@ def require_window(seq: ImuSequence, window: int) -> None:
         raise DataError(seq.source or seq.name, f"sequence has {seq.n} samples, shorter than one window ({window} + 1)")
 
 
+def frame_velocity(seq: ImuSequence, target_dim: int) -> np.ndarray:
+    """(N, D) ground-truth velocity at every frame, m/s: central differences of the positions
+    (one-sided at the ends), the per-frame target of RoNIN's sequence protocol."""
+    return np.gradient(seq.p_world[:, :target_dim], seq.t, axis=0)
+
+
 def window_targets(seq: ImuSequence, window: int, target_dim: int) -> np.ndarray:
     """(N - W, D) mean velocity of the window starting at each frame."""
     dp = seq.p_world[window:, :target_dim] - seq.p_world[:-window, :target_dim]
@@ -59,17 +68,20 @@ class WindowSet:
     def __init__(self, sequences: Sequence[ImuSequence], cfg: WindowConfig) -> None:
         self.cfg = cfg
         self.names = [s.name for s in sequences]
-        feats, targets, starts, seq_ids, offsets = [], [], [], [], [0]
+        feats, targets, frames, starts, seq_ids, offsets = [], [], [], [], [], [0]
         for k, seq in enumerate(sequences):
             require_window(seq, cfg.window)
             local = np.arange(0, seq.n - cfg.window, cfg.stride)
             feats.append(seq.features(cfg.remove_gravity))
             targets.append(window_targets(seq, cfg.window, cfg.target_dim)[local].astype(np.float32))
+            if cfg.frame_targets:
+                frames.append(frame_velocity(seq, cfg.target_dim).astype(np.float32))
             starts.append(offsets[-1] + local)
             seq_ids.append(np.full(local.shape, k))
             offsets.append(offsets[-1] + seq.n)
         self.features = np.concatenate(feats)        # (N_total, 6) float32
-        self.targets = np.concatenate(targets)       # (M, D) float32
+        self.targets = np.concatenate(targets)       # (M, D) float32, window means
+        self.frame_v = np.concatenate(frames) if frames else None  # (N_total, D) per-frame velocity
         self.starts = np.concatenate(starts)         # (M,) start row in self.features
         self.seq_ids = np.concatenate(seq_ids)       # (M,) which sequence
         self.offsets = np.asarray(offsets)           # (S+1,) first row of each sequence
@@ -93,7 +105,10 @@ class WindowSet:
         if self.cfg.history > 1:  # history before a sequence's first sample repeats that sample
             rows = np.maximum(rows, self.offsets[self.seq_ids[idx]][:, None])
         x = self.features[rows]                                        # (B, H W, 6), a copy of B windows only
-        y = self.targets[idx].copy()                                   # (B, D)
+        if self.frame_v is not None:                                   # (B, W, D) per-frame targets
+            y = self.frame_v[self.starts[idx][:, None] + np.arange(self.cfg.window)]
+        else:
+            y = self.targets[idx].copy()                               # (B, D)
         if yaw is not None:
             x, y = rotate_yaw(x, y, yaw)
         return torch.from_numpy(np.ascontiguousarray(x.transpose(0, 2, 1))), torch.from_numpy(y)
@@ -112,16 +127,19 @@ class WindowSet:
 
 
 def rotate_yaw(x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rotate windows about world z. x: (B, W, 6) [gyro_w, acc_w]; y: (B, D), D >= 2; yaw: (B,)."""
+    """Rotate windows about world z. x: (B, W, 6) [gyro_w, acc_w]; y: (B, D) or (B, W, D), D >= 2;
+    yaw: (B,)."""
     c, s = np.cos(yaw).astype(np.float32), np.sin(yaw).astype(np.float32)
     x = x.copy()
     for j in (0, 3):  # gyro and acc x-y pairs
         a, b = x[:, :, j].copy(), x[:, :, j + 1].copy()
         x[:, :, j] = c[:, None] * a - s[:, None] * b
         x[:, :, j + 1] = s[:, None] * a + c[:, None] * b
-    a, b = y[:, 0].copy(), y[:, 1].copy()
-    y[:, 0] = c * a - s * b
-    y[:, 1] = s * a + c * b
+    y = y.copy()
+    cy, sy = (c, s) if y.ndim == 2 else (c[:, None], s[:, None])
+    a, b = y[..., 0].copy(), y[..., 1].copy()
+    y[..., 0] = cy * a - sy * b
+    y[..., 1] = sy * a + cy * b
     return x, y
 
 

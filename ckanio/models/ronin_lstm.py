@@ -1,12 +1,14 @@
 """RoNIN's LSTM baseline (Herath et al., ICRA 2020; ``LSTMSeqNetwork``): 3 stacked LSTM layers of
 100 units over the window, then Linear 100 -> 10 -> out. 205,832 parameters, as the original.
 
-RoNIN trains it sequence to sequence (window 400, stride 100, a velocity per frame, loss on
-cumulative positions). Under the paper's uniform protocol every method sees the same 1-s windows
-and regresses the window's mean velocity, so here the head reads the last time step's hidden
-state; the sequence protocol is left for the baselines issue.
+Under the paper's uniform protocol every method sees the same 1-s windows and regresses the
+window's mean velocity, so the head reads the last time step (``readout="last"``). RoNIN trains it
+sequence to sequence instead (window 400, stride 100, a velocity per frame, loss on cumulative
+positions): ``TrainConfig.protocol = "sequence"`` trains ``forward_frames`` that way and the run
+then reads a window's velocity as the mean of its per-frame outputs (``readout="mean"``).
 
-    x (B, 6, W) -> transpose (B, W, 6) -> LSTM (B, W, 100) -> last step (B, 100) -> (B, out_dim)
+    x (B, 6, W) -> transpose (B, W, 6) -> LSTM (B, W, 100) -> Linear 100-10-out per frame (B, W, out)
+    forward: last frame (B, out) or mean over frames (B, out)
 """
 
 from __future__ import annotations
@@ -19,14 +21,24 @@ from ckanio.models.registry import register_model
 
 class RoninLSTM(nn.Module):
     def __init__(self, in_channels: int = 6, out_dim: int = 2, window: int = 200, hidden: int = 100,
-                 layers: int = 3, dropout: float = 0.0) -> None:
+                 layers: int = 3, dropout: float = 0.0, readout: str = "last") -> None:
         super().__init__()
+        if readout not in ("last", "mean"):
+            raise ValueError(f"readout must be 'last' or 'mean', not {readout!r}")
+        self.readout = readout
         self.lstm = nn.LSTM(in_channels, hidden, layers, batch_first=True, dropout=dropout)
         self.linear1 = nn.Linear(hidden, 10)
         self.linear2 = nn.Linear(10, out_dim)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward_frames(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, 6, W) -> (B, W, out_dim): a velocity per frame."""
         h, _ = self.lstm(x.transpose(1, 2))          # (B, W, hidden)
+        return self.linear2(self.linear1(h))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.readout == "mean":
+            return self.forward_frames(x).mean(1)
+        h, _ = self.lstm(x.transpose(1, 2))
         return self.linear2(self.linear1(h[:, -1]))  # (B, out_dim)
 
 

@@ -8,7 +8,9 @@ that a ReLU version lacks are the three single-slope PReLUs of each block.
 
 The receptive field is 1 + 2 (k - 1)(2**6 - 1) = 253 frames, so under the uniform protocol the
 last frame sees the whole 200-frame window; its output is the window's velocity (as the LSTM's
-last step is). RoNIN's own sequence-to-sequence training is not offered (see README).
+last step is). RoNIN's own sequence-to-sequence training is ``TrainConfig.protocol = "sequence"``
+(``forward_frames``, per-frame velocity, loss on cumulative positions; a window's velocity is then
+the mean of its frames, ``readout="mean"``).
 """
 
 from __future__ import annotations
@@ -43,8 +45,12 @@ class RoninTCN(nn.Module):
     """(B, in_channels, window) -> (B, out_dim)."""
 
     def __init__(self, in_channels: int = 6, out_dim: int = 2, window: int = 200,
-                 channels=(32, 64, 128, 256, 72, 36), kernel_size: int = 3, dropout: float = 0.2) -> None:
+                 channels=(32, 64, 128, 256, 72, 36), kernel_size: int = 3, dropout: float = 0.2,
+                 readout: str = "last") -> None:
         super().__init__()
+        if readout not in ("last", "mean"):
+            raise ValueError(f"readout must be 'last' or 'mean', not {readout!r}")
+        self.readout = readout
         blocks, c_in = [], in_channels
         for i, c in enumerate(channels):
             blocks.append(TemporalBlock(c_in, c, kernel_size, 2 ** i, dropout))
@@ -54,8 +60,13 @@ class RoninTCN(nn.Module):
         self.output_layer = nn.Conv1d(c_in, out_dim, 1)
         self.receptive_field = 1 + 2 * (kernel_size - 1) * (2 ** len(channels) - 1)
 
+    def forward_frames(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, 6, W) -> (B, W, out_dim): a velocity per frame (causal)."""
+        return self.output_layer(self.drop(self.tcn(x))).transpose(1, 2)
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.output_layer(self.drop(self.tcn(x)))[:, :, -1]
+        v = self.forward_frames(x)
+        return v.mean(1) if self.readout == "mean" else v[:, -1]
 
 
 @register_model("ronin-tcn")
