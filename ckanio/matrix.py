@@ -11,7 +11,9 @@ paper it holds the comparison methods, not the component ablation (``ckanio-noek
 Resumable: a cell with metrics.json is done and skipped; a cell with config.json continues from
 its checkpoint_last.pt (or its first epoch); a cell folder without config.json is an attempt
 that died before writing anything and is started again. Cells run in ``jobs`` worker processes
-(torch threads split between them), the slowest methods first.
+(torch threads split between them), the slowest methods first; each worker's progress goes to
+DIR/_logs/<column>__<method>.log and the main process prints what every running cell is doing
+once a minute.
 
 Without data arguments the columns are the synthetic benchmark: synthetic pedestrian datasets
 that differ in placement mix, speed range, noise and sequence length (``SYNTHETIC_BENCHMARK``).
@@ -22,7 +24,8 @@ from __future__ import annotations
 import os
 import shutil
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import contextlib
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, replace
 from multiprocessing import get_context
 from pathlib import Path
@@ -159,7 +162,8 @@ def _experiment(cfg: MatrixConfig, column: Column, method: str):
                             train=replace(cfg.train, **cfg.method_train.get(method, {})), split_seed=cfg.split_seed)
 
 
-def run_cell(cfg_dict: dict, column_name: str, method: str, out: str, threads: int | None = None) -> dict:
+def run_cell(cfg_dict: dict, column_name: str, method: str, out: str, threads: int | None = None,
+             quiet: bool = False) -> dict:
     """Train + evaluate one cell (in a worker process or in-process). Returns its summary."""
     import torch
 
@@ -174,7 +178,26 @@ def run_cell(cfg_dict: dict, column_name: str, method: str, out: str, threads: i
         return read_json(path / METRICS_JSON)
     if state == "stale":
         shutil.rmtree(path)
-    return run_experiment(_experiment(cfg, column, method), path, resume=(state == "partial"), quiet=threads is not None)
+    if threads is None:  # in-process: progress on the terminal
+        return run_experiment(_experiment(cfg, column, method), path, resume=(state == "partial"), quiet=quiet)
+    log_path = log_file(Path(out), column, method)  # a worker: progress into DIR/_logs/, tailed by run_matrix
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(log_path, "a") as f, contextlib.redirect_stderr(f):
+        return run_experiment(_experiment(cfg, column, method), path, resume=(state == "partial"))
+
+
+def log_file(out: Path, column: Column, method: str) -> Path:
+    return Path(out) / "_logs" / f"{cell_dir(out, column, method).parent.name}__{method}.log"
+
+
+def _last_line(path: Path) -> str:
+    try:
+        with open(path, "rb") as f:
+            f.seek(max(0, f.seek(0, 2) - 400))
+            lines = f.read().decode(errors="replace").strip().splitlines()
+        return lines[-1] if lines else ""
+    except OSError:
+        return ""
 
 
 def prepare(cfg: MatrixConfig, out: Path, quiet: bool = False) -> None:
@@ -199,7 +222,7 @@ def _jsonable(d: dict) -> dict:
     return json.loads(json.dumps(d))
 
 
-def run_matrix(cfg: MatrixConfig, out: Path, jobs: int = 1, quiet: bool = False) -> dict:
+def run_matrix(cfg: MatrixConfig, out: Path, jobs: int = 1, quiet: bool = False, heartbeat_s: float = 60.0) -> dict:
     """Run every pending cell; returns {"cells": n, "ran": n, "skipped": n, "wall_seconds": s}."""
     out = Path(out)
     t0 = time.monotonic()
@@ -220,14 +243,22 @@ def run_matrix(cfg: MatrixConfig, out: Path, jobs: int = 1, quiet: bool = False)
 
     if jobs <= 1:
         for c, m in pending:
-            report(c, m, run_cell(cfg_dict, c.name, m, str(out)), time.monotonic() - t0)
+            report(c, m, run_cell(cfg_dict, c.name, m, str(out), quiet=quiet), time.monotonic() - t0)
     else:
         threads = max(1, (os.cpu_count() or 1) // jobs)
         with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
             futures = {pool.submit(run_cell, cfg_dict, c.name, m, str(out), threads): (c, m) for c, m in pending}
-            for f in as_completed(futures):
-                c, m = futures[f]
-                report(c, m, f.result(), time.monotonic() - t0)
+            waiting = set(futures)
+            while waiting:
+                finished, waiting = wait(waiting, timeout=heartbeat_s, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    c, m = futures[f]
+                    report(c, m, f.result(), time.monotonic() - t0)
+                if not finished:  # a heartbeat: what each running cell is doing
+                    for f in waiting:
+                        if f.running():
+                            c, m = futures[f]
+                            log(f"  running {c.name} / {m}: {_last_line(log_file(out, c, m))}", quiet)
     timing = {"cells": len(todo), "ran": len(pending), "skipped": len(todo) - len(pending), "jobs": jobs,
               "wall_seconds": time.monotonic() - t0, "cpu_count": os.cpu_count(),
               "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}

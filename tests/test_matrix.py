@@ -63,6 +63,9 @@ def test_matrix_runs_resumes_a_partial_cell_and_restarts_a_stale_one(tmp_path, t
                        train=TrainConfig(**FAST), windows=WindowConfig(stride=20))
     timing = run_matrix(cfg, tmp_path, jobs=2, quiet=True)  # two worker processes
     assert timing["ran"] == 3 and timing["skipped"] == 0
+    logs = sorted(p.name for p in (tmp_path / "_logs").iterdir())  # the workers' progress
+    assert logs == ["tiny__ckanio-noeksa.log", "tiny__tlio.log", "tiny_wo_gravity__tlio.log"]
+    assert "epoch 1" in (tmp_path / "_logs" / "tiny__tlio.log").read_text()
     d = {m: cell_dir(tmp_path, cfg.columns[0], m) for m in cfg.methods}
     assert all(cell_state(p) == "done" for p in d.values())
     g = cell_dir(tmp_path, cfg.columns[1], "tlio")
