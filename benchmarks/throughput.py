@@ -50,11 +50,20 @@ def matmul_peak(dev: torch.device, n: int = 2048) -> float:
     return best
 
 
+def inputs(model: torch.nn.Module, dev: torch.device, batch: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Random windows of 6 x 200, with the windows before them for a model that reads several
+    (RNIN: 10); such a model gets batch / 10 inputs, so every batch holds ~``batch`` windows of IMU."""
+    context = getattr(model, "context_windows", 1)
+    b = max(1, batch // context)
+    return torch.randn(b, 6, 200 * context, device=dev), torch.randn(b, 2, device=dev)
+
+
 def train_rate(model: torch.nn.Module, dev: torch.device, batch: int = 512, steps: int = 5) -> tuple[float, float]:
     """(windows/s, seconds per step)."""
     model.train().to(dev)
     opt = torch.optim.Adam(model.parameters(), 1e-4)
-    x, y = torch.randn(batch, 6, 200, device=dev), torch.randn(batch, 2, device=dev)
+    x, y = inputs(model, dev, batch)
+    batch = len(x)
     times: list[float] = []
     i = 0
     while len(times) < steps:
@@ -76,7 +85,7 @@ def train_rate(model: torch.nn.Module, dev: torch.device, batch: int = 512, step
 def train_flops(model: torch.nn.Module, dev: torch.device, batch: int = 512) -> int:
     from torch.utils.flop_counter import FlopCounterMode
 
-    x, y = torch.randn(batch, 6, 200, device=dev), torch.randn(batch, 2, device=dev)
+    x, y = inputs(model, dev, batch)
     with FlopCounterMode(display=False) as counter:
         ((model(x) - y) ** 2).mean().backward()
     return int(counter.get_total_flops())
@@ -86,7 +95,8 @@ def train_flops(model: torch.nn.Module, dev: torch.device, batch: int = 512) -> 
 def inference(model: torch.nn.Module, dev: torch.device, n_windows: int, batch: int = 1024) -> tuple[float, float]:
     """(seconds for n_windows, batch-1 latency in ms)."""
     model.eval().to(dev)
-    x = torch.randn(batch, 6, 200, device=dev)
+    x, _ = inputs(model, dev, batch)
+    batch = len(x)
     model(x[:8])
     sync(dev)
     t0 = time.perf_counter()
@@ -152,6 +162,8 @@ def main(device: str = "cpu", inference_windows: int = 72_000) -> dict:
         flops = train_flops(model, dev)
         # the goal's models run the full hour; the others 8,192 windows, scaled to the hour
         measured = inference_windows if name in FULL_HOUR or label == name == "ckanio" else min(8192, inference_windows)
+        if hasattr(model, "context_windows"):  # RNIN reads 10 windows per output: 1,024 outputs, scaled
+            measured = min(1024, measured)
         inf_s, lat_ms = inference(model, dev, measured)
         inf_s *= inference_windows / measured
         row = {"parameters": n_params, "train_windows_per_s": rate, "train_step_s": step,

@@ -83,6 +83,12 @@ class Table:
         arrow = {"up": "↑", "down": "↓"}.get(self.marks.get((label, col, metric, "arrow")), "")
         return f"{v:.3f}{arrow}"
 
+    def cells(self, label: str, styles: dict, escape=str) -> list[str]:
+        """The row's ATE, RTE per column, each wrapped by ``styles[mark]`` (a format string;
+        the key None for unmarked cells)."""
+        return [styles.get(self.marks.get((label, c, m)), styles[None]).format(escape(self.text(label, c, m)))
+                for c in self.columns for m in METRICS]
+
 
 def build(df: pd.DataFrame, title: str, notes: list[str] | None = None) -> Table:
     """Arrange a long frame in Table 1's layout and mark it."""
@@ -122,12 +128,7 @@ def to_markdown(t: Table) -> str:
         if block is not None and b != block:
             lines.append("| *ablation* |" + " |" * (2 * len(t.columns)))
         block = b
-        cells = []
-        for c in t.columns:
-            for m in METRICS:
-                s, mark = t.text(lab, c, m), t.marks.get((lab, c, m))
-                cells.append(f"**{s}**" if mark == "best" else f"<u>{s}</u>" if mark == "better" else s)
-        lines.append(f"| {lab} | " + " | ".join(cells) + " |")
+        lines.append(f"| {lab} | " + " | ".join(t.cells(lab, {"best": "**{}**", "better": "<u>{}</u>", None: "{}"})) + " |")
     return "\n".join(lines + [""] + [f"- {n}" for n in t.notes]) + "\n"
 
 
@@ -142,11 +143,7 @@ def to_latex(t: Table) -> str:
         if block is not None and b != block:
             out.append(r"\midrule")
         block = b
-        cells = []
-        for c in t.columns:
-            for m in METRICS:
-                s, mark = t.text(lab, c, m), t.marks.get((lab, c, m))
-                cells.append(rf"\textbf{{{s}}}" if mark == "best" else rf"\underline{{{s}}}" if mark == "better" else s)
+        cells = t.cells(lab, {"best": r"\textbf{{{}}}", "better": r"\underline{{{}}}", None: "{}"})
         out.append(" & ".join([esc(lab)] + cells) + r" \\")
     out += [r"\bottomrule", r"\end{tabular}"]
     return f"% {t.title}\n" + "".join(f"% {n}\n" for n in t.notes) + "\n".join(out) + "\n"
@@ -170,11 +167,7 @@ def to_html_table(t: Table) -> str:
     head += "<tr>" + "<th>ATE</th><th>RTE</th>" * len(t.columns) + "</tr>"
     body = []
     for b, lab in t.rows:
-        cells = []
-        for c in t.columns:
-            for m in METRICS:
-                s, mark = html.escape(t.text(lab, c, m)), t.marks.get((lab, c, m))
-                cells.append(f"<td><b>{s}</b></td>" if mark == "best" else f"<td><u>{s}</u></td>" if mark == "better" else f"<td>{s}</td>")
+        cells = t.cells(lab, {"best": "<td><b>{}</b></td>", "better": "<td><u>{}</u></td>", None: "<td>{}</td>"}, html.escape)
         body.append(f"<tr class='{b}'><td>{html.escape(lab)}</td>{''.join(cells)}</tr>")
     notes = "".join(f"<li>{html.escape(n)}</li>" for n in t.notes)
     return f"<h2>{html.escape(t.title)}</h2><table>{head}{''.join(body)}</table><ul>{notes}</ul>"
