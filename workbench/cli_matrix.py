@@ -49,7 +49,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     else:
         gravity = None if args.no_gravity_ablation else (args.gravity_ablation or "synth-mixed")
         columns, synthetic = synthetic_columns(args.out, SYNTHETIC_BENCHMARK, gravity), list(SYNTHETIC_BENCHMARK)
-    cfg = MatrixConfig(columns=columns, methods=_methods(args.methods), train=train, split_seed=args.seed,
+    cfg = MatrixConfig(columns=columns, methods=_methods(args.methods), train=train, split_seed=args.split_seed,
                        synthetic=synthetic, method_train=ORIGINAL_PROTOCOLS if args.original_protocols else {})
     timing = run_matrix(cfg, args.out, jobs=args.jobs, quiet=args.quiet)
     paths = write_tables(args.out / "table", args.out)
@@ -98,7 +98,8 @@ def add_matrix_commands(sub) -> None:
     for key, typ in (("epochs", int), ("windows_per_epoch", int), ("batch_size", int), ("lr", float),
                      ("val_windows", int), ("patience", int)):
         p.add_argument("--" + key.replace("_", "-"), type=typ, default=None, help=f"override (paper: {PAPER[key]})")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="training seed: initial weights, order, augmentation")
+    p.add_argument("--split-seed", type=int, default=0, help="train/val/test split (keep it to compare seeds)")
     p.add_argument("--device", default="auto")
     p.add_argument("--jobs", type=int, default=1, help="cells in parallel worker processes (default: 1)")
     p.add_argument("--quiet", action="store_true")
