@@ -87,3 +87,25 @@ def test_table_cli_and_missing_matrix(matrix, tmp_path):
     assert main(["table", str(matrix)]) == 0
     assert (matrix / "table" / "table1.html").is_file()
     assert main(["table", str(tmp_path / "nothing")]) == 2
+
+
+def test_seeds_are_averaged_with_their_range(matrix, tmp_path):
+    import shutil
+    other = tmp_path / "seed1"
+    shutil.copytree(matrix, other)
+    for p in other.glob("*/*/metrics.json"):
+        s = json.loads(p.read_text())
+        s["mean"]["ate_m"] += 1.0
+        p.write_text(json.dumps(s))
+    for p in other.glob("*/*/config.json"):
+        p.write_text(json.dumps({"train": {"loss": "mse", "protocol": "window"}, "seed": 1}))
+    paths = write_tables(tmp_path / "out", [matrix, other])
+    md = paths["md"].read_text()
+    assert "| CKANIO | **3.500** | 3.200 |" in md and "mean of 2 training seeds" in md
+    row = next(r for r in csv.DictReader(paths["csv"].open()) if r["method"] == "CKANIO" and r["dataset"] == "A"
+               and r["metric"] == "ate_m")
+    assert (float(row["min"]), float(row["max"]), row["seeds"]) == (3.0, 4.0, "2")
+    # matrices of other settings are not averaged
+    (other / "matrix.json").write_text((other / "matrix.json").read_text().replace('"A"', '"Z"'))
+    with pytest.raises(Exception, match="only matrices that differ in --seed"):
+        write_tables(tmp_path / "out2", [matrix, other])

@@ -1,7 +1,7 @@
 """The matrix commands of ``workbench``: reproduce, table, export.
 
     workbench reproduce --out DIR [--data KIND:PATH ...] [--methods m1,m2] [--reduced] [--jobs N]
-    workbench table DIR [--paper [CSV]] [--out FOLDER]
+    workbench table DIR [DIR ...] [--paper [CSV]] [--out FOLDER]
     workbench export RUN [--format tum|csv|all] [--out FOLDER]
 """
 
@@ -63,7 +63,7 @@ def cmd_table(args: argparse.Namespace) -> int:
     from workbench.table1 import write_tables
 
     paper = None if args.paper is None else Path(args.paper)
-    paths = write_tables(args.out or args.dir / "table", args.dir, paper)
+    paths = write_tables(args.out or args.dirs[0] / "table", args.dirs, paper)
     print(paths["md"].read_text())
     print("wrote " + ", ".join(str(p) for p in paths.values()))
     return 0
@@ -107,7 +107,8 @@ def add_matrix_commands(sub) -> None:
 
     p = sub.add_parser("table", help="render a matrix as Table 1 (Markdown, CSV, LaTeX, HTML)",
                        description="Render DIR (from `workbench reproduce`) in Table 1's layout.")
-    p.add_argument("dir", type=Path, help="matrix folder")
+    p.add_argument("dirs", type=Path, nargs="+", metavar="DIR",
+                   help="matrix folder; several (runs of `reproduce --seed N`) are averaged, min/max kept")
     p.add_argument("--paper", nargs="?", const=str(PAPER_TABLE), default=None, metavar="CSV",
                    help=f"also the paper's reported numbers (default file: {PAPER_TABLE})")
     p.add_argument("--out", type=Path, help="output folder (default: DIR/table)")

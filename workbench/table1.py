@@ -52,6 +52,17 @@ def collect(out: Path) -> tuple[pd.DataFrame, MatrixConfig]:
     return pd.DataFrame(rows), cfg
 
 
+def collect_many(dirs: list[Path]) -> tuple[pd.DataFrame, MatrixConfig]:
+    """Several matrices of the same settings but the training seed (``reproduce --seed``), stacked."""
+    frames, cfgs = zip(*(collect(d) for d in dirs))
+    first = cfgs[0]
+    for d, cfg in zip(dirs[1:], cfgs[1:]):
+        if ([c.name for c in cfg.columns], cfg.methods, cfg.split_seed) != ([c.name for c in first.columns], first.methods, first.split_seed):
+            raise RunError(Path(d) / "matrix.json", f"holds other columns, methods or split than {dirs[0]}; "
+                           "only matrices that differ in --seed can be averaged")
+    return pd.concat(frames, ignore_index=True), first
+
+
 def paper_frame(path: Path) -> pd.DataFrame:
     """../shared/paper/table1.csv as the same long frame (the w/o-gravity column's base is TLIO)."""
     path = Path(path)
@@ -75,6 +86,7 @@ class Table:
     values: dict[tuple[str, str, str], float]   # (label, column, metric) -> value
     marks: dict[tuple[str, str, str], str] = field(default_factory=dict)  # "best" / "better" / "up" / "down"
     notes: list[str] = field(default_factory=list)
+    spread: dict[tuple[str, str, str], tuple[float, float, int]] = field(default_factory=dict)  # min, max, seeds
 
     def text(self, label: str, col: str, metric: str) -> str:
         v = self.values.get((label, col, metric))
@@ -97,7 +109,11 @@ def build(df: pd.DataFrame, title: str, notes: list[str] | None = None) -> Table
     columns = [c for c in columns if c not in bases] + [c for c in columns if c in bases]
     comparison = [m for m in dict.fromkeys(df.loc[df.block == "comparison", "method"])]
     ablation = [m for m in dict.fromkeys(df.loc[df.block == "ablation", "method"])]
-    values = {(r.method, r.dataset, m): float(getattr(r, m)) for r in df.itertuples() for m in METRICS}
+    grouped = df.groupby(["method", "dataset"], sort=False)[list(METRICS)]
+    mean, lo, hi, n = grouped.mean(), grouped.min(), grouped.max(), grouped.count()
+    values = {(meth, col, m): float(mean.loc[(meth, col), m]) for meth, col in mean.index for m in METRICS}
+    spread = {(meth, col, m): (float(lo.loc[(meth, col), m]), float(hi.loc[(meth, col), m]), int(n.loc[(meth, col), m]))
+              for meth, col in mean.index for m in METRICS}
     rows = [("comparison", m) for m in comparison]
     if ablation and "CKANIO" in comparison:
         for col in columns:
@@ -105,7 +121,7 @@ def build(df: pd.DataFrame, title: str, notes: list[str] | None = None) -> Table
                 if ("CKANIO", col, m) in values and col not in bases:
                     values[("Full CKANIO", col, m)] = values[("CKANIO", col, m)]
         rows += [("ablation", m) for m in ablation] + [("ablation", "Full CKANIO")]
-    t = Table(title, columns, bases, rows, values, notes=list(notes or []))
+    t = Table(title, columns, bases, rows, values, notes=list(notes or []), spread=spread)
     for col in columns:
         for m in METRICS:
             for block in ("comparison", "ablation"):
@@ -157,8 +173,10 @@ def to_rows(t: Table, source: str) -> list[dict]:
             for m in METRICS:
                 if (lab, c, m) in t.values:
                     mark = t.marks.get((lab, c, m)) or t.marks.get((lab, c, m, "arrow")) or ""
+                    lo, hi, n = t.spread.get((lab, c, m), t.spread.get(("CKANIO", c, m), (None, None, 1)))
                     rows.append({"source": source, "block": b, "method": lab, "dataset": c, "metric": m,
-                                 "value": round(t.values[(lab, c, m)], 6), "mark": mark})
+                                 "value": round(t.values[(lab, c, m)], 6), "min": lo, "max": hi, "seeds": n,
+                                 "mark": mark})
     return rows
 
 
@@ -179,10 +197,14 @@ def bars_figure(df: pd.DataFrame, title: str):
     from plotly.subplots import make_subplots
 
     fig = make_subplots(rows=1, cols=2, subplot_titles=("ATE (m)", "RTE (m)"))
-    for i, (method, g) in enumerate(df.groupby("method", sort=False)):
-        for j, m in enumerate(METRICS):
-            fig.add_trace(go.Bar(x=g["dataset"], y=g[m], name=method, legendgroup=method, showlegend=j == 0,
-                                 marker_color=f"hsl({(i * 47) % 360},60%,50%)"), row=1, col=j + 1)
+    agg = df.groupby(["method", "dataset"], sort=False)[list(METRICS)].agg(["mean", "min", "max"])
+    for i, method in enumerate(dict.fromkeys(df["method"])):
+        g = agg.loc[method]
+        for j, m in enumerate(METRICS):  # bars: the seed mean; whiskers: min..max over seeds
+            err = dict(type="data", symmetric=False, array=g[(m, "max")] - g[(m, "mean")],
+                       arrayminus=g[(m, "mean")] - g[(m, "min")], visible=bool((g[(m, "max")] > g[(m, "min")]).any()))
+            fig.add_trace(go.Bar(x=list(g.index), y=g[(m, "mean")], error_y=err, name=method, legendgroup=method,
+                                 showlegend=j == 0, marker_color=f"hsl({(i * 47) % 360},60%,50%)"), row=1, col=j + 1)
     fig.update_layout(title=title, barmode="group", template="plotly_white", height=420,
                       legend=dict(orientation="h", y=-0.2))
     return fig
@@ -191,6 +213,8 @@ def bars_figure(df: pd.DataFrame, title: str):
 def matrix_notes(df: pd.DataFrame, cfg: MatrixConfig) -> list[str]:
     tr = cfg.train
     seeds = sorted(set(df["seed"]))
+    spread = (df.groupby(["method", "dataset"])["ate_m"].agg(lambda v: v.max() - v.min()).median()
+              if len(seeds) > 1 else None)
     nll = sorted(set(df.loc[df["loss"] == "nll", "method"]))
     seq = sorted(set(df.loc[df.get("protocol", pd.Series("window", index=df.index)) == "sequence", "method"]))
     wall = df["wall_seconds"].sum()
@@ -201,15 +225,20 @@ def matrix_notes(df: pd.DataFrame, cfg: MatrixConfig) -> list[str]:
             + (f" (NLL for {', '.join(nll)})" if nll else "")
             + (f"; RoNIN's sequence protocol (400/100 windows, per-frame loss on cumulative positions) for "
                f"{', '.join(seq)}" if seq else "") + ("" if nll or seq else " for every method (the uniform protocol)"),
-            f"{len(seeds)} seed(s) ({', '.join(map(str, seeds))}); test sequences per column: "
+            (f"mean of {len(seeds)} training seeds ({', '.join(map(str, seeds))}; same split), median ATE range "
+             f"between seeds {spread:.2f} m (min/max per cell in table1.csv)" if spread is not None else
+             f"1 seed ({seeds[0]}): no spread measured") + "; test sequences per column: "
             + ", ".join(f"{d} {n}" for d, n in df.groupby("dataset", sort=False)["n_test"].first().items()),
             f"cells: {len(df)}; summed cell wall time {wall / 60:.1f} min"]
 
 
-def write_tables(out_dir: Path, matrix_dir: Path, paper: Path | None = None) -> dict[str, Path]:
-    """Render the matrix (and the paper's table) into out_dir/table1.{md,csv,tex,html}."""
-    df, cfg = collect(matrix_dir)
-    ours = build(df, f"Ours: {Path(matrix_dir).name}", matrix_notes(df, cfg))
+def write_tables(out_dir: Path, matrix_dirs: Path | list[Path], paper: Path | None = None) -> dict[str, Path]:
+    """Render the matrix, or the seed mean of several (and the paper's table), into
+    out_dir/table1.{md,csv,tex,html}."""
+    dirs = [Path(matrix_dirs)] if isinstance(matrix_dirs, (str, Path)) else [Path(d) for d in matrix_dirs]
+    df, cfg = collect_many(dirs)
+    matrix_dir = ", ".join(d.name for d in dirs)
+    ours = build(df, f"Ours: {matrix_dir}", matrix_notes(df, cfg))
     tables = [("ours", ours, df)]
     if paper is not None:
         pdf = paper_frame(paper)
