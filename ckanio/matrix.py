@@ -255,9 +255,9 @@ def run_matrix(cfg: MatrixConfig, out: Path, jobs: int = 1, quiet: bool = False,
                     c, m = futures[f]
                     report(c, m, f.result(), time.monotonic() - t0)
                 if not finished:  # a heartbeat: what each running cell is doing
-                    for f in waiting:
-                        if f.running():
-                            c, m = futures[f]
+                    for f in waiting:  # (the pool marks queued calls running too: those have no log yet)
+                        c, m = futures[f]
+                        if f.running() and log_file(out, c, m).is_file():
                             log(f"  running {c.name} / {m}: {_last_line(log_file(out, c, m))}", quiet)
     timing = {"cells": len(todo), "ran": len(pending), "skipped": len(todo) - len(pending), "jobs": jobs,
               "wall_seconds": time.monotonic() - t0, "cpu_count": os.cpu_count(),
