@@ -64,6 +64,7 @@ def test_write_tables_all_formats_with_the_paper(matrix, tmp_path):
     paths = write_tables(tmp_path / "out", matrix, paper)
     md = paths["md"].read_text()
     assert "Ours:" in md and "Paper (reported" in md and "RoNIN element-wise" in md
+    assert "RoNIN ResNet 1/3 (x1.10)" in md  # CKANIO 3.0/5.0, 2.2/2.0, 1.9/1.5
     assert "1.322↓" in md  # the paper's w/o-gravity column is compared with its TLIO column
     rows = list(csv.DictReader(paths["csv"].open()))
     assert {r["source"] for r in rows} == {"ours", "paper"}

@@ -229,7 +229,24 @@ def matrix_notes(df: pd.DataFrame, cfg: MatrixConfig) -> list[str]:
              f"between seeds {spread:.2f} m (min/max per cell in table1.csv)" if spread is not None else
              f"1 seed ({seeds[0]}): no spread measured") + "; test sequences per column: "
             + ", ".join(f"{d} {n}" for d, n in df.groupby("dataset", sort=False)["n_test"].first().items()),
-            f"cells: {len(df)}; summed cell wall time {wall / 60:.1f} min"]
+            f"cells: {len(df)}; summed cell wall time {wall / 60:.1f} min"] + ckanio_versus(df)
+
+
+def ckanio_versus(df: pd.DataFrame) -> list[str]:
+    """One line: in how many columns CKANIO's (seed-mean) ATE is below each baseline's, and the
+    median ratio CKANIO / baseline over the columns."""
+    ate = df.groupby(["method", "dataset"], sort=False)["ate_m"].mean().unstack()
+    if "CKANIO" not in ate.index:
+        return []
+    parts = []
+    for method in ate.index:
+        if method == "CKANIO":
+            continue
+        both = ate.loc[["CKANIO", method]].dropna(axis=1)
+        if both.shape[1]:
+            ratio = both.loc["CKANIO"] / both.loc[method]
+            parts.append(f"{method} {int((ratio < 1).sum())}/{both.shape[1]} (x{ratio.median():.2f})")
+    return ["CKANIO's ATE below the method's in k/n columns (median ATE ratio CKANIO / method): " + "; ".join(parts)]
 
 
 def write_tables(out_dir: Path, matrix_dirs: Path | list[Path], paper: Path | None = None) -> dict[str, Path]:
