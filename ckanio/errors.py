@@ -9,23 +9,25 @@ class CkanioError(Exception):
     """Base class: anything the user can fix (bad file, bad argument, missing run)."""
 
 
-class DataError(CkanioError):
+class _PathError(CkanioError):
+    """``<path>: <problem>``; picklable, so it crosses from a worker process intact."""
+
+    def __init__(self, path: str | Path, problem: str) -> None:
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"{self.path}: {problem}")
+
+    def __reduce__(self):
+        return type(self), (self.path, self.problem)
+
+
+class DataError(_PathError):
     """A data file is missing, malformed, or holds samples we refuse to use.
 
     The message always names the file and the problem: ``DataError(path, "missing key 'synced/time'")``
     reads ``<path>: missing key 'synced/time'``.
     """
 
-    def __init__(self, path: str | Path, problem: str) -> None:
-        self.path = str(path)
-        self.problem = problem
-        super().__init__(f"{self.path}: {problem}")
 
-
-class RunError(CkanioError):
+class RunError(_PathError):
     """A run folder is missing, incomplete or corrupt."""
-
-    def __init__(self, path: str | Path, problem: str) -> None:
-        self.path = str(path)
-        self.problem = problem
-        super().__init__(f"{self.path}: {problem}")

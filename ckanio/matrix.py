@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass, field, replace
 from multiprocessing import get_context
 from pathlib import Path
 
-from ckanio.data.dataset import DataSpec, ensure_synthetic
+from ckanio.data.dataset import DataSpec, ensure_synthetic, sequence_folders
 from ckanio.data.synthetic.generate import SynthConfig
 from ckanio.data.synthetic.motion import MotionConfig
 from ckanio.data.synthetic.sensor import NoiseConfig
@@ -203,6 +203,10 @@ def _last_line(path: Path) -> str:
 def prepare(cfg: MatrixConfig, out: Path, quiet: bool = False) -> None:
     """Write or check DIR/matrix.json and generate the synthetic columns' data."""
     out = Path(out)
+    for col in cfg.columns:  # every user dataset is found before anything is written
+        spec = DataSpec.parse(col.data)
+        if not any(col.data == f"ronin:{out / '_data' / d.name}" for d in cfg.synthetic):
+            sequence_folders(Path(spec.path), "ronin" if spec.kind == "synthetic" else spec.kind)
     manifest = out / "matrix.json"
     if manifest.is_file():
         old = read_json(manifest)
@@ -253,7 +257,12 @@ def run_matrix(cfg: MatrixConfig, out: Path, jobs: int = 1, quiet: bool = False,
                 finished, waiting = wait(waiting, timeout=heartbeat_s, return_when=FIRST_COMPLETED)
                 for f in finished:
                     c, m = futures[f]
-                    report(c, m, f.result(), time.monotonic() - t0)
+                    try:
+                        summary = f.result()
+                    except BaseException:  # a failed cell stops the matrix: queued cells are dropped
+                        pool.shutdown(wait=False, cancel_futures=True)
+                        raise
+                    report(c, m, summary, time.monotonic() - t0)
                 if not finished:  # a heartbeat: what each running cell is doing
                     for f in waiting:  # (the pool marks queued calls running too: those have no log yet)
                         c, m = futures[f]

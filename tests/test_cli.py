@@ -19,7 +19,7 @@ def wb(*args, cwd=None):
                           cwd=cwd or ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
 
 
-@pytest.mark.parametrize("cmd", [[], ["demo"], ["train"], ["eval"], ["data", "synth"]])
+@pytest.mark.parametrize("cmd", [[], ["demo"], ["train"], ["eval"], ["data", "synth"], ["reproduce"], ["table"], ["export"]])
 def test_help(cmd):
     r = wb(*cmd, "--help")
     assert r.returncode == 0 and "usage: workbench" in r.stdout

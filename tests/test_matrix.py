@@ -122,3 +122,18 @@ def test_killed_reproduce_resumes_from_the_cli(tmp_path, tiny_dataset, second_da
     assert all(p.stat().st_mtime_ns == t for p, t in mtimes.items())  # finished cells were not rerun
     assert f"{len(first)} already done" in r.stdout and "| RoNIN ResNet |" in r.stdout
     assert (out / "table" / "table1.md").is_file()
+
+
+def test_bad_input_is_one_line_and_writes_nothing(tmp_path, tiny_dataset):
+    import pickle
+
+    from ckanio.errors import DataError
+    e = pickle.loads(pickle.dumps(DataError("/x/data.hdf5", "missing key 'synced/time'")))  # crosses processes
+    assert str(e) == "/x/data.hdf5: missing key 'synced/time'" and e.path == "/x/data.hdf5"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    for extra in (["--data", f"ronin:{tmp_path / 'nowhere'}"], ["--data", f"ridi:{tiny_dataset}"],
+                  ["--data", f"ronin:{tiny_dataset}", "--methods", "ckanio,nope"]):
+        r = subprocess.run([sys.executable, "-m", "workbench", "reproduce", "--out", str(tmp_path / "m"), *extra],
+                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+        assert r.returncode != 0 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert not (tmp_path / "m").exists()
