@@ -156,7 +156,7 @@ def main(device: str = "cpu", inference_windows: int = 72_000) -> dict:
     print(f"device {device}, torch {torch.__version__}, {torch.get_num_threads()} threads; "
           f"fp32 matmul peak {peak / 1e9:.1f} GFLOP/s")
     for label, (name, args) in VARIANTS.items():
-        model = create_model(name, **args)
+        model = create_model(name, **{"window": 200, "out_dim": 2, **args})  # the uniform protocol's shapes
         n_params = sum(p.numel() for p in model.parameters())
         rate, step = train_rate(model, dev)
         flops = train_flops(model, dev)
