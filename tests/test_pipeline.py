@@ -92,7 +92,8 @@ def test_quickstart_example_runs(tmp_path):
 
 
 def test_import_ckanio_loads_no_viewer_stack():
-    code = ("import sys, ckanio, ckanio.experiment, ckanio.models, ckanio.data.synthetic.generate; "
+    code = ("import sys, ckanio, ckanio.experiment, ckanio.models, ckanio.data.synthetic.generate, ckanio.matrix, "
+            "ckanio.export, ckanio.distributed; ckanio.models.list_models(); "
             "bad = [m for m in ('rerun', 'viser', 'plotly', 'workbench') if m in sys.modules]; "
             "print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
@@ -131,3 +132,9 @@ def test_sequence_protocol_refuses_window_models(tiny_dataset, tmp_path):
     with pytest.raises(CkanioError, match="per-frame models only"):
         run_experiment(cfg, tmp_path / "run", quiet=True)
     assert not (tmp_path / "run").exists()
+
+
+def test_compare_baselines_example_runs(tmp_path):
+    mod = runpy.run_path(str(ROOT / "examples" / "01_compare_baselines.py"))
+    md = mod["main"](tmp_path / "compare", tiny=True).read_text()
+    assert "| IMUNet |" in md and "pocket (w/o gravity) ATE" in md and "RoNIN element-wise" in md
