@@ -99,14 +99,14 @@ def run_experiment(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, q
     parts = {k: [by_name[n] for n in names] for k, names in split.items()}
     torch.manual_seed(cfg.train.seed)  # the initial weights are part of the seeded run
     args = {"in_channels": 6, "out_dim": cfg.windows.target_dim, "window": cfg.windows.window, **cfg.model_args}
-    if cfg.train.protocol == "sequence":  # trained per frame: a window's velocity is its frames' mean
-        args["readout"] = "mean"
     try:
         model = create_model(cfg.model, **args)
     except (KeyError, TypeError, ValueError) as e:
-        if cfg.train.protocol == "sequence" and "readout" in str(e):
-            e = "protocol 'sequence' trains per-frame models only (ronin-lstm, ronin-tcn)"
         raise CkanioError(f"model '{cfg.model}': {e}") from None
+    if cfg.train.protocol == "sequence":  # trained per frame: a window's velocity is its frames' mean
+        if not hasattr(model, "forward_frames"):
+            raise CkanioError(f"model '{cfg.model}': protocol 'sequence' trains per-frame models only (ronin-lstm, ronin-tcn)")
+        args["readout"] = model.readout = "mean"
     cfg.windows.history = getattr(model, "context_windows", 1)  # RNIN reads a sequence of windows
     train_windows = cfg.windows
     if cfg.train.protocol == "sequence":  # RoNIN's LSTM/TCN protocol; validation keeps the uniform windows

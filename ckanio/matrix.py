@@ -32,8 +32,6 @@ from pathlib import Path
 
 from ckanio.data.dataset import DataSpec, ensure_synthetic, sequence_folders
 from ckanio.data.synthetic.generate import SynthConfig
-from ckanio.data.synthetic.motion import MotionConfig
-from ckanio.data.synthetic.sensor import NoiseConfig
 from ckanio.data.windows import WindowConfig
 from ckanio.errors import CkanioError, RunError
 from ckanio.progress import log
@@ -59,10 +57,7 @@ class SyntheticDataset:
     """SynthConfig overrides: motion / noise dicts, placements, placement_segment_s."""
 
     def synth_config(self) -> SynthConfig:
-        c = dict(self.config)
-        motion = MotionConfig(**c.pop("motion", {}))
-        noise = NoiseConfig(**c.pop("noise", {}))
-        return replace(SynthConfig(duration_s=self.duration_s, motion=motion, noise=noise), **c)
+        return SynthConfig.from_dict({"duration_s": self.duration_s, **self.config})
 
 
 _NOISY = {"gyro_noise_rad_s": 0.012, "gyro_bias_rad_s": 0.015, "acc_noise_m_s2": 0.12, "acc_bias_m_s2": 0.15,
@@ -178,12 +173,12 @@ def run_cell(cfg_dict: dict, column_name: str, method: str, out: str, threads: i
         return read_json(path / METRICS_JSON)
     if state == "stale":
         shutil.rmtree(path)
-    if threads is None:  # in-process: progress on the terminal
+    with contextlib.ExitStack() as stack:
+        if threads is not None:  # a worker: progress into DIR/_logs/, tailed by run_matrix
+            log_path = log_file(Path(out), column, method)
+            log_path.parent.mkdir(parents=True, exist_ok=True)
+            stack.enter_context(contextlib.redirect_stderr(stack.enter_context(open(log_path, "a"))))
         return run_experiment(_experiment(cfg, column, method), path, resume=(state == "partial"), quiet=quiet)
-    log_path = log_file(Path(out), column, method)  # a worker: progress into DIR/_logs/, tailed by run_matrix
-    log_path.parent.mkdir(parents=True, exist_ok=True)
-    with open(log_path, "a") as f, contextlib.redirect_stderr(f):
-        return run_experiment(_experiment(cfg, column, method), path, resume=(state == "partial"))
 
 
 def log_file(out: Path, column: Column, method: str) -> Path:
@@ -203,9 +198,10 @@ def _last_line(path: Path) -> str:
 def prepare(cfg: MatrixConfig, out: Path, quiet: bool = False) -> None:
     """Write or check DIR/matrix.json and generate the synthetic columns' data."""
     out = Path(out)
+    generated = {c.data for c in synthetic_columns(out, cfg.synthetic, gravity_of=None)}
     for col in cfg.columns:  # every user dataset is found before anything is written
-        spec = DataSpec.parse(col.data)
-        if not any(col.data == f"ronin:{out / '_data' / d.name}" for d in cfg.synthetic):
+        if col.data not in generated:
+            spec = DataSpec.parse(col.data)
             sequence_folders(Path(spec.path), "ronin" if spec.kind == "synthetic" else spec.kind)
     manifest = out / "matrix.json"
     if manifest.is_file():

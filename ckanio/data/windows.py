@@ -106,7 +106,7 @@ class WindowSet:
             rows = np.maximum(rows, self.offsets[self.seq_ids[idx]][:, None])
         x = self.features[rows]                                        # (B, H W, 6), a copy of B windows only
         if self.frame_v is not None:                                   # (B, W, D) per-frame targets
-            y = self.frame_v[self.starts[idx][:, None] + np.arange(self.cfg.window)]
+            y = self.frame_v[self.starts[idx][:, None] + self._arange[-self.cfg.window:]]
         else:
             y = self.targets[idx].copy()                               # (B, D)
         if yaw is not None:

@@ -36,10 +36,8 @@ class RoninLSTM(nn.Module):
         return self.linear2(self.linear1(h))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.readout == "mean":
-            return self.forward_frames(x).mean(1)
-        h, _ = self.lstm(x.transpose(1, 2))
-        return self.linear2(self.linear1(h[:, -1]))  # (B, out_dim)
+        v = self.forward_frames(x)                   # (B, W, out_dim)
+        return v.mean(1) if self.readout == "mean" else v[:, -1]
 
 
 @register_model("ronin-lstm")

@@ -20,6 +20,7 @@ import torch.nn as nn
 from torch.nn.utils.parametrizations import weight_norm
 
 from ckanio.models.registry import register_model
+from ckanio.models.ronin_resnet import tuple_args
 
 
 class TemporalBlock(nn.Module):
@@ -72,6 +73,4 @@ class RoninTCN(nn.Module):
 @register_model("ronin-tcn")
 def ronin_tcn(**kwargs) -> RoninTCN:
     """RoNIN TCN (6 blocks, kernel 3, PReLU), window-to-velocity under the uniform protocol."""
-    if "channels" in kwargs:
-        kwargs["channels"] = tuple(kwargs["channels"])
-    return RoninTCN(**kwargs)
+    return RoninTCN(**tuple_args(kwargs, "channels"))
