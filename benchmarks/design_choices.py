@@ -18,7 +18,8 @@ from pathlib import Path
 
 import torch
 
-from ckanio import ExperimentConfig, SyntheticSpec, TrainConfig, run_experiment
+from ckanio import ExperimentConfig, SyntheticSpec, TrainConfig, run_experiment, write_dataset
+from ckanio.data.synthetic.generate import SynthConfig
 
 VARIANTS: dict[str, dict] = {
     "default": {},
@@ -34,8 +35,13 @@ VARIANTS: dict[str, dict] = {
 
 
 def main(epochs: int = 2, windows: int = 20_000, only: list[str] | None = None,
-         data: str = "synthetic:sessions/_data/synthetic-default") -> dict:
+         data: str | None = None) -> dict:
     torch.set_num_threads(2)
+    if data is None:  # the demo's walks (generated here when absent: an explicit step)
+        spec = SyntheticSpec()
+        root = Path("sessions/_data") / spec.folder_name()
+        write_dataset(root, spec.n_sequences, spec.seed, SynthConfig(duration_s=spec.duration_s))
+        data = f"synthetic:{root}"
     results = {}
     names = only or list(VARIANTS)
     work = Path(tempfile.mkdtemp(prefix="ckanio-choices-"))
@@ -44,8 +50,7 @@ def main(epochs: int = 2, windows: int = 20_000, only: list[str] | None = None,
             args = VARIANTS[name]
             model = "ckanio"
             cfg = ExperimentConfig(data=data, model=model, model_args=args,
-                                   train=TrainConfig(epochs=epochs, lr=1e-3, windows_per_epoch=windows, patience=100),
-                                   synthetic=SyntheticSpec(n_sequences=30, seed=0, duration_s=120.0))
+                                   train=TrainConfig(epochs=epochs, lr=1e-3, windows_per_epoch=windows, patience=100))
             t0 = time.monotonic()
             summary = run_experiment(cfg, work / name, quiet=True)
             config = json.loads((work / name / "config.json").read_text())

@@ -10,12 +10,14 @@ from ckanio.data.dataset import DataSpec, load_dataset
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.windows import WindowConfig, WindowSet, split_sequences
 from ckanio.errors import CkanioError, DataError, RunError
-from ckanio.experiment import ExperimentConfig, SyntheticSpec, evaluate_run, run_experiment
+from ckanio.config import ExperimentConfig
+from ckanio.data.synthetic.generate import SyntheticSpec, write_dataset
+from ckanio.experiment import evaluate_run, run_experiment
 from ckanio.models.registry import create_model, list_models, register_model
 from ckanio.train import TrainConfig
 
 __all__ = [
     "CkanioError", "DataError", "DataSpec", "ExperimentConfig", "ImuSequence", "RunError", "SyntheticSpec",
     "TrainConfig", "WindowConfig", "WindowSet", "create_model", "evaluate_run", "list_models", "load_dataset",
-    "register_model", "run_experiment", "split_sequences",
+    "register_model", "run_experiment", "split_sequences", "write_dataset",
 ]

@@ -31,3 +31,12 @@ class DataError(_PathError):
 
 class RunError(_PathError):
     """A run folder is missing, incomplete or corrupt."""
+
+
+class OutputError(_PathError):
+    """An output folder or file cannot be written without touching something ckanio did not create."""
+
+
+class UsageError(CkanioError):
+    """A request that cannot be carried out as given (unknown model, a loss the model cannot do,
+    a bad setting); raised by the resolve step before anything is written."""

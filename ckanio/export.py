@@ -42,9 +42,11 @@ def export_run(run: Path, out: Path, formats=FORMATS) -> list[Path]:
     unknown = [f for f in formats if f not in FORMATS]
     if unknown:
         raise ValueError(f"unknown export format(s) {unknown}; choose from {FORMATS}")
+    from ckanio.ownership import check_output_dir, claim_dir
+
+    check_output_dir(Path(out), "export")  # absent, empty or an export folder of ours
     preds = read_predictions(Path(run))  # validated before anything is written
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = claim_dir(Path(out), "export")
     written = []
     for name, s in preds.items():
         if "tum" in formats:

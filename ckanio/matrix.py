@@ -22,7 +22,6 @@ that differ in placement mix, speed range, noise and sequence length (``SYNTHETI
 from __future__ import annotations
 
 import os
-import shutil
 import time
 import contextlib
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -30,19 +29,30 @@ from dataclasses import asdict, dataclass, field, replace
 from multiprocessing import get_context
 from pathlib import Path
 
-from ckanio.data.dataset import DataSpec, ensure_synthetic, sequence_folders
-from ckanio.data.synthetic.generate import SynthConfig
+from ckanio.data.dataset import DataSpec, sequence_folders
+from ckanio.data.synthetic.generate import SynthConfig, check_target, write_dataset
 from ckanio.data.windows import WindowConfig
 from ckanio.errors import CkanioError, RunError
+from ckanio.models.registry import list_models, model_info
 from ckanio.progress import log
+from ckanio.ownership import check_output_dir, claim_dir, is_owned, remove_owned
 from ckanio.runs import CONFIG, METRICS_JSON, atomic_write_json, read_json
 from ckanio.train import TrainConfig
 
-COMPARISON = ["ronin-resnet", "ronin-lstm", "ronin-tcn", "rnin", "imunet", "tlio", "ckanio"]
-ABLATION = ["ckanio-noeksa"]
-METHODS = COMPARISON + ABLATION
-COST_ORDER = ["rnin", "ronin-lstm", "tlio", "ronin-resnet", "ckanio", "imunet", "ronin-tcn", "ckanio-noeksa"]
-"""Slowest first (benchmarks/throughput.py), so parallel workers finish together."""
+
+
+def default_methods() -> list[str]:
+    """Every registered model of Table 1's comparison and ablation blocks (the registry's metadata)."""
+    return list_models("comparison") + list_models("ablation")
+
+
+def is_ablation(method: str) -> bool:
+    return method in list_models("ablation")
+
+
+def original_protocols(methods: list[str]) -> dict[str, dict]:
+    """Per-method TrainConfig overrides for how each original trained (registry metadata)."""
+    return {m: dict(model_info(m).original_protocol) for m in methods if model_info(m).original_protocol}
 
 
 @dataclass
@@ -87,7 +97,7 @@ class Column:
 @dataclass
 class MatrixConfig:
     columns: list[Column]
-    methods: list[str] = field(default_factory=lambda: list(METHODS))
+    methods: list[str] = field(default_factory=default_methods)
     train: TrainConfig = field(default_factory=TrainConfig)
     windows: WindowConfig = field(default_factory=WindowConfig)
     split_seed: int = 0
@@ -134,8 +144,8 @@ def data_columns(specs: list[str], gravity_of: str | None = None) -> list[Column
 
 def cells(cfg: MatrixConfig) -> list[tuple[Column, str]]:
     """(column, method) pairs; w/o-gravity columns hold only the comparison methods."""
-    out = [(c, m) for c in cfg.columns for m in cfg.methods if not (c.remove_gravity and m in ABLATION)]
-    return sorted(out, key=lambda cm: COST_ORDER.index(cm[1]) if cm[1] in COST_ORDER else -1)
+    out = [(c, m) for c in cfg.columns for m in cfg.methods if not (c.remove_gravity and is_ablation(m))]
+    return sorted(out, key=lambda cm: -model_info(cm[1]).cost_rank)  # slowest first: workers finish together
 
 
 def cell_dir(out: Path, column: Column, method: str) -> Path:
@@ -152,7 +162,7 @@ def cell_state(path: Path) -> str:
 
 
 def _experiment(cfg: MatrixConfig, column: Column, method: str):
-    from ckanio.experiment import ExperimentConfig
+    from ckanio.config import ExperimentConfig
     return ExperimentConfig(data=column.data, model=method, windows=replace(cfg.windows, remove_gravity=column.remove_gravity),
                             train=replace(cfg.train, **cfg.method_train.get(method, {})), split_seed=cfg.split_seed)
 
@@ -171,8 +181,8 @@ def run_cell(cfg_dict: dict, column_name: str, method: str, out: str, threads: i
     state = cell_state(path)
     if state == "done":
         return read_json(path / METRICS_JSON)
-    if state == "stale":
-        shutil.rmtree(path)
+    if state == "stale":  # an attempt of ours that died before config.json: only our marker proves it
+        remove_owned(path, "run")
     with contextlib.ExitStack() as stack:
         if threads is not None:  # a worker: progress into DIR/_logs/, tailed by run_matrix
             log_path = log_file(Path(out), column, method)
@@ -204,17 +214,31 @@ def prepare(cfg: MatrixConfig, out: Path, quiet: bool = False) -> None:
             spec = DataSpec.parse(col.data)
             sequence_folders(Path(spec.path), "ronin" if spec.kind == "synthetic" else spec.kind)
     manifest = out / "matrix.json"
-    if manifest.is_file():
+    if manifest.is_file():  # a matrix folder (made before markers, or ours): resume it
         old = read_json(manifest)
         if old != _jsonable(cfg.to_dict()):
             raise RunError(manifest, "holds a matrix with other settings; use another --out or the same options")
     else:
-        out.mkdir(parents=True, exist_ok=True)
+        check_output_dir(out, "matrix")
+    from ckanio.plan import check_train, check_windows
+    check_windows(cfg.windows)
+    for m in cfg.methods:  # every method can train as asked (registry metadata), before the first write
+        check_train(replace(cfg.train, **cfg.method_train.get(m, {})), model_info(m))
+    for d in cfg.synthetic:  # every generation target is checked before the first write
+        check_target(out / "_data" / d.name, d.n_sequences, d.seed, d.synth_config())
+    for c, m in cells(cfg):
+        path = cell_dir(out, c, m)
+        if cell_state(path) == "stale":
+            if not is_owned(path, "run"):
+                raise RunError(path, "holds files that ckanio did not write (no run marker, no config.json); "
+                                     "nothing was written: move them away")
+    if not manifest.is_file():
+        claim_dir(out, "matrix")
         atomic_write_json(manifest, cfg.to_dict())
     from ckanio.progress import Progress
     for d in cfg.synthetic:
         bar = Progress(f"generate {d.name}", d.n_sequences, "seq", quiet)
-        ensure_synthetic(out / "_data" / d.name, d.n_sequences, d.seed, d.synth_config(), lambda i, n: bar.update(i))
+        write_dataset(out / "_data" / d.name, d.n_sequences, d.seed, d.synth_config(), lambda i, n: bar.update(i))
 
 
 def _jsonable(d: dict) -> dict:

@@ -1,6 +1,8 @@
 """The run folder contract, ``sessions/<run>/`` (other tools read only this):
 
-- ``config.json``      plain JSON: model {name, args}, data {spec, split}, windows, train, seed, versions
+- ``.ckanio``          the marker that says ckanio created this folder (ckanio/ownership.py)
+- ``config.json``      plain JSON, versioned (``format_version``; ckanio/config.py migrates older ones):
+                       model {name, args}, data {spec, split_seed, split}, windows, train, seed, versions
 - ``checkpoint.pt``    best model on validation: {model, model_args, state_dict, epoch, val_loss};
                        rebuilds with ``load_model`` (torch.load weights_only=True)
 - ``checkpoint_last.pt`` the latest epoch with optimizer/scheduler/RNG state, for ``--resume``
@@ -66,8 +68,12 @@ def atomic_write_csv(path: Path, rows: list[dict]) -> None:
 
 
 def atomic_torch_save(path: Path, obj: Any) -> None:
+    """torch.save to ``<name>.tmp``, fsync, rename: a crash leaves the old checkpoint or the new one."""
     tmp = _tmp(path)
-    torch.save(obj, tmp)
+    with open(tmp, "wb") as f:
+        torch.save(obj, f)
+        f.flush()
+        os.fsync(f.fileno())
     os.replace(tmp, path)
 
 
@@ -85,10 +91,13 @@ def read_json(path: Path) -> dict:
 
 
 def read_config(run: Path) -> dict:
+    """config.json of a run, migrated to the current format (ckanio.config.migrate)."""
+    from ckanio.config import migrate
+
     run = Path(run)
     if not run.is_dir():
         raise RunError(run, "run folder does not exist")
-    return read_json(run / CONFIG)
+    return migrate(read_json(run / CONFIG), str(run / CONFIG))
 
 
 def load_checkpoint(path: Path) -> dict:
@@ -132,6 +141,8 @@ def write_predictions(run: Path, results: list[dict]) -> None:
             for key in PREDICTION_KEYS + OPTIONAL_PREDICTION_KEYS:
                 if key in r:
                     g.create_dataset(key, data=np.asarray(r[key]))
+    with open(tmp, "rb+") as f:
+        os.fsync(f.fileno())
     os.replace(tmp, path)
 
 

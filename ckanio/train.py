@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
+from typing import Literal
 from pathlib import Path
 
 import numpy as np
@@ -30,31 +31,38 @@ class TrainConfig:
     epochs: int = 100
     """Upper bound on epochs (the paper: 100)."""
     batch_size: int = 512
+    """Windows per optimiser step (under torchrun: the global batch)."""
     lr: float = 1e-4
+    """Adam learning rate (the paper: 1e-4)."""
     weight_decay: float = 0.0
+    """Adam weight decay."""
     patience: int = 10
     """Stop after this many epochs without a better validation loss."""
     lr_patience: int = 3
     """ReduceLROnPlateau: halve the LR after this many epochs without improvement."""
     lr_factor: float = 0.5
+    """ReduceLROnPlateau: multiply the LR by this factor."""
     augment_yaw: bool = True
     """Random rotation about world z of each training window (RoNIN's augmentation)."""
     windows_per_epoch: int | None = None
     """Train on a random subset of this many windows per epoch (None: all)."""
     val_windows: int | None = None
     """Validate on this many evenly spaced validation windows (None: all), the same every epoch."""
-    protocol: str = "window"
+    protocol: Literal["window", "sequence"] = "window"
     """"window": the uniform protocol (every method, window -> mean velocity). "sequence": RoNIN's
     sequence-to-sequence training of its LSTM and TCN: ``seq_window``-frame windows every
     ``seq_stride`` frames, a velocity per frame, loss = MSE of the cumulative sums of the per-frame
     velocities (RoNIN's GlobalPosLoss, mode "full", in frame x m/s units as the original)."""
     seq_window: int = 400
+    """With protocol "sequence": frames per training window (RoNIN: 400)."""
     seq_stride: int = 100
-    loss: str = "mse"
+    """With protocol "sequence": frames between training windows (RoNIN: 100)."""
+    loss: Literal["mse", "nll"] = "mse"
     """"mse" (the uniform protocol) or "nll" (TLIO's Gaussian NLL; models with ``forward_with_sigma``)."""
     nll_warmup_epochs: int = 0
     """With loss="nll": train this many epochs on MSE first."""
     seed: int = 0
+    """Training seed: initial weights, window order, augmentation (the split has its own seed)."""
     device: str = "auto"
     """"auto" (CUDA when present), "cpu" or "cuda"."""
 

@@ -1,7 +1,7 @@
 """Quickstart: the demo's job through the library API.
 
-Shows the whole data flow in a dozen lines: generate (or reuse) the synthetic pedestrian dataset
-in the RoNIN layout, train CKANIO, integrate its velocities into trajectories on held-out
+Shows the whole data flow in a dozen lines: generate (an explicit step; an identical dataset is
+reused) the synthetic pedestrian walks in the RoNIN layout, train CKANIO, integrate its velocities into trajectories on held-out
 sequences, score them (ATE/RTE in RoNIN's element-wise convention, PDE), and read the run folder
 back. Run it as ``python examples/00_quickstart.py`` (about 4 minutes on 2 cores) or with
 ``--tiny`` for a seconds-long smoke run.
@@ -12,7 +12,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ckanio import ExperimentConfig, SyntheticSpec, TrainConfig, WindowConfig, run_experiment
+from ckanio import ExperimentConfig, SyntheticSpec, TrainConfig, WindowConfig, run_experiment, write_dataset
+from ckanio.data.synthetic.generate import SynthConfig
 from ckanio.runs import load_model, read_predictions
 
 
@@ -22,14 +23,14 @@ def main(out: Path = Path("sessions/quickstart"), tiny: bool = False) -> dict:
         synthetic = SyntheticSpec(n_sequences=5, seed=0, duration_s=20.0)
         model_args = {"channels": [8, 16, 16], "head_hidden": 32}
         train = TrainConfig(epochs=1, lr=1e-3, batch_size=64)
-        data = f"synthetic:{out.parent / '_data' / 'quickstart-tiny'}"
     else:
         synthetic = SyntheticSpec(n_sequences=30, seed=0, duration_s=120.0)
         model_args = {}
         train = TrainConfig(epochs=6, lr=1e-3, windows_per_epoch=20_000)
-        data = "synthetic:sessions/_data/synthetic-default"
-    cfg = ExperimentConfig(data=data, model="ckanio", model_args=model_args, windows=WindowConfig(),
-                           train=train, synthetic=synthetic)
+    root = out.parent / "_data" / synthetic.folder_name()
+    write_dataset(root, synthetic.n_sequences, synthetic.seed, SynthConfig(duration_s=synthetic.duration_s))
+    cfg = ExperimentConfig(data=f"synthetic:{root}", model="ckanio", model_args=model_args, windows=WindowConfig(),
+                           train=train)
     summary = run_experiment(cfg, out)
 
     model = load_model(out)                      # rebuilt from checkpoint.pt alone

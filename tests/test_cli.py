@@ -31,7 +31,7 @@ def test_synth_train_eval(tmp_path):
     assert len(list((tmp_path / "d").glob("synth_*/data.hdf5"))) == 4
     run = tmp_path / "run"
     r = wb("train", "--data", f"synthetic:{tmp_path / 'd'}", "--epochs", 1, "--lr", 1e-3, "--batch-size", 64,
-           "--stride", 40, "--model-arg", "channels=[8,16,16]", "--model-arg", "head_hidden=16", "--out", run)
+           "--stride", 40, "--model-args", "channels", "[8,16,16]", "head_hidden", "16", "--out", run)
     assert r.returncode == 0, r.stderr
     assert "epoch 1" in r.stderr  # progress is shown
     assert "ate_m" in r.stdout and "zero_velocity" in r.stdout

@@ -53,6 +53,6 @@ def test_convert_round_trips_to_the_canonical_layout(ridi_root, tmp_path):
 
 def test_train_from_a_ridi_dataset(ridi_root, tmp_path):
     r = wb("train", "--data", f"ridi:{ridi_root}", "--epochs", 1, "--lr", 1e-3, "--batch-size", 64, "--stride", 40,
-           "--model-arg", "channels=[8,16,16]", "--model-arg", "head_hidden=16", "--out", tmp_path / "run", "--quiet")
+           "--model-args", "channels", "[8,16,16]", "head_hidden", "16", "--out", tmp_path / "run", "--quiet")
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "run" / "metrics.csv").is_file() and "ate_m" in r.stdout

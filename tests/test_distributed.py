@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _train(out: Path, data: Path, processes: int, epochs: int, windows: int) -> Path:
-    args = ["train", "--data", f"ronin:{data}", "--model", "ronin-tcn", "--model-arg", "dropout=0",
+    args = ["train", "--data", f"ronin:{data}", "--model", "ronin-tcn", "--model-args", "dropout", "0",
             "--epochs", str(epochs), "--windows-per-epoch", str(windows), "--val-windows", "128", "--lr", "1e-3",
             "--batch-size", "64", "--stride", "20", "--quiet", "--out", str(out)]
     launcher = ([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", str(processes)]

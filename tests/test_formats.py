@@ -219,8 +219,8 @@ def test_training_runs_end_to_end_on_every_layout(layout, tmp_path):
     window = ["--window", "100"] if layout == "rnin" else []
     top = Path(__file__).resolve().parents[1]
     r = subprocess.run([sys.executable, "-m", "workbench.cli", "train", "--data", f"{layout}:{root}", "--epochs", "1",
-                        "--lr", "1e-3", "--batch-size", "64", "--stride", "40", *window, "--model-arg", "channels=[8,8,8]",
-                        "--model-arg", "head_hidden=8", "--out", str(tmp_path / "run"), "--quiet"],
+                        "--lr", "1e-3", "--batch-size", "64", "--stride", "40", *window, "--model-args", "channels", "[8,8,8]",
+                        "head_hidden", "8", "--out", str(tmp_path / "run"), "--quiet"],
                        capture_output=True, text=True, cwd=top, env={"PYTHONPATH": str(top), "PATH": "/usr/bin:/bin"},
                        timeout=300)
     assert r.returncode == 0, r.stderr[-1500:]

@@ -14,6 +14,7 @@ import pytest
 from ckanio.data.synthetic.generate import SynthConfig, write_dataset
 from ckanio.matrix import (MatrixConfig, SyntheticDataset, cell_dir, cell_state, cells, data_columns, run_cell,
                            run_matrix, synthetic_columns)
+from ckanio.errors import RunError
 from ckanio.runs import CHECKPOINT_INIT, CONFIG, METRICS_JSON
 from ckanio.train import TrainConfig
 from ckanio.data.windows import WindowConfig
@@ -74,13 +75,21 @@ def test_matrix_runs_resumes_a_partial_cell_and_restarts_a_stale_one(tmp_path, t
     init_mtime = (d["tlio"] / CHECKPOINT_INIT).stat().st_mtime_ns
     (d["tlio"] / METRICS_JSON).unlink()
     assert cell_state(d["tlio"]) == "partial"
-    # a cell folder that died before writing its config starts again
+    # a cell folder that died before writing its config starts again (its run marker proves it is ours)
     stale = d["ckanio-noeksa"]
     for f in stale.iterdir():
-        f.unlink()
+        if f.name != ".ckanio":
+            f.unlink()
     (stale / "checkpoint_init.pt.tmp").write_bytes(b"half")
     assert cell_state(stale) == "stale"
     done_mtime = (g / METRICS_JSON).stat().st_mtime_ns
+    # ... but without the marker it is somebody else's: refused, untouched, nothing written
+    (stale / ".ckanio").rename(tmp_path / "marker")
+    with pytest.raises(RunError, match="did not write"):
+        run_matrix(cfg, tmp_path, jobs=1, quiet=True)
+    assert sorted(p.name for p in stale.iterdir()) == ["checkpoint_init.pt.tmp"]
+    assert cell_state(d["tlio"]) == "partial"
+    (tmp_path / "marker").rename(stale / ".ckanio")
     timing = run_matrix(cfg, tmp_path, jobs=1, quiet=True)
     assert timing["ran"] == 2 and timing["skipped"] == 1
     assert (d["tlio"] / CHECKPOINT_INIT).stat().st_mtime_ns == init_mtime          # resumed

@@ -101,5 +101,6 @@ def test_checkpoint_rebuilds_the_model(tmp_path):
 def test_registry_refuses_duplicates_and_unknown_names():
     with pytest.raises(ValueError, match="already registered"):
         register_model("ckanio")(lambda **kw: None)
-    with pytest.raises(KeyError, match="unknown model"):
+    from ckanio.errors import UsageError
+    with pytest.raises(UsageError, match="unknown model no-such-model; registered: ronin-resnet, "):
         create_model("no-such-model")

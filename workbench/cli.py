@@ -2,7 +2,7 @@
 
     workbench demo [--out DIR] [--no-view]      synthetic data -> train CKANIO -> evaluate -> table
     workbench train --data KIND:PATH [...]      one training run into sessions/<run>/
-    workbench eval RUN                          re-score a run's best checkpoint on its test split
+    workbench eval RUN [--data KIND:PATH]       re-score a run's best checkpoint on its test split
     workbench record RUN [RUN ...] [--out F]    Rerun recording of one run, or one comparison of several
     workbench view RUN [RUN ...]                the browser workbench (Viser) on 127.0.0.1
     workbench view RUN --rerun | --native       serve/open the Rerun recording instead
@@ -12,133 +12,41 @@
     workbench export RUN --format tum           trajectories for evo and other odometry tools
     torchrun --nproc_per_node N -m workbench train ...   training across processes
 
-Errors the user can fix (bad data, missing run) print one line and exit 2; Ctrl-C exits 130.
-Heavy imports happen inside the command that needs them, so ``--help`` is instant.
+train, demo and reproduce take options generated from the config dataclasses (workbench/cli_config.py);
+the others have no config and use argparse. Errors the user can fix (bad data, missing run, a bad
+option) print one line and exit 2, with nothing written; Ctrl-C exits 130; SIGTERM/SIGHUP stop
+servers cleanly (exit 0) and other work with 128 + the signal number. Heavy imports happen inside
+the command that needs them.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
-
-DEFAULT_SESSIONS = Path("sessions")
-DEFAULT_DATA = DEFAULT_SESSIONS / "_data" / "synthetic-default"
-
-
-def _parse_value(text: str):
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
-
-
-def _model_args(pairs: list[str]) -> dict:
-    out = {}
-    for pair in pairs or []:
-        key, sep, value = pair.partition("=")
-        if not sep:
-            raise SystemExit(f"error: --model-arg expects KEY=VALUE, got {pair!r}")
-        out[key] = _parse_value(value)
-    return out
-
-
-def _add_training_args(p: argparse.ArgumentParser, epochs: int, lr: float, windows_per_epoch: int | None) -> None:
-    g = p.add_argument_group("training")
-    g.add_argument("--model", default="ckanio", help="registered model name (default: ckanio)")
-    g.add_argument("--model-arg", action="append", metavar="KEY=VALUE", help="model factory argument, JSON value; repeatable")
-    g.add_argument("--epochs", type=int, default=epochs, help=f"maximum epochs (default: {epochs})")
-    g.add_argument("--lr", type=float, default=lr, help=f"Adam learning rate (default: {lr:g})")
-    g.add_argument("--batch-size", type=int, default=512)
-    g.add_argument("--patience", type=int, default=10, help="early-stopping patience in epochs")
-    g.add_argument("--windows-per-epoch", type=int, default=windows_per_epoch,
-                   help="random subset of training windows per epoch (default: all)" if windows_per_epoch is None
-                   else f"random subset of training windows per epoch (default: {windows_per_epoch})")
-    g.add_argument("--protocol", choices=("window", "sequence"), default="window",
-                   help="window: the uniform protocol; sequence: RoNIN's per-frame LSTM/TCN training (400/100 windows)")
-    g.add_argument("--loss", choices=("mse", "nll"), default="mse",
-                   help="mse (the uniform protocol) or nll (TLIO's Gaussian NLL; tlio, rnin)")
-    g.add_argument("--nll-warmup-epochs", type=int, default=0, help="with --loss nll: MSE epochs first")
-    g.add_argument("--val-windows", type=int, default=None, help="validate on this many evenly spaced windows (default: all)")
-    g.add_argument("--seed", type=int, default=0)
-    g.add_argument("--device", default="auto", help="auto (CUDA when present), cpu or cuda")
-    w = p.add_argument_group("windows")
-    w.add_argument("--window", type=int, default=200, help="samples per window (default: 200)")
-    w.add_argument("--stride", type=int, default=10, help="frames between windows (default: 10)")
-    w.add_argument("--target-dim", type=int, choices=(2, 3), default=2, help="2-D or 3-D velocity target")
-    w.add_argument("--remove-gravity", action="store_true", help="subtract g from world-frame acc (the w/o gravity ablation)")
-    p.add_argument("--out", type=Path, help="run folder (default: sessions/<time>-<model>)")
-    p.add_argument("--quiet", action="store_true", help="no progress output")
-
-
-def _experiment(args: argparse.Namespace, data: str, synthetic=None):
-    from ckanio import ExperimentConfig, SyntheticSpec, TrainConfig, WindowConfig
-
-    return ExperimentConfig(
-        data=data, model=args.model, model_args=_model_args(args.model_arg),
-        windows=WindowConfig(args.window, args.stride, args.target_dim, args.remove_gravity),
-        train=TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, patience=args.patience,
-                          windows_per_epoch=args.windows_per_epoch, val_windows=args.val_windows, loss=args.loss, protocol=args.protocol,
-                          nll_warmup_epochs=args.nll_warmup_epochs, seed=args.seed, device=args.device),
-        split_seed=args.seed, synthetic=synthetic or SyntheticSpec())
-
-
-def _run_dir(args: argparse.Namespace) -> Path:
-    return args.out or DEFAULT_SESSIONS / f"{time.strftime('%Y%m%d-%H%M%S')}-{args.model}"
-
-
-def cmd_demo(args: argparse.Namespace) -> int:
-    from ckanio import SyntheticSpec, run_experiment
-    from workbench.tables import format_run
-
-    synthetic = SyntheticSpec(n_sequences=args.sequences, seed=0, duration_s=120.0)
-    cfg = _experiment(args, f"synthetic:{args.data_dir}", synthetic)
-    run = _run_dir(args)
-    t0 = time.monotonic()
-    run_experiment(cfg, run, resume=args.resume, quiet=args.quiet)
-    print(format_run(run))
-    print(f"\nrun folder: {run}   wall time: {time.monotonic() - t0:.0f} s")
-    if not args.no_view:
-        return serve_viser([run], args.host, args.port)
-    return 0
-
-
-def cmd_train(args: argparse.Namespace) -> int:
-    from ckanio import run_experiment
-    from workbench.tables import format_run
-
-    if args.resume and not args.out:
-        raise SystemExit("error: --resume needs --out RUN (the run folder to continue)")
-    from ckanio import distributed
-
-    run = _run_dir(args)
-    run_experiment(_experiment(args, args.data), run, resume=args.resume, quiet=args.quiet)
-    if not distributed.is_main():  # under torchrun rank 0 reports
-        return 0
-    print(format_run(run))
-    print(f"\nrun folder: {run}")
-    return 0
-
 
 def cmd_eval(args: argparse.Namespace) -> int:
     from ckanio import evaluate_run
     from workbench.tables import format_run
 
-    evaluate_run(args.run, quiet=args.quiet, device=args.device)
+    evaluate_run(args.run, quiet=args.quiet, device=args.device, data=args.data)
     print(format_run(args.run))
     return 0
 
 
 def cmd_data_synth(args: argparse.Namespace) -> int:
-    from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+    from ckanio.data.synthetic.generate import SynthConfig, check_target, write_dataset
     from ckanio.progress import Progress
 
+    cfg = SynthConfig(duration_s=args.duration)
+    if check_target(args.out, args.n, args.seed, cfg):
+        print(f"{args.out} already holds these {args.n} sequences of {args.duration:g} s (nothing written)")
+        return 0
     bar = Progress("generate synthetic", args.n, "seq", args.quiet)
-    root = write_dataset(args.out, args.n, args.seed, SynthConfig(duration_s=args.duration),
-                         lambda i, n: bar.update(i))
-    print(f"wrote {args.n} sequences of {args.duration:g} s in the RoNIN layout to {root}")
+    root = write_dataset(args.out, args.n, args.seed, cfg, lambda i, n: bar.update(i))
+    print(f"wrote {args.n} sequences of {args.duration:g} s in the RoNIN layout to {root} "
+          f"(train on it with --data synthetic:{root})")
     return 0
 
 
@@ -146,11 +54,24 @@ def cmd_record(args: argparse.Namespace) -> int:
     from workbench.recording import write_recording
 
     out = args.out or (args.runs[0] / "recording.rrd" if len(args.runs) == 1 else Path("comparison.rrd"))
+    check_rrd_target(out)
     t0 = time.monotonic()
     write_recording(args.runs, out, quiet=args.quiet)
     print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, {time.monotonic() - t0:.1f} s); "
           f"view it with: workbench view {out} --rerun")
     return 0
+
+
+def check_rrd_target(path: Path) -> None:
+    """A recording may replace only a recording (Rerun's RRF magic), never another file."""
+    from ckanio.errors import OutputError
+
+    if path.suffix != ".rrd":
+        raise OutputError(path, "a recording's file name must end in .rrd")
+    if path.exists():
+        with open(path, "rb") as f:
+            if path.is_dir() or f.read(3) != b"RRF":
+                raise OutputError(path, "exists and is not a Rerun recording; nothing was written")
 
 
 def _recording_for(target: Path, quiet: bool) -> Path:
@@ -179,12 +100,14 @@ def serve_viser(runs: list[Path], host: str, port: int) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    from ckanio.errors import UsageError
     from workbench.rerun_viewer import RerunWebViewer, open_native
+    from workbench.shutdown import Shutdown
 
     if not (args.rerun or args.native):
         return serve_viser(args.runs, args.host, args.port)
     if len(args.runs) != 1:
-        raise SystemExit("error: --rerun/--native take one run or .rrd (record several into one file first)")
+        raise UsageError("--rerun/--native take one run or .rrd (record several into one file first)")
     rrd = _recording_for(args.runs[0], args.quiet)
     if args.native:
         return open_native(rrd)
@@ -193,8 +116,8 @@ def cmd_view(args: argparse.Namespace) -> int:
         try:
             while viewer.proc and viewer.proc.poll() is None:
                 time.sleep(0.5)
-        except KeyboardInterrupt:
-            print("stopping", file=sys.stderr)
+        except (KeyboardInterrupt, Shutdown) as e:
+            print(f"stopping ({'Ctrl-C' if isinstance(e, KeyboardInterrupt) else e})", file=sys.stderr)
     return 0
 
 
@@ -215,8 +138,12 @@ def cmd_data_convert(args: argparse.Namespace) -> int:
     from ckanio.data.formats.canonical import write_canonical
     from ckanio.progress import Progress
 
-    sequences = load_dataset(args.path)  # everything is validated before anything is written
+    from ckanio.ownership import check_output_dir, claim_dir
+
     out = Path(args.to)
+    check_output_dir(out, "dataset")
+    sequences = load_dataset(args.path)  # everything is validated before anything is written
+    claim_dir(out, "dataset")
     bar = Progress("convert", len(sequences), "seq", args.quiet)
     for i, seq in enumerate(sequences):
         write_canonical(seq, out / seq.name)
@@ -226,31 +153,18 @@ def cmd_data_convert(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from ckanio.data.synthetic.generate import SyntheticSpec
+
     parser = argparse.ArgumentParser(prog="workbench", description="Train, evaluate and inspect CKANIO inertial odometry runs.")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("demo", help="synthetic data -> train CKANIO -> evaluate, in about 4 minutes on 2 cores",
-                       description="Generate (or reuse) the synthetic pedestrian dataset, train CKANIO briefly, "
-                                   "evaluate it on held-out sequences and print the metrics.")
-    _add_training_args(p, epochs=6, lr=1e-3, windows_per_epoch=20_000)
-    p.add_argument("--data-dir", type=Path, default=DEFAULT_DATA, help=f"synthetic dataset cache (default: {DEFAULT_DATA})")
-    p.add_argument("--sequences", type=int, default=30, help="synthetic sequences of 120 s (default: 30)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out")
-    p.add_argument("--no-view", action="store_true", help="do not serve the browser workbench at the end")
-    p.add_argument("--host", default="127.0.0.1", help="viewer bind address (default: 127.0.0.1)")
-    p.add_argument("--port", type=int, default=0, help="viewer port (default: 0 = a free port)")
-    p.set_defaults(func=cmd_demo)
-
-    p = sub.add_parser("train", help="train and evaluate one model on a dataset",
-                       description="Train a registered model with the paper's protocol (Adam, lr 1e-4, batch 512, "
-                                   "up to 100 epochs, best on validation) and evaluate it on the test split.")
-    p.add_argument("--data", required=True, metavar="KIND:PATH", help="dataset, e.g. ronin:/data/ronin or synthetic:DIR")
-    _add_training_args(p, epochs=100, lr=1e-4, windows_per_epoch=None)
-    p.add_argument("--resume", action="store_true", help="continue the killed run in --out")
-    p.set_defaults(func=cmd_train)
+    from workbench.cli_config import COMMANDS, HELP
+    for name in COMMANDS:  # listed here; parsed from the config dataclasses (workbench/cli_config.py)
+        sub.add_parser(name, help=HELP[name], add_help=False)
 
     p = sub.add_parser("eval", help="re-evaluate a run folder", description="Score a run's best checkpoint on its test split.")
     p.add_argument("run", type=Path, help="run folder (sessions/<run>)")
+    p.add_argument("--data", metavar="KIND:PATH", help="read the test walks from here (a dataset that moved since training)")
     p.add_argument("--device", default="auto")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_eval)
@@ -277,10 +191,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("data", help="dataset tools")
     dsub = p.add_subparsers(dest="data_command", required=True)
     s = dsub.add_parser("synth", help="write the synthetic pedestrian dataset in the RoNIN layout")
-    s.add_argument("--out", type=Path, required=True, help="dataset root to write")
-    s.add_argument("--n", type=int, default=30, help="number of sequences (default: 30)")
-    s.add_argument("--duration", type=float, default=120.0, help="seconds per sequence (default: 120)")
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--out", type=Path, required=True, help="dataset root to write (absent or empty; an identical "
+                                                            "dataset there is reused)")
+    s.add_argument("--n", type=int, default=SyntheticSpec.n_sequences, help=f"number of sequences (default: {SyntheticSpec.n_sequences})")
+    s.add_argument("--duration", type=float, default=SyntheticSpec.duration_s,
+                   help=f"seconds per sequence (default: {SyntheticSpec.duration_s:g})")
+    s.add_argument("--seed", type=int, default=SyntheticSpec.seed, help=f"generator seed (default: {SyntheticSpec.seed})")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_data_synth)
     s = dsub.add_parser("inspect", help="per sequence: format, rate, duration, samples, gaps, path length, speeds")
@@ -296,18 +212,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    from ckanio.errors import CkanioError
+def _dispatch(argv: list[str]) -> int:
+    from workbench import cli_config
 
+    if argv and argv[0] in cli_config.COMMANDS:
+        args = cli_config.parse(argv[0], argv[1:])
+        if argv[0] == "reproduce":
+            from workbench.cli_matrix import cmd_reproduce
+            return cmd_reproduce(args)
+        return {"train": cli_config.cmd_train, "demo": cli_config.cmd_demo}[argv[0]](args)
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from ckanio.errors import CkanioError
+    from workbench.shutdown import Shutdown, install
+
+    install()
     try:
-        return args.func(args)
+        return _dispatch(sys.argv[1:] if argv is None else list(argv))
     except CkanioError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except Shutdown as e:
+        print(f"stopped by {e}", file=sys.stderr)
+        return 128 + e.signum
 
 
 if __name__ == "__main__":

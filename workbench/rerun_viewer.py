@@ -2,7 +2,7 @@
 
 The ``rerun`` console script is a Python wrapper; signalling it would orphan the real binary,
 so we start the binary itself (it sits next to the ``rerun_cli`` package) in its own process
-group and kill the whole group. Ports are picked free and bound to 127.0.0.1 by default.
+group and kill the whole group; PR_SET_PDEATHSIG kills it too if the workbench is SIGKILLed. Ports are picked free and bound to 127.0.0.1 by default.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from pathlib import Path
 from urllib.parse import quote
 
 from ckanio.errors import CkanioError
+from workbench.shutdown import Shutdown, child_preexec
 
 
 def rerun_binary() -> Path:
@@ -56,7 +57,7 @@ class RerunWebViewer:
                "--port", str(self.grpc_port), str(self.rrd)]
         env = {**os.environ, "BROWSER": "true"}  # never open a browser from here
         self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                     start_new_session=True)
+                                     preexec_fn=child_preexec)  # own group; dies with us, even on SIGKILL
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
@@ -94,10 +95,10 @@ def open_native(rrd: Path) -> int:
     """Open the desktop viewer where a display exists; blocks until it closes."""
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise CkanioError("no display for the native viewer (DISPLAY is unset); use `workbench view RUN --rerun`")
-    proc = subprocess.Popen([str(rerun_binary()), "--port", str(free_port()), str(rrd)], start_new_session=True)
+    proc = subprocess.Popen([str(rerun_binary()), "--port", str(free_port()), str(rrd)], preexec_fn=child_preexec)
     try:
         return proc.wait()
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Shutdown) as e:
         os.killpg(proc.pid, signal.SIGTERM)
         proc.wait(timeout=5)
-        return 130
+        return 130 if isinstance(e, KeyboardInterrupt) else 0

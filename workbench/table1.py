@@ -20,11 +20,10 @@ from pathlib import Path
 import pandas as pd
 
 from ckanio.errors import RunError
-from ckanio.matrix import ABLATION, MatrixConfig, cell_dir
+from ckanio.matrix import MatrixConfig, cell_dir, is_ablation
+from ckanio.models.registry import display_name
 from ckanio.runs import METRICS_JSON, read_json
 
-DISPLAY = {"ronin-resnet": "RoNIN ResNet", "ronin-lstm": "RoNIN LSTM", "ronin-tcn": "RoNIN TCN", "rnin": "RNIN",
-           "imunet": "IMUNet", "tlio": "TLIO", "ckanio": "CKANIO", "ckanio-noeksa": "CKANIO (w/o EKSA)"}
 CONVENTION = "ATE / RTE in metres, RoNIN element-wise RMSE (sqrt of the mean over x and y), RTE over 60 s windows"
 METRICS = ("ate_m", "rte_m")
 
@@ -41,12 +40,12 @@ def collect(out: Path) -> tuple[pd.DataFrame, MatrixConfig]:
                 continue
             s = read_json(path)
             config = read_json(path.parent / "config.json")
-            rows.append({"method": DISPLAY.get(method, method), "model": method, "dataset": col.name,
+            rows.append({"method": display_name(method), "model": method, "dataset": col.name,
                          "base": col.base, "ate_m": s["mean"]["ate_m"], "rte_m": s["mean"]["rte_m"],
                          "pde": s["mean"]["pde"], "n_test": s["n_sequences"], "loss": config["train"].get("loss", "mse"),
                          "protocol": config["train"].get("protocol", "window"),
                          "seed": config["seed"], "wall_seconds": s.get("wall_seconds", float("nan")),
-                         "block": "ablation" if method in ABLATION else "comparison"})
+                         "block": "ablation" if is_ablation(method) else "comparison"})
     if not rows:
         raise RunError(out, "holds no finished cells (run `workbench reproduce --out DIR` first)")
     return pd.DataFrame(rows), cfg
@@ -261,8 +260,9 @@ def write_tables(out_dir: Path, matrix_dirs: Path | list[Path], paper: Path | No
         pdf = paper_frame(paper)
         tables.append(("paper", build(pdf, "Paper (reported, Table 1 of ckanio.tex; not rerun here)",
                                       ["as reported by the paper, RoNIN element-wise convention"]), pdf))
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    from ckanio.ownership import claim_dir
+
+    out_dir = claim_dir(Path(out_dir), "table")  # absent, empty or a table folder of ours
     paths = {k: out_dir / f"table1.{k}" for k in ("md", "csv", "tex", "html")}
     from ckanio.runs import atomic_write_bytes, atomic_write_csv
     atomic_write_bytes(paths["md"], "\n".join(to_markdown(t) for _, t, _ in tables).encode())

@@ -2,13 +2,13 @@
 
 Kinds: ``ronin``, ``ridi``, ``imunet``, ``tlio``, ``rnin``, ``euroc`` (one module each under
 ckanio/data/formats/) and ``synthetic`` (the embedded generator's output, the RoNIN layout plus
-``synthetic.json``; generated into PATH when absent). A bare PATH is detected by its layout
-(RIDI-style folders are read as ``ridi``; name ``imunet:`` to label them IMUNet).
+``synthetic.json``, written by the explicit step ``workbench data synth``). A bare PATH is
+detected by its layout (RIDI-style folders are read as ``ridi``; name ``imunet:`` to label them
+IMUNet). Loading only reads: nothing here writes, generates or deletes.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -21,7 +21,7 @@ from ckanio.data.formats.rnin import is_rnin_sequence, read_rnin
 from ckanio.data.formats.ronin import is_ronin_sequence, read_ronin
 from ckanio.data.formats.tlio import is_tlio_sequence, read_tlio
 from ckanio.data.sequence import ImuSequence
-from ckanio.data.synthetic.generate import GENERATOR_VERSION, SynthConfig, write_dataset
+from ckanio.data.synthetic.generate import MANIFEST
 from ckanio.errors import DataError
 
 READERS: dict[str, tuple[Callable[[Path], bool], Callable[[Path], ImuSequence]]] = {
@@ -71,20 +71,14 @@ def sequence_folders(root: Path, kind: str) -> tuple[str, list[Path]]:
     raise DataError(root, f"no sequence folders in the {wanted} layout found (looked in {len(subdirs)} sub-folders)")
 
 
-def ensure_synthetic(root: Path, n_sequences: int, seed: int, cfg: SynthConfig | None = None,
-                     progress: Callable[[int, int], None] | None = None) -> Path:
-    """Generate the synthetic dataset into ``root`` unless an identical one is cached there."""
-    cfg = cfg or SynthConfig()
-    manifest = root / "synthetic.json"
-    if manifest.is_file():
-        try:
-            m = json.loads(manifest.read_text())
-            if (m.get("generator_version") == GENERATOR_VERSION and m.get("seed") == seed
-                    and m.get("n_sequences") == n_sequences and m.get("config") == json.loads(json.dumps(cfg.to_dict()))):
-                return root
-        except json.JSONDecodeError:
-            pass
-    return write_dataset(root, n_sequences, seed, cfg, progress)
+def require_synthetic(root: Path) -> None:
+    """A ``synthetic:`` dataset must be one the generator wrote (its manifest proves it)."""
+    if not root.is_dir():
+        raise DataError(root, f"dataset folder does not exist; generate it first with "
+                              f"`workbench data synth --out {root}`")
+    if not (root / MANIFEST).is_file():
+        raise DataError(root, f"no {MANIFEST}: not a synthetic dataset written by `workbench data synth` "
+                              "(for a dataset in a public layout name its kind, e.g. ronin:PATH)")
 
 
 def load_dataset(spec: DataSpec | str, names: list[str] | None = None,
@@ -93,6 +87,8 @@ def load_dataset(spec: DataSpec | str, names: list[str] | None = None,
     spec = DataSpec.parse(spec) if isinstance(spec, str) else spec
     root = Path(spec.path)
     kind = "ronin" if spec.kind == "synthetic" else spec.kind
+    if spec.kind == "synthetic":
+        require_synthetic(root)
     kind, folders = sequence_folders(root, kind)
     if names is not None:
         by_name = {p.name: p for p in folders}

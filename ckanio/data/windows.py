@@ -12,10 +12,11 @@ gathers only its own B x W x 6 samples, so no epoch copies the dataset.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Iterator, Sequence
+from typing import Annotated, Iterator, Sequence
 
 import numpy as np
 import torch
+import tyro  # only its markers: which fields the generated CLI leaves out
 
 from ckanio.data.sequence import ImuSequence
 from ckanio.errors import DataError
@@ -31,11 +32,11 @@ class WindowConfig:
     """2: horizontal velocity (vx, vy); 3: full 3-D velocity."""
     remove_gravity: bool = False
     """Subtract g from world-frame acc z (the paper's "w/o gravity" ablation)."""
-    frame_targets: bool = False
-    """Per-frame velocity targets (B, W, D) instead of the window mean (B, D): RoNIN's
+    frame_targets: Annotated[bool, tyro.conf.Suppress] = False
+    """Set by the run plan from the protocol, not by users. Per-frame velocity targets (B, W, D) instead of the window mean (B, D): RoNIN's
     sequence-to-sequence protocol for its LSTM and TCN (``TrainConfig.protocol = "sequence"``)."""
-    history: int = 1
-    """Windows per model input: the target window and the ``history - 1`` windows before it, end
+    history: Annotated[int, tyro.conf.Suppress] = 1
+    """Set by the run plan from the model, not by users. Windows per model input: the target window and the ``history - 1`` windows before it, end
     to end (RNIN's sequence of windows); an input is then (6, history * window). Samples before a
     sequence's start repeat its first sample. The windows and targets themselves do not change."""
 

@@ -131,13 +131,13 @@ def _config(**kwargs) -> CKANIOConfig:
     return CKANIOConfig(**kwargs)
 
 
-@register_model("ckanio")
+@register_model("ckanio", display="CKANIO", group="comparison", cost_rank=60, table_order=70)
 def ckanio(**kwargs) -> CKANIO:
     """The full model: ResCKAN + EKSA + MLP head."""
     return CKANIO(_config(**kwargs))
 
 
-@register_model("ckanio-noeksa")
+@register_model("ckanio-noeksa", display="CKANIO (w/o EKSA)", group="ablation", cost_rank=10, table_order=80)
 def ckanio_noeksa(**kwargs) -> CKANIO:
     """The paper's ablation "CKANIO (w/o EKSA)": ResCKAN + MLP head."""
     kwargs["eksa"] = False

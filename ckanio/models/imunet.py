@@ -80,7 +80,7 @@ class IMUNet(nn.Module):
         return self.fc(self.act(self.noise(f, x.flatten(1))))
 
 
-@register_model("imunet")
+@register_model("imunet", display="IMUNet", group="comparison", cost_rank=50, table_order=50)
 def imunet(**kwargs) -> IMUNet:
     """IMUNet (depthwise-separable MobileNet-style, window 200)."""
     return IMUNet(**kwargs)

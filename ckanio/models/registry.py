@@ -1,37 +1,104 @@
-"""Model registry: ``@register_model("name")`` on a factory, ``create_model(name, **args)``.
+"""Model registry: each model is one file that registers its factory *with its metadata*.
 
-Factories take only plain JSON-able keyword arguments, so a run's config.json and checkpoint
-can rebuild any model from ``(name, args)`` alone.
+    @register_model("tlio", display="TLIO", outputs=("velocity", "sigma"), losses=("mse", "nll"),
+                    cost_rank=70, original_protocol={"loss": "nll"}, table_order=60)
+    def tlio(**kwargs) -> nn.Module: ...
+
+``create_model(name, **args)`` builds one; ``model_info(name)`` returns its :class:`ModelInfo`,
+which the plan checks (loss and protocol against what the model can do), the matrix (default
+methods, cost order, original protocols), the tables (display names, blocks) and the viewer read,
+so adding a model is one file. Factories take only plain JSON-able keyword arguments, so a run's
+config.json and checkpoint rebuild any model from ``(name, args)`` alone.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Callable
 
 import torch.nn as nn
 
-_REGISTRY: dict[str, Callable[..., nn.Module]] = {}
+from ckanio.errors import UsageError
+
+GROUPS = ("comparison", "ablation", "extra")
+OUTPUTS = ("velocity", "sigma", "frames")
 
 
-def register_model(name: str) -> Callable[[Callable[..., nn.Module]], Callable[..., nn.Module]]:
+@dataclass(frozen=True)
+class ModelInfo:
+    name: str
+    factory: Callable[..., nn.Module]
+    display: str
+    """Name in tables, legends and the viewer ("RoNIN ResNet")."""
+    group: str = "extra"
+    """"comparison" (Table 1's comparison block), "ablation" (its ablation block) or "extra"
+    (registered, trainable, not in the default matrix)."""
+    outputs: tuple[str, ...] = ("velocity",)
+    """What the network can emit: "velocity" (B, D) always; "sigma": a log-sigma head
+    (``forward_with_sigma``); "frames": a velocity per frame (``forward_frames``)."""
+    losses: tuple[str, ...] = ("mse",)
+    """Training losses it supports: "mse"; "nll" (Gaussian NLL, needs "sigma")."""
+    protocols: tuple[str, ...] = ("window",)
+    """"window" (the uniform protocol); "sequence" (RoNIN's per-frame training, needs "frames")."""
+    cost_rank: int = 50
+    """Relative training cost on a CPU (benchmarks/throughput.py); the matrix runs the highest first."""
+    original_protocol: dict = field(default_factory=dict)
+    """TrainConfig overrides for how the original trained (``reproduce --original-protocols``)."""
+    table_order: int = 1000
+    """Row order in Table 1 (then by name)."""
+
+
+_REGISTRY: dict[str, ModelInfo] = {}
+
+
+def register_model(name: str, *, display: str | None = None, group: str = "extra",
+                   outputs: tuple[str, ...] = ("velocity",), losses: tuple[str, ...] = ("mse",),
+                   protocols: tuple[str, ...] = ("window",), cost_rank: int = 50,
+                   original_protocol: dict | None = None, table_order: int = 1000,
+                   ) -> Callable[[Callable[..., nn.Module]], Callable[..., nn.Module]]:
+    if group not in GROUPS:
+        raise ValueError(f"model '{name}': group must be one of {GROUPS}")
+    if "nll" in losses and "sigma" not in outputs:
+        raise ValueError(f"model '{name}': loss 'nll' needs a 'sigma' output")
+    if "sequence" in protocols and "frames" not in outputs:
+        raise ValueError(f"model '{name}': protocol 'sequence' needs a 'frames' output")
+
     def deco(factory: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
         if name in _REGISTRY:
             raise ValueError(f"model '{name}' is already registered")
-        _REGISTRY[name] = factory
+        _REGISTRY[name] = ModelInfo(name, factory, display or name, group, tuple(outputs), tuple(losses),
+                                    tuple(protocols), cost_rank, dict(original_protocol or {}), table_order)
         return factory
     return deco
 
 
-def create_model(name: str, **kwargs) -> nn.Module:
+def unregister_model(name: str) -> None:
+    """Remove a model (tests that register their own)."""
+    _REGISTRY.pop(name, None)
+
+
+def model_info(name: str) -> ModelInfo:
     _load_builtin()
     if name not in _REGISTRY:
-        raise KeyError(f"unknown model '{name}'; registered: {', '.join(list_models())}")
-    return _REGISTRY[name](**kwargs)
+        raise UsageError(f"unknown model {name}; registered: {', '.join(list_models())}")
+    return _REGISTRY[name]
 
 
-def list_models() -> list[str]:
+def create_model(name: str, **kwargs) -> nn.Module:
+    return model_info(name).factory(**kwargs)
+
+
+def list_models(group: str | None = None) -> list[str]:
+    """Registered names (of one group), in Table 1's row order."""
     _load_builtin()
-    return sorted(_REGISTRY)
+    infos = [i for i in _REGISTRY.values() if group is None or i.group == group]
+    return [i.name for i in sorted(infos, key=lambda i: (i.table_order, i.name))]
+
+
+def display_name(name: str) -> str:
+    """The display name of a registered model; the name itself for one not (or no longer) registered."""
+    _load_builtin()
+    return _REGISTRY[name].display if name in _REGISTRY else name
 
 
 def _load_builtin() -> None:

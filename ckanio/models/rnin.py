@@ -63,7 +63,8 @@ class RNIN(nn.Module):
         return self.mean_head(self.encode(x))
 
 
-@register_model("rnin")
+@register_model("rnin", display="RNIN", group="comparison", outputs=("velocity", "sigma"), losses=("mse", "nll"),
+                cost_rank=100, original_protocol={"loss": "nll"}, table_order=40)
 def rnin(**kwargs) -> RNIN:
     """RNIN ResNet + LSTM over a sequence of windows."""
     return RNIN(**tuple_args(kwargs, "group_sizes"))

@@ -40,7 +40,9 @@ class RoninLSTM(nn.Module):
         return v.mean(1) if self.readout == "mean" else v[:, -1]
 
 
-@register_model("ronin-lstm")
+@register_model("ronin-lstm", display="RoNIN LSTM", group="comparison", outputs=("velocity", "frames"),
+                protocols=("window", "sequence"), cost_rank=90, original_protocol={"protocol": "sequence"},
+                table_order=20)
 def ronin_lstm(**kwargs) -> RoninLSTM:
     """RoNIN LSTM (3 x 100), window-to-velocity under the uniform protocol."""
     return RoninLSTM(**kwargs)

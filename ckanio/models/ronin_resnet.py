@@ -101,7 +101,7 @@ def tuple_args(kwargs: dict, *keys: str) -> dict:
     return {k: (tuple(v) if k in keys else v) for k, v in kwargs.items()}
 
 
-@register_model("ronin-resnet")
+@register_model("ronin-resnet", display="RoNIN ResNet", group="comparison", cost_rank=70, table_order=10)
 def ronin_resnet(**kwargs) -> RoninResNet1D:
     """RoNIN ResNet18-1D (window 200, 2-D velocity by default)."""
     return RoninResNet1D(**tuple_args(kwargs, "group_sizes"))

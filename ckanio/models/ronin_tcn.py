@@ -70,7 +70,9 @@ class RoninTCN(nn.Module):
         return v.mean(1) if self.readout == "mean" else v[:, -1]
 
 
-@register_model("ronin-tcn")
+@register_model("ronin-tcn", display="RoNIN TCN", group="comparison", outputs=("velocity", "frames"),
+                protocols=("window", "sequence"), cost_rank=40, original_protocol={"protocol": "sequence"},
+                table_order=30)
 def ronin_tcn(**kwargs) -> RoninTCN:
     """RoNIN TCN (6 blocks, kernel 3, PReLU), window-to-velocity under the uniform protocol."""
     return RoninTCN(**tuple_args(kwargs, "channels"))

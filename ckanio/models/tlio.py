@@ -41,7 +41,8 @@ class TLIONet(nn.Module):
         return self.mean_head(self.residual_groups(self.input_block(x)))  # the sigma head only under NLL
 
 
-@register_model("tlio")
+@register_model("tlio", display="TLIO", group="comparison", outputs=("velocity", "sigma"),
+                losses=("mse", "nll"), cost_rank=80, original_protocol={"loss": "nll"}, table_order=60)
 def tlio(**kwargs) -> TLIONet:
     """TLIO ResNet with displacement and log-sigma heads."""
     return TLIONet(**tuple_args(kwargs, "group_sizes"))

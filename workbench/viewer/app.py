@@ -45,11 +45,12 @@ class ViewerApp:
         self.server.stop()
 
     def serve_forever(self) -> None:
-        """Block until Ctrl-C, then stop the server (the port is freed at once)."""
+        """Block until Ctrl-C, SIGTERM or SIGHUP, then stop the server (the port is freed at once)."""
+        from workbench.shutdown import Shutdown
         try:
             while True:
                 time.sleep(0.5)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, Shutdown):
             pass
         finally:
             self.stop()

@@ -39,13 +39,16 @@ class WorkbenchSession:
     def __init__(self, data: ViewerData, gui, scene, camera=None) -> None:
         self.data, self.gui, self.scene, self.camera = data, gui, scene, camera
         self.lock = threading.RLock()
-        self.playing = False
+        self._play, self._closed, self._play_lock = threading.Event(), threading.Event(), threading.Lock()
+        self.play_loops_started = self.play_steps = 0
         self.lines: dict[str, object] = {}
         self.markers: dict[str, object] = {}
         self.windows: dict[str, object] = {}
         self._last_window: tuple[str, int] | None = None
         self._build_gui()
         self.select(self.sequence_dd.value)
+        self._player = threading.Thread(target=self._play_loop, daemon=True, name="workbench-play")
+        self._player.start()
 
     # ---- GUI -------------------------------------------------------------------------------
     def _build_gui(self) -> None:
@@ -253,21 +256,37 @@ class WorkbenchSession:
         self.act_plot.figure = plots.activation_figure(self._run(), self.act_layer.value, int(self.act_channel.value))
 
     # ---- playback ----------------------------------------------------------------------------
+    # One play loop per session, started with the session and ended by close(); the button only
+    # sets or clears ``_play`` (a threading.Event), so clicks however quick never start a second
+    # loop (which would play at double speed).
+    @property
+    def playing(self) -> bool:
+        return self._play.is_set()
+
     def toggle_play(self) -> None:
-        self.playing = not self.playing
-        if self.playing:
-            threading.Thread(target=self._play_loop, daemon=True).start()
+        with self._play_lock:
+            if self._play.is_set():
+                self._play.clear()
+            else:
+                self._play.set()
 
     def _play_loop(self) -> None:
-        last = time.monotonic()
-        while self.playing:
-            time.sleep(0.1)
-            now = time.monotonic()
-            t = float(self.time_slider.value) + (now - last) * float(self.speed.value)
-            last = now
-            if t >= self.time_slider.max:
-                t, self.playing = float(self.time_slider.max), False
-            self.time_slider.value = t  # fires set_time through the slider's callback
+        self.play_loops_started += 1
+        while not self._closed.is_set():
+            if not self._play.wait(timeout=0.2):
+                continue
+            last = time.monotonic()
+            while self._play.is_set() and not self._closed.is_set():
+                time.sleep(0.1)
+                now = time.monotonic()
+                t = float(self.time_slider.value) + (now - last) * float(self.speed.value)
+                last = now
+                self.play_steps += 1
+                if t >= self.time_slider.max:
+                    t = float(self.time_slider.max)
+                    self._play.clear()
+                self.time_slider.value = t  # fires set_time through the slider's callback
 
     def close(self) -> None:
-        self.playing = False
+        self._closed.set()
+        self._play.clear()

@@ -8,7 +8,6 @@ RoNIN layout so the default pipeline reads them through the real RoNIN reader.
 from __future__ import annotations
 
 import json
-import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -16,6 +15,9 @@ from typing import Callable
 import numpy as np
 
 from ckanio.data.formats.ronin import write_ronin
+from ckanio.dictdiff import dict_diff
+from ckanio.errors import OutputError
+from ckanio.ownership import MARKER, check_output_dir, claim_dir, is_owned, relabel, remove_owned
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.motion import BodyMotion, MotionConfig, walker_motion
 from ckanio.data.synthetic.placement import placement_schedule
@@ -24,7 +26,9 @@ from ckanio.data.synthetic.sensor import (NoiseConfig, SensorErrors, corrupt, ga
 from ckanio.geometry import GRAVITY_M_S2, quat_conj, quat_from_yaw, quat_mul, quat_rotate
 
 GENERATOR_VERSION = 1
-"""Bumped whenever the generator's output changes, so cached datasets are regenerated."""
+"""Bumped whenever the generator's output changes (a cached dataset of another version is then
+reported as differing, never silently replaced)."""
+MANIFEST = "synthetic.json"
 
 
 @dataclass
@@ -52,6 +56,21 @@ class SynthConfig:
         if d.get("placements") is not None:
             d["placements"] = tuple(d["placements"])
         return SynthConfig(**d)
+
+
+@dataclass
+class SyntheticSpec:
+    """The walks an explicit generation step writes (``workbench demo``, ``workbench data synth``)."""
+    n_sequences: int = 30
+    """Number of walks."""
+    seed: int = 0
+    """Generator seed (walk i uses seed * 100003 + i)."""
+    duration_s: float = 120.0
+    """Seconds per walk."""
+
+    def folder_name(self) -> str:
+        """A cache folder name that differs whenever the walks differ (so no cache is ever replaced)."""
+        return f"synthetic-{self.n_sequences}x{self.duration_s:g}s-seed{self.seed}"
 
 
 @dataclass
@@ -123,26 +142,64 @@ def write_recording_ronin(rec: SyntheticRecording, folder: Path, cfg: NoiseConfi
                        tango_pos=rec.body.p_world, tango_ori=rec.q_world_device, info=info, extra=extra)
 
 
+def manifest(n_sequences: int, seed: int, cfg: SynthConfig) -> dict:
+    """What ``synthetic.json`` records: enough to tell whether a cached dataset is the one asked for."""
+    return {"format": "ronin", "generator": "ckanio.synthetic", "generator_version": GENERATOR_VERSION,
+            "n_sequences": n_sequences, "seed": seed, "config": json.loads(json.dumps(cfg.to_dict()))}
+
+
+def check_target(root: Path, n_sequences: int, seed: int, cfg: SynthConfig) -> bool:
+    """Pure check before generating into ``root``: True when the identical dataset is already there
+    (nothing to do), False when ``root`` is absent or empty (generate). Anything else raises one
+    error and nothing is written: a manifest with other settings names the differing fields; a
+    folder without our manifest (a user's files, a real dataset) is never written into."""
+    root = Path(root)
+    path = root / MANIFEST
+    if path.is_file():
+        try:
+            have = json.loads(path.read_text())
+        except (OSError, ValueError) as e:
+            raise OutputError(path, f"unreadable synthetic manifest ({e}); nothing was written") from None
+        diff = dict_diff(have, manifest(n_sequences, seed, cfg))
+        if not diff:
+            return True
+        shown = "; ".join(diff[:4]) + (f"; and {len(diff) - 4} more" if len(diff) > 4 else "")
+        raise OutputError(path, f"holds a synthetic dataset with other settings ({shown}); nothing was written: "
+                                "choose another folder")
+    check_output_dir(root, "dataset")
+    if root.exists() and any(p.name != MARKER for p in root.iterdir()):
+        raise OutputError(root, "is a ckanio dataset folder without synthetic.json; nothing was written")
+    partial = root.with_name(root.name + ".partial")
+    if partial.exists() and not is_owned(partial, "partial"):
+        raise OutputError(partial, "exists and was not created by ckanio; nothing was written")
+    return False
+
+
 def write_dataset(root: str | Path, n_sequences: int, seed: int = 0, cfg: SynthConfig | None = None,
                   progress: Callable[[int, int], None] | None = None) -> Path:
-    """Generate ``n_sequences`` recordings into ``root/<name>/`` (RoNIN layout), atomically:
-    the dataset appears under ``root`` only when every sequence is written."""
+    """The explicit generation step: ``n_sequences`` recordings into ``root/<name>/`` (RoNIN layout).
+
+    An identical dataset already in ``root`` is reused (nothing written); ``root`` must otherwise be
+    absent or empty (see ``check_target``). Atomic: the walks are written into ``root.partial``
+    (a folder marked as ours) and renamed, so the dataset appears only when every walk is written."""
     cfg = cfg or SynthConfig()
     root = Path(root)
+    if check_target(root, n_sequences, seed, cfg):
+        return root
     tmp = root.with_name(root.name + ".partial")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
+    remove_owned(tmp, "partial")  # a crashed earlier attempt of ours
+    claim_dir(tmp, "partial")
     for i in range(n_sequences):
         s = seed * 100_003 + i
         rec = synthesize(s, cfg, name=f"synth_{i:03d}")
         write_recording_ronin(rec, tmp / rec.name, cfg.noise, s)
         if progress:
             progress(i + 1, n_sequences)
-    manifest = {"format": "ronin", "generator": "ckanio.synthetic", "generator_version": GENERATOR_VERSION,
-                "n_sequences": n_sequences, "seed": seed, "config": cfg.to_dict()}
-    (tmp / "synthetic.json").write_text(json.dumps(manifest, indent=2))
-    if root.exists():
-        shutil.rmtree(root)
+    (tmp / MANIFEST).write_text(json.dumps(manifest(n_sequences, seed, cfg), indent=2))
+    relabel(tmp, "partial", "dataset")
+    if root.exists():  # empty (checked above): nothing of anybody's is lost
+        for p in root.iterdir():  # at most our own marker
+            p.unlink()
+        root.rmdir()
     tmp.rename(root)
     return root
