@@ -1,7 +1,9 @@
 """Minimal progress reporting for long work (generation, training, evaluation).
 
 A ``Progress`` prints ``label  i/n  pct  rate  eta`` to stderr: redrawn in place on a terminal,
-and at most every ``every_s`` seconds as plain lines otherwise (logs, CI). ``quiet`` silences it.
+and at most every ``every_s`` seconds as plain lines otherwise (logs, CI). Work that ends within
+``quick_s`` without having printed stays silent (a fast dataset read adds no line before an
+error). ``quiet`` silences it.
 """
 
 from __future__ import annotations
@@ -11,8 +13,10 @@ import time
 
 
 class Progress:
-    def __init__(self, label: str, total: int, unit: str = "", quiet: bool = False, every_s: float = 5.0) -> None:
+    def __init__(self, label: str, total: int, unit: str = "", quiet: bool = False, every_s: float = 5.0,
+                 quick_s: float = 1.0) -> None:
         self.label, self.total, self.unit, self.quiet, self.every_s = label, max(total, 1), unit, quiet, every_s
+        self.quick_s, self.printed = quick_s, False
         self.start = self.last = time.monotonic()
         self.tty = sys.stderr.isatty()
 
@@ -23,7 +27,9 @@ class Progress:
         final = done >= self.total
         if not final and now - self.last < (0.2 if self.tty else self.every_s):
             return
-        self.last = now
+        if final and not self.printed and now - self.start < self.quick_s:
+            return
+        self.last, self.printed = now, True
         elapsed = max(now - self.start, 1e-9)
         rate = done / elapsed
         eta = (self.total - done) / rate if rate > 0 else 0.0

@@ -227,9 +227,9 @@ def _dispatch(argv: list[str]) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     from ckanio.errors import CkanioError
-    from workbench.shutdown import Shutdown, install
+    from workbench.shutdown import Shutdown, install, restore
 
-    install()
+    previous = install()
     try:
         return _dispatch(sys.argv[1:] if argv is None else list(argv))
     except CkanioError as e:
@@ -241,6 +241,8 @@ def main(argv: list[str] | None = None) -> int:
     except Shutdown as e:
         print(f"stopped by {e}", file=sys.stderr)
         return 128 + e.signum
+    finally:
+        restore(previous)
 
 
 if __name__ == "__main__":

@@ -63,8 +63,8 @@ class DemoArgs:
     """Continue the run in --out."""
     quiet: bool = False
     """No progress output."""
-    no_view: bool = False
-    """Do not serve the browser workbench at the end."""
+    view: bool = True
+    """Serve the browser workbench on the run at the end (--no-view: print the metrics and exit)."""
     host: str = "127.0.0.1"
     """Viewer bind address."""
     port: int = 0
@@ -78,16 +78,16 @@ class ReproduceArgs:
     out: Path
     """Matrix folder."""
     data: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
-    """Dataset column KIND:PATH; repeatable (none: the synthetic benchmark)."""
+    """Dataset column KIND:PATH, once per column; none: the synthetic benchmark."""
     methods: tuple[str, ...] = ()
     """Registry names, space- or comma-separated (none: every comparison and ablation model of the registry)."""
     gravity_ablation: str | None = None
     """Add this column's w/o-gravity column (the synthetic benchmark's default: synth-mixed)."""
-    no_gravity_ablation: bool = False
-    """No w/o-gravity column."""
+    gravity_column: bool = True
+    """Add the w/o-gravity column (--no-gravity-column: none)."""
     original_protocols: bool = False
     """Where an original trained differently (registry metadata): RoNIN LSTM/TCN sequence to sequence, TLIO and RNIN
-    with their Gaussian NLL (default: the uniform protocol for every method)."""
+    with their Gaussian NLL; off, every method trains under the uniform protocol."""
     train: Annotated[TrainConfig, Flat] = field(default_factory=TrainConfig)
     windows: Annotated[WindowConfig, Flat] = field(default_factory=WindowConfig)
     split_seed: int = 0
@@ -220,6 +220,6 @@ def cmd_demo(args: DemoArgs) -> int:
     run_experiment(cfg, run, resume=args.resume, quiet=args.quiet)
     print(format_run(run))
     print(f"\nrun folder: {run}   wall time: {time.monotonic() - t0:.0f} s")
-    if not args.no_view:
+    if args.view:
         return serve_viser([run], args.host, args.port)
     return 0

@@ -36,10 +36,10 @@ def cmd_reproduce(args) -> int:
 
     methods = _methods(args.methods)
     if args.data:
-        columns = data_columns(list(args.data), None if args.no_gravity_ablation else args.gravity_ablation)
+        columns = data_columns(list(args.data), args.gravity_ablation if args.gravity_column else None)
         synthetic = []
     else:
-        gravity = None if args.no_gravity_ablation else (args.gravity_ablation or "synth-mixed")
+        gravity = (args.gravity_ablation or "synth-mixed") if args.gravity_column else None
         columns, synthetic = synthetic_columns(args.out, SYNTHETIC_BENCHMARK, gravity), list(SYNTHETIC_BENCHMARK)
     cfg = MatrixConfig(columns=columns, methods=methods, train=args.train, windows=args.windows,
                        split_seed=args.split_seed, synthetic=synthetic,

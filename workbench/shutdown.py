@@ -26,9 +26,14 @@ def _raise(signum, _frame) -> None:
     raise Shutdown(signum)
 
 
-def install() -> None:
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, _raise)
+def install() -> dict:
+    """Route SIGTERM/SIGHUP to Shutdown; returns the previous handlers (for ``restore``)."""
+    return {sig: signal.signal(sig, _raise) for sig in (signal.SIGTERM, signal.SIGHUP)}
+
+
+def restore(previous: dict) -> None:
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)
 
 
 PR_SET_PDEATHSIG = 1
