@@ -71,7 +71,7 @@ def test_write_tables_all_formats_with_the_paper(matrix, tmp_path):
     assert any(r["source"] == "ours" and r["method"] == "CKANIO" and r["dataset"] == "A" and r["mark"] == "best"
                for r in rows)
     page = paths["html"].read_text()
-    assert "<table>" in page and "plotly" in page.lower() and page.count("<h2>") == 2
+    assert "<table" in page and "plotly" in page.lower() and page.count("<h2>") == 2
     assert r"\begin{tabular}" in paths["tex"].read_text()
 
 
@@ -110,3 +110,33 @@ def test_seeds_are_averaged_with_their_range(matrix, tmp_path):
     (other / "matrix.json").write_text((other / "matrix.json").read_text().replace('"A"', '"Z"'))
     with pytest.raises(Exception, match="only matrices that differ in --seed"):
         write_tables(tmp_path / "out2", [matrix, other])
+
+
+def _unescaped(text: str, ch: str) -> int:
+    """Occurrences of ``ch`` not preceded by a backslash."""
+    import re
+    return len(re.findall(r"(?<!\\)" + re.escape(ch), text))
+
+
+def test_special_characters_render_in_every_format():
+    import html as html_lib
+
+    import pandas as pd
+
+    from workbench.table1 import to_html_table
+    col, meth = "50% walks & more_", "Net #1 {x}~^"
+    df = pd.DataFrame([{"method": meth, "dataset": col, "base": None, "ate_m": 1.0, "rte_m": 2.0, "block": "comparison"},
+                       {"method": "B", "dataset": col, "base": None, "ate_m": 3.0, "rte_m": 1.0, "block": "comparison"}])
+    t = build(df, "title with 100% & _", ["note: 5% & #"])
+    assert col in to_markdown(t) and meth in to_markdown(t)
+    tex = to_latex(t)
+    body = "\n".join(line for line in tex.splitlines() if not line.startswith("%"))  # comments may hold anything
+    assert r"50\% walks \& more\_" in body and r"Net \#1 \{x\}" in body
+    for ch in "%#_$":
+        assert _unescaped(body, ch) == 0, (ch, body)
+    opened = _unescaped(body, "{")
+    assert opened == _unescaped(body, "}") and opened > 0  # braces balance
+    rows = [line for line in body.splitlines() if line.endswith(r"\\")]
+    assert all(_unescaped(r, "&") == 2 for r in rows if "multicolumn" not in r), rows  # 3 columns: 2 separators
+    page = to_html_table(t)
+    assert html_lib.escape(col) in page and html_lib.escape(meth) in page and "& more" not in page.replace("&amp; more", "")

@@ -188,3 +188,21 @@ def test_runs_on_other_frames_are_refused_with_a_clear_error(tiny_run, tmp_path)
         g["t"] = t + 0.5
     with pytest.raises(RunError, match="same --window and --stride"):
         ViewerData([tiny_run, other])
+
+
+def test_play_clicked_twice_quickly_runs_one_loop_at_one_speed(app):
+    server, data, session = app
+    session.speed.value = 5.0
+    session.time_slider.value = 0.0
+    t0 = time.monotonic()
+    session.toggle_play()                     # play
+    session.toggle_play()                     # pause
+    session.toggle_play()                     # play again: three clicks within 50 ms
+    assert time.monotonic() - t0 < 0.05
+    assert session.playing
+    time.sleep(1.0)
+    session.toggle_play()
+    advanced = float(session.time_slider.value)
+    assert session.play_loops_started == 1 and session._player.is_alive()
+    assert 0.5 * 5.0 <= advanced <= 1.5 * 5.0, advanced  # one loop: ~speed x 1 s, not twice that
+    assert not session.playing

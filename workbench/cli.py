@@ -88,14 +88,20 @@ def _recording_for(target: Path, quiet: bool) -> Path:
 
 
 def serve_viser(runs: list[Path], host: str, port: int) -> int:
-    """The browser workbench; blocks until Ctrl-C."""
+    """The browser workbench; blocks until Ctrl-C, SIGTERM or SIGHUP, then frees the port (exit 0)."""
+    from workbench.shutdown import Shutdown
     from workbench.viewer.app import ViewerApp
 
     app = ViewerApp(runs, host=host, port=port)
-    print(f"workbench for {', '.join(map(str, runs))}: {app.url}  "
-          f"({len(app.data.labels)} model(s), {len(app.data.sequences)} sequences, loaded in {app.load_seconds:.1f} s; "
-          f"Ctrl-C stops it)", flush=True)
-    app.serve_forever()
+    try:
+        print(f"workbench for {', '.join(map(str, runs))}: {app.url}  "
+              f"({len(app.data.labels)} model(s), {len(app.data.sequences)} sequences, loaded in {app.load_seconds:.1f} s; "
+              f"Ctrl-C stops it)", flush=True)
+        app.serve_forever()
+    except (KeyboardInterrupt, Shutdown):
+        pass
+    finally:
+        app.stop()
     return 0
 
 
@@ -111,13 +117,16 @@ def cmd_view(args: argparse.Namespace) -> int:
     rrd = _recording_for(args.runs[0], args.quiet)
     if args.native:
         return open_native(rrd)
-    with RerunWebViewer(rrd, host=args.host, web_port=args.port) as viewer:
+    viewer = RerunWebViewer(rrd, host=args.host, web_port=args.port)
+    try:
+        viewer.start()
         print(f"Rerun web viewer for {rrd}: {viewer.url}\n(Ctrl-C stops it)", flush=True)
-        try:
-            while viewer.proc and viewer.proc.poll() is None:
-                time.sleep(0.5)
-        except (KeyboardInterrupt, Shutdown) as e:
-            print(f"stopping ({'Ctrl-C' if isinstance(e, KeyboardInterrupt) else e})", file=sys.stderr)
+        while viewer.proc and viewer.proc.poll() is None:
+            time.sleep(0.5)
+    except (KeyboardInterrupt, Shutdown) as e:
+        print(f"stopping ({'Ctrl-C' if isinstance(e, KeyboardInterrupt) else e})", file=sys.stderr)
+    finally:
+        viewer.stop()
     return 0
 
 

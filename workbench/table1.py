@@ -147,21 +147,39 @@ def to_markdown(t: Table) -> str:
     return "\n".join(lines + [""] + [f"- {n}" for n in t.notes]) + "\n"
 
 
+def frame(t: Table) -> pd.DataFrame:
+    """The table as display strings: index the row labels, columns (dataset, ATE|RTE)."""
+    cols = pd.MultiIndex.from_tuples([(c, m.split("_")[0].upper()) for c in t.columns for m in METRICS])
+    return pd.DataFrame([[t.text(lab, c, m) for c in t.columns for m in METRICS] for _, lab in t.rows],
+                        index=pd.Index([lab for _, lab in t.rows]), columns=cols)
+
+
+def styled(t: Table, styles: dict[str, str], escape: str, arrows: dict[str, str]):
+    """pandas Styler of ``frame(t)``: every cell, row label and header escaped for ``escape``
+    ("latex" or "html"), then the arrows swapped in; marked cells get ``styles[mark]``."""
+    df = frame(t)
+    marks = [[styles.get(t.marks.get((lab, c, m)), "") for c in t.columns for m in METRICS] for _, lab in t.rows]
+
+    def swap(text: str) -> str:
+        for k, v in arrows.items():
+            text = text.replace(k, v)
+        return text
+    return (df.style.format(swap, escape=escape).format_index(escape=escape, axis=0)
+            .format_index(escape=escape, axis=1).apply(lambda _: pd.DataFrame(marks, index=df.index, columns=df.columns),
+                                                       axis=None))
+
+
 def to_latex(t: Table) -> str:
-    esc = lambda s: s.replace("_", r"\_").replace("&", r"\&")  # noqa: E731
-    spec = "l " + " ".join("cc" for _ in t.columns)
-    head = " & ".join([r"\textbf{Method}"] + [rf"\multicolumn{{2}}{{c}}{{\textbf{{{esc(c)}}}}}" for c in t.columns])
-    sub = " & ".join([""] + ["ATE & RTE" for _ in t.columns])
-    out = [r"\begin{tabular}{" + spec + "}", r"\toprule", head + r" \\", sub + r" \\", r"\midrule"]
-    block = None
-    for b, lab in t.rows:
-        if block is not None and b != block:
-            out.append(r"\midrule")
-        block = b
-        cells = t.cells(lab, {"best": r"\textbf{{{}}}", "better": r"\underline{{{}}}", None: "{}"})
-        out.append(" & ".join([esc(lab)] + cells) + r" \\")
-    out += [r"\bottomrule", r"\end{tabular}"]
-    return f"% {t.title}\n" + "".join(f"% {n}\n" for n in t.notes) + "\n".join(out) + "\n"
+    """booktabs tabular through pandas' Styler (every special character escaped); a midrule before the ablation block."""
+    st = styled(t, {"best": "textbf: --rwrap;", "better": "underline: --rwrap;"}, "latex",
+                {"↑": r"$\uparrow$", "↓": r"$\downarrow$"}).map_index(lambda _: "textbf: --rwrap;", axis=1, level=0)
+    body = st.to_latex(hrules=True, multicol_align="c", column_format="l" + "cc" * len(t.columns)).splitlines()
+    first_ablation = next((i for i, (b, _) in enumerate(t.rows) if b == "ablation"), None)
+    if first_ablation is not None:
+        mid = body.index(r"\midrule")
+        body.insert(mid + 1 + first_ablation, r"\midrule")
+    comment = lambda s: "".join(f"% {line}\n" for line in s.splitlines())  # noqa: E731
+    return comment(t.title) + "".join(comment(n) for n in t.notes) + "\n".join(body) + "\n"
 
 
 def to_rows(t: Table, source: str) -> list[dict]:
@@ -180,14 +198,13 @@ def to_rows(t: Table, source: str) -> list[dict]:
 
 
 def to_html_table(t: Table) -> str:
-    head = "<tr><th rowspan=2>Method</th>" + "".join(f"<th colspan=2>{html.escape(c)}</th>" for c in t.columns) + "</tr>"
-    head += "<tr>" + "<th>ATE</th><th>RTE</th>" * len(t.columns) + "</tr>"
-    body = []
-    for b, lab in t.rows:
-        cells = t.cells(lab, {"best": "<td><b>{}</b></td>", "better": "<td><u>{}</u></td>", None: "<td>{}</td>"}, html.escape)
-        body.append(f"<tr class='{b}'><td>{html.escape(lab)}</td>{''.join(cells)}</tr>")
+    """The table through pandas' Styler (escaped), rows of the ablation block shaded; title and notes beside it."""
+    st = styled(t, {"best": "font-weight: bold;", "better": "text-decoration: underline;"}, "html", {})
+    shade = [["background: #f6f6f6;" if b == "ablation" else "" for _ in range(2 * len(t.columns))] for b, _ in t.rows]
+    df = frame(t)
+    st = st.apply(lambda _: pd.DataFrame(shade, index=df.index, columns=df.columns), axis=None)
     notes = "".join(f"<li>{html.escape(n)}</li>" for n in t.notes)
-    return f"<h2>{html.escape(t.title)}</h2><table>{head}{''.join(body)}</table><ul>{notes}</ul>"
+    return f"<h2>{html.escape(t.title)}</h2>{st.to_html()}<ul>{notes}</ul>"
 
 
 def bars_figure(df: pd.DataFrame, title: str):

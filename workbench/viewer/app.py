@@ -40,6 +40,10 @@ class ViewerApp:
             session.close()
 
     def stop(self) -> None:
+        """Close every session and the server; safe to call twice."""
+        if getattr(self, "_stopped", False):
+            return
+        self._stopped = True
         for session in list(self.sessions.values()):
             session.close()
         self.server.stop()
