@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.slow
 def test_demo_end_to_end(tmp_path):
     r = subprocess.run([sys.executable, "-m", "workbench.cli", "demo", "--no-view", "--out", tmp_path / "demo",
-                        "--data-dir", tmp_path / "data"], capture_output=True, text=True, cwd=ROOT,
+                        "--data", f"synthetic:{tmp_path / 'data'}"], capture_output=True, text=True, cwd=ROOT,
                        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, timeout=1200)
     assert r.returncode == 0, r.stderr[-2000:]
     summary = json.loads((tmp_path / "demo" / "metrics.json").read_text())

@@ -136,7 +136,7 @@ def _one_line(text: str) -> str:
         if set(line) <= set("─ "):
             break  # tyro's separator: the rest is help text
         rows.append(re.sub(r"\s+", " ", line))
-    if len(rows) > 1 and rows[1].startswith(rows[0].rstrip(":")):
+    if len(rows) > 1:  # the box's title ("Value error", "Required options"): the rows say it again
         rows = rows[1:]
     return " ".join(rows) or "bad arguments"
 
