@@ -7,9 +7,10 @@ compiler. ``TrainConfig.compile`` / ``--compile``:
 - ``"on"``   compile (a missing compiler is one clear error, before anything is written);
 - ``"off"``  eager PyTorch;
 - ``"auto"`` (default) compile when a compiler is present and the run is long enough to repay the
-  compile time: at least ``AUTO_MIN_STEPS`` optimiser steps (measured in benchmarks/compile_payoff.py:
-  compiling costs about the time of that many eager steps on 2 CPU cores); otherwise eager, and
-  the run's log says why.
+  compile time: at least ``AUTO_MIN_STEPS`` optimiser steps (benchmarks/compile_payoff.py on 2 CPU
+  cores: CKANIO's training step compiles in 40-56 s and repays it after ~120 steps where it is
+  faster; the threshold keeps a 3x margin for the run-to-run noise of this machine); otherwise
+  eager, and the run's log says why. The demo (235 steps) and the tests stay eager.
 
 The compiled module shares its parameters with the eager one, so checkpoints stay the eager
 module's state dict and load anywhere. Inference pads the last batch to the batch size, so one
@@ -25,7 +26,7 @@ import time
 import torch
 
 COMPILE_MODES = ("auto", "on", "off")
-AUTO_MIN_STEPS = 600
+AUTO_MIN_STEPS = 400
 """Optimiser steps from which "auto" compiles training (see the module docstring)."""
 
 

@@ -46,14 +46,16 @@ def per_sequence_windows(sequences: Sequence[ImuSequence], cfg: WindowConfig) ->
 
 
 def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: WindowConfig,
-                   device: str = "auto", quiet: bool = False, windows: list[WindowSet] | None = None) -> list[dict]:
-    """One result dict per sequence (see ``sequence_result``), in the given order."""
+                   device: str = "auto", quiet: bool = False, windows: list[WindowSet] | None = None,
+                   backend=None) -> list[dict]:
+    """One result dict per sequence (see ``sequence_result``), in the given order; ``backend``
+    (ckanio.backends.Backend) runs the model compiled or in ONNX Runtime."""
     dev = pick_device(device)
     model.to(dev)
     bar = Progress("evaluate", len(sequences), "seq", quiet)
     out = []
     for i, (seq, ws) in enumerate(zip(sequences, windows or per_sequence_windows(sequences, cfg))):
-        out.append(sequence_result(seq, ws, predict(model, ws, device=dev)))
+        out.append(sequence_result(seq, ws, predict(model, ws, device=dev, backend=backend)))
         bar.update(i + 1)
     return out
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ckanio import distributed as dist
+from ckanio.backends import Backend, resolve_backend
 from ckanio.config import FORMAT_VERSION, ExperimentConfig
 from ckanio.data.dataset import DataSpec, load_dataset
 from ckanio.data.windows import WindowSet
@@ -85,19 +86,26 @@ def mean_speed(windows: WindowSet) -> float:
 
 
 def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str = "auto",
-                 data: str | None = None) -> dict:
+                 data: str | None = None, backend: str = "auto") -> dict:
     """Score the best checkpoint of a run on its test split (read from config.json when not given).
-    ``data`` reads the test walks from another dataset spec (a dataset that moved since training)."""
+    ``data`` reads the test walks from another dataset spec (a dataset that moved since training);
+    ``backend`` is one of ckanio.backends.BACKENDS."""
     run_dir = Path(run_dir)
     config = read_config(run_dir)
     cfg = ExperimentConfig.from_dict(config, str(run_dir / CONFIG))
     spec = DataSpec.parse(data or cfg.data)
     model = load_model(run_dir, CHECKPOINT)  # checked before the data is read
+    resolve_backend(backend, 0)
     if sequences is None:
         sequences = load_dataset(spec, names=config["data"]["split"]["test"])
     windows = per_sequence_windows(sequences, cfg.windows)
-    results = evaluate_model(model, sequences, cfg.windows, device=device, quiet=quiet, windows=windows)
-    extra = {"model": cfg.model, "data": str(data or cfg.data)}
+    name = resolve_backend(backend, sum(-(-len(w) // 1024) for w in windows))
+    dev = pick_device(device)
+    runner = None if name == "torch" and cfg.train.precision == "fp32" else Backend(
+        model.to(dev), name, 1024 // cfg.windows.history, dev, run_dir / "export" / "model.onnx", cfg.train.precision)
+    log(f"evaluate with backend {name}", quiet)
+    results = evaluate_model(model, sequences, cfg.windows, device=device, quiet=quiet, windows=windows, backend=runner)
+    extra = {"model": cfg.model, "data": str(data or cfg.data), "backend": name}
     speed = config["data"].get("train_mean_speed_m_s")
     if speed is None:  # runs made before config.json recorded it: read the training split again
         train_seqs = load_dataset(spec, names=config["data"]["split"]["train"])

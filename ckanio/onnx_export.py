@@ -15,9 +15,13 @@ difference is recorded in model.onnx.json (the tests hold it to 1e-4).
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import logging
 import os
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -64,10 +68,13 @@ def export_onnx(run: Path, out_dir: Path) -> list[Path]:
     with tempfile.TemporaryDirectory(prefix="ckanio-onnx-") as tmp:
         path = Path(tmp) / "model.onnx"
         try:
-            program = torch.onnx.export(model, (x,), input_names=["imu"], output_names=["velocity"],
-                                        dynamic_shapes={"x": {0: torch.export.Dim("batch")}}, opset_version=OPSET,
-                                        dynamo=True, external_data=False, optimize=True)
-            program.save(str(path), external_data=False)
+            with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):  # the exporter's chatter
+                warnings.simplefilter("ignore")
+                logging.getLogger("torch.onnx").setLevel(logging.ERROR)
+                program = torch.onnx.export(model, (x,), input_names=["imu"], output_names=["velocity"], verbose=False,
+                                            dynamic_shapes={"x": {0: torch.export.Dim("batch")}}, opset_version=OPSET,
+                                            dynamo=True, external_data=False, optimize=True)
+                program.save(str(path), external_data=False)
         except Exception as e:  # the exporter raises many kinds; one line names the model and the cause
             raise UsageError(f"{run}: ONNX export of {cfg['model']['name']} failed: "
                              f"{e.__class__.__name__}: {str(e).splitlines()[0][:200]}") from None

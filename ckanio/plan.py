@@ -76,6 +76,9 @@ def check_train(t: TrainConfig, info: ModelInfo) -> None:
         raise UsageError(f"model {info.name} cannot train with protocol {t.protocol!r} "
                          f"(it supports: {', '.join(info.protocols)})")
     check_device(t.device)
+    from ckanio.compiled import compiler_missing
+    if t.compile == "on" and compiler_missing():
+        raise UsageError(f"--compile on: {compiler_missing()} (use --compile off or auto)")
 
 
 def check_device(name: str) -> None:
@@ -130,7 +133,8 @@ def check_output(run_dir: Path, cfg: ExperimentConfig, resume: bool) -> None:
     have["model"]["args"] = {k: v for k, v in recorded["model"].get("args", {}).items()}
     want = cfg.request_dict()
     want["model"]["args"] = {**have["model"]["args"], **cfg.model_args}  # filled-in args are the run's own
-    have["train"].pop("device", None), want["train"].pop("device", None)  # a run may move to another device
+    for key in ("device", "compile"):  # a run may move to another device, or resume compiled or eager
+        have["train"].pop(key, None), want["train"].pop(key, None)
     diff = dict_diff(have, want, "in the run", "requested")
     if diff:
         raise RunError(run_dir / CONFIG, "--resume with other settings than the run's (" + "; ".join(diff[:4])

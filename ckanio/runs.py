@@ -6,7 +6,8 @@
 - ``checkpoint.pt``    best model on validation: {model, model_args, state_dict, epoch, val_loss};
                        rebuilds with ``load_model`` (torch.load weights_only=True)
 - ``checkpoint_last.pt`` the latest epoch with optimizer/scheduler/RNG state, for ``--resume``
-- ``history.csv``      one row per epoch: epoch, train_loss, val_loss, lr, seconds
+- ``history.csv``      one row per epoch: epoch, train_loss, val_loss, lr, seconds, compiled (0/1),
+                       compile_seconds (the time torch.compile added to the epoch's first step)
 - ``predictions.h5``   one group per test sequence; datasets
                          t (M,) s; p_gt, p_pred (M, D) m, world frame (D = 2: x-y);
                          t_window (K,) s at window centres; v_gt, v_pred (K, D) m/s;
@@ -61,7 +62,8 @@ def atomic_write_json(path: Path, obj: Any) -> None:
 def atomic_write_csv(path: Path, rows: list[dict]) -> None:
     buf = io.StringIO()
     if rows:
-        writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+        fields = list(dict.fromkeys(k for r in rows for k in r))  # rows of older runs may lack newer columns
+        writer = csv.DictWriter(buf, fieldnames=fields, restval="")
         writer.writeheader()
         writer.writerows(rows)
     atomic_write_bytes(path, buf.getvalue().encode())

@@ -11,6 +11,7 @@ killed run exactly where the last finished epoch left it; ``checkpoint.pt`` hold
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import asdict, dataclass
 from typing import Literal
@@ -21,6 +22,7 @@ import torch
 import torch.nn as nn
 
 from ckanio import distributed as dist
+from ckanio.compiled import Timer, compile_module, decide
 from ckanio.data.windows import WindowSet
 from ckanio.progress import Progress, log
 from ckanio.runs import CHECKPOINT, CHECKPOINT_INIT, CHECKPOINT_LAST, HISTORY, atomic_torch_save, atomic_write_csv, load_checkpoint
@@ -65,6 +67,11 @@ class TrainConfig:
     """Training seed: initial weights, window order, augmentation (the split has its own seed)."""
     device: str = "auto"
     """"auto" (CUDA when present), "cpu" or "cuda"."""
+    compile: Literal["auto", "on", "off"] = "auto"
+    """torch.compile (inductor) of the training step: "auto" compiles runs of at least 400 optimiser steps when a
+    C/C++ compiler is present (shorter runs do not repay the compile time; ckanio/compiled.py), "on", "off"."""
+    precision: Literal["fp32", "bf16"] = "fp32"
+    """"bf16": bfloat16 autocast in training and evaluation (for CUDA; slower on CPUs without bf16 units)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -77,12 +84,15 @@ def pick_device(name: str) -> torch.device:
 
 
 @torch.no_grad()
-def predict(model: nn.Module, windows: WindowSet, batch_size: int = 1024, device: torch.device | None = None) -> np.ndarray:
-    """(M, D) velocity for every window, in window order."""
+def predict(model: nn.Module, windows: WindowSet, batch_size: int = 1024, device: torch.device | None = None,
+            backend=None) -> np.ndarray:
+    """(M, D) velocity for every window, in window order; ``backend`` (ckanio.backends.Backend)
+    runs the model another way (compiled, ONNX Runtime)."""
     device = device or next(model.parameters()).device
     model.eval()
     batch_size = max(1, batch_size // windows.cfg.history)  # an RNIN input holds `history` windows
-    out = [model(x.to(device)).cpu() for x, _ in windows.batches(batch_size)]
+    run = backend or (lambda x: model(x.to(device)).cpu())
+    out = [run(x) for x, _ in windows.batches(batch_size)]
     return torch.cat(out).numpy() if out else np.zeros((0, windows.cfg.target_dim), np.float32)
 
 
@@ -127,6 +137,14 @@ class StepLoss(nn.Module):
         return (0.5 * (y - mean) ** 2 * torch.exp(-2 * log_sigma) + log_sigma).mean()
 
 
+def _step(step_fn, opt, x, y, nll) -> torch.Tensor:
+    loss = step_fn(x, y, nll)
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    opt.step()
+    return loss
+
+
 def train(model: nn.Module, model_name: str, model_args: dict, train_set: WindowSet, val_set: WindowSet,
           cfg: TrainConfig, run_dir: Path, resume: bool = False, quiet: bool = False) -> list[dict]:
     """Train ``model`` in place and write checkpoints into ``run_dir``; returns the epoch history.
@@ -168,28 +186,36 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
         atomic_torch_save(run_dir / CHECKPOINT_INIT, _checkpoint(model, model_name, model_args, 0, float("nan")))
 
     n_train = min(len(train_set), cfg.windows_per_epoch or len(train_set))
+    steps = (cfg.epochs - start_epoch + 1) * -(-n_train // cfg.batch_size)
+    use_compile, why = decide(cfg.compile, steps)
+    if use_compile and world > 1:
+        use_compile, why = False, "eager: compiling a DistributedDataParallel step is not supported here"
+    step_fn = compile_module(step_loss) if use_compile else step_loss
+    log(f"training step: {why}", quiet)
+    autocast = (torch.autocast(device.type, dtype=torch.bfloat16) if cfg.precision == "bf16"
+                else contextlib.nullcontext())
     for epoch in range(start_epoch, cfg.epochs + 1):
         if stale >= cfg.patience:
             break
         model.train()
         nll = cfg.loss == "nll" and epoch > cfg.nll_warmup_epochs
         t0, seen, loss_sum = time.monotonic(), 0, 0.0
+        timer = Timer()
         bar = Progress(f"epoch {epoch}/{cfg.epochs}", n_train, "win", quiet)
         for x, y in train_set.batches(cfg.batch_size, rng, cfg.augment_yaw, limit=n_train):
             n = len(y)
             x, y = x[rank::world], y[rank::world]  # this rank's slice of the global batch
             x, y = x.to(device, non_blocking=True), y.to(device, non_blocking=True)
-            loss = step_loss(x, y, nll)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
+            with autocast:
+                loss = timer(_step, step_fn, opt, x, y, nll)
             seen += n
             loss_sum += loss.item() * n
             bar.update(seen, f"loss {loss_sum / seen:.4f}")
         val = dist.broadcast_float(evaluate_loss(model, val_set, 1024, device, cfg.val_windows) if main else 0.0)
         sched.step(val)
         row = {"epoch": epoch, "train_loss": loss_sum / max(seen, 1), "val_loss": val,
-               "lr": opt.param_groups[0]["lr"], "seconds": time.monotonic() - t0}
+               "lr": opt.param_groups[0]["lr"], "seconds": time.monotonic() - t0,
+               "compiled": int(use_compile), "compile_seconds": timer.compile_seconds() if use_compile else 0.0}
         history.append(row)
         improved = val < best
         best, stale = (val, 0) if improved else (best, stale + 1)

@@ -30,7 +30,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from ckanio import evaluate_run
     from workbench.tables import format_run
 
-    evaluate_run(args.run, quiet=args.quiet, device=args.device, data=args.data)
+    evaluate_run(args.run, quiet=args.quiet, device=args.device, data=args.data, backend=args.backend)
     print(format_run(args.run))
     return 0
 
@@ -174,6 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("eval", help="re-evaluate a run folder", description="Score a run's best checkpoint on its test split.")
     p.add_argument("run", type=Path, help="run folder (sessions/<run>)")
     p.add_argument("--data", metavar="KIND:PATH", help="read the test walks from here (a dataset that moved since training)")
+    p.add_argument("--backend", default="auto", help="auto (compiled for long test sets when a compiler is present), "
+                                                     "torch, compiled, onnxruntime (after `export --format onnx`)")
     p.add_argument("--device", default="auto")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_eval)

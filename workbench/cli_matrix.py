@@ -69,15 +69,59 @@ def cmd_table(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from ckanio.export import FORMATS, export_run
 
-    formats = FORMATS if args.format == "all" else (args.format,)
     out = args.out or args.run / "export"
+    if args.format == "onnx":
+        from ckanio.onnx_export import export_onnx
+
+        files = export_onnx(args.run, out)
+        import json
+        diff = json.loads(files[1].read_text())["max_abs_difference_vs_torch"]
+        print(f"wrote {files[0]} (input 'imu' (batch, 6, window) world-frame IMU, standardisation inside; output "
+              f"'velocity' m/s; ONNX Runtime vs torch: max |difference| {diff:.2e}) and {files[1].name}")
+        return 0
+    formats = FORMATS if args.format == "all" else (args.format,)
     files = export_run(args.run, out, formats)
     print(f"wrote {len(files)} files to {out} (TUM: timestamp tx ty tz qx qy qz qw; e.g. "
           f"evo_ape tum {files[0].name} {files[1].name if len(files) > 1 else ''})")
     return 0
 
 
+def cmd_infer(args: argparse.Namespace) -> int:
+    from ckanio.errors import UsageError
+    from ckanio.infer import infer_dataset, infer_stream
+    from ckanio.streaming import read_imu_csv
+
+    if (args.data is None) == (args.stream is None):
+        raise UsageError("workbench infer takes one of --data KIND:PATH (a dataset) or --stream FILE.csv (raw IMU)")
+    if args.stream is not None:
+        out = args.out or args.stream.with_name(args.stream.stem + "_trajectory.csv")
+        est = infer_stream(args.run, read_imu_csv(args.stream), out, args.backend, args.quiet)
+        print(f"wrote {len(est)} window estimates (t, velocity, position from 0) to {out}")
+        return 0
+    import time
+    out = args.out or Path("sessions") / f"{time.strftime('%Y%m%d-%H%M%S')}-infer-{args.run.name}"
+    summary = infer_dataset(args.run, args.data, out, args.backend, args.quiet)
+    from workbench.tables import format_run
+    print(format_run(out))
+    print(f"\nrun folder: {out} ({summary['backend']}, {summary['inference_seconds']:.1f} s); "
+          f"open it with: workbench view {out}")
+    return 0
+
+
 def add_matrix_commands(sub) -> None:
+    p = sub.add_parser("infer", help="trajectories from new IMU data with a trained run (dataset or raw stream)",
+                       description="Predict velocities and trajectories with RUN's best model: --data reads a dataset "
+                                   "through the training readers and windows into a run-like folder (metrics where the "
+                                   "data has ground truth); --stream reads a raw IMU CSV (t,gx,gy,gz,ax,ay,az,qw,qx,qy,qz) "
+                                   "incrementally and writes the trajectory CSV, with bounded memory.")
+    p.add_argument("run", type=Path, help="run folder (trained)")
+    p.add_argument("--data", metavar="KIND:PATH", help="dataset to predict (all of its sequences)")
+    p.add_argument("--stream", type=Path, metavar="FILE.csv", help="raw IMU CSV, read one row at a time")
+    p.add_argument("--backend", default="auto", help="auto, torch, compiled, onnxruntime (after `export --format onnx`)")
+    p.add_argument("--out", type=Path, help="output folder (--data) or CSV (--stream)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_infer)
+
     p = sub.add_parser("table", help="render a matrix as Table 1 (Markdown, CSV, LaTeX, HTML)",
                        description="Render DIR (from `workbench reproduce`) in Table 1's layout.")
     p.add_argument("dirs", type=Path, nargs="+", metavar="DIR",
@@ -87,8 +131,9 @@ def add_matrix_commands(sub) -> None:
     p.add_argument("--out", type=Path, help="output folder (default: DIR/table)")
     p.set_defaults(func=cmd_table)
 
-    p = sub.add_parser("export", help="write a run's trajectories as TUM files (and CSV) for evo and others")
+    p = sub.add_parser("export", help="write a run's trajectories as TUM files (and CSV) for evo, or its model as ONNX")
     p.add_argument("run", type=Path, help="run folder")
-    p.add_argument("--format", choices=("tum", "csv", "all"), default="all")
+    p.add_argument("--format", choices=("tum", "csv", "all", "onnx"), default="all",
+                   help="tum, csv, all (both) trajectories; onnx: the best model for ONNX Runtime (model.onnx)")
     p.add_argument("--out", type=Path, help="output folder (default: RUN/export)")
     p.set_defaults(func=cmd_export)
