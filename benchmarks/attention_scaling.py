@@ -2,6 +2,8 @@
 
 Methods, all on (B=1, L, C=64) queries/keys/values, forward + backward:
 - ``eksa``:      the paper's linear form f_Q (f_K^T V), O(L C^2), never an L x L matrix;
+- ``eksa-compiled``: the same under torch.compile (inductor; compiled at L before timing; its CPU
+  peak memory is not measurable this way: ru_maxrss already holds the compile step's peak);
 - ``softmax``:   torch's scaled_dot_product_attention (the fastest exact attention a user has);
 - ``pearson``:   the exact quadratic kernel attention exp(rho^2) V, O(L^2 C).
 
@@ -25,7 +27,7 @@ import numpy as np
 
 C = 64
 LENGTHS = [256, 512, 1024, 2048, 4096, 8192, 16384]
-METHODS = ["eksa", "softmax", "pearson"]
+METHODS = ["eksa", "eksa-compiled", "softmax", "pearson"]
 
 
 def _one(method: str, length: int, device: str, repeats: int) -> dict:
@@ -41,7 +43,8 @@ def _one(method: str, length: int, device: str, repeats: int) -> dict:
     torch.set_num_threads(2)
     dev = torch.device(device)
     q, k, v = (torch.randn(1, length, C, device=dev, requires_grad=True) for _ in range(3))
-    fn = {"eksa": lambda: eksa_linear(q, k, v, order=2),
+    compiled = torch.compile(lambda a, b, c: eksa_linear(a, b, c, order=2), dynamic=False)
+    fn = {"eksa": lambda: eksa_linear(q, k, v, order=2), "eksa-compiled": lambda: compiled(q, k, v),
           "softmax": lambda: F.scaled_dot_product_attention(q, k, v),
           "pearson": lambda: pearson_attention(q, k, v)}[method]
 
@@ -56,6 +59,8 @@ def _one(method: str, length: int, device: str, repeats: int) -> dict:
     q, k, v = (torch.randn(1, 16, C, device=dev, requires_grad=True) for _ in range(3))
     step()
     q, k, v = q0, k0, v0
+    if method == "eksa-compiled":
+        step()  # compile for this length before the baseline is taken
     if dev.type == "cuda":
         step()
         torch.cuda.reset_peak_memory_stats()
@@ -71,6 +76,8 @@ def _one(method: str, length: int, device: str, repeats: int) -> dict:
         peak = torch.cuda.max_memory_allocated() - base
     else:
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
+    if method == "eksa-compiled" and dev.type != "cuda":
+        return {"seconds": float(min(times)), "peak_bytes": None}  # ru_maxrss already holds the compile step's peak
     return {"seconds": float(min(times)), "peak_bytes": int(max(peak, 0))}
 
 
@@ -102,24 +109,29 @@ def main(device: str = "cpu", max_l: int = 16384) -> dict:
         for m in METHODS:
             r = measure(m, length, device)
             rows[m][length] = r
-            cells.append(f"{1e3 * r['seconds']:12.1f} {r['peak_bytes'] / 2**20:11.1f}" if "seconds" in r
-                         else f"{'failed':>12} {'':>11}")
+            mb = f"{r['peak_bytes'] / 2**20:11.1f}" if r.get("peak_bytes") is not None else f"{'-':>11}"
+            cells.append(f"{1e3 * r['seconds']:12.1f} {mb}" if "seconds" in r else f"{'failed':>12} {'':>11}")
         print(f"{length:6d} " + " ".join(cells), flush=True)
     for m in METHODS:
         ok = [l for l in lengths if l >= 1024 and "seconds" in rows[m][l]]
         res["methods"][m] = {"by_length": rows[m],
                              "time_slope": slope(ok, [rows[m][l]["seconds"] for l in ok]) if len(ok) > 1 else None,
-                             "memory_slope": slope(ok, [max(rows[m][l]["peak_bytes"], 1) for l in ok]) if len(ok) > 1 else None}
+                             "memory_slope": (slope(ok, [max(rows[m][l]["peak_bytes"], 1) for l in ok])
+                                              if len(ok) > 1 and rows[m][ok[0]].get("peak_bytes") is not None else None)}
     for length in (4096, 16384):
-        e, s = rows["eksa"].get(length, {}), rows["softmax"].get(length, {})
-        if "seconds" in e and "seconds" in s:
-            res[f"speedup_vs_softmax_L{length}"] = s["seconds"] / e["seconds"]
-            res[f"memory_ratio_vs_softmax_L{length}"] = s["peak_bytes"] / max(e["peak_bytes"], 1)
-            print(f"L={length}: EKSA {res[f'speedup_vs_softmax_L{length}']:.1f}x faster, "
-                  f"{res[f'memory_ratio_vs_softmax_L{length}']:.1f}x less peak memory than softmax attention")
+        for name in ("eksa", "eksa-compiled"):
+            e, s = rows[name].get(length, {}), rows["softmax"].get(length, {})
+            if "seconds" in e and "seconds" in s:
+                tag = "" if name == "eksa" else "_compiled"
+                res[f"speedup{tag}_vs_softmax_L{length}"] = s["seconds"] / e["seconds"]
+                mem = None if e.get("peak_bytes") is None else s["peak_bytes"] / max(e["peak_bytes"], 1)
+                res[f"memory_ratio{tag}_vs_softmax_L{length}"] = mem
+                print(f"L={length}: {name} {s['seconds'] / e['seconds']:.1f}x faster" +
+                      ("" if mem is None else f", {mem:.1f}x less peak memory") + " than softmax attention")
     for m in METHODS:
+        ms = res['methods'][m]['memory_slope']
         print(f"log-log slope over L >= 1024, {m}: time {res['methods'][m]['time_slope']:.2f}, "
-              f"memory {res['methods'][m]['memory_slope']:.2f}")
+              f"memory {'-' if ms is None else f'{ms:.2f}'}")
     Path(__file__).with_name("attention_scaling.json").write_text(json.dumps(res, indent=2))
     return res
 

@@ -47,7 +47,8 @@ class Backend:
     """``backend(x)`` -> velocity; ``name`` says which one runs."""
 
     def __init__(self, model: torch.nn.Module, name: str, batch_size: int = 1024, device: torch.device | None = None,
-                 onnx_path: Path | None = None, precision: str = "fp32") -> None:
+                 onnx_path: Path | None = None, precision: str = "fp32", threads: int | None = None,
+                 onnx_model: bytes | None = None) -> None:
         if precision not in PRECISIONS:
             raise UsageError(f"precision {precision!r} is not one of {', '.join(PRECISIONS)}")
         self.name, self.batch_size, self.precision = name, batch_size, precision
@@ -57,9 +58,9 @@ class Backend:
         self.session = None
         if name == "onnxruntime":
             from ckanio.onnx_export import onnx_session
-            if onnx_path is None or not Path(onnx_path).is_file():
+            if onnx_model is None and (onnx_path is None or not Path(onnx_path).is_file()):
                 raise UsageError("--backend onnxruntime needs the run's ONNX model: workbench export RUN --format onnx")
-            self.session = onnx_session(onnx_path)
+            self.session = onnx_session(onnx_model if onnx_model is not None else onnx_path, threads)
             self.input_name = self.session.get_inputs()[0].name
 
     def _autocast(self):

@@ -15,7 +15,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
 
+from ckanio import attention_stats
 from ckanio import distributed as dist
 from ckanio.backends import Backend, resolve_backend
 from ckanio.config import FORMAT_VERSION, ExperimentConfig
@@ -112,4 +114,25 @@ def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str
         speed = mean_speed(WindowSet(train_seqs, cfg.windows))
     extra["baselines"] = trivial_baselines(sequences, cfg.windows, speed, windows)
     extra["baseline_mean_speed_m_s"] = speed
+    diagnostic = eksa_diagnostic(model, windows)
+    if diagnostic is not None:
+        extra["eksa"] = diagnostic
     return write_results(run_dir, results, extra)
+
+
+@torch.no_grad()
+def eksa_diagnostic(model, windows: list[WindowSet], n_windows: int = 200) -> dict | None:
+    """Degeneracy of the model's EKSA maps (ckanio/attention_stats.py) over up to ``n_windows``
+    test windows, evenly spaced over all test walks; None for a model without EKSA."""
+    eksa = getattr(model, "eksa", None)
+    if eksa is None or not hasattr(model, "backbone"):
+        return None
+    model = model.cpu().eval()
+    xs = []
+    for ws in windows:
+        idx = np.unique(np.linspace(0, len(ws) - 1, max(1, n_windows // len(windows))).round().astype(int))
+        xs.append(ws.gather(idx)[0])
+    x = torch.cat(xs)
+    maps, _ = eksa.maps(model.backbone(x).transpose(1, 2))
+    stats = attention_stats.summarize(maps.numpy())
+    return {"kernel": eksa.kernel, "windows": int(len(x)), **stats, "label": attention_stats.label(stats)}

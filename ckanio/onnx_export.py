@@ -64,21 +64,7 @@ def export_onnx(run: Path, out_dir: Path) -> list[Path]:
     model = check_exportable(run).eval()
     cfg = read_config(run)
     window = cfg["windows"]["window"] * cfg["windows"].get("history", 1)
-    x = torch.randn(4, 6, window)
-    with tempfile.TemporaryDirectory(prefix="ckanio-onnx-") as tmp:
-        path = Path(tmp) / "model.onnx"
-        try:
-            with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):  # the exporter's chatter
-                warnings.simplefilter("ignore")
-                logging.getLogger("torch.onnx").setLevel(logging.ERROR)
-                program = torch.onnx.export(model, (x,), input_names=["imu"], output_names=["velocity"], verbose=False,
-                                            dynamic_shapes={"x": {0: torch.export.Dim("batch")}}, opset_version=OPSET,
-                                            dynamo=True, external_data=False, optimize=True)
-                program.save(str(path), external_data=False)
-        except Exception as e:  # the exporter raises many kinds; one line names the model and the cause
-            raise UsageError(f"{run}: ONNX export of {cfg['model']['name']} failed: "
-                             f"{e.__class__.__name__}: {str(e).splitlines()[0][:200]}") from None
-        data = path.read_bytes()
+    data = onnx_bytes(model, window, f"{run}: ONNX export of {cfg['model']['name']}")
     diff = max_difference(data, model, window)
     meta = {"model": cfg["model"]["name"], "model_args": cfg["model"]["args"], "opset": OPSET,
             "input": {"name": "imu", "shape": ["batch", 6, window], "dtype": "float32",
@@ -91,6 +77,24 @@ def export_onnx(run: Path, out_dir: Path) -> list[Path]:
     atomic_write_bytes(out_dir / "model.onnx", data)
     atomic_write_bytes(out_dir / "model.onnx.json", (json.dumps(meta, indent=2) + "\n").encode())
     return [out_dir / "model.onnx", out_dir / "model.onnx.json"]
+
+
+def onnx_bytes(model: torch.nn.Module, window: int, what: str = "ONNX export") -> bytes:
+    """The ONNX file of ``model`` for inputs (batch, 6, window), batch dynamic; UsageError on failure."""
+    x = torch.randn(4, 6, window)
+    with tempfile.TemporaryDirectory(prefix="ckanio-onnx-") as tmp:
+        path = Path(tmp) / "model.onnx"
+        try:
+            with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):  # the exporter's chatter
+                warnings.simplefilter("ignore")
+                logging.getLogger("torch.onnx").setLevel(logging.ERROR)
+                program = torch.onnx.export(model.eval(), (x,), input_names=["imu"], output_names=["velocity"],
+                                            verbose=False, dynamic_shapes={"x": {0: torch.export.Dim("batch")}},
+                                            opset_version=OPSET, dynamo=True, external_data=False, optimize=True)
+                program.save(str(path), external_data=False)
+        except Exception as e:  # the exporter raises many kinds; one line names the model and the cause
+            raise UsageError(f"{what} failed: {e.__class__.__name__}: {str(e).splitlines()[0][:200]}") from None
+        return path.read_bytes()
 
 
 def max_difference(onnx_bytes: bytes, model: torch.nn.Module, window: int, batch: int = 7) -> float | None:
@@ -108,7 +112,7 @@ def max_difference(onnx_bytes: bytes, model: torch.nn.Module, window: int, batch
     return float(np.abs(got - want).max())
 
 
-def onnx_session(path: Path, threads: int | None = None):
+def onnx_session(path_or_bytes, threads: int | None = None):
     """An ONNX Runtime session on the CPU (``threads`` intra-op threads; None: its default)."""
     import onnxruntime as ort
 
@@ -116,4 +120,5 @@ def onnx_session(path: Path, threads: int | None = None):
     if threads:
         opts.intra_op_num_threads = threads
     opts.log_severity_level = 3
-    return ort.InferenceSession(os.fspath(path), sess_options=opts, providers=["CPUExecutionProvider"])
+    src = path_or_bytes if isinstance(path_or_bytes, bytes) else os.fspath(path_or_bytes)
+    return ort.InferenceSession(src, sess_options=opts, providers=["CPUExecutionProvider"])

@@ -73,10 +73,18 @@ def activation_figure(run: inspect.RunView, layer_name: str, channel: int) -> go
     return fig
 
 
-def eksa_figure(approx: np.ndarray, exact: np.ndarray, title: str = "") -> go.Figure:
-    """The EKSA map f_Q f_K^T above the exact kernel exp(rho^2), both row-normalised (L_R x L_R),
-    stacked so they stay legible in a narrow panel; each has its own colour scale."""
-    fig = make_subplots(rows=2, cols=1, subplot_titles=("EKSA f_Q f_Kᵀ (the paper's map)", "exact kernel exp(ρ²)"),
+def eksa_subtitle(kernel: str, diagnostic: str = "") -> str:
+    name = {"paper": "the paper's map f_Q f_Kᵀ", "essa": "ESSA's attention term", "taylor": "Taylor feature map",
+            "exact": "exact kernel", "mean": "mean over L"}.get(kernel, kernel)
+    return f"EKSA ({kernel}: {name})" + (f"<br><sub>{diagnostic}</sub>" if diagnostic else "")
+
+
+def eksa_figure(approx: np.ndarray, exact: np.ndarray, title: str = "", kernel: str = "paper",
+                diagnostic: str = "") -> go.Figure:
+    """The EKSA map of the run's kernel above the exact kernel exp(rho^2), both row-normalised
+    (L_R x L_R), stacked so they stay legible in a narrow panel; each has its own colour scale.
+    ``diagnostic`` (ckanio.attention_stats.label) is written under the first title."""
+    fig = make_subplots(rows=2, cols=1, subplot_titles=(eksa_subtitle(kernel, diagnostic), "exact kernel exp(ρ²)"),
                         vertical_spacing=0.14)
     fig.add_trace(go.Heatmap(z=approx, colorscale="Viridis", colorbar=dict(y=0.79, len=0.42)), row=1, col=1)
     fig.add_trace(go.Heatmap(z=exact, colorscale="Viridis", colorbar=dict(y=0.21, len=0.42)), row=2, col=1)
@@ -88,12 +96,14 @@ def eksa_figure(approx: np.ndarray, exact: np.ndarray, title: str = "") -> go.Fi
     return fig
 
 
-def set_eksa(fig: go.Figure, approx: np.ndarray, exact: np.ndarray, title: str) -> go.Figure:
-    """Swap the maps of an ``eksa_figure`` in place (much cheaper than building a new one)."""
+def set_eksa(fig: go.Figure, approx: np.ndarray, exact: np.ndarray, title: str, kernel: str = "paper",
+             diagnostic: str = "") -> go.Figure:
+    """Swap the maps (and the diagnostic) of an ``eksa_figure`` in place (much cheaper than a new one)."""
     with fig.batch_update():
         fig.data[0].z = approx
         fig.data[1].z = exact
         fig.layout.title.text = title
+        fig.layout.annotations[0].text = eksa_subtitle(kernel, diagnostic)
     return fig
 
 

@@ -16,7 +16,8 @@ z = 0 plane; positions m, world frame z up; Spatial2D views show -y, since their
     /S/metrics        TextDocument (markdown table);  /S/metrics_bar/{ate_m,rte_m,pde}  BarChart
     /model/M/chebykan/<layer>/{learned,init}  LineStrips2D, static: phi(x) per input channel
     /model/M/chebykan/basis                   LineStrips2D, static: T_0..T_n(tanh x)
-    /model/M/eksa/S/w<k>/{approx,exact}       Tensor (L_R x L_R), static
+    /model/M/eksa/S/w<k>/{approx,exact}       Tensor (L_R x L_R), static: the run's kernel, exp(rho^2)
+    /model/M/eksa/S/w<k>/diagnostic           TextDocument, static: kernel and "uniform: this attention averages" or not
 
 Timelines: ``time`` (duration, s) and ``frame`` (sequence, frame index in the sequence).
 """
@@ -32,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ckanio import attention_stats
 from ckanio.errors import CkanioError
 from ckanio.progress import Progress
 from workbench import inspect
@@ -173,6 +175,9 @@ def _log_model(s, run: inspect.RunView, label: str, seqs: list[str]) -> None:
             for kind, arr in zip(("approx", "exact"), maps):
                 s.rec.log(f"/model/{label}/eksa/{seq}/w{k:05d}/{kind}", s.rr.Tensor(arr.astype(np.float32), dim_names=["query", "key"]),
                         static=True)
+            words = attention_stats.label(attention_stats.summarize(maps[0]))
+            s.rec.log(f"/model/{label}/eksa/{seq}/w{k:05d}/diagnostic",
+                      s.rr.TextDocument(f"kernel {run.model.eksa.kernel}: {words}"), static=True)
 
 
 def recording_id(runs: list[inspect.RunView]) -> str:

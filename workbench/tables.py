@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ckanio.runs import read_json, read_metrics
+from ckanio.runs import METRICS_JSON, read_json, read_metrics
 
 COLUMNS = ["ate_m", "rte_m", "pde", "ate_euclid_m", "rte_euclid_m", "path_length_m", "duration_s"]
 
@@ -33,5 +33,10 @@ def format_run(run: Path) -> str:
     with pd.option_context("display.float_format", "{:.3f}".format, "display.width", 120):
         per_seq = metrics_frame(run).to_string()
         base = baselines_frame(run).to_string()
-    return (f"Test sequences of {run} (ate_m/rte_m: RoNIN element-wise RMSE; *_euclid_m: Euclidean; pde: m/m)\n"
+    text = (f"Test sequences of {run} (ate_m/rte_m: RoNIN element-wise RMSE; *_euclid_m: Euclidean; pde: m/m)\n"
             f"{per_seq}\n\nAgainst trivial baselines (means over test sequences)\n{base}")
+    eksa = read_json(Path(run) / METRICS_JSON).get("eksa")
+    if eksa:
+        text += (f"\n\nEKSA ({eksa['kernel']}) over {eksa['windows']} test windows: {eksa['label']}; "
+                 f"distance to uniform {eksa['tv_mean']:.2e} (0 = uniform)")
+    return text

@@ -69,6 +69,10 @@ class CKANIOConfig:
     eksa_order: int = 2
     eksa_normalize: str = "row"
     eksa_kernel: str = "paper"
+    """EKSA's kernel (ckanio/models/eksa_kernels.py): "paper" (eq. 8 literally; it averages), "essa" (the cited
+    ESSAformer code), "taylor" (a true finite map of sum rho^2n/n!), "exact" (exp(rho^2), quadratic), "mean"."""
+    eksa_taylor_dim: int = 8
+    """With eksa_kernel "taylor": the width q and k are projected to before their tensor powers."""
     head_hidden: int = 256
     dropout: float = 0.2
     input_norm: bool = True
@@ -94,7 +98,8 @@ class CKANIO(nn.Module):
                 c_in = c_out
         self.resckan = nn.Sequential(*layers)
         self.length_r = self._length_after_backbone()
-        self.eksa = EKSA(c_in, cfg.eksa_order, cfg.eksa_normalize, cfg.eksa_kernel) if cfg.eksa else None
+        self.eksa = (EKSA(c_in, cfg.eksa_order, cfg.eksa_normalize, cfg.eksa_kernel, cfg.eksa_taylor_dim)
+                     if cfg.eksa else None)
         self.head = nn.Sequential(
             nn.Flatten(), nn.Linear(c_in * self.length_r, cfg.head_hidden), nn.GELU(), nn.Dropout(cfg.dropout),
             nn.Linear(cfg.head_hidden, cfg.out_dim))

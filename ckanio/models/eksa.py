@@ -27,13 +27,11 @@ import math
 import torch
 import torch.nn as nn
 
-EPS = 1e-6
+from ckanio.models.eksa_kernels import (KERNELS, EPS, essa_attention, essa_map, mean_attention, mean_map,
+                                        pearson_normalize, taylor_attention, taylor_map)
 
-
-def pearson_normalize(x: torch.Tensor) -> torch.Tensor:
-    """Centre and L2-normalise along the last (channel) axis: (..., C) -> (..., C)."""
-    xc = x - x.mean(dim=-1, keepdim=True)
-    return xc / (xc.norm(dim=-1, keepdim=True) + EPS)
+__all__ = ["EKSA", "EPS", "KERNELS", "eksa_linear", "eksa_map", "feature_map", "kernel_gap", "pearson_attention",
+           "pearson_kernel_map", "pearson_normalize"]
 
 
 def feature_map(x: torch.Tensor, order: int) -> torch.Tensor:
@@ -97,26 +95,48 @@ def kernel_gap(q: torch.Tensor, k: torch.Tensor, order: int) -> dict[str, float]
 
 
 class EKSA(nn.Module):
-    """(B, L, C) -> (B, L, C): y = x + W_o EKSA(W_q x, W_k x, W_v x)."""
+    """(B, L, C) -> (B, L, C): y = x + W_o A(W_q x, W_k x, W_v x), A one of ckanio/models/eksa_kernels.py's
+    kernels ("paper" by default: the paper's eq. (8) read literally)."""
 
-    def __init__(self, dim: int, order: int = 2, normalize: str = "row", kernel: str = "paper") -> None:
+    def __init__(self, dim: int, order: int = 2, normalize: str = "row", kernel: str = "paper",
+                 taylor_dim: int = 8) -> None:
         super().__init__()
+        if kernel not in KERNELS:
+            raise ValueError(f"eksa_kernel must be one of {', '.join(KERNELS)}; got {kernel!r}")
         self.order, self.normalize, self.kernel = order, normalize, kernel
         self.q, self.k, self.v = nn.Linear(dim, dim), nn.Linear(dim, dim), nn.Linear(dim, dim)
         self.out = nn.Linear(dim, dim)
+        if kernel == "taylor":  # tensor powers of C = 128 channels are too many: project q, k to taylor_dim
+            self.reduce = nn.Linear(dim, taylor_dim, bias=False)
+
+    def attend(self, q: torch.Tensor, k: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+        if self.kernel == "paper":
+            return eksa_linear(q, k, v, self.order, self.normalize)
+        if self.kernel == "essa":
+            return essa_attention(q, k, v)
+        if self.kernel == "taylor":
+            return taylor_attention(self.reduce(q), self.reduce(k), v, self.order)
+        if self.kernel == "exact":
+            return pearson_attention(q, k, v, self.normalize)
+        return mean_attention(v)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        q, k, v = self.q(x), self.k(x), self.v(x)
-        if self.kernel == "paper":
-            att = eksa_linear(q, k, v, self.order, self.normalize)
-        elif self.kernel == "exact":
-            att = pearson_attention(q, k, v, self.normalize)
-        else:
-            raise ValueError(f"unknown EKSA kernel {self.kernel!r}")
-        return x + self.out(att)
+        return x + self.out(self.attend(self.q(x), self.k(x), self.v(x)))
 
     @torch.no_grad()
     def maps(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(f_Q f_K^T, exp(rho^2)), both (B, L, L) and normalised as in forward, for inspection."""
+        """(this kernel's attention weights, exp(rho^2)), both (B, L, L) with rows summing to 1, for
+        inspection. For "essa" the first is its attention term q2 k2^T row-normalised (v is added on top)."""
         q, k = self.q(x), self.k(x)
-        return eksa_map(q, k, self.order, self.normalize), pearson_kernel_map(q, k, self.normalize)
+        if self.kernel == "paper":
+            a = eksa_map(q, k, self.order, self.normalize)
+        elif self.kernel == "essa":
+            a = essa_map(q, k)
+            a = a / a.sum(dim=-1, keepdim=True)
+        elif self.kernel == "taylor":
+            a = taylor_map(self.reduce(q), self.reduce(k), self.order)
+        elif self.kernel == "exact":
+            a = pearson_kernel_map(q, k, self.normalize)
+        else:
+            a = mean_map(self.v(x))
+        return a, pearson_kernel_map(q, k, "row")

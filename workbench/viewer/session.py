@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from ckanio import attention_stats
 from workbench import inspect, plots
 from workbench.colors import GT_COLOR, hex_color
 from workbench.viewer.data import SequenceData, ViewerData
@@ -79,6 +80,7 @@ class WorkbenchSession:
         # models with Chebyshev-KAN layers (the baselines have none)
         self.kan_labels = [l for l, r in zip(data.labels, data.runs) if inspect.chebykan_layers(r.model)]
         self.act_model = self.act_layer = self.act_channel = self.act_plot = self.eksa_plot = None
+        self.eksa_diagnostic = ""
         with gui.add_folder("Inside the model"):
             self.eksa_md = gui.add_markdown("")
             if self.kan_labels:
@@ -241,9 +243,13 @@ class WorkbenchSession:
         pred = run.predictions[seq.name]
         maps = inspect.eksa_maps(run.model, inspect.window_input(pred, k, run.window))
         err = float(np.linalg.norm(pred["v_pred"][k] - pred["v_gt"][k]))
-        self.eksa_md.content = (f"EKSA of window {k} (t = {seq.t_window[k]:.2f} s, velocity error {err:.2f} m/s); "
-                                f"rows are queries, normalised to sum to 1.")
-        self.eksa_plot.figure = plots.set_eksa(self._eksa_fig, *maps, title=f"{self.act_model.value}: window {k}")
+        kernel = run.model.eksa.kernel
+        self.eksa_diagnostic = attention_stats.label(attention_stats.summarize(maps[0]))
+        self.eksa_md.content = (f"EKSA ({kernel}) of window {k} (t = {seq.t_window[k]:.2f} s, velocity error "
+                                f"{err:.2f} m/s); rows are queries, normalised to sum to 1.  \n"
+                                f"**{self.eksa_diagnostic}**")
+        self.eksa_plot.figure = plots.set_eksa(self._eksa_fig, *maps, title=f"{self.act_model.value}: window {k}",
+                                               kernel=kernel, diagnostic=self.eksa_diagnostic)
 
     def _model_changed(self) -> None:
         self.act_layer.options = self._layer_names(self.act_model.value)
