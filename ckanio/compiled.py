@@ -7,10 +7,13 @@ compiler. ``TrainConfig.compile`` / ``--compile``:
 - ``"on"``   compile (a missing compiler is one clear error, before anything is written);
 - ``"off"``  eager PyTorch;
 - ``"auto"`` (default) compile when a compiler is present and the run is long enough to repay the
-  compile time: at least ``AUTO_MIN_STEPS`` optimiser steps (benchmarks/compile_payoff.py on 2 CPU
-  cores: CKANIO's training step compiles in 40-56 s and repays it after ~120 steps where it is
-  faster; the threshold keeps a 3x margin for the run-to-run noise of this machine); otherwise
-  eager, and the run's log says why. The demo (235 steps) and the tests stay eager.
+  compile time: at least ``AUTO_MIN_STEPS`` optimiser steps; otherwise eager, and the run's log
+  says why. Measured on 2 CPU cores: benchmarks/compile_payoff.py (the step alone, interleaved)
+  gives CKANIO x1.73 and a 39 s compile, repaid after 87 steps; inside the real training loop
+  (the demo with --compile on, cold cache) epochs ran x1.1-1.3 faster and compiling two graphs
+  (the full batch and each epoch's shorter last batch) added ~70 s, repaid after ~300 steps. The
+  threshold keeps a 3x margin on the latter: the paper's protocol compiles, the demo (235 steps,
+  370 s compiled against 353 s eager) and the tests stay eager.
 
 The compiled module shares its parameters with the eager one, so checkpoints stay the eager
 module's state dict and load anywhere. Inference pads the last batch to the batch size, so one
@@ -26,7 +29,7 @@ import time
 import torch
 
 COMPILE_MODES = ("auto", "on", "off")
-AUTO_MIN_STEPS = 400
+AUTO_MIN_STEPS = 1000
 """Optimiser steps from which "auto" compiles training (see the module docstring)."""
 
 

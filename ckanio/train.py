@@ -68,7 +68,7 @@ class TrainConfig:
     device: str = "auto"
     """"auto" (CUDA when present), "cpu" or "cuda"."""
     compile: Literal["auto", "on", "off"] = "auto"
-    """torch.compile (inductor) of the training step: "auto" compiles runs of at least 400 optimiser steps when a
+    """torch.compile (inductor) of the training step: "auto" compiles runs of at least 1000 optimiser steps when a
     C/C++ compiler is present (shorter runs do not repay the compile time; ckanio/compiled.py), "on", "off"."""
     precision: Literal["fp32", "bf16"] = "fp32"
     """"bf16": bfloat16 autocast in training and evaluation (for CUDA; slower on CPUs without bf16 units)."""

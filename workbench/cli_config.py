@@ -102,7 +102,7 @@ class ReproduceArgs:
 
 COMMANDS = {"train": TrainArgs, "demo": DemoArgs, "reproduce": ReproduceArgs}
 HELP = {"train": "train and evaluate one model on a dataset",
-        "demo": "synthetic walks -> train CKANIO -> evaluate, in about 4 minutes on 2 cores",
+        "demo": "synthetic walks -> train CKANIO -> evaluate, in 4-6 minutes on 2 cores",
         "reproduce": "train and evaluate every method x dataset cell (Table 1's matrix)"}
 
 
