@@ -108,7 +108,30 @@ def cmd_infer(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from ckanio.comparison import compare, format_results, to_json
+
+    results = compare(args.paths, args.baseline, tuple(args.metric or ("ate_m", "rte_m")), n_boot=args.boot)
+    print(to_json(results) if args.json else format_results(results))
+    return 0
+
+
 def add_matrix_commands(sub) -> None:
+    p = sub.add_parser("compare", help="each method against a baseline: ratio of means with a paired 95% bootstrap CI",
+                       description="Compare methods scored on the same test walks: run folders (runs of one model are "
+                                   "its seeds) or matrix folders (one per training seed). For each method, column and "
+                                   "metric: the ratio of mean errors to the baseline's, its hierarchical paired bootstrap "
+                                   "95% interval (seeds, then walks; ckanio/stats.py), and win/tie/loss (a tie: the "
+                                   "interval holds 1). Runs scored on different test walks are refused.")
+    p.add_argument("paths", type=Path, nargs="+", help="run folders, or matrix folders")
+    p.add_argument("--baseline", help="model name of the baseline (default: the first method found)")
+    p.add_argument("--metric", action="append", help="ate_m, rte_m, pde, ate_euclid_m, rte_euclid_m (repeatable; "
+                                                     "default: ate_m and rte_m)")
+    p.add_argument("--boot", type=int, default=2000, help="bootstrap resamples (default: 2000)")
+    p.add_argument("--json", action="store_true", help="JSON: method, baseline, column, metric, ratio, ci_low, "
+                                                       "ci_high, n_walks, n_seeds, ...")
+    p.set_defaults(func=cmd_compare)
+
     p = sub.add_parser("infer", help="trajectories from new IMU data with a trained run (dataset or raw stream)",
                        description="Predict velocities and trajectories with RUN's best model: --data reads a dataset "
                                    "through the training readers and windows into a run-like folder (metrics where the "
