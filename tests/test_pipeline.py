@@ -138,3 +138,18 @@ def test_compare_baselines_example_runs(tmp_path):
     mod = runpy.run_path(str(ROOT / "examples" / "01_compare_baselines.py"))
     md = mod["main"](tmp_path / "compare", tiny=True).read_text()
     assert "| IMUNet |" in md and "pocket (w/o gravity) ATE" in md and "RoNIN element-wise" in md
+
+
+def test_the_same_seed_settings_and_data_give_identical_metrics(tiny_dataset, tmp_path):
+    """Determinism: two runs of one request agree bit for bit (CPU, eager)."""
+    from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
+    from ckanio.runs import read_metrics, read_predictions
+
+    cfg = ExperimentConfig(data=f"ronin:{tiny_dataset}", model="ckanio", model_args={"channels": [4, 8, 8], "head_hidden": 8},
+                           windows=WindowConfig(stride=40), train=TrainConfig(epochs=2, lr=1e-3, batch_size=32,
+                                                                              windows_per_epoch=256, seed=3))
+    a, b = (run_experiment(cfg, tmp_path / name, quiet=True) for name in ("a", "b"))
+    assert a["mean"] == b["mean"]
+    assert read_metrics(tmp_path / "a") == read_metrics(tmp_path / "b")
+    pa, pb = read_predictions(tmp_path / "a"), read_predictions(tmp_path / "b")
+    assert all(np.array_equal(pa[k]["v_pred"], pb[k]["v_pred"]) for k in pa)
