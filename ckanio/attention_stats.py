@@ -43,3 +43,9 @@ def label(stats: dict[str, float]) -> str:
     if stats.get("uniform", e > UNIFORM_ENTROPY):
         return f"uniform: this attention averages (entropy {e:.4f} of the maximum, rows vary x{s:.4f})"
     return f"attends: rows are not uniform (entropy {e:.3f} of the maximum, rows vary x{s:.2f})"
+
+
+def short_label(stats: dict[str, float]) -> str:
+    """A few words for a figure title: "uniform: averages (H 1.000)" or "attends (H 0.930)"."""
+    e = stats["entropy_mean"]
+    return f"uniform: averages (H {e:.3f})" if stats.get("uniform", e > UNIFORM_ENTROPY) else f"attends (H {e:.3f})"

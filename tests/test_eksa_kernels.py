@@ -152,7 +152,7 @@ def test_viewer_labels_a_paper_run_uniform_and_shows_an_essa_map_that_is_not(tin
         paper = WorkbenchSession(ViewerData([tiny_run]), server.gui, server.scene)
         paper.set_time(3.0)
         assert "uniform: this attention averages" in paper.eksa_md.content
-        assert "uniform: this attention averages" in paper.eksa_plot.figure.layout.annotations[0].text
+        assert "uniform: averages" in paper.eksa_plot.figure.layout.annotations[0].text
         paper.close()
         essa = WorkbenchSession(ViewerData([essa_run]), server.gui, server.scene)
         entropies = []

@@ -74,9 +74,9 @@ def activation_figure(run: inspect.RunView, layer_name: str, channel: int) -> go
 
 
 def eksa_subtitle(kernel: str, diagnostic: str = "") -> str:
-    name = {"paper": "the paper's map f_Q f_Kᵀ", "essa": "ESSA's attention term", "taylor": "Taylor feature map",
-            "exact": "exact kernel", "mean": "mean over L"}.get(kernel, kernel)
-    return f"EKSA ({kernel}: {name})" + (f"<br><sub>{diagnostic}</sub>" if diagnostic else "")
+    """"EKSA f_Q f_Kᵀ (paper)" and, below, a short diagnostic (ckanio.attention_stats.short_label)."""
+    name = {"paper": "f_Q f_Kᵀ", "essa": "q²k²ᵀ", "taylor": "φ_Q φ_Kᵀ", "exact": "exp(ρ²)", "mean": "1/L"}.get(kernel, "")
+    return f"EKSA {name} ({kernel})" + (f"<br><sub>{diagnostic}</sub>" if diagnostic else "")
 
 
 def eksa_figure(approx: np.ndarray, exact: np.ndarray, title: str = "", kernel: str = "paper",

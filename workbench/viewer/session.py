@@ -244,12 +244,13 @@ class WorkbenchSession:
         maps = inspect.eksa_maps(run.model, inspect.window_input(pred, k, run.window))
         err = float(np.linalg.norm(pred["v_pred"][k] - pred["v_gt"][k]))
         kernel = run.model.eksa.kernel
-        self.eksa_diagnostic = attention_stats.label(attention_stats.summarize(maps[0]))
+        stats = attention_stats.summarize(maps[0])
+        self.eksa_diagnostic = attention_stats.label(stats)
         self.eksa_md.content = (f"EKSA ({kernel}) of window {k} (t = {seq.t_window[k]:.2f} s, velocity error "
                                 f"{err:.2f} m/s); rows are queries, normalised to sum to 1.  \n"
                                 f"**{self.eksa_diagnostic}**")
         self.eksa_plot.figure = plots.set_eksa(self._eksa_fig, *maps, title=f"{self.act_model.value}: window {k}",
-                                               kernel=kernel, diagnostic=self.eksa_diagnostic)
+                                               kernel=kernel, diagnostic=attention_stats.short_label(stats))
 
     def _model_changed(self) -> None:
         self.act_layer.options = self._layer_names(self.act_model.value)
