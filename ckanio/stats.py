@@ -97,3 +97,18 @@ def paired_ratio(a, b, n_boot: int = N_BOOT, seed: int = 0, level: float = 0.95,
     alpha = (1 - level) / 2
     lo, hi = np.quantile(boot, [alpha, 1 - alpha])
     return Comparison(ratio, float(lo), float(hi), w, sa, sb, n_boot, level)
+
+
+def mean_interval(a, n_boot: int = N_BOOT, seed: int = 0, level: float = 0.95) -> tuple[float, float, float]:
+    """(mean, low, high) of the mean of a (S, W) array: the same hierarchical bootstrap (seeds,
+    stretched as in ``paired_ratio``, then walks within each)."""
+    a = _check(a, "a")
+    s, w = a.shape
+    x = _inflate_seeds(a)
+    rng = np.random.default_rng(seed)
+    seeds = rng.integers(0, s, size=(n_boot, s))
+    walks = rng.integers(0, w, size=(n_boot, s, w))
+    boot = x[seeds[:, :, None], walks].mean(axis=(1, 2))
+    alpha = (1 - level) / 2
+    lo, hi = np.quantile(boot, [alpha, 1 - alpha])
+    return float(a.mean()), float(lo), float(hi)

@@ -140,3 +140,50 @@ def test_special_characters_render_in_every_format():
     assert all(_unescaped(r, "&") == 2 for r in rows if "multicolumn" not in r), rows  # 3 columns: 2 separators
     page = to_html_table(t)
     assert html_lib.escape(col) in page and html_lib.escape(meth) in page and "& more" not in page.replace("&amp; more", "")
+
+
+def _cell(d: Path, model: str, seed: int, values: dict, data: str) -> None:
+    d.mkdir(parents=True)
+    (d / "config.json").write_text(json.dumps({"model": {"name": model, "args": {}}, "seed": seed,
+                                               "data": {"spec": data, "split_seed": 0},
+                                               "train": {"loss": "mse", "protocol": "window"}}))
+    with open(d / "metrics.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["sequence", "ate_m", "rte_m", "pde", "ate_euclid_m", "rte_euclid_m"])
+        for name, v in values.items():
+            w.writerow([name, v, v, 0.05, v, v])
+    mean = sum(values.values()) / len(values)
+    (d / "metrics.json").write_text(json.dumps({"mean": {"ate_m": mean, "rte_m": mean, "pde": 0.05},
+                                                "n_sequences": len(values), "wall_seconds": 1.0}))
+
+
+def test_marks_follow_the_intervals(tmp_path):
+    """A: ckanio clearly best (x0.5) -> bold; B: within 1 % -> (tie); w/o gravity: x1.5 -> up, x1.0 -> equal sign."""
+    import numpy as np
+    rng = np.random.default_rng(0)
+    walks = [f"w{i:02d}" for i in range(12)]
+    cols = [Column("A", "ronin:/a"), Column("B", "ronin:/b"), Column("B (w/o gravity)", "ronin:/b", True, "B")]
+    dirs = []
+    for seed in range(3):
+        d = tmp_path / f"m{seed}"
+        d.mkdir()
+        (d / "matrix.json").write_text(json.dumps(MatrixConfig(cols, methods=["ronin-resnet", "ckanio"]).to_dict()))
+        base = {c.name: {w: float(rng.lognormal()) + 1 for w in walks} for c in cols[:2]}
+        noise = lambda: float(np.exp(rng.normal(0, 0.01)))  # noqa: E731
+        _cell(cell_dir(d, cols[0], "ronin-resnet"), "ronin-resnet", seed, base["A"], "ronin:/a")
+        _cell(cell_dir(d, cols[0], "ckanio"), "ckanio", seed, {w: 0.5 * v * noise() for w, v in base["A"].items()}, "ronin:/a")
+        _cell(cell_dir(d, cols[1], "ronin-resnet"), "ronin-resnet", seed, base["B"], "ronin:/b")
+        _cell(cell_dir(d, cols[1], "ckanio"), "ckanio", seed, {w: v * noise() for w, v in base["B"].items()}, "ronin:/b")
+        _cell(cell_dir(d, cols[2], "ronin-resnet"), "ronin-resnet", seed, {w: 1.5 * v for w, v in base["B"].items()},
+              "ronin:/b")
+        _cell(cell_dir(d, cols[2], "ckanio"), "ckanio", seed, {w: v * noise() for w, v in base["B"].items()}, "ronin:/b")
+        dirs.append(d)
+    paths = write_tables(tmp_path / "out", dirs, show_ci=True)
+    md = paths["md"].read_text()
+    rows = {line.split("|")[1].strip(): line for line in md.splitlines() if line.startswith("| ")}
+    assert "**" in rows["CKANIO"].split("|")[2]                     # A ATE: bold, separable
+    b_cells = [rows["CKANIO"].split("|")[4], rows["RoNIN ResNet"].split("|")[4]]
+    assert any("(tie)" in c for c in b_cells) and not any("**" in c for c in b_cells)
+    assert "↑" in rows["RoNIN ResNet"].split("|")[6] and "≈" in rows["CKANIO"].split("|")[6]
+    assert " ± " in rows["CKANIO"].split("|")[2]
+    assert "paired 95 % bootstrap CI" in md and "3 seed(s), 12 test walks per column" in md

@@ -60,7 +60,7 @@ def cmd_table(args: argparse.Namespace) -> int:
     paper = None if args.paper is None else Path(args.paper)
     out = args.out or args.dirs[0] / "table"
     check_output_dir(out, "table")
-    paths = write_tables(out, args.dirs, paper)
+    paths = write_tables(out, args.dirs, paper, show_ci=args.ci)
     print(paths["md"].read_text())
     print("wrote " + ", ".join(str(p) for p in paths.values()))
     return 0
@@ -152,6 +152,7 @@ def add_matrix_commands(sub) -> None:
     p.add_argument("--paper", nargs="?", const=str(PAPER_TABLE), default=None, metavar="CSV",
                    help=f"also the paper's reported numbers (default file: {PAPER_TABLE})")
     p.add_argument("--out", type=Path, help="output folder (default: DIR/table)")
+    p.add_argument("--ci", action="store_true", help="print each cell as mean ± half-width of its 95%% interval")
     p.set_defaults(func=cmd_table)
 
     p = sub.add_parser("export", help="write a run's trajectories as TUM files (and CSV) for evo, or its model as ONNX")

@@ -62,6 +62,16 @@ def collect_many(dirs: list[Path]) -> tuple[pd.DataFrame, MatrixConfig]:
     return pd.concat(frames, ignore_index=True), first
 
 
+def per_walk_scores(dirs: list[Path]) -> dict | None:
+    """ckanio.comparison.collect of the matrices, or None when it cannot be read (no per-walk scores)."""
+    from ckanio.comparison import collect as collect_scores
+    from ckanio.errors import CkanioError
+    try:
+        return collect_scores(dirs)
+    except CkanioError:
+        return None
+
+
 def paper_frame(path: Path) -> pd.DataFrame:
     """../shared/paper/table1.csv as the same long frame (the w/o-gravity column's base is TLIO)."""
     path = Path(path)
@@ -86,13 +96,18 @@ class Table:
     marks: dict[tuple[str, str, str], str] = field(default_factory=dict)  # "best" / "better" / "up" / "down"
     notes: list[str] = field(default_factory=list)
     spread: dict[tuple[str, str, str], tuple[float, float, int]] = field(default_factory=dict)  # min, max, seeds
+    ci: dict[tuple[str, str, str], float] = field(default_factory=dict)  # half-width of the mean's 95 % CI
+    show_ci: bool = False
 
     def text(self, label: str, col: str, metric: str) -> str:
         v = self.values.get((label, col, metric))
         if v is None:
             return "-"
-        arrow = {"up": "↑", "down": "↓"}.get(self.marks.get((label, col, metric, "arrow")), "")
-        return f"{v:.3f}{arrow}"
+        arrow = {"up": "↑", "down": "↓", "tie": "≈"}.get(self.marks.get((label, col, metric, "arrow")), "")
+        half = self.ci.get((label, col, metric))
+        ci = f" ± {half:.3f}" if self.show_ci and half is not None else ""
+        tie = " (tie)" if self.marks.get((label, col, metric)) == "tie" else ""
+        return f"{v:.3f}{ci}{arrow}{tie}"
 
     def cells(self, label: str, styles: dict, escape=str) -> list[str]:
         """The row's ATE, RTE per column, each wrapped by ``styles[mark]`` (a format string;
@@ -265,13 +280,23 @@ def ckanio_versus(df: pd.DataFrame) -> list[str]:
     return ["CKANIO's ATE below the method's in k/n columns (median ATE ratio CKANIO / method): " + "; ".join(parts)]
 
 
-def write_tables(out_dir: Path, matrix_dirs: Path | list[Path], paper: Path | None = None) -> dict[str, Path]:
+def write_tables(out_dir: Path, matrix_dirs: Path | list[Path], paper: Path | None = None,
+                 show_ci: bool = False) -> dict[str, Path]:
     """Render the matrix, or the seed mean of several (and the paper's table), into
-    out_dir/table1.{md,csv,tex,html}."""
+    out_dir/table1.{md,csv,tex,html}. Where every cell has per-walk scores (metrics.csv) the marks
+    follow the intervals (workbench/table_intervals.py); ``show_ci`` prints mean ± half-width."""
     dirs = [Path(matrix_dirs)] if isinstance(matrix_dirs, (str, Path)) else [Path(d) for d in matrix_dirs]
     df, cfg = collect_many(dirs)
     matrix_dir = ", ".join(d.name for d in dirs)
     ours = build(df, f"Ours: {matrix_dir}", matrix_notes(df, cfg))
+    ours.show_ci = show_ci
+    scores = per_walk_scores(dirs)
+    if scores is not None and len(scores) == len(df.groupby(["model", "dataset"])):
+        from workbench.table_intervals import apply_intervals
+        apply_intervals(ours, df, scores)
+    else:
+        ours.notes.append("marks without intervals: some cells have no per-walk scores (metrics.csv), so bold and "
+                          "arrows compare means only")
     tables = [("ours", ours, df)]
     if paper is not None:
         pdf = paper_frame(paper)
