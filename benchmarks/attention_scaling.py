@@ -4,6 +4,8 @@ Methods, all on (B=1, L, C=64) queries/keys/values, forward + backward:
 - ``eksa``:      the paper's linear form f_Q (f_K^T V), O(L C^2), never an L x L matrix;
 - ``eksa-compiled``: the same under torch.compile (inductor; compiled at L before timing; its CPU
   peak memory is not measurable this way: ru_maxrss already holds the compile step's peak);
+- ``essa``, ``taylor``, ``mean``: the other EKSA kernels (ckanio/models/eksa_kernels.py; taylor with q, k
+  projected to 8 channels first, as in the module);
 - ``softmax``:   torch's scaled_dot_product_attention (the fastest exact attention a user has);
 - ``pearson``:   the exact quadratic kernel attention exp(rho^2) V, O(L^2 C).
 
@@ -27,7 +29,7 @@ import numpy as np
 
 C = 64
 LENGTHS = [256, 512, 1024, 2048, 4096, 8192, 16384]
-METHODS = ["eksa", "eksa-compiled", "softmax", "pearson"]
+METHODS = ["eksa", "eksa-compiled", "essa", "taylor", "mean", "softmax", "pearson"]
 
 
 def _one(method: str, length: int, device: str, repeats: int) -> dict:
@@ -39,12 +41,16 @@ def _one(method: str, length: int, device: str, repeats: int) -> dict:
     import torch.nn.functional as F
 
     from ckanio.models.eksa import eksa_linear, pearson_attention
+    from ckanio.models.eksa_kernels import essa_attention, mean_attention, taylor_attention
 
     torch.set_num_threads(2)
     dev = torch.device(device)
     q, k, v = (torch.randn(1, length, C, device=dev, requires_grad=True) for _ in range(3))
     compiled = torch.compile(lambda a, b, c: eksa_linear(a, b, c, order=2), dynamic=False)
+    reduce = torch.nn.Linear(C, 8, bias=False).to(dev)
     fn = {"eksa": lambda: eksa_linear(q, k, v, order=2), "eksa-compiled": lambda: compiled(q, k, v),
+          "essa": lambda: essa_attention(q, k, v), "taylor": lambda: taylor_attention(reduce(q), reduce(k), v, 2),
+          "mean": lambda: mean_attention(v),
           "softmax": lambda: F.scaled_dot_product_attention(q, k, v),
           "pearson": lambda: pearson_attention(q, k, v)}[method]
 

@@ -96,7 +96,8 @@ def main(models: list[str], rounds: int, out: Path) -> dict:
     res: dict = {"device": "cpu", "dtype": "float32", "threads": torch.get_num_threads(), "torch": torch.__version__,
                  "machine": platform.machine(), "rounds": rounds, "matmul_peak_gflops": matmul_peak() / 1e9,
                  "models": {m: {} for m in models}}
-    print(f"fp32 matmul peak {res['matmul_peak_gflops']:.0f} GFLOP/s, {res['threads']} threads, {rounds} interleaved rounds")
+    print(f"device cpu, dtype float32, torch {torch.__version__}; fp32 matmul peak {res['matmul_peak_gflops']:.0f} "
+          f"GFLOP/s, {res['threads']} threads, {rounds} interleaved rounds")
     for kind, make, batch in (("train", train_runner, 512), ("infer", infer_runner, 1024)):
         runners = {(m, c): make(m, c) for m in models for c in (False, True)}
         timed = interleaved(runners, rounds)

@@ -77,6 +77,7 @@ def main(models: list[str], windows: int, out: Path) -> dict:
     res: dict = {"device": "cpu", "dtype": "float32", "torch": torch.__version__, "machine": platform.machine(),
                  "windows": windows, "hour": {}, "streaming": {}}
     torch.set_num_threads(2)
+    print(f"device cpu, dtype float32, torch {torch.__version__}, 2 threads (streaming: 1)")
     built = {}
     for name in models:
         torch.manual_seed(0)

@@ -19,7 +19,8 @@ def wb(*args, cwd=None):
                           cwd=cwd or ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
 
 
-@pytest.mark.parametrize("cmd", [[], ["demo"], ["train"], ["eval"], ["data", "synth"], ["reproduce"], ["table"], ["export"]])
+@pytest.mark.parametrize("cmd", [[], ["demo"], ["train"], ["eval"], ["data", "synth"], ["reproduce"], ["table"], ["export"],
+                                 ["compare"], ["infer"], ["view"], ["record"]])
 def test_help(cmd):
     r = wb(*cmd, "--help")
     assert r.returncode == 0 and "usage: workbench" in r.stdout

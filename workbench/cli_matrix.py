@@ -117,7 +117,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def add_matrix_commands(sub) -> None:
-    p = sub.add_parser("compare", help="each method against a baseline: ratio of means with a paired 95% bootstrap CI",
+    p = sub.add_parser("compare", help="each method against a baseline: ratio of means with a paired 95%% bootstrap CI",
                        description="Compare methods scored on the same test walks: run folders (runs of one model are "
                                    "its seeds) or matrix folders (one per training seed). For each method, column and "
                                    "metric: the ratio of mean errors to the baseline's, its hierarchical paired bootstrap "
