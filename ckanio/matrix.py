@@ -65,9 +65,17 @@ class SyntheticDataset:
     seed: int
     config: dict = field(default_factory=dict)
     """SynthConfig overrides: motion / noise dicts, placements, placement_segment_s."""
+    unseen: dict | None = None
+    """{"n_sequences": n, "config": {...}}: n extra walks from conditions outside the training ranges,
+    fixed as the test split (split.json), like RoNIN's unseen subjects."""
 
     def synth_config(self) -> SynthConfig:
         return SynthConfig.from_dict({"duration_s": self.duration_s, **self.config})
+
+    def unseen_part(self) -> tuple[int, SynthConfig] | None:
+        if not self.unseen:
+            return None
+        return self.unseen["n_sequences"], SynthConfig.from_dict({"duration_s": self.duration_s, **self.unseen["config"]})
 
 
 _NOISY = {"gyro_noise_rad_s": 0.012, "gyro_bias_rad_s": 0.015, "acc_noise_m_s2": 0.12, "acc_bias_m_s2": 0.15,
@@ -81,6 +89,18 @@ SYNTHETIC_BENCHMARK = [
                      "longer walks", 16, 90.0, 303,
                      {"placements": ["pocket", "bag", "swing"], "motion": {"speed_min_m_s": 0.8}, "noise": _NOISY}),
 ]
+SYNTHETIC_BENCHMARK_V2 = [
+    SyntheticDataset("synth-mixed", "all four placements changing every 15-45 s, 0.3-2 m/s, default sensor errors; "
+                     "100 walks: 10 test walks", 100, 60.0, 1101),
+    SyntheticDataset("synth-unseen", "train/val: handheld, pocket and bag at 0.3-1.6 m/s (90 walks); test: 12 walks with "
+                     "the device swinging in the hand at 1.6-2.0 m/s - a placement and a speed band never seen in "
+                     "training", 90, 60.0, 1202,
+                     {"placements": ["handheld", "pocket", "bag"], "motion": {"speed_max_m_s": 1.6}},
+                     unseen={"n_sequences": 12, "config": {"placements": ["swing"],
+                                                           "motion": {"speed_min_m_s": 1.6, "speed_max_m_s": 2.0}}}),
+]
+"""Benchmark v2: columns whose 8:1:1 split holds >= 10 test walks, and an unseen column."""
+BENCHMARKS = {"v1": SYNTHETIC_BENCHMARK, "v2": SYNTHETIC_BENCHMARK_V2}
 GRAVITY_ABLATION_OF = "synth-mixed"
 
 
@@ -215,7 +235,11 @@ def prepare(cfg: MatrixConfig, out: Path, quiet: bool = False) -> None:
             sequence_folders(Path(spec.path), "ronin" if spec.kind == "synthetic" else spec.kind)
     manifest = out / "matrix.json"
     if manifest.is_file():  # a matrix folder (made before markers, or ours): resume it
-        old = read_json(manifest)
+        old = read_json(manifest)  # older ckanio versions lack newer settings: compare with their defaults filled in
+        try:
+            old = _jsonable(MatrixConfig.from_dict(old).to_dict())
+        except (KeyError, TypeError) as e:
+            raise RunError(manifest, f"is not a matrix settings file this ckanio can read ({e})") from None
         if old != _jsonable(cfg.to_dict()):
             raise RunError(manifest, "holds a matrix with other settings; use another --out or the same options")
     else:
@@ -225,7 +249,7 @@ def prepare(cfg: MatrixConfig, out: Path, quiet: bool = False) -> None:
     for m in cfg.methods:  # every method can train as asked (registry metadata), before the first write
         check_train(replace(cfg.train, **cfg.method_train.get(m, {})), model_info(m))
     for d in cfg.synthetic:  # every generation target is checked before the first write
-        check_target(out / "_data" / d.name, d.n_sequences, d.seed, d.synth_config())
+        check_target(out / "_data" / d.name, d.n_sequences, d.seed, d.synth_config(), d.unseen_part())
     for c, m in cells(cfg):
         path = cell_dir(out, c, m)
         if cell_state(path) == "stale":
@@ -238,7 +262,8 @@ def prepare(cfg: MatrixConfig, out: Path, quiet: bool = False) -> None:
     from ckanio.progress import Progress
     for d in cfg.synthetic:
         bar = Progress(f"generate {d.name}", d.n_sequences, "seq", quiet)
-        write_dataset(out / "_data" / d.name, d.n_sequences, d.seed, d.synth_config(), lambda i, n: bar.update(i))
+        write_dataset(out / "_data" / d.name, d.n_sequences, d.seed, d.synth_config(), lambda i, n: bar.update(i),
+                      d.unseen_part())
 
 
 def _jsonable(d: dict) -> dict:

@@ -19,7 +19,7 @@ from pathlib import Path
 import torch
 
 from ckanio.config import ExperimentConfig
-from ckanio.data.dataset import DataSpec, load_dataset
+from ckanio.data.dataset import DataSpec, fixed_test_split, load_dataset
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.windows import WindowConfig, WindowSet, require_window, split_sequences
 from ckanio.dictdiff import dict_diff
@@ -165,7 +165,10 @@ def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
         raise UsageError(f"{spec.path}: {len(sequences)} sequence(s); the 8:1:1 train/val/test split needs at least 3")
     for seq in sequences:
         require_window(seq, cfg.windows.window)
-    split = split_sequences([s.name for s in sequences], cfg.split_seed)
+    try:
+        split = split_sequences([s.name for s in sequences], cfg.split_seed, test=fixed_test_split(spec.path))
+    except ValueError as e:
+        raise UsageError(f"{spec.path}: {e}") from None
     if resume:
         recorded = read_config(run_dir)["data"].get("split")
         if recorded is not None and recorded != split:

@@ -146,3 +146,45 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, tiny_dataset):
                            cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
         assert r.returncode != 0 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
         assert not (tmp_path / "m").exists()
+
+
+def test_benchmark_v2_has_ten_test_walks_per_column_and_an_unseen_column():
+    from ckanio.data.windows import split_sequences
+    from ckanio.matrix import SYNTHETIC_BENCHMARK_V2
+    mixed, unseen = SYNTHETIC_BENCHMARK_V2
+    assert len(split_sequences([f"s{i}" for i in range(mixed.n_sequences)], 0)["test"]) >= 10
+    assert unseen.unseen["n_sequences"] >= 10
+    train_cfg, (_, test_cfg) = unseen.synth_config(), unseen.unseen_part()
+    assert not set(train_cfg.placements) & set(test_cfg.placements)          # a placement never seen in training
+    assert test_cfg.motion.speed_min_m_s >= train_cfg.motion.speed_max_m_s   # and a speed band above the training one
+
+
+def test_unseen_walks_are_generated_as_the_fixed_test_split(tmp_path):
+    from ckanio import ExperimentConfig, TrainConfig, WindowConfig
+    from ckanio.errors import OutputError
+    from ckanio.plan import resolve
+    unseen = (2, SynthConfig(duration_s=8.0, placements=("swing",)))
+    root = write_dataset(tmp_path / "d", 4, seed=3, cfg=SynthConfig(duration_s=8.0), unseen=unseen)
+    assert json.loads((root / "split.json").read_text()) == {"test": ["unseen_000", "unseen_001"]}
+    assert json.loads((root / "synthetic.json").read_text())["unseen"]["n_sequences"] == 2
+    for split_seed in (0, 1):
+        plan = resolve(ExperimentConfig(data=f"synthetic:{root}", model_args={"channels": [4, 4, 4], "head_hidden": 4},
+                                        windows=WindowConfig(stride=50), split_seed=split_seed), tmp_path / "r")
+        assert plan.split["test"] == ["unseen_000", "unseen_001"] and len(plan.split["train"]) == 3
+    with pytest.raises(OutputError, match="unseen.n_sequences: 2 there, 3 requested"):
+        write_dataset(root, 4, seed=3, cfg=SynthConfig(duration_s=8.0), unseen=(3, unseen[1]))
+    (root / "split.json").write_text('{"test": ["nobody"]}')
+    from ckanio.errors import UsageError
+    with pytest.raises(UsageError, match="names sequences that are not there: nobody"):
+        resolve(ExperimentConfig(data=f"synthetic:{root}", model_args={"channels": [4, 4, 4], "head_hidden": 4},
+                                 windows=WindowConfig(stride=50)), tmp_path / "r")
+
+
+def test_a_matrix_folder_of_an_older_version_still_resumes(tmp_path):
+    from ckanio.matrix import prepare
+    small = [SyntheticDataset("tiny", "t", 3, 8.0, 5)]
+    cfg = MatrixConfig(synthetic_columns(tmp_path, small, gravity_of=None), methods=["ckanio"], synthetic=small)
+    old = json.loads(json.dumps(cfg.to_dict()))
+    del old["train"]["compile"], old["train"]["precision"], old["synthetic"][0]["unseen"]  # as 2026-12-13 wrote it
+    (tmp_path / "matrix.json").write_text(json.dumps(old))
+    prepare(cfg, tmp_path, quiet=True)  # no "other settings" error

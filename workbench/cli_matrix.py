@@ -30,8 +30,7 @@ def _methods(names: tuple[str, ...]) -> list[str]:
 
 def cmd_reproduce(args) -> int:
     """``args``: workbench.cli_config.ReproduceArgs."""
-    from ckanio.matrix import (SYNTHETIC_BENCHMARK, MatrixConfig, data_columns, original_protocols, run_matrix,
-                               synthetic_columns)
+    from ckanio.matrix import BENCHMARKS, MatrixConfig, data_columns, original_protocols, run_matrix, synthetic_columns
     from workbench.table1 import write_tables
 
     methods = _methods(args.methods)
@@ -40,7 +39,8 @@ def cmd_reproduce(args) -> int:
         synthetic = []
     else:
         gravity = (args.gravity_ablation or "synth-mixed") if args.gravity_column else None
-        columns, synthetic = synthetic_columns(args.out, SYNTHETIC_BENCHMARK, gravity), list(SYNTHETIC_BENCHMARK)
+        bench = BENCHMARKS[args.benchmark]
+        columns, synthetic = synthetic_columns(args.out, bench, gravity), list(bench)
     cfg = MatrixConfig(columns=columns, methods=methods, train=args.train, windows=args.windows,
                        split_seed=args.split_seed, synthetic=synthetic,
                        method_train=original_protocols(methods) if args.original_protocols else {})

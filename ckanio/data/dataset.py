@@ -9,6 +9,7 @@ IMUNet). Loading only reads: nothing here writes, generates or deletes.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -69,6 +70,25 @@ def sequence_folders(root: Path, kind: str) -> tuple[str, list[Path]]:
             return k, found
     wanted = " or ".join(kinds)
     raise DataError(root, f"no sequence folders in the {wanted} layout found (looked in {len(subdirs)} sub-folders)")
+
+
+SPLIT_FILE = "split.json"
+"""A dataset root may fix its test walks: {"test": [names]} (e.g. RoNIN's unseen subjects, the
+synthetic benchmark's unseen column). Then the split seed divides only the others."""
+
+
+def fixed_test_split(root: str | Path) -> list[str] | None:
+    """The test walks named by ``root/split.json``, or None when the dataset has no such file."""
+    path = Path(root) / SPLIT_FILE
+    if not path.is_file():
+        return None
+    try:
+        test = json.loads(path.read_text())["test"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise DataError(path, f"unreadable split file ({e.__class__.__name__}); it must be {{\"test\": [names]}}") from None
+    if not isinstance(test, list) or not all(isinstance(t, str) for t in test):
+        raise DataError(path, "'test' must be a list of sequence names")
+    return test
 
 
 def require_synthetic(root: Path) -> None:

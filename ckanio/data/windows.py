@@ -144,11 +144,25 @@ def rotate_yaw(x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarra
     return x, y
 
 
-def split_sequences(names: Sequence[str], seed: int = 0, ratios: tuple[int, int, int] = (8, 1, 1)) -> dict[str, list[str]]:
+def split_sequences(names: Sequence[str], seed: int = 0, ratios: tuple[int, int, int] = (8, 1, 1),
+                    test: Sequence[str] | None = None) -> dict[str, list[str]]:
     """Deterministic train/val/test split by sequence (not by window, so no test frame is seen).
 
-    Names are sorted, then permuted with ``seed``; val and test each get at least one sequence."""
+    Names are sorted, then permuted with ``seed``; val and test each get at least one sequence.
+    ``test`` fixes the test split (a dataset's own list, e.g. walks of unseen subjects); the seed
+    then divides only the others into train and val (ratios[0] : ratios[1])."""
     names = sorted(names)
+    if test is not None:
+        test = sorted(test)
+        missing = [t for t in test if t not in names]
+        if missing:
+            raise ValueError(f"the fixed test split names sequences that are not there: {', '.join(missing[:5])}")
+        rest = [n for n in names if n not in set(test)]
+        if len(rest) < 2 or not test:
+            raise ValueError(f"a fixed test split needs at least 1 test and 2 other sequences, got {len(test)} and {len(rest)}")
+        order = [rest[i] for i in np.random.default_rng(seed).permutation(len(rest))]
+        n_val = max(1, int(round(len(rest) * ratios[1] / (ratios[0] + ratios[1]))))
+        return {"train": sorted(order[n_val:]), "val": sorted(order[:n_val]), "test": test}
     if len(names) < 3:
         raise ValueError(f"need at least 3 sequences for a train/val/test split, got {len(names)}")
     order = [names[i] for i in np.random.default_rng(seed).permutation(len(names))]

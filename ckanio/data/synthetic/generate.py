@@ -142,13 +142,17 @@ def write_recording_ronin(rec: SyntheticRecording, folder: Path, cfg: NoiseConfi
                        tango_pos=rec.body.p_world, tango_ori=rec.q_world_device, info=info, extra=extra)
 
 
-def manifest(n_sequences: int, seed: int, cfg: SynthConfig) -> dict:
+def manifest(n_sequences: int, seed: int, cfg: SynthConfig, unseen: tuple[int, SynthConfig] | None = None) -> dict:
     """What ``synthetic.json`` records: enough to tell whether a cached dataset is the one asked for."""
-    return {"format": "ronin", "generator": "ckanio.synthetic", "generator_version": GENERATOR_VERSION,
-            "n_sequences": n_sequences, "seed": seed, "config": json.loads(json.dumps(cfg.to_dict()))}
+    m = {"format": "ronin", "generator": "ckanio.synthetic", "generator_version": GENERATOR_VERSION,
+         "n_sequences": n_sequences, "seed": seed, "config": json.loads(json.dumps(cfg.to_dict()))}
+    if unseen is not None:
+        m["unseen"] = {"n_sequences": unseen[0], "config": json.loads(json.dumps(unseen[1].to_dict()))}
+    return m
 
 
-def check_target(root: Path, n_sequences: int, seed: int, cfg: SynthConfig) -> bool:
+def check_target(root: Path, n_sequences: int, seed: int, cfg: SynthConfig,
+                 unseen: tuple[int, SynthConfig] | None = None) -> bool:
     """Pure check before generating into ``root``: True when the identical dataset is already there
     (nothing to do), False when ``root`` is absent or empty (generate). Anything else raises one
     error and nothing is written: a manifest with other settings names the differing fields; a
@@ -160,7 +164,7 @@ def check_target(root: Path, n_sequences: int, seed: int, cfg: SynthConfig) -> b
             have = json.loads(path.read_text())
         except (OSError, ValueError) as e:
             raise OutputError(path, f"unreadable synthetic manifest ({e}); nothing was written") from None
-        diff = dict_diff(have, manifest(n_sequences, seed, cfg))
+        diff = dict_diff(have, manifest(n_sequences, seed, cfg, unseen))
         if not diff:
             return True
         shown = "; ".join(diff[:4]) + (f"; and {len(diff) - 4} more" if len(diff) > 4 else "")
@@ -176,15 +180,18 @@ def check_target(root: Path, n_sequences: int, seed: int, cfg: SynthConfig) -> b
 
 
 def write_dataset(root: str | Path, n_sequences: int, seed: int = 0, cfg: SynthConfig | None = None,
-                  progress: Callable[[int, int], None] | None = None) -> Path:
+                  progress: Callable[[int, int], None] | None = None,
+                  unseen: tuple[int, SynthConfig] | None = None) -> Path:
     """The explicit generation step: ``n_sequences`` recordings into ``root/<name>/`` (RoNIN layout).
 
     An identical dataset already in ``root`` is reused (nothing written); ``root`` must otherwise be
     absent or empty (see ``check_target``). Atomic: the walks are written into ``root.partial``
-    (a folder marked as ours) and renamed, so the dataset appears only when every walk is written."""
+    (a folder marked as ours) and renamed, so the dataset appears only when every walk is written.
+    ``unseen = (n, cfg_unseen)`` adds n walks ``unseen_000 ...`` drawn from other conditions and
+    names them the test split in split.json (the benchmark's unseen column)."""
     cfg = cfg or SynthConfig()
     root = Path(root)
-    if check_target(root, n_sequences, seed, cfg):
+    if check_target(root, n_sequences, seed, cfg, unseen):
         return root
     tmp = root.with_name(root.name + ".partial")
     remove_owned(tmp, "partial")  # a crashed earlier attempt of ours
@@ -195,7 +202,15 @@ def write_dataset(root: str | Path, n_sequences: int, seed: int = 0, cfg: SynthC
         write_recording_ronin(rec, tmp / rec.name, cfg.noise, s)
         if progress:
             progress(i + 1, n_sequences)
-    (tmp / MANIFEST).write_text(json.dumps(manifest(n_sequences, seed, cfg), indent=2))
+    if unseen is not None:
+        names = []
+        for i in range(unseen[0]):
+            s = seed * 100_003 + 50_000 + i
+            rec = synthesize(s, unseen[1], name=f"unseen_{i:03d}")
+            write_recording_ronin(rec, tmp / rec.name, unseen[1].noise, s)
+            names.append(rec.name)
+        (tmp / "split.json").write_text(json.dumps({"test": names}, indent=2))
+    (tmp / MANIFEST).write_text(json.dumps(manifest(n_sequences, seed, cfg, unseen), indent=2))
     relabel(tmp, "partial", "dataset")
     if root.exists():  # empty (checked above): nothing of anybody's is lost
         for p in root.iterdir():  # at most our own marker
