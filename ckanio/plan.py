@@ -118,14 +118,15 @@ def build_model(cfg: ExperimentConfig) -> tuple[torch.nn.Module, dict]:
     return model, args
 
 
-def check_output(run_dir: Path, cfg: ExperimentConfig, resume: bool) -> None:
-    """A new run needs a new, empty or ours-and-unused folder; a resumed one the same settings."""
+def check_output(run_dir: Path, cfg: ExperimentConfig, resume: bool) -> dict | None:
+    """A new run needs a new, empty or ours-and-unused folder; a resumed one the same settings.
+    Returns the resumed run's (migrated) config.json, None for a new run."""
     has_run = (run_dir / CONFIG).is_file() or (run_dir / CHECKPOINT_LAST).is_file()
     if not resume:
         if has_run:
             raise RunError(run_dir, "already holds a run; pass --resume to continue it or choose another --out")
         check_output_dir(run_dir, "run")
-        return
+        return None
     if not (run_dir / CONFIG).is_file():
         raise RunError(run_dir, "has no run to resume (no config.json); drop --resume to start one")
     recorded = read_config(run_dir)
@@ -139,26 +140,28 @@ def check_output(run_dir: Path, cfg: ExperimentConfig, resume: bool) -> None:
     if diff:
         raise RunError(run_dir / CONFIG, "--resume with other settings than the run's (" + "; ".join(diff[:4])
                        + (f"; and {len(diff) - 4} more" if len(diff) > 4 else "") + "); repeat the run's own settings")
+    return recorded
 
 
 def check_request(cfg: ExperimentConfig, run_dir: Path, resume: bool = False):
     """Every check that needs no data: settings, model, device, output folder. Writes nothing.
-    Returns the request with the model's window history filled in, the model, its args, its info."""
+    Returns the request with the model's window history filled in, the model, its args, its info and,
+    on resume, the run's recorded config."""
     info = model_info(cfg.model)
     check_windows(cfg.windows)
     check_train(cfg.train, info)
     model, args = build_model(cfg)
     cfg = replace(cfg, windows=replace(cfg.windows, history=getattr(model, "context_windows", 1)))
-    check_output(Path(run_dir), cfg, resume)
+    recorded = check_output(Path(run_dir), cfg, resume)
     DataSpec.parse(cfg.data)
-    return cfg, model, args, info
+    return cfg, model, args, info, recorded
 
 
 def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
             progress=None) -> RunPlan:
     """Check everything and build what training needs; writes nothing."""
     run_dir = Path(run_dir)
-    cfg, model, args, info = check_request(cfg, run_dir, resume)
+    cfg, model, args, info, recorded = check_request(cfg, run_dir, resume)
     spec = DataSpec.parse(cfg.data)
     sequences = load_dataset(spec, progress=progress)
     if len(sequences) < 3:
@@ -169,9 +172,8 @@ def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
         split = split_sequences([s.name for s in sequences], cfg.split_seed, test=fixed_test_split(spec.path))
     except ValueError as e:
         raise UsageError(f"{spec.path}: {e}") from None
-    if resume:
-        recorded = read_config(run_dir)["data"].get("split")
-        if recorded is not None and recorded != split:
+    if recorded is not None:
+        if recorded["data"].get("split") not in (None, split):
             raise RunError(run_dir / CONFIG, f"the dataset {cfg.data} no longer gives the run's split "
                                              "(sequences were added or removed); nothing was written")
     by_name = {s.name: s for s in sequences}

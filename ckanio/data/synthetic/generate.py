@@ -212,9 +212,8 @@ def write_dataset(root: str | Path, n_sequences: int, seed: int = 0, cfg: SynthC
         (tmp / "split.json").write_text(json.dumps({"test": names}, indent=2))
     (tmp / MANIFEST).write_text(json.dumps(manifest(n_sequences, seed, cfg, unseen), indent=2))
     relabel(tmp, "partial", "dataset")
-    if root.exists():  # empty (checked above): nothing of anybody's is lost
-        for p in root.iterdir():  # at most our own marker
-            p.unlink()
+    if root.exists():  # empty but for our own marker (checked above); rmdir refuses anything else
+        (root / MARKER).unlink(missing_ok=True)
         root.rmdir()
     tmp.rename(root)
     return root
