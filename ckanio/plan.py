@@ -70,6 +70,8 @@ def check_train(t: TrainConfig, info: ModelInfo) -> None:
         raise UsageError("--weight-decay, --lr-patience and --nll-warmup-epochs must not be negative")
     if not 0 < t.lr_factor < 1:
         raise UsageError(f"--lr-factor must lie in (0, 1), got {t.lr_factor!r}")
+    if t.lr_schedule not in ("plateau", "cosine"):
+        raise UsageError(f"--lr-schedule must be plateau or cosine, got {t.lr_schedule!r}")
     if t.loss not in info.losses:
         raise UsageError(f"model {info.name} cannot train with loss {t.loss!r} (it supports: {', '.join(info.losses)})")
     if t.protocol not in info.protocols:

@@ -1,4 +1,4 @@
-"""Training: Adam, MSE on window velocity, best-on-validation, plateau LR decay, early stopping.
+"""Training: Adam, MSE on window velocity, best-on-validation, plateau (or cosine) LR decay, early stopping.
 
 The paper's protocol: lr 1e-4, batch 512, up to 100 epochs, MSE for every method. TLIO's own
 loss, the Gaussian negative log-likelihood of its (mean, log sigma) heads, is ``loss="nll"``
@@ -44,6 +44,9 @@ class TrainConfig:
     """ReduceLROnPlateau: halve the LR after this many epochs without improvement."""
     lr_factor: float = 0.5
     """ReduceLROnPlateau: multiply the LR by this factor."""
+    lr_schedule: Literal["plateau", "cosine"] = "plateau"
+    """"plateau": halve on a validation plateau (lr_patience, lr_factor); "cosine": decay every optimiser step from lr
+    to lr/100 over all epochs (a fixed budget that ends at a low LR, so the last epochs settle)."""
     augment_yaw: bool = True
     """Random rotation about world z of each training window (RoNIN's augmentation)."""
     windows_per_epoch: int | None = None
@@ -169,7 +172,13 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
         step_loss = nn.parallel.DistributedDataParallel(
             step_loss, find_unused_parameters=hasattr(model, "forward_with_sigma"))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=cfg.lr_factor, patience=cfg.lr_patience)
+    n_train = min(len(train_set), cfg.windows_per_epoch or len(train_set))
+    steps_per_epoch = -(-n_train // cfg.batch_size)
+    if cfg.lr_schedule == "cosine":  # stepped per optimiser step, not per epoch
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, cfg.epochs * steps_per_epoch),
+                                                           eta_min=cfg.lr / 100)
+    else:
+        sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=cfg.lr_factor, patience=cfg.lr_patience)
     history: list[dict] = []
     best, stale, start_epoch = float("inf"), 0, 1
     if resume and (run_dir / CHECKPOINT_LAST).is_file():
@@ -185,8 +194,7 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
     elif main:
         atomic_torch_save(run_dir / CHECKPOINT_INIT, _checkpoint(model, model_name, model_args, 0, float("nan")))
 
-    n_train = min(len(train_set), cfg.windows_per_epoch or len(train_set))
-    steps = (cfg.epochs - start_epoch + 1) * -(-n_train // cfg.batch_size)
+    steps = (cfg.epochs - start_epoch + 1) * steps_per_epoch
     use_compile, why = decide(cfg.compile, steps)
     if use_compile and world > 1:
         use_compile, why = False, "eager: compiling a DistributedDataParallel step is not supported here"
@@ -208,11 +216,14 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
             x, y = x.to(device, non_blocking=True), y.to(device, non_blocking=True)
             with autocast:
                 loss = timer(_step, step_fn, opt, x, y, nll)
+            if cfg.lr_schedule == "cosine":
+                sched.step()
             seen += n
             loss_sum += loss.item() * n
             bar.update(seen, f"loss {loss_sum / seen:.4f}")
         val = dist.broadcast_float(evaluate_loss(model, val_set, 1024, device, cfg.val_windows) if main else 0.0)
-        sched.step(val)
+        if cfg.lr_schedule == "plateau":
+            sched.step(val)
         row = {"epoch": epoch, "train_loss": loss_sum / max(seen, 1), "val_loss": val,
                "lr": opt.param_groups[0]["lr"], "seconds": time.monotonic() - t0,
                "compiled": int(use_compile), "compile_seconds": timer.compile_seconds() if use_compile else 0.0}

@@ -57,7 +57,15 @@ def test_taylor_attention_is_the_row_normalised_quadratic_form():
     rho2 = np.einsum("bic,bjc->bij", norm(q), norm(k)) ** 2
     w = 1 + rho2 + rho2**2 / 2
     want = (w / w.sum(-1, keepdims=True)) @ v.numpy()
-    np.testing.assert_allclose(taylor_attention(q, k, v, 2).numpy(), want, rtol=1e-9)
+    for form in ("features", "dual", "auto"):  # both evaluations of the kernel give the same output
+        np.testing.assert_allclose(taylor_attention(q, k, v, 2, form).numpy(), want, rtol=1e-9)
+
+
+def test_taylor_auto_form_picks_the_cheaper_evaluation():
+    from ckanio.models.eksa_kernels import taylor_feature_count
+    assert taylor_feature_count(8, 2) == 4161 and taylor_feature_count(3, 1) == 10
+    # CKANIO's L = 25 with d = 8: the dual form; L = 16384 with d = 2 (D = 21): the feature map
+    assert 25 * 25 <= taylor_feature_count(8, 2) * 50 and not 16384**2 <= taylor_feature_count(2, 2) * 2 * 16384
 
 
 def test_exact_and_mean():

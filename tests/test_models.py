@@ -25,7 +25,10 @@ def test_forward_backward(name, out_dim):
         assert log_sigma.shape == mean.shape
         loss = loss + log_sigma.sum()
     loss.backward()
-    missing = [n for n, p in model.named_parameters() if p.grad is None or not torch.isfinite(p.grad).all()]
+    # the mean kernel ignores q and k by definition; its W_q, W_k only draw the exp(rho^2) reference map
+    unused = ("eksa.q.", "eksa.k.") if name == "ckanio-mean" else ()
+    missing = [n for n, p in model.named_parameters()
+               if not n.startswith(unused) and (p.grad is None or not torch.isfinite(p.grad).all())]
     assert not missing, f"parameters without a finite gradient: {missing}"
     dead = [n for n, p in model.named_parameters() if p.grad is not None and not p.grad.abs().sum() > 0]
     assert not dead, f"parameters whose gradient is exactly zero: {dead}"

@@ -153,3 +153,42 @@ def test_the_same_seed_settings_and_data_give_identical_metrics(tiny_dataset, tm
     assert read_metrics(tmp_path / "a") == read_metrics(tmp_path / "b")
     pa, pb = read_predictions(tmp_path / "a"), read_predictions(tmp_path / "b")
     assert all(np.array_equal(pa[k]["v_pred"], pb[k]["v_pred"]) for k in pa)
+
+
+def test_cosine_schedule_decays_to_a_hundredth_and_resumes_exactly(tiny_dataset, tmp_path, monkeypatch):
+    """lr_schedule="cosine": the LR falls every step to lr/100 at the last one; a run killed after epoch 1
+    and resumed ends with the same weights as one that ran straight through."""
+    import dataclasses
+    import ckanio.train as train_mod
+    cfg = _cfg(tiny_dataset, 3)
+    cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, lr_schedule="cosine", patience=3))
+    run_experiment(cfg, tmp_path / "straight", quiet=True)
+    lrs = [float(r["lr"]) for r in __import__("csv").DictReader(open(tmp_path / "straight" / "history.csv"))]
+    assert len(lrs) == 3 and lrs[0] > lrs[1] > lrs[2] and lrs[2] == pytest.approx(1e-5, rel=1e-6)
+
+    real_log = train_mod.log
+    def dying_log(msg, quiet=False):
+        real_log(msg, quiet)
+        if msg.startswith("epoch 1:"):
+            raise KeyboardInterrupt("killed")
+    monkeypatch.setattr(train_mod, "log", dying_log)
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(cfg, tmp_path / "killed", quiet=True)
+    monkeypatch.setattr(train_mod, "log", real_log)
+    run_experiment(cfg, tmp_path / "killed", resume=True, quiet=True)
+    a = load_model(tmp_path / "straight", "checkpoint_last.pt").state_dict()
+    b = load_model(tmp_path / "killed", "checkpoint_last.pt").state_dict()
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], atol=1e-5, rtol=1e-4)
+
+
+def test_eksa_kernel_variants_are_registered_models():
+    from ckanio.models import create_model
+    from ckanio.models.registry import model_info
+    for kernel in ("essa", "taylor", "exact", "mean"):
+        m = create_model(f"ckanio-{kernel}", **TINY_MODEL)
+        assert m.cfg.eksa_kernel == kernel and model_info(f"ckanio-{kernel}").group == "extra"
+        x = torch.randn(2, 6, 200)
+        assert m(x).shape == (2, 2)
+    with pytest.raises(ValueError, match="ckanio-essa has eksa_kernel 'essa'"):
+        create_model("ckanio-essa", eksa_kernel="paper")

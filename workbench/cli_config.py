@@ -40,7 +40,7 @@ class TrainArgs:
     validation) and evaluate it on the test split. Under torchrun the same command trains across processes."""
     experiment: Annotated[ExperimentConfig, Flat] = field(default_factory=ExperimentConfig)
     preset: Preset = "paper"
-    """Start from a named set of training settings (paper, reduced, demo); options given here override it."""
+    """Start from a named set of training settings (paper, reduced, standard, demo); options given here override it."""
     out: Path | None = None
     """Run folder; None: sessions/<time>-<model>."""
     resume: bool = False
@@ -56,7 +56,7 @@ class DemoArgs:
     experiment: Annotated[ExperimentConfig, Flat] = field(default_factory=ExperimentConfig)
     synthetic: SyntheticSpec = field(default_factory=SyntheticSpec)
     preset: Preset = "demo"
-    """Start from a named set of training settings (paper, reduced, demo); options given here override it."""
+    """Start from a named set of training settings (paper, reduced, standard, demo); options given here override it."""
     out: Path | None = None
     """Run folder; None: sessions/<time>-<model>."""
     resume: bool = False
@@ -96,7 +96,7 @@ class ReproduceArgs:
     split_seed: int = 0
     """Seed of every column's train/val/test split (keep it to compare training seeds)."""
     preset: Preset = "paper"
-    """Start from a named set of training settings (paper, reduced, demo); options given here override it."""
+    """Start from a named set of training settings (paper, reduced, standard, demo); options given here override it."""
     jobs: int = 1
     """Cells in parallel worker processes."""
     quiet: bool = False

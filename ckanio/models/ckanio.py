@@ -149,6 +149,22 @@ def ckanio_noeksa(**kwargs) -> CKANIO:
     return CKANIO(_config(**kwargs))
 
 
+def _variant(kernel: str):
+    def factory(**kwargs) -> CKANIO:
+        kwargs.setdefault("eksa_kernel", kernel)
+        if kwargs["eksa_kernel"] != kernel:
+            raise ValueError(f"model ckanio-{kernel} has eksa_kernel {kernel!r}; got {kwargs['eksa_kernel']!r}")
+        return CKANIO(_config(**kwargs))
+    factory.__doc__ = f"CKANIO with EKSA's {kernel!r} kernel (ckanio/models/eksa_kernels.py)."
+    return factory
+
+
+# The EKSA kernels of the EKSA study as methods of the matrix ("extra": not in the default Table 1 matrix)
+for _kernel, _display, _cost in (("essa", "CKANIO (ESSA kernel)", 61), ("taylor", "CKANIO (Taylor kernel)", 62),
+                                 ("exact", "CKANIO (exact kernel)", 61), ("mean", "CKANIO (mean, no attention)", 59)):
+    register_model(f"ckanio-{_kernel}", display=_display, cost_rank=_cost, table_order=75)(_variant(_kernel))
+
+
 def config_dict(model: CKANIO) -> dict:
     """Plain-JSON args that rebuild ``model`` through create_model."""
     d = asdict(model.cfg)

@@ -21,6 +21,9 @@ channels (``pearson_normalize``), rho = q~ . k~ the Pearson correlation of a que
              so q and k are first projected to d = ``taylor_dim`` channels (default 8: 4,161
              features at N = 2, against 2.7e8 at C = 128); the kernel is then exact for the
              correlation of the projected vectors. Rows normalised (every entry is >= 1).
+             Two evaluations of the same function: the feature map, O(L D C), and for short
+             sequences (L_q L_k <= D (L_q + L_k), e.g. CKANIO's L = 25 against D = 4,161) the dual,
+             quadratic form sum_n (q~.k~)^2n / n!, O(L^2 d), 4-5x cheaper there in training.
 - ``exact``  the quadratic reference exp(rho^2), rows normalised, O(L^2 C).
 - ``mean``   the plain average over L of v, for every query: what ``paper`` is equivalent to.
 """
@@ -81,13 +84,25 @@ def taylor_features(x: torch.Tensor, order: int) -> torch.Tensor:
     return torch.cat(parts, dim=-1)
 
 
-def taylor_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, order: int = 2) -> torch.Tensor:
-    """Row-normalised phi_Q (phi_K^T V), O(L D C) with D = sum_n d^(2n); q, k already projected to d."""
+def taylor_feature_count(d: int, order: int) -> int:
+    return sum(d ** (2 * n) for n in range(order + 1))
+
+
+def taylor_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, order: int = 2,
+                     form: str = "auto") -> torch.Tensor:
+    """Row-normalised phi_Q (phi_K^T V); q, k already projected to d. ``form``: "features" O(L D C) with
+    D = sum_n d^(2n), "dual" O(L^2 (d + C)) (the same kernel, evaluated pairwise), "auto" the cheaper one."""
+    lq, lk, d = q.shape[-2], k.shape[-2], q.shape[-1]
+    if form == "dual" or (form == "auto" and lq * lk <= taylor_feature_count(d, order) * (lq + lk)):
+        return taylor_map(q, k, order, "dual") @ v
     fq, fk = taylor_features(q, order), taylor_features(k, order)
     return (fq @ (fk.transpose(-2, -1) @ v)) / (fq @ fk.sum(dim=-2).unsqueeze(-1))
 
 
-def taylor_map(q: torch.Tensor, k: torch.Tensor, order: int = 2) -> torch.Tensor:
+def taylor_map(q: torch.Tensor, k: torch.Tensor, order: int = 2, form: str = "features") -> torch.Tensor:
+    if form == "dual":
+        rho2 = (pearson_normalize(q) @ pearson_normalize(k).transpose(-2, -1)).square()
+        return _row(sum(rho2 ** n / math.factorial(n) for n in range(order + 1)))
     return _row(taylor_features(q, order) @ taylor_features(k, order).transpose(-2, -1))
 
 
