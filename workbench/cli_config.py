@@ -26,6 +26,7 @@ from ckanio.config import ExperimentConfig
 from ckanio.data.synthetic.generate import SyntheticSpec
 from ckanio.data.windows import WindowConfig
 from ckanio.errors import UsageError
+from ckanio.launch import LaunchConfig
 from ckanio.presets import PRESETS, train_preset
 from ckanio.train import TrainConfig
 
@@ -98,7 +99,10 @@ class ReproduceArgs:
     preset: Preset = "paper"
     """Start from a named set of training settings (paper, reduced, standard, demo); options given here override it."""
     jobs: int = 1
-    """Cells in parallel worker processes."""
+    """Cells in parallel worker processes (the local launcher)."""
+    launch: Annotated[LaunchConfig, Flat] = field(default_factory=LaunchConfig)
+    status: bool = False
+    """Print each cell's state (finished, running with its epoch, queued, failed with its error) and submit nothing."""
     quiet: bool = False
     """No progress output."""
 
@@ -157,6 +161,8 @@ def _json_values(d: dict) -> dict:
 def parse(command: str, argv: list[str]):
     """Parse ``workbench COMMAND ARGV`` into the command's dataclass; one-line errors (UsageError)."""
     cls = COMMANDS[command]
+    if cls is ReproduceArgs and argv and not argv[0].startswith("-"):  # workbench reproduce DIR ...
+        argv = ["--out", *argv]
     preset = _preset_from(argv, cls.preset if cls is not ReproduceArgs else "paper")
     if preset not in PRESETS:
         raise UsageError(f"workbench {command}: unknown --preset {preset!r}; choose from {', '.join(PRESETS)}")

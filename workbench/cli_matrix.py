@@ -28,11 +28,40 @@ def _methods(names: tuple[str, ...]) -> list[str]:
     return names
 
 
+def cmd_status(out: Path) -> int:
+    """``workbench reproduce DIR --status``: every cell's state; submits and writes nothing."""
+    from ckanio.errors import RunError
+    from ckanio.launch import cell_status
+    from ckanio.matrix import MatrixConfig
+    from ckanio.runs import read_json
+
+    manifest = Path(out) / "matrix.json"
+    if not manifest.is_file():
+        raise RunError(out, "is not a matrix folder (no matrix.json)")
+    try:
+        cfg = MatrixConfig.from_dict(read_json(manifest))
+    except (KeyError, TypeError) as e:
+        raise RunError(manifest, f"is not a matrix settings file this ckanio can read ({e})") from None
+    rows = cell_status(cfg, out)
+    width = max(len(f"{r['column']} / {r['method']}") for r in rows)
+    for r in rows:
+        print(f"{r['column'] + ' / ' + r['method']:<{width}}  {r['state']:<11}  {r['detail']}".rstrip())
+    counts = {}
+    for r in rows:
+        counts[r["state"]] = counts.get(r["state"], 0) + 1
+    print(", ".join(f"{n} {state}" for state, n in counts.items()))
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     """``args``: workbench.cli_config.ReproduceArgs."""
+    from ckanio.launch import check_launch, launch
     from ckanio.matrix import BENCHMARKS, MatrixConfig, data_columns, original_protocols, run_matrix, synthetic_columns
     from workbench.table1 import write_tables
 
+    if args.status:
+        return cmd_status(args.out)
+    check_launch(args.launch)  # a launcher that cannot start: refused before anything is written
     methods = _methods(args.methods)
     if args.data:
         columns = data_columns(list(args.data), args.gravity_ablation if args.gravity_column else None)
@@ -44,7 +73,21 @@ def cmd_reproduce(args) -> int:
     cfg = MatrixConfig(columns=columns, methods=methods, train=args.train, windows=args.windows,
                        split_seed=args.split_seed, synthetic=synthetic,
                        method_train=original_protocols(methods) if args.original_protocols else {})
-    timing = run_matrix(cfg, args.out, jobs=args.jobs, quiet=args.quiet)
+    if args.launch.launcher != "local":
+        result = launch(cfg, args.out, args.launch, quiet=args.quiet)
+        if result["failed"]:
+            print(f"matrix: {len(result['failed'])} cell(s) failed:\n  " + "\n  ".join(result["failed"]))
+            print(f"rerun the same command to resubmit them; `workbench reproduce {args.out} --status` shows each cell")
+            return 1
+        if args.launch.launcher == "slurm" and (result["submitted"] or result["in_flight"]):
+            print(f"matrix: {result['submitted']} cell(s) submitted, {result['skipped']} finished or in flight; "
+                  f"`workbench reproduce {args.out} --status` follows them; rerun this command once they are done "
+                  "(it resubmits failed cells and writes the tables)")
+            return 0
+        timing = {"ran": result["submitted"], "skipped": result["skipped"], "wall_seconds": result["wall_seconds"],
+                  "jobs": f"{args.launch.array_parallelism} submitit-local"}
+    else:
+        timing = run_matrix(cfg, args.out, jobs=args.jobs, quiet=args.quiet)
     paths = write_tables(args.out / "table", args.out)
     print(paths["md"].read_text())
     print(f"matrix: {timing['ran']} cell(s) run, {timing['skipped']} already done, {timing['wall_seconds'] / 60:.1f} min "
