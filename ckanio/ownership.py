@@ -3,7 +3,7 @@
 Every folder ckanio creates for its output (a run, a matrix, a synthetic dataset, an export or a
 table folder, a dataset being written) gets a small marker file ``.ckanio`` first:
 
-    {"created_by": "ckanio", "kind": "run" | "matrix" | "dataset" | "export" | "table" | "partial"}
+    {"created_by": "ckanio", "kind": "run" | "matrix" | "dataset" | "export" | "table" | "analysis" | "partial"}
 
 The rules, used by every writer:
 
@@ -26,7 +26,7 @@ from pathlib import Path
 from ckanio.errors import OutputError
 
 MARKER = ".ckanio"
-KINDS = ("run", "matrix", "dataset", "export", "table", "partial")
+KINDS = ("run", "matrix", "dataset", "export", "table", "analysis", "partial")
 
 
 def marker_kind(path: Path) -> str | None:

@@ -220,6 +220,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_data_convert)
     from workbench.cli_matrix import add_matrix_commands
     add_matrix_commands(sub)
+    from workbench.cli_analyze import add_analyze_command
+    add_analyze_command(sub)
     return parser
 
 

@@ -128,7 +128,8 @@ def write_recording_ronin(rec: SyntheticRecording, folder: Path, cfg: NoiseConfi
         "imu_acce_scale": rec.errors.acc_scale.tolist(),
         "start_calibration": [1.0, 0.0, 0.0, 0.0],
         "start_frame": 0,
-        "synthetic": {"seed": seed, "generator_version": GENERATOR_VERSION, "placements": rec.schedule},
+        "synthetic": {"seed": seed, "generator_version": GENERATOR_VERSION, "placements": rec.schedule,
+                      "segments": rec.body.segments},
     }
     extra = {
         "synced/gyro": rec.gyro_meas - gyro_bias_est,

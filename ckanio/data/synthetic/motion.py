@@ -19,7 +19,7 @@ step-frequency acceleration carries the speed (as in real walking).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -48,6 +48,9 @@ class BodyMotion:
     speed: np.ndarray      # (N,) m/s, horizontal body speed without gait surge
     step_phase: np.ndarray  # (N,) rad, 2*pi per step
     walking: np.ndarray    # (N,) 0..1, gait intensity
+    segments: list = field(default_factory=list)
+    """[{"type": "stop" | "straight" | "smooth curve" | "sharp turn", "start_s", "end_s"}, ...]: what the walker
+    was asked to do (the targets before smoothing), for the drift analysis; the signals do not depend on it."""
 
 
 def gaussian_smooth(x: np.ndarray, sigma_samples: float) -> np.ndarray:
@@ -69,14 +72,17 @@ def cumtrapz(y: np.ndarray, dt: float) -> np.ndarray:
 
 
 def _segment_targets(n: int, rate_hz: float, cfg: MotionConfig, rng: np.random.Generator):
-    """Piecewise-constant speed and turn-rate targets, one segment after another."""
+    """Piecewise-constant speed and turn-rate targets, one segment after another, and the segments'
+    types (the same random draws with or without them)."""
     speed = np.zeros(n)
     turn_rate = np.zeros(n)
+    segments: list[tuple[str, int, int]] = []
     i = 0
     while i < n:
         if rng.random() < cfg.stop_prob and i > 0:
             length = int(rng.uniform(1.5, 4.0) * rate_hz)
             speed[i:i + length] = 0.0
+            segments.append(("stop", i, min(n, i + length)))
             i += length
             continue
         length = int(rng.uniform(3.0, 12.0) * rate_hz)
@@ -86,10 +92,14 @@ def _segment_targets(n: int, rate_hz: float, cfg: MotionConfig, rng: np.random.G
             turn_len = int(rng.uniform(0.8, 1.5) * rate_hz)
             angle = rng.choice([-1.0, 1.0]) * np.deg2rad(rng.uniform(60.0, 180.0))
             turn_rate[i:i + turn_len] = angle / (turn_len / rate_hz)
+            segments += [("sharp turn", i, min(n, i + turn_len)), ("straight", i + turn_len, min(n, i + length))]
         elif u < cfg.sharp_turn_prob + cfg.smooth_turn_prob:
             turn_rate[i:i + length] = rng.choice([-1.0, 1.0]) * rng.uniform(0.1, 0.5)
+            segments.append(("smooth curve", i, min(n, i + length)))
+        else:
+            segments.append(("straight", i, min(n, i + length)))
         i += length
-    return speed, turn_rate
+    return speed, turn_rate, [s for s in segments if s[2] > s[1]]
 
 
 def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.random.Generator) -> BodyMotion:
@@ -97,8 +107,11 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
     n = int(round(duration_s * rate_hz))
     dt = 1.0 / rate_hz
     t = np.arange(n) * dt
-    speed_target, turn_target = _segment_targets(n, rate_hz, cfg, rng)
-    speed_target[: int(2.0 * rate_hz)] = 0.0  # every walk starts standing still (2 s target)
+    speed_target, turn_target, segs = _segment_targets(n, rate_hz, cfg, rng)
+    start = int(2.0 * rate_hz)
+    speed_target[:start] = 0.0  # every walk starts standing still (2 s target)
+    segs = [("stop", 0, min(start, n))] + [(k, max(a, start), b) for k, a, b in segs if b > start]
+    segments = [{"type": k, "start_s": round(a / rate_hz, 3), "end_s": round(b / rate_hz, 3)} for k, a, b in segs]
     speed = np.clip(gaussian_smooth(speed_target, 0.6 * rate_hz), 0.0, None)
     turn_rate = gaussian_smooth(turn_target, 0.12 * rate_hz)
     heading = rng.uniform(-np.pi, np.pi) + cumtrapz(turn_rate, dt)
@@ -121,4 +134,4 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
     p_world = cumtrapz(v_world, dt)
     p_world[:, 2] += 1.0  # device carried about 1 m above the floor
     return BodyMotion(t=t, p_world=p_world, v_world=v_world, a_world=a_world, heading=heading,
-                      speed=speed, step_phase=step_phase, walking=walking)
+                      speed=speed, step_phase=step_phase, walking=walking, segments=segments)
