@@ -183,3 +183,21 @@ def test_the_report_draws_every_figure_in_chromium(tiny_run, resnet_run, tmp_pat
             assert page.locator(f"#plot-{n} .main-svg").count() >= 1, n
             assert page.locator(f"#plot-{n} .trace, #plot-{n} .scatterlayer path, #plot-{n} .barlayer path").count() > 0, n
         assert page.locator("table.worst tr").count() > 2
+
+
+@pytest.mark.shared
+@pytest.mark.parametrize("spec", ["euroc:euroc_v101_40s", "foot:foot_walk_38s"])
+def test_analysis_of_a_real_recording_uses_ground_truth_context_only(tiny_run, tmp_path, spec):
+    from conftest import SHARED
+    from ckanio.analysis import analyze
+    from ckanio.infer import infer_dataset
+    kind, name = spec.split(":")
+    if not (SHARED / "data" / name).is_dir():
+        pytest.skip(f"../shared/data/{name} is absent")
+    infer_dataset(tiny_run, f"{kind}:{SHARED / 'data'}", tmp_path / "real", quiet=True) if kind == "foot" else \
+        infer_dataset(tiny_run, f"{kind}:{SHARED / 'data' / name}", tmp_path / "real", quiet=True)
+    a = analyze([tmp_path / "real"])
+    assert "placement" not in a.windows and any("ground truth only" in n for n in a.notes)
+    w = a.walks.iloc[0]
+    assert np.isfinite(w["ate_heading_m"]) and np.isfinite(w["ate_scale_m"]) and 0 <= w["share_heading"] <= 1
+    assert np.isfinite(a.windows["turn_rate_deg_s"]).any() and (a.windows["speed_m_s"] > 0).all()
