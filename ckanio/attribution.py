@@ -5,11 +5,16 @@ model with respect to its input window.
     model_input(pred, k, window, history)   the model's input for window k (1, 6, H W), from predictions.h5
     attribute(model, x, target, baseline)   -> Attribution(values (6, H W), f_x, f_baseline, delta)
 
-Targets: "vx", "vy" (m/s, the predicted world-frame velocity components) or "speed" (|v| over x, y).
+Targets: "vx", "vy" (m/s, the predicted world-frame velocity components) or "speed": the velocity along
+the direction predicted for x itself, v . u with u = v(x) / |v(x)| held fixed, which equals |v(x)| at x
+and, unlike |v|, has no kink where a path from the baseline passes v = 0 (a kink there broke
+completeness by 30 % on a trained model).
 Baseline: "mean" (each channel held at its mean over the window: no motion pattern, the same
 orientation and average specific force; the default) or "zero" (all channels 0, which in the world
 frame means free fall: every window's gravity then dominates). Completeness, sum of attributions =
-f(x) - f(baseline), holds up to the integral's error (``delta``; Gauss-Legendre, ``steps`` points).
+f(x) - f(baseline), holds up to the integral's error (``delta``; Gauss-Legendre): the points double from
+``steps`` until |delta| <= ``tolerance`` |f(x) - f(baseline)| or ``max_steps`` (a trained CKANIO needed 2048
+on a window whose path starts steeply at the mean baseline; ReLU networks' kinks need a few hundred).
 """
 
 from __future__ import annotations
@@ -34,6 +39,13 @@ class Attribution:
     delta: float         # sum(values) - (f_x - f_baseline)
     target: str
     baseline: str
+    steps: int = 0       # integration points used
+
+    @property
+    def completeness_error(self) -> float:
+        """|sum(values) - (f_x - f_baseline)| / |f_x - f_baseline|."""
+        gap = self.f_x - self.f_baseline
+        return abs(float(self.values.sum()) - gap) / max(abs(gap), 1e-12)
 
 
 def model_input(pred: dict, k: int, window: int, history: int = 1) -> torch.Tensor:
@@ -46,17 +58,22 @@ def model_input(pred: dict, k: int, window: int, history: int = 1) -> torch.Tens
     return torch.from_numpy(np.ascontiguousarray(pred["features"][idx].T, dtype=np.float32))[None]
 
 
-def _forward(model: torch.nn.Module, target: str):
-    def f(x: torch.Tensor) -> torch.Tensor:  # (B, 6, L) -> (B,)
-        v = model(x)
+def _forward(model: torch.nn.Module, target: str, x: torch.Tensor):
+    if target == "speed":
+        with torch.no_grad():
+            v = model(x)[0, :2]
+            u = v / v.norm().clamp_min(1e-12)
+
+    def f(z: torch.Tensor) -> torch.Tensor:  # (B, 6, L) -> (B,)
+        v = model(z)
         if target == "speed":
-            return torch.sqrt((v[:, :2] ** 2).sum(dim=1) + 1e-12)
+            return v[:, :2] @ u
         return v[:, "xyz".index(target[1])]
     return f
 
 
 def attribute(model: torch.nn.Module, x: torch.Tensor, target: str = "speed", baseline: str = "mean",
-              steps: int = 512) -> Attribution:
+              steps: int = 128, tolerance: float = 0.01, max_steps: int = 4096) -> Attribution:
     if target not in TARGETS:
         raise UsageError(f"attribution target must be one of {', '.join(TARGETS)}, got {target!r}")
     if baseline not in BASELINES:
@@ -70,11 +87,15 @@ def attribute(model: torch.nn.Module, x: torch.Tensor, target: str = "speed", ba
     param = next(model.parameters(), None)
     x = x.detach().to(param.dtype if param is not None else torch.float32)
     base = x.mean(dim=2, keepdim=True).expand_as(x).contiguous() if baseline == "mean" else torch.zeros_like(x)
-    f = _forward(model, target)
+    f = _forward(model, target, x)
     ig = IntegratedGradients(f)
-    with torch.enable_grad():
-        values, delta = ig.attribute(x, baselines=base, n_steps=steps, method="gausslegendre",
-                                     internal_batch_size=min(steps, 64), return_convergence_delta=True)
     with torch.no_grad():
         fx, fb = float(f(x)[0]), float(f(base)[0])
-    return Attribution(values[0].detach().numpy(), fx, fb, float(delta[0]), target, baseline)
+    while True:
+        with torch.enable_grad():
+            values, delta = ig.attribute(x, baselines=base, n_steps=steps, method="gausslegendre",
+                                         internal_batch_size=min(steps, 64), return_convergence_delta=True)
+        if abs(float(delta[0])) <= tolerance * abs(fx - fb) + 1e-9 or steps >= max_steps:
+            break
+        steps *= 2
+    return Attribution(values[0].detach().numpy(), fx, fb, float(delta[0]), target, baseline, steps)

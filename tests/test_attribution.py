@@ -34,12 +34,8 @@ def test_completeness_for_every_registered_model(name):
     # float64: an untrained model's f(x) - f(baseline) can be ~1e-4, near float32's resolution of f
     model = create_model(name, out_dim=2, window=200, **kwargs).double().eval()
     x = window(model).double()
-    # smooth models (tanh, cos, sigmoid) integrate to 1e-4 with 64 points; ReLU kinks and the Taylor kernel's
-    # steep start (Pearson normalisation of 8 projected channels near a constant window) need more: the default 512
-    smooth = (name.startswith("ckanio") and name != "ckanio-taylor") or name == "ronin-lstm"
-    steps = 64 if smooth else 512
     for target in (("speed", "vx") if name == "ckanio" else ("speed",)):
-        a = attribute(model, x, target=target, steps=steps)
+        a = attribute(model, x, target=target)  # points double from 128 until captum's delta is within 1 %
         assert a.values.shape == x.shape[1:]
         gap = a.f_x - a.f_baseline
         assert abs(a.values.sum() - gap) <= 0.01 * abs(gap) + 1e-6, (name, target, a.values.sum(), gap)

@@ -206,3 +206,36 @@ def test_play_clicked_twice_quickly_runs_one_loop_at_one_speed(app):
     assert session.play_loops_started == 1 and session._player.is_alive()
     assert 0.5 * 5.0 <= advanced <= 1.5 * 5.0, advanced  # one loop: ~speed x 1 s, not twice that
     assert not session.playing
+
+
+def test_why_it_drifts_panel_and_its_worst_segment_buttons(app):
+    server, data, session = app
+    seq = session._seq()
+    panel = session.drift
+    assert set(panel.decomps) == set(data.labels) and "heading" in panel.md.content
+    assert 1 <= len(panel.buttons) <= 5 and len(panel.buttons) == len(panel.segments)
+    start = panel.segments[0][0]
+    panel.buttons[0]._impl.update_cb[0](None)             # what a click calls
+    wait_for(lambda: abs(session.time_slider.value - start) < 1e-6)
+    names = {tr.name for tr in session.drift.plot.figure.data}
+    assert {f"{label}: heading" for label in data.labels} <= names
+    session.model_cbs[data.labels[1]].value = False       # hidden models leave the split plot too
+    wait_for(lambda: not any(tr.name.startswith(data.labels[1] + ":") for tr in session.drift.plot.figure.data))
+    other = [n for n in data.sorted_names() if n != seq.name]
+    if other:                                             # a new walk gets its own buttons
+        session.sequence_dd.value = other[0]
+        wait_for(lambda: session._seq().name == other[0] and panel.segments and
+                 all(b.label.endswith(")") for b in panel.buttons))
+
+
+def test_attribution_panel_explains_the_window_under_the_slider(app):
+    pytest.importorskip("captum")
+    server, data, session = app
+    session.time_slider.value = float(session._seq().t_window[5])
+    session.attribution.update()
+    a = session.attribution.last
+    assert a is not None and a.values.shape == (6, data.runs[0].window)
+    assert abs(a.values.sum() - (a.f_x - a.f_baseline)) <= 0.01 * abs(a.f_x - a.f_baseline) + 1e-6
+    heat = session.attribution.plot.figure.data[0]
+    assert heat.type == "heatmap" and np.asarray(heat.z).shape == (6, data.runs[0].window)
+    assert "within" in session.attribution.md.content

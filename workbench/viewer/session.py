@@ -20,6 +20,7 @@ from ckanio import attention_stats
 from workbench import inspect, plots
 from workbench.colors import GT_COLOR, hex_color
 from workbench.viewer.data import SequenceData, ViewerData
+from workbench.viewer.drift_panel import AttributionPanel, DriftPanel
 
 SORT_KEYS = ("name", "ate_m", "rte_m", "pde")
 
@@ -77,6 +78,8 @@ class WorkbenchSession:
             self.vel_plot = gui.add_plotly(plots.velocity_figure(self._seq(), set()), aspect=1.2)
             self._imu_fig = plots.imu_window_figure(np.zeros(2), np.zeros((2, 6)))
             self.imu_plot = gui.add_plotly(self._imu_fig, aspect=1.0)
+            self.attribution = AttributionPanel(self)
+        self.drift = DriftPanel(self)
         # models with Chebyshev-KAN layers (the baselines have none)
         self.kan_labels = [l for l, r in zip(data.labels, data.runs) if inspect.chebykan_layers(r.model)]
         self.act_model = self.act_layer = self.act_channel = self.act_plot = self.eksa_plot = None
@@ -159,6 +162,7 @@ class WorkbenchSession:
                 self.camera.up_direction = (0.0, 0.0, 1.0)
                 self.camera.position = tuple(float(v) for v in centre + np.array([0.0, -0.9 * extent, 0.9 * extent]))
                 self.camera.look_at = tuple(float(v) for v in centre)
+            self.drift.show(seq)
             self._refresh_visibility()
             self._update_metrics()
             self.set_time(float(seq.t[0]))
@@ -183,6 +187,7 @@ class WorkbenchSession:
         self.pde_time_plot.figure = plots.pde_figure(seq, visible, "time")
         self.pde_dist_plot.figure = plots.pde_figure(seq, visible, "distance")
         self.vel_plot.figure = plots.velocity_figure(seq, visible)
+        self.drift.redraw()
 
     def _update_metrics(self) -> None:
         seq = self._seq()
@@ -232,6 +237,7 @@ class WorkbenchSession:
                 self._imu_fig, seq.t_features[s0:s0 + w], seq.features[s0:s0 + w],
                 f"IMU window {k} under the slider (model input, world frame)")
         self._update_eksa(seq, k)
+        self.attribution.window_changed()
 
     def _update_eksa(self, seq: SequenceData, k: int) -> None:
         if self.act_model is None:
