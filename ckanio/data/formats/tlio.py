@@ -36,7 +36,7 @@ def read_tlio(folder: str | Path) -> ImuSequence:
         raise DataError(path, "file does not exist")
     try:
         a = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError) as e:
+    except Exception as e:  # numpy parses the header with ast: a damaged one raises SyntaxError, TokenError, ...
         raise DataError(path, f"not a readable .npy array ({e.__class__.__name__}: {str(e)[:80]})") from None
     if a.ndim != 2 or a.shape[1] != N_COLS or not np.issubdtype(a.dtype, np.number):
         raise DataError(path, f"expected a numeric (N, {N_COLS}) array, got {a.dtype} {a.shape}")
