@@ -222,6 +222,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_matrix_commands(sub)
     from workbench.cli_analyze import add_analyze_command
     add_analyze_command(sub)
+    from workbench.cli_inspect import add_inspect_command
+    add_inspect_command(sub)
     return parser
 
 

@@ -1,0 +1,139 @@
+"""``workbench inspect RUN``: the KAN inspection of a run's best model, into RUN/kan_edges.h5.
+
+    inspect_run(run, symbolic_k=0, prune=False) -> Inspection
+
+Inputs: up to 512 validation windows (the run's own split, re-read from its dataset); where the
+dataset cannot be read, the test windows stored in predictions.h5, said in ``source``.
+kan_edges.h5: for every ChebyKAN layer (a group named after the module, e.g. ``stem.0``)
+``importance`` (C_out, C_in) float64 [the std of phi_{o,c} over the layer's real inputs, in the
+layer's output units], ``input_lo``/``input_hi`` (C_in,) [the 1st/99th percentile of each input
+channel]; attributes ``source`` and ``windows``. Input-channel importance of the model: the stem's
+importance summed over its outputs, (6,), checked against an ablation (each channel replaced by its
+mean over the windows; the increase of the velocity RMSE against the targets, m/s) by Spearman's
+rank correlation. Pruning: velocity RMSE on the same windows against the fraction of edges zeroed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ckanio.errors import CkanioError, RunError
+from ckanio.kan_edges import edge_curve, fit_symbolic, importance, kan_layers, layer_inputs, pruned, threshold_for
+from ckanio.runs import CHECKPOINT, _tmp, load_model, read_config, read_predictions
+
+EDGES_FILE = "kan_edges.h5"
+PRUNE_FRACTIONS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
+N_WINDOWS = 512
+
+
+@dataclass
+class Inspection:
+    layers: dict[str, np.ndarray]            # name -> (C_out, C_in) importance
+    ranges: dict[str, tuple[np.ndarray, np.ndarray]]
+    channel_importance: np.ndarray           # (6,)
+    ablation_increase: np.ndarray            # (6,) m/s
+    spearman: float
+    source: str
+    windows: int
+    symbolic: list[dict] = field(default_factory=list)
+    pruning: list[dict] = field(default_factory=list)
+
+
+def _windows(run: Path, config: dict, model) -> tuple[torch.Tensor, torch.Tensor, str]:
+    from ckanio.config import ExperimentConfig
+    from ckanio.data.dataset import load_dataset
+    from ckanio.data.windows import WindowSet
+    cfg = ExperimentConfig.from_dict(config, str(run / "config.json"))
+    try:
+        seqs = load_dataset(cfg.data, names=config["data"]["split"]["val"])
+        ws = WindowSet(seqs, cfg.windows)
+        source = f"validation split ({len(seqs)} walks)"
+    except CkanioError:
+        ws, source = None, "test windows of predictions.h5 (the dataset could not be read)"
+    if ws is not None:
+        idx = np.unique(np.linspace(0, len(ws) - 1, min(N_WINDOWS, len(ws))).round().astype(int))
+        x, y = ws.gather(idx)
+        return x.float(), y.float(), source
+    from ckanio.attribution import model_input
+    xs, ys = [], []
+    for p in read_predictions(run).values():
+        for k in np.linspace(0, len(p["t_window"]) - 1, 64).round().astype(int):
+            xs.append(model_input(p, int(k), cfg.windows.window, getattr(model, "context_windows", 1)))
+            ys.append(torch.as_tensor(p["v_gt"][k], dtype=torch.float32)[None])
+    return torch.cat(xs)[:N_WINDOWS], torch.cat(ys)[:N_WINDOWS], source
+
+
+@torch.no_grad()
+def _rmse(model, x, y) -> float:
+    return float(torch.sqrt(((model(x) - y) ** 2).mean()))
+
+
+def _spearman(a: np.ndarray, b: np.ndarray) -> float:
+    ra, rb = np.argsort(np.argsort(a)), np.argsort(np.argsort(b))
+    return float(np.corrcoef(ra, rb)[0, 1]) if len(a) > 1 and ra.std() and rb.std() else float("nan")
+
+
+def inspect_run(run: Path, symbolic_k: int = 0, prune: bool = False) -> Inspection:
+    run = Path(run)
+    config = read_config(run)
+    model = load_model(run, CHECKPOINT).eval()
+    layers = kan_layers(model)
+    if not layers:
+        raise RunError(run, f"model {config['model']['name']} has no Chebyshev-KAN layers: no learnable activations "
+                            "to inspect")
+    x, y, source = _windows(run, config, model)
+    inputs = layer_inputs(model, x)
+    scores = {n: importance(layer, inputs[n]) for n, layer in layers}
+    ranges = {n: (np.percentile(inputs[n], 1, axis=1), np.percentile(inputs[n], 99, axis=1)) for n, _ in layers}
+    stem_name = layers[0][0]
+    channel = scores[stem_name].sum(axis=0)
+    base = _rmse(model, x, y)
+    increase = []
+    for c in range(x.shape[1]):
+        xa = x.clone()
+        xa[:, c] = x[:, c].mean()
+        increase.append(_rmse(model, xa, y) - base)
+    out = Inspection(scores, ranges, channel, np.array(increase), _spearman(channel, np.array(increase)), source,
+                     int(len(x)))
+    if symbolic_k:
+        for name, layer in layers:
+            order = np.argsort(-scores[name], axis=None)[:symbolic_k]
+            for flat in order:
+                o, c = np.unravel_index(flat, scores[name].shape)
+                xs = np.linspace(ranges[name][0][c], ranges[name][1][c], 200)
+                fit = fit_symbolic(xs, edge_curve(layer, int(o), int(c), xs))
+                out.symbolic.append({"layer": name, "out": int(o), "in": int(c), "importance": float(scores[name][o, c]),
+                                     "function": fit.function, "formula": fit.formula(), "r2": fit.r2,
+                                     "a": fit.a, "b": fit.b, "c": fit.c, "d": fit.d})
+    if prune:
+        for f in PRUNE_FRACTIONS:
+            with pruned(model, scores, threshold_for(scores, f)) as cut:
+                out.pruning.append({"fraction_asked": f, "fraction_pruned": cut, "velocity_rmse_m_s": _rmse(model, x, y)})
+    return out
+
+
+def write_edges(run: Path, ins: Inspection) -> Path:
+    import os
+
+    import h5py
+    path = Path(run) / EDGES_FILE
+    tmp = _tmp(path)
+    with h5py.File(tmp, "w") as f:
+        f.attrs["source"], f.attrs["windows"] = ins.source, ins.windows
+        f.attrs["meaning"] = ("importance[o, c]: std of the edge activation phi_{o,c} (summed over kernel taps) over "
+                              "the layer's real inputs; ckanio/kan_edges.py")
+        for name, s in ins.layers.items():
+            g = f.create_group(name)
+            g.create_dataset("importance", data=s)
+            g.create_dataset("input_lo", data=ins.ranges[name][0])
+            g.create_dataset("input_hi", data=ins.ranges[name][1])
+        f.create_dataset("channel_importance", data=ins.channel_importance)
+        f.create_dataset("ablation_increase_m_s", data=ins.ablation_increase)
+    with open(tmp, "rb+") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    return path
