@@ -75,3 +75,30 @@ def test_rerun_web_viewer_renders_the_recording(chromium, tiny_run, tmp_path):
         page.wait_for_timeout(45_000)
         png = page.screenshot(path=str(tmp_path / "rerun.png"))
     _not_blank(png)
+
+
+def test_kan_graph_opens_and_an_edge_is_picked_in_the_browser(chromium, tiny_run, tmp_path):
+    from workbench.browser import browser_page
+    from workbench.viewer.app import ViewerApp
+
+    app = ViewerApp([tiny_run], port=0)
+    try:
+        with browser_page(1400, 1800) as page:
+            page.goto(app.url, wait_until="load", timeout=60_000)
+            page.get_by_text("whole test split").wait_for(timeout=30_000)
+            assert wait_for(lambda: len(app.sessions) == 1, timeout=20)
+            session = next(iter(app.sessions.values()))
+            page.get_by_text("KAN graph", exact=True).click()           # open the folder
+            page.get_by_text("opacity: importance").first.wait_for(timeout=30_000)
+            panel = session.kan_graph
+            target = panel.edge_dd.options[2]
+            page.get_by_label("edge (most important)").click()
+            page.get_by_role("option", name=target, exact=True).click()  # pick the third most important edge
+            want = target.split()[0]
+            assert wait_for(lambda: panel.edge_dd.value == target and
+                            f"edge {want}" in panel.edge_plot.figure.layout.title.text, timeout=20)
+            page.get_by_text(f"edge {want}:", exact=False).first.wait_for(timeout=30_000)
+            page.wait_for_timeout(2000)
+            _not_blank(page.screenshot(path=str(tmp_path / "kan.png")))
+    finally:
+        app.stop()

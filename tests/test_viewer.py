@@ -239,3 +239,34 @@ def test_attribution_panel_explains_the_window_under_the_slider(app):
     heat = session.attribution.plot.figure.data[0]
     assert heat.type == "heatmap" and np.asarray(heat.z).shape == (6, data.runs[0].window)
     assert "within" in session.attribution.md.content
+
+
+def test_kan_graph_panel_shows_the_stem_graph_and_an_edge(app):
+    server, data, session = app
+    panel = session.kan_graph
+    assert panel.layer_dd.value == "stem.0"
+    fig = panel.graph.figure
+    assert any(tr.name == "inputs" for tr in fig.data) and "opacity: importance" in fig.layout.title.text
+    o, c, v = panel.edges().top("stem.0")[0]
+    assert (panel.out_sl.value, panel.in_sl.value) == (o, c) and "importance" in panel.formula.content
+    assert v == pytest.approx(panel.edges().scores["stem.0"].max())
+    second = panel.edge_dd.options[1]                     # picking another edge shows it
+    panel.edge_dd.value = second
+    want = second.split()[0]
+    wait_for(lambda: f"edge {want}" in panel.edge_plot.figure.layout.title.text)
+    names = [tr.name for tr in panel.edge_plot.figure.data]
+    assert "inputs seen" in names and f"φ {want}" in names and "c0·T0" in names
+    wide = [n for n in panel.layer_dd.options if n != "stem.0"][-1]
+    panel.layer_dd.value = wide                           # a wide layer: the importance heatmap
+    wait_for(lambda: panel.graph.figure.data and panel.graph.figure.data[0].type == "heatmap")
+
+
+def test_kan_graph_says_no_learnable_activations_for_baselines(resnet_run):
+    import viser
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        session = WorkbenchSession(ViewerData([resnet_run]), server.gui, server.scene)
+        assert session.kan_graph.model_dd is None and "No learnable activations" in session.kan_graph.md.content
+        session.close()
+    finally:
+        server.stop()

@@ -21,6 +21,7 @@ from workbench import inspect, plots
 from workbench.colors import GT_COLOR, hex_color
 from workbench.viewer.data import SequenceData, ViewerData
 from workbench.viewer.drift_panel import AttributionPanel, DriftPanel
+from workbench.viewer.kan_panel import KanGraphPanel
 
 SORT_KEYS = ("name", "ate_m", "rte_m", "pde")
 
@@ -96,6 +97,7 @@ class WorkbenchSession:
                 self._sync_channel_slider()
             else:
                 self.eksa_md.content = "*None of these models has Chebyshev-KAN layers or EKSA to look inside.*"
+        self.kan_graph = KanGraphPanel(self)  # computed when first opened (a layer or model picked)
 
         self.sort_dd.on_update(lambda _: self._resort())
         self.sequence_dd.on_update(lambda _: self.select(self.sequence_dd.value))
