@@ -137,3 +137,40 @@ def write_edges(run: Path, ins: Inspection) -> Path:
         os.fsync(fh.fileno())
     os.replace(tmp, path)
     return path
+
+
+TOP_EDGES = 20
+
+
+class KanEdges:
+    """One model's edge importance and the layer inputs it rests on, for the viewer and the recording:
+    from the run's kan_edges.h5 (validation windows, `workbench inspect`) where present, the inputs (and,
+    without the file, the importance too) from up to 256 test windows of predictions.h5."""
+
+    def __init__(self, layers: dict, inputs: dict[str, np.ndarray], scores: dict[str, np.ndarray], source: str):
+        self.layers, self.inputs, self.scores, self.source = layers, inputs, scores, source
+
+    @staticmethod
+    def of_run(run: Path, model, predictions: dict, window: int) -> "KanEdges":
+        from ckanio.attribution import model_input
+        preds = list(predictions.values())
+        history = getattr(model, "context_windows", 1)
+        xs = [model_input(p, int(k), window, history) for p in preds
+              for k in np.linspace(0, len(p["t_window"]) - 1, max(1, 256 // len(preds))).round().astype(int)]
+        inputs = layer_inputs(model, torch.cat(xs))
+        layers = dict(kan_layers(model))
+        scores = {n: importance(layer, inputs[n]) for n, layer in layers.items()}
+        source = f"{len(xs)} test windows"
+        path = Path(run) / EDGES_FILE
+        if path.is_file():
+            import h5py
+            with h5py.File(path) as f:
+                if all(n in f for n in layers):
+                    scores = {n: f[n]["importance"][()] for n in layers}
+                    source = f"{EDGES_FILE}: {f.attrs.get('source', '')}"
+        return KanEdges(layers, inputs, scores, source)
+
+    def top(self, name: str, k: int = TOP_EDGES) -> list[tuple[int, int, float]]:
+        s = self.scores[name]
+        order = np.argsort(-s, axis=None)[:k]
+        return [(int(o), int(c), float(s[o, c])) for o, c in zip(*np.unravel_index(order, s.shape))]

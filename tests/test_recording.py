@@ -79,6 +79,8 @@ def test_activation_curves_equal_the_models_phi(logged, tiny_run):
             np.testing.assert_allclose(got[c][:, 0], x.astype(np.float32))
             np.testing.assert_allclose(-got[c][:, 1], response, atol=1e-5)
         assert f"/model/ckanio/chebykan/{name}/init" in logged
+        imp = logged[f"/model/ckanio/chebykan/{name}/importance"]["Tensor:data"][0][0]
+        assert list(imp["shape"]) == [layer.out_channels, layer.in_channels]
 
 
 def test_eksa_map_equals_the_models_attention(logged, tiny_run):

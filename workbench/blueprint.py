@@ -31,7 +31,10 @@ def _model_tab(rrb, label: str, run, seqs: list[str]):
     curves = [rrb.Spatial2DView(origin=f"/model/{label}/chebykan/{name}", name=f"phi(x) {name or 'layer'}")
               for name in layers]
     curves.append(rrb.Spatial2DView(origin=f"/model/{label}/chebykan/basis", name="basis T_0..T_n(tanh x)"))
-    parts = [rrb.Grid(*curves, name="Chebyshev activations")]
+    parts = [rrb.Grid(*curves, name="Chebyshev activations"),
+             rrb.Grid(*[rrb.TensorView(origin=f"/model/{label}/chebykan/{name}/importance",
+                                       name=f"edge importance {name} (output x input)") for name in layers],
+                      name="edge importance")]
     if getattr(run.model, "eksa", None) is not None and seqs:
         pred = run.predictions[seqs[0]]
         k = inspect.chosen_windows(pred)[-1]

@@ -162,6 +162,11 @@ def _log_model(s, run: inspect.RunView, label: str, seqs: list[str]) -> None:
     layers = inspect.chebykan_layers(run.model)
     if not layers:
         return  # a baseline: no learned activations, no EKSA
+    from ckanio.kan_inspect import KanEdges
+    edges = KanEdges.of_run(run.path, run.model, run.predictions, run.window)
+    for name, score in edges.scores.items():  # edge importance (ckanio/kan_edges.py), output x input
+        s.rec.log(f"/model/{label}/chebykan/{name}/importance",
+                  s.rr.Tensor(score.astype(np.float32), dim_names=["output", "input"]), static=True)
     basis = inspect.basis_curves(layers[0][1].degree, x)
     s.rec.log(f"/model/{label}/chebykan/basis", s.rr.LineStrips2D([np.stack([x, -b], 1).astype(np.float32) for b in basis],
                                                               labels=[f"T{i}" for i in range(len(basis))], radii=[0.02]),

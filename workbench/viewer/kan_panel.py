@@ -9,40 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ckanio.attribution import CHANNELS, model_input
-from ckanio.kan_edges import fit_symbolic, importance, kan_layers, layer_inputs
-from ckanio.kan_inspect import EDGES_FILE
+from ckanio.attribution import CHANNELS
+from ckanio.kan_edges import fit_symbolic, kan_layers
+from ckanio.kan_inspect import KanEdges
 from workbench import kan_plots
 
 GRAPH_MAX_IN = 8
-TOP_EDGES = 20
 N_SYMBOLIC = 5
-
-
-class KanEdges:
-    """One model's edge importance and layer inputs (computed once)."""
-
-    def __init__(self, run) -> None:
-        import torch
-        preds = list(run.predictions.values())
-        history = getattr(run.model, "context_windows", 1)
-        xs = [model_input(p, int(k), run.window, history) for p in preds
-              for k in np.linspace(0, len(p["t_window"]) - 1, max(1, 256 // len(preds))).round().astype(int)]
-        self.inputs = layer_inputs(run.model, torch.cat(xs))
-        self.layers = dict(kan_layers(run.model))
-        self.source = f"{len(xs)} test windows"
-        self.scores = {n: importance(layer, self.inputs[n]) for n, layer in self.layers.items()}
-        path = run.path / EDGES_FILE
-        if path.is_file():  # the explicit step's figures, from validation windows
-            import h5py
-            with h5py.File(path) as f:
-                self.scores = {n: f[n]["importance"][()] for n in self.layers if n in f}
-                self.source = f"{EDGES_FILE}: {f.attrs.get('source', '')}"
-
-    def top(self, name: str, k: int = TOP_EDGES) -> list[tuple[int, int, float]]:
-        s = self.scores[name]
-        order = np.argsort(-s, axis=None)[:k]
-        return [(int(o), int(c), float(s[o, c])) for o, c in zip(*np.unravel_index(order, s.shape))]
 
 
 class KanGraphPanel:
@@ -86,7 +59,8 @@ class KanGraphPanel:
     def edges(self) -> KanEdges:
         label = self.model_dd.value
         if label not in self.cache:
-            self.cache[label] = KanEdges(self._run())
+            run = self._run()
+            self.cache[label] = KanEdges.of_run(run.path, run.model, run.predictions, run.window)
         return self.cache[label]
 
     def show_layer(self) -> None:
