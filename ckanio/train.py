@@ -73,6 +73,9 @@ class TrainConfig:
     compile: Literal["auto", "on", "off"] = "auto"
     """torch.compile (inductor) of the training step: "auto" compiles runs of at least 1000 optimiser steps when a
     C/C++ compiler is present (shorter runs do not repay the compile time; ckanio/compiled.py), "on", "off"."""
+    epoch_snapshots: bool = True
+    """Keep every epoch's ChebyKAN activation curves, edge importance and EKSA maps of fixed validation windows in
+    RUN/epochs.h5 (ckanio/snapshots.py; models without ChebyKAN layers write none)."""
     precision: Literal["fp32", "bf16"] = "fp32"
     """"bf16": bfloat16 autocast in training and evaluation (for CUDA; slower on CPUs without bf16 units)."""
 
@@ -172,6 +175,11 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
         step_loss = nn.parallel.DistributedDataParallel(
             step_loss, find_unused_parameters=hasattr(model, "forward_with_sigma"))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    snapshots = None
+    if cfg.epoch_snapshots and main and len(val_set):
+        from ckanio.snapshots import EpochSnapshots
+        idx = np.unique(np.linspace(0, len(val_set) - 1, min(64, len(val_set))).round().astype(int))
+        snapshots = EpochSnapshots(run_dir, model, val_set.gather(idx)[0])
     n_train = min(len(train_set), cfg.windows_per_epoch or len(train_set))
     steps_per_epoch = -(-n_train // cfg.batch_size)
     if cfg.lr_schedule == "cosine":  # stepped per optimiser step, not per epoch
@@ -230,6 +238,10 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
         history.append(row)
         improved = val < best
         best, stale = (val, 0) if improved else (best, stale + 1)
+        if snapshots is not None and snapshots.active:
+            t_snap = time.monotonic()
+            snapshots.record(model, epoch, val, row["train_loss"])
+            row["snapshot_seconds"] = time.monotonic() - t_snap
         if main:
             if improved:
                 atomic_torch_save(run_dir / CHECKPOINT, _checkpoint(model, model_name, model_args, epoch, val))

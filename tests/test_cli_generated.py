@@ -77,11 +77,11 @@ def test_all_train_settings_can_be_set():
               "lr_factor": 0.25, "windows_per_epoch": 99, "val_windows": 11, "protocol": "sequence", "seq_window": 300,
               "seq_stride": 50, "loss": "nll", "nll_warmup_epochs": 2, "seed": 5, "device": "cpu",
               "compile": "on", "precision": "bf16", "lr_schedule": "cosine"}
-    assert set(values) | {"augment_yaw"} == names
+    assert set(values) | {"augment_yaw", "epoch_snapshots"} == names
     for k, v in values.items():
         argv += [f"--{k.replace('_', '-')}", str(v)]
-    t = cli_config.parse("train", [*argv, "--no-augment-yaw"]).experiment.train
-    assert dataclasses.asdict(t) == {**values, "augment_yaw": False}
+    t = cli_config.parse("train", [*argv, "--no-augment-yaw", "--no-epoch-snapshots"]).experiment.train
+    assert dataclasses.asdict(t) == {**values, "augment_yaw": False, "epoch_snapshots": False}
 
 
 def test_a_changed_dataclass_default_changes_the_cli(capsys, monkeypatch):

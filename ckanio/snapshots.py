@@ -1,0 +1,98 @@
+"""What a KAN looked like after every epoch: RUN/epochs.h5, written by the trainer (TrainConfig
+``epoch_snapshots``) for models with Chebyshev-KAN layers.
+
+Per epoch e (row e-1 of every dataset; ``epoch`` (E,) holds the epoch numbers):
+    <layer>/curves      (E, C_in, G) float16  mean over outputs of phi_{o,c}(x) on the grid (G = 33, -3 .. 3)
+    <layer>/importance  (E, C_out, C_in) float16  std of phi_{o,c} over the layer's inputs from the
+                        fixed snapshot windows (ckanio/kan_edges.py)
+    eksa                (E, K, L, L) float16  the EKSA map of K = 3 fixed validation windows (if any)
+    val_loss, train_loss (E,) float64
+CKANIO at its defaults: about 100 KB per epoch, 10 MB for the paper's 100 epochs (measured in
+tests/test_snapshots.py; the 128 x 128 importance of the last stage is most of it). A resumed run
+drops rows of epochs it does again. Windows: 64 validation windows, evenly spaced (the first 3 of
+them, spread over the set, for the EKSA maps).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ckanio.kan_edges import basis_values, edge_coefficients, importance, kan_layers, layer_inputs
+
+SNAPSHOTS = "epochs.h5"
+GRID = np.linspace(-3.0, 3.0, 33)
+N_WINDOWS, N_MAPS = 64, 3
+
+
+class EpochSnapshots:
+    def __init__(self, run_dir: Path, model: torch.nn.Module, val_x: torch.Tensor) -> None:
+        self.path = Path(run_dir) / SNAPSHOTS
+        self.layers = kan_layers(model)
+        idx = np.unique(np.linspace(0, len(val_x) - 1, min(N_WINDOWS, len(val_x))).round().astype(int))
+        self.x = val_x[idx].cpu().float()
+        self.map_x = self.x[np.unique(np.linspace(0, len(self.x) - 1, min(N_MAPS, len(self.x))).round().astype(int))]
+
+    @property
+    def active(self) -> bool:
+        return bool(self.layers)
+
+    @torch.no_grad()
+    def record(self, model: torch.nn.Module, epoch: int, val_loss: float, train_loss: float) -> None:
+        import h5py
+        device = next(model.parameters()).device
+        was_training = model.training
+        model.eval()
+        cpu = model if device.type == "cpu" else model.cpu()
+        inputs = layer_inputs(cpu, self.x, per_channel=2000)
+        row: dict[str, np.ndarray] = {}
+        for name, layer in kan_layers(cpu):
+            curves = edge_coefficients(layer) @ basis_values(layer, GRID[None])[0]   # (C_out, C_in, G)
+            row[f"{name}/curves"] = curves.mean(axis=0).astype(np.float16)
+            row[f"{name}/importance"] = importance(layer, inputs[name]).astype(np.float16)
+        eksa = getattr(cpu, "eksa", None)
+        if eksa is not None and hasattr(cpu, "backbone"):
+            row["eksa"] = eksa.maps(cpu.backbone(self.map_x).transpose(1, 2))[0].numpy().astype(np.float16)
+        row["val_loss"], row["train_loss"] = np.float64(val_loss), np.float64(train_loss)
+        if cpu is not model or device.type != "cpu":
+            model.to(device)
+        model.train(was_training)
+        with h5py.File(self.path, "a") as f:
+            if "epoch" in f:  # a resumed run does epochs again: drop their old rows
+                keep = int(np.searchsorted(f["epoch"][()], epoch))
+                for key in [k for k in _datasets(f)]:
+                    f[key].resize(keep, axis=0)
+            else:
+                f.attrs["grid"] = GRID
+                f.attrs["meaning"] = __doc__.split("\n\n")[1].strip()
+                f.create_dataset("epoch", shape=(0,), maxshape=(None,), dtype="i8")
+            n = f["epoch"].shape[0]
+            f["epoch"].resize(n + 1, axis=0)
+            f["epoch"][n] = epoch
+            for key, value in row.items():
+                value = np.asarray(value)
+                if key not in f:
+                    f.create_dataset(key, shape=(0, *value.shape), maxshape=(None, *value.shape), dtype=value.dtype,
+                                     chunks=(1, *value.shape) if value.ndim else (64,))
+                f[key].resize(n + 1, axis=0)
+                f[key][n] = value
+
+
+def _datasets(f) -> list[str]:
+    out = []
+    f.visititems(lambda name, obj: out.append(name) if hasattr(obj, "shape") else None)
+    return out
+
+
+def read_snapshots(run_dir: Path) -> dict[str, np.ndarray] | None:
+    """{dataset path: array} of RUN/epochs.h5, or None where the run has none."""
+    path = Path(run_dir) / SNAPSHOTS
+    if not path.is_file():
+        return None
+    import h5py
+    with h5py.File(path, "r") as f:
+        out = {k: f[k][()] for k in _datasets(f)}
+        out["grid"] = np.asarray(f.attrs["grid"])
+    return out
