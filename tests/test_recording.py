@@ -44,6 +44,8 @@ def test_verify_and_entities(rrd, logged, tiny_run):
                        "imu/world/gyro/x", "imu/world/acc/z", "imu/device/gyro/y", "metrics", "metrics_bar/ate_m"):
             assert f"/{seq}/{suffix}" in logged, f"/{seq}/{suffix} missing"
     assert "/model/ckanio/chebykan/basis" in logged
+    epochs = logged["/model/ckanio/training/val_loss"]
+    assert list(epochs["epoch"]) == [1, 2] and len(epochs["Scalars:scalars"]) == 2  # the epoch timeline
 
 
 def test_trajectory_equals_predictions(logged, tiny_run):
@@ -79,6 +81,7 @@ def test_activation_curves_equal_the_models_phi(logged, tiny_run):
             np.testing.assert_allclose(got[c][:, 0], x.astype(np.float32))
             np.testing.assert_allclose(-got[c][:, 1], response, atol=1e-5)
         assert f"/model/ckanio/chebykan/{name}/init" in logged
+        assert f"/model/ckanio/epochs/{name}/curves" in logged and f"/model/ckanio/epochs/{name}/importance" in logged
         imp = logged[f"/model/ckanio/chebykan/{name}/importance"]["Tensor:data"][0][0]
         assert list(imp["shape"]) == [layer.out_channels, layer.in_channels]
 

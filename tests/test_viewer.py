@@ -270,3 +270,14 @@ def test_kan_graph_says_no_learnable_activations_for_baselines(resnet_run):
         session.close()
     finally:
         server.stop()
+
+
+def test_epoch_slider_shows_the_activation_after_each_epoch(app):
+    server, data, session = app
+    snap = data.runs[0].snapshots
+    assert snap is not None and session.act_epoch.visible and session.act_epoch.max == max(len(snap["epoch"]), 2)
+    session.act_epoch.value = 1
+    wait_for(lambda: any(tr.name == "after epoch 1" for tr in session.act_plot.figure.data))
+    tr = next(tr for tr in session.act_plot.figure.data if tr.name == "after epoch 1")
+    layer, ch = session.act_layer.value, int(session.act_channel.value)
+    np.testing.assert_allclose(np.asarray(tr.y), snap[f"{layer}/curves"][0, ch].astype(float))

@@ -35,6 +35,11 @@ def _model_tab(rrb, label: str, run, seqs: list[str]):
              rrb.Grid(*[rrb.TensorView(origin=f"/model/{label}/chebykan/{name}/importance",
                                        name=f"edge importance {name} (output x input)") for name in layers],
                       name="edge importance")]
+    if (run.path / "epochs.h5").is_file():  # the epoch timeline (ckanio/snapshots.py)
+        parts.append(rrb.Vertical(
+            rrb.TimeSeriesView(origin=f"/model/{label}/training", name="losses per epoch"),
+            *[rrb.Spatial2DView(origin=f"/model/{label}/epochs/{name}/curves", name=f"phi(x) {name} at the epoch")
+              for name in layers[:2]], name="over training"))
     if getattr(run.model, "eksa", None) is not None and seqs:
         pred = run.predictions[seqs[0]]
         k = inspect.chosen_windows(pred)[-1]

@@ -36,6 +36,8 @@ class RunView:
     predictions: dict[str, dict[str, np.ndarray]]
     metrics: dict[str, dict[str, float]]
     summary: dict = field(default_factory=dict)
+    snapshots: dict | None = None
+    """RUN/epochs.h5 (ckanio/snapshots.py) or None."""
 
     @staticmethod
     def load(path: str | Path, name: str | None = None) -> "RunView":
@@ -49,7 +51,9 @@ class RunView:
         if missing:
             raise RunError(path / "metrics.csv", f"no row for sequence(s) {', '.join(missing)}")
         summary = read_json(path / "metrics.json")
-        return RunView(path, name or config["model"]["name"], config, model, init, predictions, metrics, summary)
+        from ckanio.snapshots import read_snapshots
+        return RunView(path, name or config["model"]["name"], config, model, init, predictions, metrics, summary,
+                       read_snapshots(path))
 
     @property
     def window(self) -> int:

@@ -50,9 +50,10 @@ def velocity_figure(seq, visible: set[str]) -> go.Figure:
     return fig
 
 
-def activation_figure(run: inspect.RunView, layer_name: str, channel: int) -> go.Figure:
+def activation_figure(run: inspect.RunView, layer_name: str, channel: int, epoch: int | None = None) -> go.Figure:
     """One input channel of one ChebyKAN layer: learned phi(x) (mean over outputs, 10-90 % band),
-    its basis contributions c_i T_i(tanh x), and the activation at initialisation."""
+    its basis contributions c_i T_i(tanh x), the activation at initialisation and, with ``epoch``
+    (an index into RUN/epochs.h5), the mean curve after that epoch."""
     layers = dict(inspect.chebykan_layers(run.model))
     layer = layers[layer_name]
     x = inspect.x_grid()
@@ -68,6 +69,11 @@ def activation_figure(run: inspect.RunView, layer_name: str, channel: int) -> go
                                  line=dict(color="#999", dash="dash")))
     fig.add_trace(go.Scatter(x=x, y=curves["mean"][channel], mode="lines", name="learned φ(x)",
                              line=dict(color="#1f77b4", width=3)))
+    snap = run.snapshots
+    if epoch is not None and snap is not None and f"{layer_name}/curves" in snap:
+        e = int(np.clip(epoch, 0, len(snap["epoch"]) - 1))
+        fig.add_trace(go.Scatter(x=snap["grid"], y=snap[f"{layer_name}/curves"][e, channel].astype(float), mode="lines",
+                                 name=f"after epoch {int(snap['epoch'][e])}", line=dict(color="#ff7f0e", width=2)))
     fig.update_layout(title=f"{layer_name or 'layer'} · input channel {channel}", xaxis_title="x (layer input)",
                       yaxis_title="φ(x), mean over outputs", **{**LAYOUT, "height": 300})
     return fig

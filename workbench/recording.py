@@ -162,6 +162,7 @@ def _log_model(s, run: inspect.RunView, label: str, seqs: list[str]) -> None:
     layers = inspect.chebykan_layers(run.model)
     if not layers:
         return  # a baseline: no learned activations, no EKSA
+    _log_epochs(s, run, label)
     from ckanio.kan_inspect import KanEdges
     edges = KanEdges.of_run(run.path, run.model, run.predictions, run.window)
     for name, score in edges.scores.items():  # edge importance (ckanio/kan_edges.py), output x input
@@ -183,6 +184,29 @@ def _log_model(s, run: inspect.RunView, label: str, seqs: list[str]) -> None:
             words = attention_stats.label(attention_stats.summarize(maps[0]))
             s.rec.log(f"/model/{label}/eksa/{seq}/w{k:05d}/diagnostic",
                       s.rr.TextDocument(f"kernel {run.model.eksa.kernel}: {words}"), static=True)
+
+
+def _log_epochs(s, run: inspect.RunView, label: str) -> None:
+    """RUN/epochs.h5 on an ``epoch`` timeline: losses, each layer's mean activation curves and importance."""
+    from ckanio.snapshots import read_snapshots
+    snap = read_snapshots(run.path)
+    if snap is None:
+        return
+    epochs, grid = snap["epoch"], snap["grid"]
+    for key in ("val_loss", "train_loss"):
+        path = f"/model/{label}/training/{key}"
+        s.rec.log(path, s.rr.SeriesLines(names=[key]), static=True)
+        s.rec.send_columns(path, indexes=[s.rr.TimeColumn("epoch", sequence=epochs)],
+                           columns=s.rr.Scalars.columns(scalars=np.asarray(snap[key], np.float64)))
+    for i, e in enumerate(epochs):
+        s.rec.set_time("epoch", sequence=int(e))
+        for name, _ in inspect.chebykan_layers(run.model):
+            curves = snap[f"{name}/curves"][i].astype(np.float32)
+            s.rec.log(f"/model/{label}/epochs/{name}/curves",
+                      s.rr.LineStrips2D([np.stack([grid, -c], 1).astype(np.float32) for c in curves], radii=[0.02]))
+            s.rec.log(f"/model/{label}/epochs/{name}/importance",
+                      s.rr.Tensor(snap[f"{name}/importance"][i].astype(np.float32), dim_names=["output", "input"]))
+    s.rec.reset_time()
 
 
 def recording_id(runs: list[inspect.RunView]) -> str:

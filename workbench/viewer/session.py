@@ -83,7 +83,7 @@ class WorkbenchSession:
         self.drift = DriftPanel(self)
         # models with Chebyshev-KAN layers (the baselines have none)
         self.kan_labels = [l for l, r in zip(data.labels, data.runs) if inspect.chebykan_layers(r.model)]
-        self.act_model = self.act_layer = self.act_channel = self.act_plot = self.eksa_plot = None
+        self.act_model = self.act_layer = self.act_channel = self.act_plot = self.eksa_plot = self.act_epoch = None
         self.eksa_diagnostic = ""
         with gui.add_folder("Inside the model"):
             self.eksa_md = gui.add_markdown("")
@@ -91,7 +91,12 @@ class WorkbenchSession:
                 self.act_model = gui.add_dropdown("model", self.kan_labels)
                 self.act_layer = gui.add_dropdown("ChebyKAN layer", self._layer_names(self.kan_labels[0]))
                 self.act_channel = gui.add_slider("input channel", 0, 5, 1, 0)
-                self.act_plot = gui.add_plotly(plots.activation_figure(self._run(), self.act_layer.value, 0), aspect=1.4)
+                n_epochs = self._n_epochs(self.kan_labels[0])
+                self.act_epoch = gui.add_slider("epoch", 1, max(n_epochs, 2), 1, max(n_epochs, 1),
+                                                visible=n_epochs > 0,
+                                                hint="the curve after this epoch (RUN/epochs.h5), beside the best model's")
+                self.act_plot = gui.add_plotly(plots.activation_figure(self._run(), self.act_layer.value, 0,
+                                                                       n_epochs - 1 if n_epochs else None), aspect=1.4)
                 self._eksa_fig = plots.eksa_figure(np.zeros((2, 2)), np.zeros((2, 2)))
                 self.eksa_plot = gui.add_plotly(self._eksa_fig, aspect=1.8)  # viser: height / width
                 self._sync_channel_slider()
@@ -109,6 +114,7 @@ class WorkbenchSession:
             self.act_model.on_update(lambda _: self._model_changed())
             self.act_layer.on_update(lambda _: (self._sync_channel_slider(), self._update_activation()))
             self.act_channel.on_update(lambda _: self._update_activation())
+            self.act_epoch.on_update(lambda _: self._update_activation())
 
     def _legend_md(self) -> str:
         rows = [f"<span style='color:{hex_color(GT_COLOR)}'>■</span> ground truth"]
@@ -267,8 +273,18 @@ class WorkbenchSession:
         self._last_window = None
         self.set_time(float(self.time_slider.value))
 
+    def _n_epochs(self, label: str) -> int:
+        snap = self.data.runs[self.data.labels.index(label)].snapshots
+        return 0 if snap is None else len(snap["epoch"])
+
     def _update_activation(self) -> None:
-        self.act_plot.figure = plots.activation_figure(self._run(), self.act_layer.value, int(self.act_channel.value))
+        n = self._n_epochs(self.act_model.value)
+        self.act_epoch.visible = n > 0
+        if n and self.act_epoch.max != max(n, 2):
+            self.act_epoch.max = max(n, 2)
+        epoch = int(self.act_epoch.value) - 1 if n else None
+        self.act_plot.figure = plots.activation_figure(self._run(), self.act_layer.value, int(self.act_channel.value),
+                                                       epoch)
 
     # ---- playback ----------------------------------------------------------------------------
     # One play loop per session, started with the session and ended by close(); the button only
