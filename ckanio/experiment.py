@@ -40,14 +40,17 @@ def versions() -> dict:
             "numpy": np.__version__, "h5py": h5py.__version__}
 
 
-def run_experiment(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, quiet: bool = False) -> dict:
-    """Train and evaluate; everything lands in ``run_dir``. Returns the metrics summary."""
+def run_experiment(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, quiet: bool = False,
+                   observer=None) -> dict:
+    """Train and evaluate; everything lands in ``run_dir``. Returns the metrics summary. ``observer``
+    (optional): an object with ``start(plan)`` and ``epoch(epoch, row, model)``, told about every epoch
+    on rank 0 (workbench's live stream); it never changes what is trained or written."""
     bar = Progress("read dataset", 1, "seq", quiet)
     plan = resolve(cfg, Path(run_dir), resume, progress=lambda i, n: (setattr(bar, "total", n), bar.update(i)))
-    return execute(plan, quiet)
+    return execute(plan, quiet, observer)
 
 
-def execute(plan: RunPlan, quiet: bool = False) -> dict:
+def execute(plan: RunPlan, quiet: bool = False, observer=None) -> dict:
     """Write the run folder, train, evaluate. Under torchrun every rank runs this; rank 0 writes."""
     cfg, run_dir = plan.cfg, plan.run_dir
     dist.init_from_env(pick_device(cfg.train.device))
@@ -68,8 +71,12 @@ def execute(plan: RunPlan, quiet: bool = False) -> dict:
             "processes": dist.world_size(),
         })
     dist.barrier()
+    on_epoch = None
+    if observer is not None and dist.is_main():
+        observer.start(plan)
+        on_epoch = observer.epoch
     history = train(plan.model, cfg.model, plan.model_args, plan.train_set, plan.val_set, cfg.train, run_dir,
-                    resume=plan.resume, quiet=quiet)
+                    resume=plan.resume, quiet=quiet, on_epoch=on_epoch)
     if not dist.is_main():  # rank 0 evaluates
         dist.barrier()
         return {}

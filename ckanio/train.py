@@ -152,9 +152,10 @@ def _step(step_fn, opt, x, y, nll) -> torch.Tensor:
 
 
 def train(model: nn.Module, model_name: str, model_args: dict, train_set: WindowSet, val_set: WindowSet,
-          cfg: TrainConfig, run_dir: Path, resume: bool = False, quiet: bool = False) -> list[dict]:
+          cfg: TrainConfig, run_dir: Path, resume: bool = False, quiet: bool = False, on_epoch=None) -> list[dict]:
     """Train ``model`` in place and write checkpoints into ``run_dir``; returns the epoch history.
-    Under torchrun only rank 0 writes and logs."""
+    Under torchrun only rank 0 writes and logs. ``on_epoch(epoch, row, model)`` is called after each
+    epoch's checkpoints (rank 0), e.g. to stream the training live."""
     run_dir = Path(run_dir)
     device = pick_device(cfg.device)
     dist.init_from_env(device)
@@ -252,5 +253,7 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
             atomic_write_csv(run_dir / HISTORY, history)
         log(f"epoch {epoch}: train {row['train_loss']:.4f}  val {val:.4f}{'  *best' if improved else ''}  "
             f"lr {row['lr']:.1e}  {row['seconds']:.0f}s", quiet)
+        if on_epoch is not None and main:
+            on_epoch(epoch, row, model)
     dist.barrier()
     return history

@@ -46,6 +46,11 @@ class TrainArgs:
     """Run folder; None: sessions/<time>-<model>."""
     resume: bool = False
     """Continue the killed run in --out (with the run's own settings)."""
+    live: bool = False
+    """Stream losses, learning rate, activation curves and a validation walk's trajectory to the Rerun web viewer
+    (served on 127.0.0.1, URL printed) while training."""
+    connect: str | None = None
+    """With --live: stream to this running Rerun viewer instead (e.g. rerun+http://127.0.0.1:9876/proxy)."""
     quiet: bool = False
     """No progress output."""
 
@@ -191,7 +196,17 @@ def cmd_train(args: TrainArgs) -> int:
     if args.resume and not args.out:
         raise UsageError("--resume needs --out RUN (the run folder to continue)")
     run = run_dir(args.out, args.experiment.model)
-    run_experiment(args.experiment, run, resume=args.resume, quiet=args.quiet)
+    if args.connect and not args.live:
+        raise UsageError("--connect needs --live (it names where the live stream goes)")
+    live = None
+    if args.live:
+        from workbench.live import LiveStream
+        live = LiveStream(connect=args.connect)
+    try:
+        run_experiment(args.experiment, run, resume=args.resume, quiet=args.quiet, observer=live)
+    finally:
+        if live is not None:
+            live.close()
     if not distributed.is_main():  # under torchrun rank 0 reports
         return 0
     print(format_run(run))

@@ -91,6 +91,36 @@ class RerunWebViewer:
         self.stop()
 
 
+class LiveWebViewer(RerunWebViewer):
+    """The bundled web viewer with an empty gRPC server that a live RecordingStream connects to."""
+
+    def __init__(self, host: str = "127.0.0.1") -> None:
+        super().__init__(Path("-"), host)
+
+    @property
+    def grpc_url(self) -> str:
+        return f"rerun+http://{self.host}:{self.grpc_port}/proxy"
+
+    def start(self, timeout_s: float = 30.0) -> "LiveWebViewer":
+        cmd = [str(rerun_binary()), "--web-viewer", "--bind", self.host, "--web-viewer-port", str(self.web_port),
+               "--port", str(self.grpc_port)]
+        self.proc = subprocess.Popen(cmd, env={**os.environ, "BROWSER": "true"}, stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.PIPE, preexec_fn=child_preexec)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                err = self.proc.stderr.read().decode(errors="replace").strip().splitlines()
+                raise CkanioError(f"rerun viewer exited: {err[-1] if err else self.proc.returncode}")
+            try:
+                with socket.create_connection((self.host, self.grpc_port), timeout=0.5), \
+                        socket.create_connection((self.host, self.web_port), timeout=0.5):
+                    return self
+            except OSError:
+                time.sleep(0.2)
+        self.stop()
+        raise CkanioError(f"rerun web viewer did not listen on {self.host}:{self.web_port} within {timeout_s:.0f} s")
+
+
 def open_native(rrd: Path) -> int:
     """Open the desktop viewer where a display exists; blocks until it closes."""
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
