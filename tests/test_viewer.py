@@ -281,3 +281,22 @@ def test_epoch_slider_shows_the_activation_after_each_epoch(app):
     tr = next(tr for tr in session.act_plot.figure.data if tr.name == "after epoch 1")
     layer, ch = session.act_layer.value, int(session.act_channel.value)
     np.testing.assert_allclose(np.asarray(tr.y), snap[f"{layer}/curves"][0, ch].astype(float))
+
+
+def test_a_run_still_training_is_shown_with_its_best_checkpoint(tiny_run, tmp_path):
+    import viser
+    run = Path(shutil.copytree(tiny_run, tmp_path / "training"))
+    for f in ("predictions.h5", "metrics.csv", "metrics.json"):
+        (run / f).unlink()                                # what a run folder holds mid-training
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        data = ViewerData([run])
+        assert data.runs[0].training and len(data.sequences) >= 1
+        session = WorkbenchSession(data, server.gui, server.scene)
+        assert "still training" in session.metrics_md.content
+        session.close()
+    finally:
+        server.stop()
+    assert sorted(p.name for p in run.iterdir()) == sorted(p.name for p in tiny_run.iterdir()
+                                                           if p.name not in ("predictions.h5", "metrics.csv",
+                                                                             "metrics.json"))  # nothing written

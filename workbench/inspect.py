@@ -45,15 +45,24 @@ class RunView:
         config = read_config(path)
         model = load_model(path, CHECKPOINT)
         init = load_model(path, CHECKPOINT_INIT) if (path / CHECKPOINT_INIT).is_file() else None
-        predictions = read_predictions(path)
-        metrics = {r["sequence"]: r for r in read_metrics(path)}
-        missing = sorted(set(predictions) - set(metrics))
-        if missing:
-            raise RunError(path / "metrics.csv", f"no row for sequence(s) {', '.join(missing)}")
-        summary = read_json(path / "metrics.json")
+        from ckanio.runs import METRICS_CSV, PREDICTIONS
+        if not (path / PREDICTIONS).is_file() and not (path / METRICS_CSV).is_file():
+            predictions, metrics, summary = _evaluate_in_memory(path, config, model)  # still training
+        else:
+            predictions = read_predictions(path)
+            metrics = {r["sequence"]: r for r in read_metrics(path)}
+            missing = sorted(set(predictions) - set(metrics))
+            if missing:
+                raise RunError(path / "metrics.csv", f"no row for sequence(s) {', '.join(missing)}")
+            summary = read_json(path / "metrics.json")
         from ckanio.snapshots import read_snapshots
         return RunView(path, name or config["model"]["name"], config, model, init, predictions, metrics, summary,
                        read_snapshots(path))
+
+    @property
+    def training(self) -> bool:
+        """A run still training (no predictions.h5 yet): shown with its latest best checkpoint."""
+        return bool(self.summary.get("in_progress"))
 
     @property
     def window(self) -> int:
@@ -148,3 +157,19 @@ def decimate(n: int, max_points: int) -> np.ndarray:
     if n <= max_points:
         return np.arange(n)
     return np.unique(np.linspace(0, n - 1, max_points).round().astype(int))
+
+
+def _evaluate_in_memory(path: Path, config: dict, model) -> tuple[dict, dict, dict]:
+    """A run that is still training: its best checkpoint so far scored on the test split, in memory only
+    (the run folder is not written; its own evaluation comes when training ends)."""
+    from ckanio.config import ExperimentConfig
+    from ckanio.data.dataset import load_dataset
+    from ckanio.evaluate import evaluate_model
+
+    cfg = ExperimentConfig.from_dict(config, str(path / "config.json"))
+    seqs = load_dataset(cfg.data, names=config["data"]["split"]["test"])
+    results = evaluate_model(model, seqs, cfg.windows, quiet=True)
+    predictions = {r["name"]: {k: np.asarray(v) for k, v in r.items() if k not in ("name", "metrics")} for r in results}
+    metrics = {r["name"]: {"sequence": r["name"], **r["metrics"]} for r in results}
+    epoch = torch.load(path / CHECKPOINT, map_location="cpu", weights_only=False).get("epoch", "?")
+    return predictions, metrics, {"in_progress": True, "best_epoch": epoch}

@@ -204,7 +204,11 @@ class WorkbenchSession:
                                 f"{m['ate_euclid_m']:.2f} | {m['rte_euclid_m']:.2f} |")
         this = "\n".join(row(tr.label, tr.metrics) for tr in seq.tracks)
         split = "\n".join(row(label, m) for label, m in self.data.split_means().items())
-        self.metrics_md.content = (f"**{seq.name}**\n\n{head}{this}\n\n**whole test split ({len(self.data.sequences)} "
+        training = [f"{label} is still training: shown with its best checkpoint so far (epoch "
+                    f"{run.summary.get('best_epoch')}), scored here in memory" for label, run in
+                    zip(self.data.labels, self.data.runs) if run.training]
+        self.metrics_md.content = ("".join(f"*{t}*\n\n" for t in training) +
+                                   f"**{seq.name}**\n\n{head}{this}\n\n**whole test split ({len(self.data.sequences)} "
                                    f"sequences, mean)**\n\n{head}{split}\n\nATE/RTE in m: RoNIN element-wise RMSE; "
                                    f"'eucl.': Euclidean RMSE (√2 × in 2-D). PDE: final drift / path length.")
 
