@@ -40,6 +40,19 @@ class Scores:
         return seeds, np.array([[self.by_seed[s][w][metric] for w in self.walks] for s in seeds])
 
 
+def data_identity(spec: str) -> str:
+    """What makes two runs' test walks the same data: for a generated synthetic dataset its manifest
+    (synthetic.json: generator version, seed, settings), so each matrix folder's own copy counts as the
+    same data; otherwise the spec itself."""
+    path = Path(spec.partition(":")[2] or spec) / "synthetic.json"
+    if path.is_file():
+        try:
+            return "synthetic:" + json.dumps(json.loads(path.read_text()), sort_keys=True)
+        except (OSError, ValueError):
+            pass
+    return spec
+
+
 def _run_scores(run: Path) -> tuple[str, str, str, list[str], int, dict]:
     """(method label, column, data spec, test walks, seed, walk -> metrics) of one run folder."""
     if not (run / CONFIG).is_file() or not (run / METRICS_CSV).is_file():
@@ -48,7 +61,8 @@ def _run_scores(run: Path) -> tuple[str, str, str, list[str], int, dict]:
     rows = {r["sequence"]: r for r in read_metrics(run)}
     walks = sorted(rows)
     spec = config["data"]["spec"]
-    return config["model"]["name"], Path(spec.partition(":")[2] or spec).name, spec, walks, int(config.get("seed", 0)), rows
+    return (config["model"]["name"], Path(spec.partition(":")[2] or spec).name, data_identity(spec), walks,
+            int(config.get("seed", 0)), rows)
 
 
 def _add(table: dict, method: str, column: str, data: str, walks: list[str], seed: int, rows: dict, where: Path) -> None:

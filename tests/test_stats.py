@@ -124,3 +124,23 @@ def test_compare_matrix_folders_of_several_seeds(tmp_path, capsys):
     res = json.loads(capsys.readouterr().out)
     assert sorted(r["column"] for r in res) == ["A", "B"]
     assert all(r["ratio"] == pytest.approx(1.0) and r["n_seeds"] == 2 and r["n_walks"] == 10 for r in res)
+
+
+def test_separately_generated_copies_of_one_synthetic_dataset_are_the_same_walks(tmp_path, capsys):
+    """Each seed's matrix generates its own DIR/_data copy: the same manifest is the same data;
+    another generator seed is not."""
+    from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+    walks = ["synth_000", "synth_001", "synth_002"]
+    copies = [write_dataset(tmp_path / f"m{k}" / "_data" / "walks", 3, 1, SynthConfig(duration_s=8.0)) for k in (0, 1)]
+    other = write_dataset(tmp_path / "other" / "walks", 3, 2, SynthConfig(duration_s=8.0))
+    assert sorted(p.name for p in copies[0].iterdir() if p.is_dir()) == walks
+    runs = []
+    for seed, data in enumerate(copies):
+        runs.append(fake_run(tmp_path / f"r{seed}", "ronin-resnet", seed, {w: 1.0 + seed for w in walks}, f"ronin:{data}"))
+        runs.append(fake_run(tmp_path / f"c{seed}", "ckanio", seed, {w: 0.5 for w in walks}, f"ronin:{data}"))
+    assert main(["compare", *map(str, runs), "--baseline", "ronin-resnet", "--json", "--metric", "ate_m"]) == 0
+    (r,) = json.loads(capsys.readouterr().out)
+    assert r["n_seeds"] == 2 and r["n_walks"] == 3
+    runs.append(fake_run(tmp_path / "c9", "ckanio", 9, {w: 0.5 for w in walks}, f"ronin:{other}"))
+    assert main(["compare", *map(str, runs)]) == 2
+    assert "scored on other test walks" in capsys.readouterr().err
