@@ -129,7 +129,7 @@ def test_sequence_protocol_refuses_window_models(tiny_dataset, tmp_path):
     from ckanio.errors import CkanioError
 
     cfg = ExperimentConfig(data=f"ronin:{tiny_dataset}", model="ckanio", train=TrainConfig(epochs=1, protocol="sequence"))
-    with pytest.raises(CkanioError, match="cannot train with protocol .sequence. \(it supports: window\)"):
+    with pytest.raises(CkanioError, match=r"cannot train with protocol .sequence. \(it supports: window\)"):
         run_experiment(cfg, tmp_path / "run", quiet=True)
     assert not (tmp_path / "run").exists()
 
