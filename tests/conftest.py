@@ -60,3 +60,10 @@ def resnet_run(tiny_dataset, tmp_path_factory) -> Path:
                            train=TrainConfig(epochs=1, lr=1e-3, batch_size=64))
     run_experiment(cfg, run, quiet=True)
     return run
+
+
+def sigint_default() -> None:
+    """preexec_fn for a CLI started to be Ctrl-C'd: a runner started in the background (nohup, `cmd &`)
+    hands its children SIGINT ignored, and Python then installs no KeyboardInterrupt handler."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

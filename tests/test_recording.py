@@ -21,6 +21,8 @@ from workbench.rerun_viewer import rerun_binary
 
 from rrd_read import points, read_rrd, strips
 
+from conftest import sigint_default  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -151,7 +153,7 @@ def _port_free(port: int) -> bool:
 
 
 def test_view_rerun_serves_and_ctrl_c_stops_everything(rrd):
-    proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", "view", str(rrd), "--rerun"], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", "view", str(rrd), "--rerun"], cwd=ROOT, preexec_fn=sigint_default,
                             env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import sigint_default  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "PYTHONUNBUFFERED": "1"}
 
@@ -59,7 +61,7 @@ def wait_until(check, timeout_s: float = 5.0) -> bool:
 
 
 def start(args: list[str], pattern: str) -> tuple[subprocess.Popen, re.Match]:
-    proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", *args], cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", *args], cwd=ROOT, env=ENV, preexec_fn=sigint_default, stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, text=True)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:

@@ -17,6 +17,8 @@ from workbench.viewer.session import WorkbenchSession
 
 from polling import wait_for
 
+from conftest import sigint_default  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -139,7 +141,7 @@ def test_view_cli_serves_until_ctrl_c_and_frees_the_port(tiny_run):
     import re
     import signal
     import urllib.request
-    proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", "view", str(tiny_run)], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", "view", str(tiny_run)], cwd=ROOT, preexec_fn=sigint_default,
                             env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
