@@ -53,9 +53,14 @@ def model_input(pred: dict, k: int, window: int, history: int = 1) -> torch.Tens
     windows before it (RNIN), samples before the walk's start repeating its first sample, as in training."""
     if "features" not in pred:
         raise UsageError("predictions.h5 has no 'features' (made by an older version; run `workbench eval` again)")
-    s = int(pred["window_start"][k])
-    idx = np.clip(s + np.arange(-(history - 1) * window, window), 0, len(pred["features"]) - 1)
+    idx = input_samples(pred, k, window, history)
     return torch.from_numpy(np.ascontiguousarray(pred["features"][idx].T, dtype=np.float32))[None]
+
+
+def input_samples(pred: dict, k: int, window: int, history: int = 1) -> np.ndarray:
+    """(history * window,) indices into the walk's samples (features, t_features) of window k's model input."""
+    s = int(pred["window_start"][k])
+    return np.clip(s + np.arange(-(history - 1) * window, window), 0, len(pred["features"]) - 1)
 
 
 def _forward(model: torch.nn.Module, target: str, x: torch.Tensor):

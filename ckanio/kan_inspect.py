@@ -55,16 +55,23 @@ def _windows(run: Path, config: dict, model) -> tuple[torch.Tensor, torch.Tensor
     except CkanioError:
         ws, source = None, "test windows of predictions.h5 (the dataset could not be read)"
     if ws is not None:
-        idx = np.unique(np.linspace(0, len(ws) - 1, min(N_WINDOWS, len(ws))).round().astype(int))
-        x, y = ws.gather(idx)
+        from ckanio.snapshots import evenly_spaced
+        x, y = ws.gather(evenly_spaced(len(ws), N_WINDOWS))
         return x.float(), y.float(), source
+    x, y = prediction_windows(read_predictions(run), cfg.windows.window, getattr(model, "context_windows", 1), 64)
+    return x[:N_WINDOWS], y[:N_WINDOWS], source
+
+
+def prediction_windows(predictions: dict, window: int, history: int, per_walk: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Model inputs (N, 6, H W) and targets (N, D) of ``per_walk`` evenly spaced test windows of every walk
+    in predictions.h5 (what a run keeps when its dataset is not at hand)."""
     from ckanio.attribution import model_input
     xs, ys = [], []
-    for p in read_predictions(run).values():
-        for k in np.linspace(0, len(p["t_window"]) - 1, 64).round().astype(int):
-            xs.append(model_input(p, int(k), cfg.windows.window, getattr(model, "context_windows", 1)))
+    for p in predictions.values():
+        for k in np.linspace(0, len(p["t_window"]) - 1, per_walk).round().astype(int):
+            xs.append(model_input(p, int(k), window, history))
             ys.append(torch.as_tensor(p["v_gt"][k], dtype=torch.float32)[None])
-    return torch.cat(xs)[:N_WINDOWS], torch.cat(ys)[:N_WINDOWS], source
+    return torch.cat(xs), torch.cat(ys)
 
 
 @torch.no_grad()
@@ -152,15 +159,12 @@ class KanEdges:
 
     @staticmethod
     def of_run(run: Path, model, predictions: dict, window: int) -> "KanEdges":
-        from ckanio.attribution import model_input
-        preds = list(predictions.values())
-        history = getattr(model, "context_windows", 1)
-        xs = [model_input(p, int(k), window, history) for p in preds
-              for k in np.linspace(0, len(p["t_window"]) - 1, max(1, 256 // len(preds))).round().astype(int)]
-        inputs = layer_inputs(model, torch.cat(xs))
+        x, _ = prediction_windows(predictions, window, getattr(model, "context_windows", 1),
+                                  max(1, 256 // len(predictions)))
+        inputs = layer_inputs(model, x)
         layers = dict(kan_layers(model))
         scores = {n: importance(layer, inputs[n]) for n, layer in layers.items()}
-        source = f"{len(xs)} test windows"
+        source = f"{len(x)} test windows"
         path = Path(run) / EDGES_FILE
         if path.is_file():
             import h5py

@@ -27,13 +27,19 @@ GRID = np.linspace(-3.0, 3.0, 33)
 N_WINDOWS, N_MAPS = 64, 3
 
 
+def evenly_spaced(n: int, k: int) -> np.ndarray:
+    """Up to ``k`` indices spread evenly over range(n)."""
+    return np.unique(np.linspace(0, n - 1, min(k, n)).round().astype(int))
+
+
 class EpochSnapshots:
     def __init__(self, run_dir: Path, model: torch.nn.Module, val_x: torch.Tensor) -> None:
+        """``val_x`` (N, 6, W): the fixed windows every epoch is measured on (the trainer passes
+        N_WINDOWS evenly spaced validation windows); the EKSA maps use N_MAPS of them."""
         self.path = Path(run_dir) / SNAPSHOTS
         self.layers = kan_layers(model)
-        idx = np.unique(np.linspace(0, len(val_x) - 1, min(N_WINDOWS, len(val_x))).round().astype(int))
-        self.x = val_x[idx].cpu().float()
-        self.map_x = self.x[np.unique(np.linspace(0, len(self.x) - 1, min(N_MAPS, len(self.x))).round().astype(int))]
+        self.x = val_x.cpu().float()
+        self.map_x = self.x[evenly_spaced(len(self.x), N_MAPS)]
 
     @property
     def active(self) -> bool:
@@ -44,25 +50,22 @@ class EpochSnapshots:
         import h5py
         device = next(model.parameters()).device
         was_training = model.training
-        model.eval()
-        cpu = model if device.type == "cpu" else model.cpu()
-        inputs = layer_inputs(cpu, self.x, per_channel=2000)
+        model.eval().cpu()  # in place; moved back below
+        inputs = layer_inputs(model, self.x, per_channel=2000)
         row: dict[str, np.ndarray] = {}
-        for name, layer in kan_layers(cpu):
+        for name, layer in kan_layers(model):
             curves = edge_coefficients(layer) @ basis_values(layer, GRID[None])[0]   # (C_out, C_in, G)
             row[f"{name}/curves"] = curves.mean(axis=0).astype(np.float16)
             row[f"{name}/importance"] = importance(layer, inputs[name]).astype(np.float16)
-        eksa = getattr(cpu, "eksa", None)
-        if eksa is not None and hasattr(cpu, "backbone"):
-            row["eksa"] = eksa.maps(cpu.backbone(self.map_x).transpose(1, 2))[0].numpy().astype(np.float16)
+        eksa = getattr(model, "eksa", None)
+        if eksa is not None and hasattr(model, "backbone"):
+            row["eksa"] = eksa.maps(model.backbone(self.map_x).transpose(1, 2))[0].numpy().astype(np.float16)
         row["val_loss"], row["train_loss"] = np.float64(val_loss), np.float64(train_loss)
-        if cpu is not model or device.type != "cpu":
-            model.to(device)
-        model.train(was_training)
+        model.to(device).train(was_training)
         with h5py.File(self.path, "a") as f:
             if "epoch" in f:  # a resumed run does epochs again: drop their old rows
                 keep = int(np.searchsorted(f["epoch"][()], epoch))
-                for key in [k for k in _datasets(f)]:
+                for key in _datasets(f):
                     f[key].resize(keep, axis=0)
             else:
                 f.attrs["grid"] = GRID

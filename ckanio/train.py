@@ -178,9 +178,8 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     snapshots = None
     if cfg.epoch_snapshots and main and len(val_set):
-        from ckanio.snapshots import EpochSnapshots
-        idx = np.unique(np.linspace(0, len(val_set) - 1, min(64, len(val_set))).round().astype(int))
-        snapshots = EpochSnapshots(run_dir, model, val_set.gather(idx)[0])
+        from ckanio.snapshots import N_WINDOWS, EpochSnapshots, evenly_spaced
+        snapshots = EpochSnapshots(run_dir, model, val_set.gather(evenly_spaced(len(val_set), N_WINDOWS))[0])
     n_train = min(len(train_set), cfg.windows_per_epoch or len(train_set))
     steps_per_epoch = -(-n_train // cfg.batch_size)
     if cfg.lr_schedule == "cosine":  # stepped per optimiser step, not per epoch

@@ -30,13 +30,14 @@ def graph_figure(layer, scores: np.ndarray, lo: np.ndarray, hi: np.ndarray, titl
     fig = go.Figure()
     bins = np.minimum((rel * OPACITY_BINS).astype(int), OPACITY_BINS - 1)
     g = np.linspace(-1, 1, 16)
+    grids = [np.linspace(lo[c], hi[c], 16) for c in range(c_in)]
+    bases = [basis_values(layer, grids[c][None])[0] for c in range(c_in)]   # (n+1, 16) per input channel
     for b in range(OPACITY_BINS):
         lx, ly, cx, cy = [], [], [], []
         for o, c in zip(*np.nonzero(bins == b)):
             lx += [xin[c], xout[o], None]
             ly += [0.0, 1.0, None]
-            xs = np.linspace(lo[c], hi[c], 16)
-            phi = coef[o, c] @ basis_values(layer, xs[None])[0]
+            phi = coef[o, c] @ bases[c]
             span = float(np.ptp(phi)) or 1.0
             tpos = 0.2 + 0.6 * ((o + 3 * c) % 7) / 6        # along the edge, staggered so the drawings overlap less
             mx, my = xin[c] + tpos * (xout[o] - xin[c]), tpos

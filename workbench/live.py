@@ -33,10 +33,10 @@ def _blueprint(walk: str, layers: list[str]):
 class LiveStream:
     """The observer ckanio.experiment.run_experiment tells about every epoch."""
 
-    def __init__(self, connect: str | None = None, save: Path | None = None, serve: bool = False,
-                 host: str = "127.0.0.1") -> None:
+    def __init__(self, connect: str | None = None, save: Path | None = None, host: str = "127.0.0.1") -> None:
+        """Neither ``connect`` nor ``save``: serve the bundled web viewer on ``host``."""
         import rerun as rr
-        self.rr, self.connect, self.save, self.serve, self.host = rr, connect, save, serve, host
+        self.rr, self.connect, self.save, self.host = rr, connect, save, host
         self.rec = rr.RecordingStream("ckanio-live")
         self.viewer = None
         self.url: str | None = None

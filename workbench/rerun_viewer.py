@@ -46,15 +46,24 @@ class RerunWebViewer:
         self.proc: subprocess.Popen | None = None
 
     @property
-    def url(self) -> str:
-        grpc = f"rerun+http://{self.host}:{self.grpc_port}/proxy"
-        return f"http://{self.host}:{self.web_port}/?url={quote(grpc, safe='')}"
+    def grpc_url(self) -> str:
+        return f"rerun+http://{self.host}:{self.grpc_port}/proxy"
 
-    def start(self, timeout_s: float = 30.0) -> "RerunWebViewer":
+    @property
+    def url(self) -> str:
+        return f"http://{self.host}:{self.web_port}/?url={quote(self.grpc_url, safe='')}"
+
+    def _command(self) -> list[str]:
         if not self.rrd.is_file():
             raise CkanioError(f"{self.rrd}: recording does not exist (run `workbench record` first)")
-        cmd = [str(rerun_binary()), "--web-viewer", "--bind", self.host, "--web-viewer-port", str(self.web_port),
-               "--port", str(self.grpc_port), str(self.rrd)]
+        return [*self._serve_args(), str(self.rrd)]
+
+    def _serve_args(self) -> list[str]:
+        return [str(rerun_binary()), "--web-viewer", "--bind", self.host, "--web-viewer-port", str(self.web_port),
+                "--port", str(self.grpc_port)]
+
+    def start(self, timeout_s: float = 30.0):
+        cmd = self._command()
         env = {**os.environ, "BROWSER": "true"}  # never open a browser from here
         self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                      preexec_fn=child_preexec)  # own group; dies with us, even on SIGKILL
@@ -64,12 +73,17 @@ class RerunWebViewer:
                 err = self.proc.stderr.read().decode(errors="replace").strip().splitlines()
                 raise CkanioError(f"rerun viewer exited: {err[-1] if err else self.proc.returncode}")
             try:
-                with socket.create_connection((self.host, self.web_port), timeout=0.5):
-                    return self
+                for port in self._ports_to_wait_for():
+                    with socket.create_connection((self.host, port), timeout=0.5):
+                        pass
+                return self
             except OSError:
                 time.sleep(0.2)
         self.stop()
         raise CkanioError(f"rerun web viewer did not listen on {self.host}:{self.web_port} within {timeout_s:.0f} s")
+
+    def _ports_to_wait_for(self) -> tuple[int, ...]:
+        return (self.web_port,)
 
     def stop(self) -> None:
         if self.proc and self.proc.poll() is None:
@@ -97,28 +111,11 @@ class LiveWebViewer(RerunWebViewer):
     def __init__(self, host: str = "127.0.0.1") -> None:
         super().__init__(Path("-"), host)
 
-    @property
-    def grpc_url(self) -> str:
-        return f"rerun+http://{self.host}:{self.grpc_port}/proxy"
+    def _command(self) -> list[str]:
+        return self._serve_args()  # no recording: the stream arrives over gRPC
 
-    def start(self, timeout_s: float = 30.0) -> "LiveWebViewer":
-        cmd = [str(rerun_binary()), "--web-viewer", "--bind", self.host, "--web-viewer-port", str(self.web_port),
-               "--port", str(self.grpc_port)]
-        self.proc = subprocess.Popen(cmd, env={**os.environ, "BROWSER": "true"}, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.PIPE, preexec_fn=child_preexec)
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
-                err = self.proc.stderr.read().decode(errors="replace").strip().splitlines()
-                raise CkanioError(f"rerun viewer exited: {err[-1] if err else self.proc.returncode}")
-            try:
-                with socket.create_connection((self.host, self.grpc_port), timeout=0.5), \
-                        socket.create_connection((self.host, self.web_port), timeout=0.5):
-                    return self
-            except OSError:
-                time.sleep(0.2)
-        self.stop()
-        raise CkanioError(f"rerun web viewer did not listen on {self.host}:{self.web_port} within {timeout_s:.0f} s")
+    def _ports_to_wait_for(self) -> tuple[int, ...]:
+        return (self.grpc_port, self.web_port)
 
 
 def open_native(rrd: Path) -> int:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import plotly.graph_objects as go
 
-from ckanio.attribution import BASELINES, CHANNELS, TARGETS, attribute, model_input
+from ckanio.attribution import BASELINES, CHANNELS, TARGETS, attribute, input_samples, model_input
 from ckanio.drift import decompose, worst_segments
 from workbench.colors import hex_color
 from workbench.plots import LAYOUT
@@ -127,9 +127,7 @@ class AttributionPanel:
             self.md.content = f"*{e}*"
             return
         self.last = a
-        s0 = int(pred["window_start"][k])
-        t = np.asarray(pred["t_features"])[np.clip(s0 + np.arange(-(history - 1) * run.window, run.window), 0,
-                                                   len(pred["t_features"]) - 1)]
+        t = np.asarray(pred["t_features"])[input_samples(pred, k, run.window, history)]
         err = a.completeness_error
         self.md.content = (f"**{self.model_dd.value}**, window {k} (t = {seq.t_window[k]:.2f} s): "
                            f"{a.target} {a.f_x:.3f} against {a.f_baseline:.3f} at the {a.baseline} baseline; the "

@@ -50,8 +50,7 @@ class KanGraphPanel:
         return self.s.data.runs[self.s.data.labels.index(self.model_dd.value)]
 
     def _layer_names(self) -> list[str]:
-        return [n for n, _ in kan_layers(self.s.data.runs[self.s.data.labels.index(self.labels[0])].model)] \
-            if self.model_dd is None else [n for n, _ in kan_layers(self._run().model)]
+        return [n for n, _ in kan_layers(self._run().model)]
 
     def _set_layers(self) -> None:
         self.layer_dd.options = self._layer_names()
