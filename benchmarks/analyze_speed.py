@@ -47,8 +47,8 @@ def column_of_seven(src: Path, dst: Path) -> list[Path]:
 
 
 def main(column: Path) -> dict:
-    from ckanio.analysis import analyze
-    from workbench.drift_report import write_report
+    from ckanio.explain.analysis import analyze
+    from workbench.reports.drift_report import write_report
 
     with tempfile.TemporaryDirectory(prefix="ckanio-analyze-") as tmp:
         col = Path(tmp) / "column"

@@ -4,7 +4,7 @@ Methods, all on (B=1, L, C=64) queries/keys/values, forward + backward:
 - ``eksa``:      the paper's linear form f_Q (f_K^T V), O(L C^2), never an L x L matrix;
 - ``eksa-compiled``: the same under torch.compile (inductor; compiled at L before timing; its CPU
   peak memory is not measurable this way: ru_maxrss already holds the compile step's peak);
-- ``essa``, ``taylor``, ``mean``: the other EKSA kernels (ckanio/models/eksa_kernels.py; taylor with q, k
+- ``essa``, ``taylor``, ``mean``: the other EKSA kernels (ckanio/models/layers/eksa_kernels.py; taylor with q, k
   projected to 8 channels first, as in the module);
 - ``softmax``:   torch's scaled_dot_product_attention (the fastest exact attention a user has);
 - ``pearson``:   the exact quadratic kernel attention exp(rho^2) V, O(L^2 C).
@@ -40,8 +40,12 @@ def _one(method: str, length: int, device: str, repeats: int) -> dict:
     import torch
     import torch.nn.functional as F
 
-    from ckanio.models.eksa import eksa_linear, pearson_attention
-    from ckanio.models.eksa_kernels import essa_attention, mean_attention, taylor_attention
+    from ckanio.models.layers.eksa import eksa_linear, exact_attention
+    from ckanio.models.layers.eksa_kernels import (
+        essa_attention,
+        mean_attention,
+        taylor_attention,
+    )
 
     torch.set_num_threads(2)
     dev = torch.device(device)
@@ -52,7 +56,7 @@ def _one(method: str, length: int, device: str, repeats: int) -> dict:
           "essa": lambda: essa_attention(q, k, v), "taylor": lambda: taylor_attention(reduce(q), reduce(k), v, 2),
           "mean": lambda: mean_attention(v),
           "softmax": lambda: F.scaled_dot_product_attention(q, k, v),
-          "pearson": lambda: pearson_attention(q, k, v)}[method]
+          "pearson": lambda: exact_attention(q, k, v)}[method]
 
     def step():
         out = fn()

@@ -5,7 +5,7 @@ and each figure is the median over rounds: the ratios hold even when the machine
 Reports the compile time (first call minus a typical one), the steps after which compiling has
 paid for itself, the share of the fp32 matmul peak (FLOPs of convolutions and matmuls only), and
 CKANIO's training rate against ResNet's, each at its best backend. Sets
-ckanio.compiled.AUTO_MIN_STEPS.
+ckanio.utils.torch_compile.AUTO_MIN_STEPS.
 
     python benchmarks/compile_payoff.py [--models ckanio ronin-resnet] [--rounds 12]
 """
@@ -20,9 +20,9 @@ from pathlib import Path
 
 import torch
 
-from ckanio.compiled import compile_module
+from ckanio.engine.trainer import StepLoss
 from ckanio.models import create_model
-from ckanio.train import StepLoss
+from ckanio.utils.torch_compile import compile_module
 
 
 def _median(v: list[float]) -> float:

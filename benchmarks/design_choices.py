@@ -18,7 +18,13 @@ from pathlib import Path
 
 import torch
 
-from ckanio import ExperimentConfig, SyntheticSpec, TrainConfig, run_experiment, write_dataset
+from ckanio import (
+    ExperimentConfig,
+    SyntheticSpec,
+    TrainConfig,
+    run_experiment,
+    write_dataset,
+)
 from ckanio.data.synthetic.generate import SynthConfig
 
 VARIANTS: dict[str, dict] = {

@@ -19,14 +19,14 @@ from pathlib import Path
 
 import torch
 
-from ckanio.models.eksa import eksa_map, kernel_gap, pearson_kernel_map
+from ckanio.models.layers.eksa import eksa_map, exact_map, kernel_gap
 
 
 def gaps(q: torch.Tensor, k: torch.Tensor) -> dict:
     out = {}
     for order in (1, 2, 3, 4):
         g = kernel_gap(q, k, order)
-        a, exact = eksa_map(q, k, order), pearson_kernel_map(q, k)
+        a, exact = eksa_map(q, k, order), exact_map(q, k)
         g["attn_gap"] = float((a - exact).abs().max())
         g["uniform_gap"] = float((a - 1.0 / a.shape[-1]).abs().max())
         out[order] = g
@@ -34,7 +34,7 @@ def gaps(q: torch.Tensor, k: torch.Tensor) -> dict:
 
 
 def run_qk(run: Path, max_windows: int = 256) -> tuple[torch.Tensor, torch.Tensor]:
-    from ckanio.runs import load_model, read_predictions
+    from ckanio.storage.run_folder import load_model, read_predictions
 
     model = load_model(run)
     xs = []

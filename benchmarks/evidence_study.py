@@ -1,6 +1,6 @@
 """The evidence study: CKANIO, its EKSA kernels, its w/o-EKSA ablation and RoNIN ResNet on benchmark v2
 (synth-mixed and synth-unseen), 3 training seeds, the "standard" preset; every method against RoNIN
-ResNet and against CKANIO with the paired hierarchical-bootstrap intervals of ckanio/stats.py.
+ResNet and against CKANIO with the paired hierarchical-bootstrap intervals of ckanio/study/stats.py.
 
     python benchmarks/evidence_study.py                 # run (resumable: the same command continues) + analyse
     python benchmarks/evidence_study.py --analyse-only  # only read the finished matrices again
@@ -70,7 +70,7 @@ def curves(out: Path, seeds: list[int]) -> dict:
 
 
 def analyse(out: Path, seeds: list[int]) -> dict:
-    from ckanio.comparison import collect, compare
+    from ckanio.study.comparison import collect, compare
 
     paths = [out / f"seed{s}" for s in seeds if (out / f"seed{s}" / "matrix.json").is_file()]
     res = {"out": str(out), "seeds": seeds, "preset": "standard", "rule": f"< {RULE:.0%} over the last quarter",
@@ -141,7 +141,7 @@ def figure(res: dict) -> None:
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
-    from workbench.colors import hex_color, model_color
+    from workbench.figures.colors import hex_color, model_color
 
     cols = list(res["curves"])
     fig = make_subplots(rows=1, cols=len(cols), subplot_titles=cols, shared_yaxes=True)

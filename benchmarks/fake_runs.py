@@ -1,5 +1,5 @@
 """Run folders for benchmarks: synthetic walks as ground truth and a drifting prediction, with a
-small real CKANIO checkpoint, written through the same ckanio.evaluate/runs code as a real run."""
+small real CKANIO checkpoint, written through the same ckanio.eval.evaluate/runs code as a real run."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 
 from ckanio.data.synthetic.generate import SynthConfig, synthesize
-from ckanio.evaluate import write_results
-from ckanio.metrics import trajectory_metrics
+from ckanio.eval.evaluate import write_results
+from ckanio.eval.metrics import trajectory_metrics
 from ckanio.models import create_model
 from ckanio.models.ckanio import config_dict
-from ckanio.runs import atomic_torch_save, atomic_write_json
+from ckanio.storage.atomic import atomic_torch_save, atomic_write_json
 
 
 def make_run(folder: Path, minutes: list[float], drift_seed: int = 0, model_args: dict | None = None) -> int:

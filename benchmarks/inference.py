@@ -23,10 +23,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ckanio.backends import Backend
+from ckanio.deploy.backends import Backend
+from ckanio.deploy.onnx_export import onnx_bytes
+from ckanio.deploy.streaming import StreamingOdometry
 from ckanio.models import create_model
-from ckanio.onnx_export import onnx_bytes
-from ckanio.streaming import StreamingOdometry
 
 BACKENDS = ("torch", "compiled", "onnxruntime")
 

@@ -27,10 +27,16 @@ ROOT = HERE.parent
 
 
 def inspect_cost(run: Path) -> dict:
-    from ckanio.attribution import model_input
-    from ckanio.kan_edges import edge_curve, fit_symbolic, importance, kan_layers, layer_inputs
+    from ckanio.explain.attribution import model_input
+    from ckanio.explain.kan.edges import (
+        edge_curve,
+        fit_symbolic,
+        importance,
+        layer_inputs,
+    )
     from ckanio.models import create_model
-    from ckanio.runs import load_model, read_predictions
+    from ckanio.models.layers.chebykan import chebykan_layers
+    from ckanio.storage.run_folder import load_model, read_predictions
     if (run / "checkpoint.pt").is_file():
         model, preds = load_model(run), read_predictions(run)
         xs = [model_input(p, int(k), 200) for p in preds.values()
@@ -40,10 +46,10 @@ def inspect_cost(run: Path) -> dict:
         model, x, source = create_model("ckanio"), torch.randn(512, 6, 200), "untrained default CKANIO, random windows"
     t0 = time.perf_counter()
     inputs = layer_inputs(model, x)
-    scores = {n: importance(layer, inputs[n]) for n, layer in kan_layers(model)}
+    scores = {n: importance(layer, inputs[n]) for n, layer in chebykan_layers(model)}
     t_imp = time.perf_counter() - t0
     fits = 0
-    for name, layer in kan_layers(model):
+    for name, layer in chebykan_layers(model):
         for flat in np.argsort(-scores[name], axis=None)[:3]:
             o, c = np.unravel_index(flat, scores[name].shape)
             lo, hi = np.percentile(inputs[name][c], [1, 99])
@@ -56,7 +62,13 @@ def inspect_cost(run: Path) -> dict:
 
 
 def snapshot_share() -> dict:
-    from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment, write_dataset
+    from ckanio import (
+        ExperimentConfig,
+        TrainConfig,
+        WindowConfig,
+        run_experiment,
+        write_dataset,
+    )
     from ckanio.data.synthetic.generate import SynthConfig
     with tempfile.TemporaryDirectory(prefix="ckanio-snap-") as tmp:
         data = write_dataset(Path(tmp) / "walks", 60, 5, SynthConfig(duration_s=60.0))

@@ -46,8 +46,14 @@ def levelled_off(val: list[float], rule: float = RULE) -> int | None:
 def main(epochs: int, windows: int, data_root: Path) -> dict:
     import torch
 
-    from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment, write_dataset
-    from ckanio.matrix import SYNTHETIC_BENCHMARK_V2
+    from ckanio import (
+        ExperimentConfig,
+        TrainConfig,
+        WindowConfig,
+        run_experiment,
+        write_dataset,
+    )
+    from ckanio.study.matrix import SYNTHETIC_BENCHMARK_V2
 
     torch.set_num_threads(2)
     mixed = SYNTHETIC_BENCHMARK_V2[0]

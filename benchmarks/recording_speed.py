@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
 from fake_runs import make_run
 
 
@@ -28,26 +27,26 @@ def poses_only(run: Path, out: Path) -> dict:
     """Just the trajectories (what the goal counts), through the recording's own logging code."""
     import rerun as rr
 
-    from workbench import inspect
-    from workbench.recording import APP_ID, _Sink, _log_trajectory
+    from workbench import run_view
+    from workbench.rerun.recording import APP_ID, _log_trajectory, _Sink
 
-    pred = next(iter(inspect.RunView.load(run).predictions.values()))
+    pred = next(iter(run_view.RunView.load(run).predictions.values()))
     rec = rr.RecordingStream(APP_ID, recording_id="bench", send_properties=False)
     sink = _Sink(rec, rr, {"path": 1 << 62, "series": 1 << 62})
     t0 = time.perf_counter()
     rec.save(out)
     frames = np.arange(len(pred["t"]))
-    _log_trajectory(sink, "/walk", "gt", pred["t"], frames, inspect.as_xyz(pred["p_gt"], np.float32), (128, 128, 128))
-    _log_trajectory(sink, "/walk", "model", pred["t"], frames, inspect.as_xyz(pred["p_pred"], np.float32), (31, 119, 180))
+    _log_trajectory(sink, "/walk", "gt", pred["t"], frames, run_view.as_xyz(pred["p_gt"], np.float32), (128, 128, 128))
+    _log_trajectory(sink, "/walk", "model", pred["t"], frames, run_view.as_xyz(pred["p_pred"], np.float32), (31, 119, 180))
     rec.flush()
     rec.disconnect()
     return {"seconds": time.perf_counter() - t0, "megabytes": out.stat().st_size / 1e6}
 
 
 def main(minutes: float = 60.0) -> dict:
-    from workbench.recording import write_recording
-
     import rerun  # noqa: F401  (imported before timing: its first import alone takes about 1 s)
+
+    from workbench.rerun.recording import write_recording
 
     with tempfile.TemporaryDirectory() as tmp:
         run = Path(tmp) / "run"

@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from fake_runs import make_run
 
 

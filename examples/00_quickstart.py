@@ -12,9 +12,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ckanio import ExperimentConfig, SyntheticSpec, TrainConfig, WindowConfig, run_experiment, write_dataset
+from ckanio import (
+    ExperimentConfig,
+    SyntheticSpec,
+    TrainConfig,
+    WindowConfig,
+    run_experiment,
+    write_dataset,
+)
 from ckanio.data.synthetic.generate import SynthConfig
-from ckanio.runs import load_model, read_predictions
+from ckanio.storage.run_folder import load_model, read_predictions
 
 
 def main(out: Path = Path("sessions/quickstart"), tiny: bool = False) -> dict:

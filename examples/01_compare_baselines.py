@@ -12,9 +12,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ckanio.matrix import MatrixConfig, SyntheticDataset, run_matrix, synthetic_columns
-from ckanio.train import TrainConfig
-from workbench.table1 import write_tables
+from ckanio.config.train import TrainConfig
+from ckanio.study.matrix import (
+    MatrixConfig,
+    SyntheticDataset,
+    run_matrix,
+    synthetic_columns,
+)
+from workbench.reports.table1 import write_tables
 
 
 def main(out: Path = Path("sessions/compare"), tiny: bool = False) -> Path:

@@ -7,7 +7,7 @@ import torch
 
 pytest.importorskip("captum")
 
-from ckanio.attribution import attribute, model_input  # noqa: E402
+from ckanio.explain.attribution import attribute, model_input  # noqa: E402
 from ckanio.models import create_model, list_models  # noqa: E402
 
 SMALL = {"ckanio": {"channels": [8, 16, 16], "head_hidden": 16},  # the same architectures, narrower (fast)

@@ -5,7 +5,6 @@ import shutil
 
 import numpy as np
 import pytest
-
 from polling import wait_for
 
 pytestmark = pytest.mark.browser
@@ -66,8 +65,8 @@ def test_viser_page_connects_renders_and_checkbox_hides_line(chromium, two_runs,
 def test_rerun_web_viewer_renders_the_recording(chromium, tiny_run, tmp_path):
     """The bundled Rerun web viewer shows the recording's blueprint (SwiftShader needs ~40 s)."""
     from workbench.browser import browser_page
-    from workbench.recording import write_recording
-    from workbench.rerun_viewer import RerunWebViewer
+    from workbench.rerun.recording import write_recording
+    from workbench.rerun.web_viewer import RerunWebViewer
 
     rrd = write_recording([tiny_run], tmp_path / "rec.rrd", quiet=True)
     with RerunWebViewer(rrd) as viewer, browser_page(1400, 900) as page:

@@ -3,7 +3,7 @@
 import numpy as np
 import torch
 
-from ckanio.models.chebykan import ChebyKANConv1d, chebyshev_basis
+from ckanio.models.layers.chebykan import ChebyKANConv1d, chebyshev_basis
 
 
 def test_basis_is_chebyshev_of_tanh():

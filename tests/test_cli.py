@@ -1,7 +1,6 @@
 """The workbench CLI as a user runs it: help, data synth, train/eval, and bad input that gives
 one line, a non-zero exit, no traceback and nothing written."""
 
-import json
 import shutil
 import subprocess
 import sys

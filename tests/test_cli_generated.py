@@ -10,9 +10,9 @@ import typing
 
 import pytest
 
-from ckanio.presets import PRESETS
-from ckanio.train import TrainConfig
-from workbench import cli_config
+from ckanio.config.presets import PRESETS
+from ckanio.config.train import TrainConfig
+from workbench import cli as cli_config
 
 
 def leaves(cls, obj, flat: bool = False) -> dict[str, object]:
@@ -25,7 +25,7 @@ def leaves(cls, obj, flat: bool = False) -> dict[str, object]:
     for f in dataclasses.fields(cls):
         value = getattr(obj, f.name)
         marks = getattr(hints[f.name], "__metadata__", ())
-        if tyro.conf.Suppress in marks:
+        if tyro.conf.Suppress in marks or tyro.conf.Positional in marks:  # positionals have no --flag
             continue
         if dataclasses.is_dataclass(value):
             inner = flat or tyro.conf.OmitArgPrefixes in marks
@@ -51,7 +51,7 @@ def shown(v) -> str:
     return str(v)
 
 
-@pytest.mark.parametrize("command", list(cli_config.COMMANDS))
+@pytest.mark.parametrize("command", list(cli_config.PRESET_COMMANDS))
 def test_every_field_is_in_help_with_its_default(capsys, monkeypatch, command):
     monkeypatch.setenv("COLUMNS", "100")
     text = help_text(capsys, command)
@@ -112,8 +112,8 @@ def test_model_args_take_json_values():
 def test_a_model_registered_here_shows_up_everywhere(tmp_path, tiny_dataset, capsys):
     import torch.nn as nn
 
-    from ckanio.matrix import default_methods
     from ckanio.models.registry import register_model, unregister_model
+    from ckanio.study.matrix import default_methods
     from workbench.cli import main
     from workbench.viewer.data import ViewerData
 

@@ -10,10 +10,18 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ckanio.data.dataset import READERS
-from ckanio.data.synthetic.generate import SynthConfig, synthesize, write_recording_ronin
-from ckanio.data.synthetic.layouts import (write_recording_euroc, write_recording_ridi, write_recording_rnin,
-                                           write_recording_tlio)
-from ckanio.errors import DataError
+from ckanio.data.synthetic.generate import (
+    SynthConfig,
+    synthesize,
+    write_recording_ronin,
+)
+from ckanio.data.synthetic.layouts import (
+    write_recording_euroc,
+    write_recording_ridi,
+    write_recording_rnin,
+    write_recording_tlio,
+)
+from ckanio.utils.errors import DataError
 
 REC = synthesize(9, SynthConfig(duration_s=3.0))
 LAYOUTS = {

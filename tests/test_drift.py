@@ -1,7 +1,6 @@
 """Why it drifts: the heading/scale split on planted predictions, the motion context against known
 motion, the worst segments, the analysis of real runs, `workbench analyze` and its refusals."""
 
-import json
 import shutil
 import subprocess
 import sys
@@ -11,8 +10,8 @@ import h5py
 import numpy as np
 import pytest
 
-from ckanio.drift import decompose, integrate_error, worst_segments
-from ckanio.motion_context import window_context
+from ckanio.explain.drift import decompose, integrate_error, worst_segments
+from ckanio.explain.motion_context import window_context
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -136,7 +135,7 @@ def _rotated_copy(run: Path, out: Path, deg: float) -> Path:
 
 
 def test_analysis_of_runs_and_the_cli(tiny_run, resnet_run, tmp_path):
-    from ckanio.analysis import analyze
+    from ckanio.explain.analysis import analyze
     rotated = _rotated_copy(tiny_run, tmp_path / "rotated", 10.0)
     a = analyze([tiny_run, resnet_run, rotated])
     assert a.models == ["ckanio", "ronin-resnet", "ckanio (rotated)"]
@@ -169,9 +168,9 @@ def test_analyze_refuses_bad_input_with_one_line(tiny_run, tmp_path):
 
 @pytest.mark.browser
 def test_the_report_draws_every_figure_in_chromium(tiny_run, resnet_run, tmp_path):
-    from ckanio.analysis import analyze
+    from ckanio.explain.analysis import analyze
     from workbench.browser import browser_page
-    from workbench.drift_report import figures, write_report
+    from workbench.reports.drift_report import figures, write_report
     a = analyze([tiny_run, resnet_run])
     paths = write_report(a, tmp_path)
     names = [n for n, _ in figures(a)]
@@ -189,8 +188,9 @@ def test_the_report_draws_every_figure_in_chromium(tiny_run, resnet_run, tmp_pat
 @pytest.mark.parametrize("spec", ["euroc:euroc_v101_40s", "foot:foot_walk_38s"])
 def test_analysis_of_a_real_recording_uses_ground_truth_context_only(tiny_run, tmp_path, spec):
     from conftest import SHARED
-    from ckanio.analysis import analyze
-    from ckanio.infer import infer_dataset
+
+    from ckanio.deploy.infer import infer_dataset
+    from ckanio.explain.analysis import analyze
     kind, name = spec.split(":")
     if not (SHARED / "data" / name).is_dir():
         pytest.skip(f"../shared/data/{name} is absent")

@@ -12,8 +12,16 @@ import numpy as np
 import pytest
 import torch
 
-from ckanio.models.eksa import (EKSA, eksa_linear, eksa_map, eksa_quadratic, feature_map, kernel_gap,
-                                pearson_kernel_map, pearson_normalize)
+from ckanio.models.layers.eksa import (
+    EKSA,
+    eksa_linear,
+    eksa_map,
+    eksa_quadratic,
+    exact_map,
+    feature_map,
+    kernel_gap,
+    pearson_normalize,
+)
 
 
 def rand(*shape, seed=0):
@@ -28,14 +36,14 @@ def test_associativity_linear_equals_quadratic(normalize):
 
 def test_pearson_kernel_is_exp_of_squared_correlation_and_invariant():
     q, k = rand(1, 5, 12, seed=4), rand(1, 6, 12, seed=5)
-    kernel = pearson_kernel_map(q, k, normalize="none")[0].numpy()
+    kernel = exact_map(q, k, normalize="none")[0].numpy()
     for i in range(5):
         for j in range(6):
             rho = np.corrcoef(q[0, i].numpy(), k[0, j].numpy())[0, 1]  # numpy's Pearson coefficient
             assert kernel[i, j] == pytest.approx(np.exp(rho**2), rel=1e-6)
     # offset and gain on any row leave rho^2 (and so the kernel) unchanged; a negative gain too
     q2 = q * torch.tensor([3.0, -0.5, 2.0, 7.0, 0.1]).view(1, 5, 1) + 4.2
-    torch.testing.assert_close(pearson_kernel_map(q2, k, "none"), pearson_kernel_map(q, k, "none"))
+    torch.testing.assert_close(exact_map(q2, k, "none"), exact_map(q, k, "none"))
     torch.testing.assert_close(feature_map(q2, 2), feature_map(q, 2), atol=1e-5, rtol=1e-5)  # EPS in the norm
 
 

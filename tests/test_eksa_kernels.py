@@ -9,10 +9,16 @@ import numpy as np
 import pytest
 import torch
 
-from ckanio import attention_stats
-from ckanio.models.eksa import EKSA
-from ckanio.models.eksa_kernels import (KERNELS, essa_attention, exact_attention, mean_attention, taylor_attention,
-                                        taylor_features)
+from ckanio.explain import attention_stats
+from ckanio.models.layers.eksa import EKSA
+from ckanio.models.layers.eksa_kernels import (
+    KERNELS,
+    essa_attention,
+    exact_attention,
+    mean_attention,
+    taylor_attention,
+    taylor_features,
+)
 
 
 def rand(*shape, seed=0):
@@ -62,7 +68,7 @@ def test_taylor_attention_is_the_row_normalised_quadratic_form():
 
 
 def test_taylor_auto_form_picks_the_cheaper_evaluation():
-    from ckanio.models.eksa_kernels import taylor_feature_count
+    from ckanio.models.layers.eksa_kernels import taylor_feature_count
     assert taylor_feature_count(8, 2) == 4161 and taylor_feature_count(3, 1) == 10
     # CKANIO's L = 25 with d = 8: the dual form; L = 16384 with d = 2 (D = 21): the feature map
     assert 25 * 25 <= taylor_feature_count(8, 2) * 50 and not 16384**2 <= taylor_feature_count(2, 2) * 2 * 16384

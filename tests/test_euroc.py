@@ -9,14 +9,13 @@ velocity change itself is 0.24-0.51 m/s RMS), i.e. mean acceleration to about 0.
 
 import numpy as np
 import pytest
+from conftest import SHARED
 
 from ckanio.data.dataset import load_dataset
 from ckanio.data.formats.euroc import read_euroc
-from ckanio.data.synthetic.motion import cumtrapz
-from ckanio.errors import DataError
-from ckanio.geometry import GRAVITY_M_S2, quat_from_rotvec, quat_rotate
-
-from conftest import SHARED
+from ckanio.utils.arrays import cumulative_trapezoid
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import GRAVITY_M_S2, quat_from_rotvec, quat_rotate
 
 EUROC = SHARED / "data" / "euroc_v101_40s"
 IMU_HEAD = "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]"
@@ -94,7 +93,7 @@ real = pytest.mark.skipif(not EUROC.is_dir(), reason="../shared/data/euroc_v101_
 def test_real_euroc_cut_is_consistent():
     s = read_euroc(EUROC)
     assert s.n == 7797 and abs(s.rate_hz - 200) < 0.01 and 38 < s.duration_s < 40
-    p = s.p_world[0] + cumtrapz(s.v_world, 1 / 200)
+    p = s.p_world[0] + cumulative_trapezoid(s.v_world, dt=1 / 200)
     assert np.abs(p - s.p_world).max() < 0.05
     a_w = quat_rotate(s.q_world_device, s.acc) - np.array([0, 0, GRAVITY_M_S2])
     w = 100
@@ -110,8 +109,8 @@ def test_evaluation_end_to_end_on_the_real_cut(tiny_run):
     """A model trained on synthetic walks, scored on a real (flying) recording: the pipeline works
     on real signals; the numbers are poor by nature (a MAV is no pedestrian)."""
     from ckanio.data.windows import WindowConfig
-    from ckanio.evaluate import evaluate_model
-    from ckanio.runs import load_model
+    from ckanio.eval.evaluate import evaluate_model
+    from ckanio.storage.run_folder import load_model
     r = evaluate_model(load_model(tiny_run), [read_euroc(EUROC)], WindowConfig(), quiet=True)[0]
     assert np.isfinite(r["metrics"]["ate_m"]) and r["metrics"]["path_length_m"] > 30
     np.testing.assert_allclose(r["p_pred"][0], r["p_gt"][0])

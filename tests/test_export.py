@@ -1,13 +1,12 @@
 """``workbench export``: TUM and CSV files that other odometry tools read; evo's APE on them
 equals our Euclidean ATE (evo is an optional test dependency: pip install -e '.[evo]')."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from ckanio.export import export_run, tum_text
-from ckanio.runs import read_metrics, read_predictions
+from ckanio.deploy.export import export_run, tum_text
+from ckanio.storage.run_folder import read_metrics, read_predictions
 from workbench.cli import main
 
 

@@ -8,13 +8,12 @@ world-frame specific force is (-0.09, 0.03, 9.84) m/s^2: gravity points up, as i
 
 import numpy as np
 import pytest
+from conftest import SHARED
 
 from ckanio.data.dataset import load_dataset
 from ckanio.data.formats.foot import read_foot_walk
-from ckanio.errors import DataError
-from ckanio.geometry import quat_rotate
-
-from conftest import SHARED
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import quat_rotate
 
 FOOT = SHARED / "data" / "foot_walk_38s"
 pytestmark = [pytest.mark.shared, pytest.mark.skipif(not FOOT.is_dir(), reason="../shared/data/foot_walk_38s is absent")]

@@ -8,9 +8,13 @@ from ckanio.data.dataset import load_dataset
 from ckanio.data.formats.ridi import read_imunet, read_ridi
 from ckanio.data.formats.tlio import read_tlio
 from ckanio.data.synthetic.generate import SynthConfig, synthesize
-from ckanio.data.synthetic.layouts import tlio_world_signals, write_recording_ridi, write_recording_tlio
-from ckanio.errors import DataError
-from ckanio.geometry import quat_from_rotvec, quat_to_matrix
+from ckanio.data.synthetic.layouts import (
+    tlio_world_signals,
+    write_recording_ridi,
+    write_recording_tlio,
+)
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import quat_from_rotvec, quat_to_matrix
 
 REC = synthesize(4, SynthConfig(duration_s=8.0))
 

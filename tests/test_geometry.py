@@ -5,8 +5,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from ckanio.geometry import (matrix_to_quat, quat_conj, quat_from_rotvec, quat_from_yaw, quat_mul, quat_rotate,
-                             quat_slerp, quat_to_matrix, quat_to_rotvec)
+from ckanio.utils.geometry import (
+    matrix_to_quat,
+    quat_conj,
+    quat_from_rotvec,
+    quat_from_yaw,
+    quat_mul,
+    quat_rotate,
+    quat_slerp,
+    quat_to_matrix,
+    quat_to_rotvec,
+)
 
 finite = st.floats(-3.0, 3.0, allow_nan=False)
 

@@ -11,8 +11,15 @@ import pytest
 import torch
 from numpy.polynomial import chebyshev as C
 
-from ckanio.kan_edges import edge_curve, fit_symbolic, importance, layer_inputs, pruned, threshold_for
-from ckanio.models.chebykan import ChebyKANConv1d
+from ckanio.explain.kan.edges import (
+    edge_curve,
+    fit_symbolic,
+    importance,
+    layer_inputs,
+    pruned,
+    threshold_for,
+)
+from ckanio.models.layers.chebykan import ChebyKANConv1d
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -93,3 +100,12 @@ def test_inspect_cli_writes_importance_and_refuses_a_model_without_kan(tiny_run,
                          text=True, cwd=ROOT)
     assert bad.returncode == 2 and "no learnable activations" in bad.stderr
     assert not (resnet_run / "kan_edges.h5").exists()
+
+
+def test_spearman_gives_ties_their_average_rank():
+    from ckanio.explain.kan.inspection import spearman
+
+    a, b = np.array([1.0, 1.0, 2.0, 5.0]), np.array([3.0, 1.0, 2.0, 9.0])
+    ra, rb = np.array([1.5, 1.5, 3.0, 4.0]), np.array([3.0, 1.0, 2.0, 4.0])  # ranks by hand
+    assert spearman(a, b) == pytest.approx(np.corrcoef(ra, rb)[0, 1], abs=1e-12)
+    assert spearman(a, -a) == pytest.approx(-1.0) and np.isnan(spearman(np.ones(3), a[:3]))

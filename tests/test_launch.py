@@ -14,8 +14,8 @@ import pytest
 
 pytest.importorskip("submitit")
 
-from ckanio.errors import UsageError  # noqa: E402
-from ckanio.launch import LaunchConfig, check_launch  # noqa: E402
+from ckanio.study.launch import LaunchConfig, check_launch  # noqa: E402
+from ckanio.utils.errors import UsageError  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = ["--epochs", "1", "--windows-per-epoch", "64", "--batch-size", "32", "--val-windows", "32", "--lr", "1e-3"]
@@ -151,11 +151,14 @@ def test_slurm_submission_is_a_job_array_with_the_asked_parameters(tmp_path, tin
     bin_dir.mkdir()
     record = tmp_path / "sbatch_calls.txt"
     (bin_dir / "sbatch").write_text(FAKE_SBATCH.format(record=record))
-    (bin_dir / "squeue").write_text("#!/bin/sh\ncat \"" + str(tmp_path / "squeue_says") + "\" 2>/dev/null\n")
+    # sacct as submitit asks it (JobID|State|NodeList); no answer file: sacct fails, as on a cluster that is down
+    (bin_dir / "sacct").write_text("#!/bin/sh\ncat \"" + str(tmp_path / "sacct_says") + "\" 2>/dev/null || exit 1\n")
     (bin_dir / "srun").write_text("#!/bin/sh\nexit 1\n")  # submitit looks for it; never run here
     for f in bin_dir.iterdir():
         f.chmod(0o755)
-    (tmp_path / "squeue_says").write_text("PENDING\n")
+    say = lambda state: (tmp_path / "sacct_says").write_text(  # noqa: E731
+        "JobID|State|NodeList\n" + "".join(f"4242_{i}|{state}|n{i}\n" for i in range(4)))
+    say("PENDING")
     env = {**os.environ, "PATH": f"{bin_dir}:{os.environ['PATH']}"}
     out = tmp_path / "cluster"
     args = ["reproduce", out, *data_args(tiny_dataset, small_dataset), "--methods", "ckanio,ronin-resnet",
@@ -177,8 +180,14 @@ def test_slurm_submission_is_a_job_array_with_the_asked_parameters(tmp_path, tin
     # queued jobs are never submitted twice
     again = workbench(*args, env=env)
     assert again.returncode == 0 and record.read_text().count("---") == 1, again.stdout + again.stderr
-    # once Slurm no longer knows them (and no result came back), they count as failed and are resubmitted
-    (tmp_path / "squeue_says").write_text("")
+    # when Slurm does not answer (sacct fails), they are of unknown state: in flight, never submitted twice
+    (tmp_path / "sacct_says").unlink()
+    s = workbench("reproduce", out, "--status", env=env)
+    assert s.stdout.count("unknown") == 5 and "4 unknown" in s.stdout and "Slurm did not answer" in s.stdout, s.stdout
+    again = workbench(*args, env=env)
+    assert again.returncode == 0 and record.read_text().count("---") == 1, again.stdout + again.stderr
+    # once Slurm says they ended (and no result came back), they count as failed and are resubmitted
+    say("FAILED")
     s = workbench("reproduce", out, "--status", env=env)
     assert s.stdout.count("failed") == 5 and "4 failed" in s.stdout, s.stdout
     third = workbench(*args, env=env)

@@ -5,11 +5,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
-from workbench.live import LiveStream
-
 from conftest import TINY_MODEL
 from rrd_read import read_rrd
+
+from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
+from workbench.rerun.live import LiveStream
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,7 +34,8 @@ def test_a_live_stream_holds_every_epoch(tiny_dataset, tmp_path):
 
 def test_the_served_live_viewer_listens_on_localhost_and_stops(tmp_path):
     import socket
-    from workbench.rerun_viewer import LiveWebViewer
+
+    from workbench.rerun.web_viewer import LiveWebViewer
     v = LiveWebViewer().start()
     try:
         assert v.url.startswith("http://127.0.0.1:") and v.grpc_url.startswith("rerun+http://127.0.0.1:")

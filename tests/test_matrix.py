@@ -11,13 +11,22 @@ from pathlib import Path
 
 import pytest
 
+from ckanio.config.train import TrainConfig
 from ckanio.data.synthetic.generate import SynthConfig, write_dataset
-from ckanio.matrix import (MatrixConfig, SyntheticDataset, cell_dir, cell_state, cells, data_columns, run_cell,
-                           run_matrix, synthetic_columns)
-from ckanio.errors import RunError
-from ckanio.runs import CHECKPOINT_INIT, CONFIG, METRICS_JSON
-from ckanio.train import TrainConfig
 from ckanio.data.windows import WindowConfig
+from ckanio.storage.run_folder import CHECKPOINT_INIT, CONFIG, METRICS_JSON
+from ckanio.study.matrix import (
+    MatrixConfig,
+    SyntheticDataset,
+    cell_dir,
+    cell_state,
+    cells,
+    data_columns,
+    run_cell,
+    run_matrix,
+    synthetic_columns,
+)
+from ckanio.utils.errors import RunError
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = dict(epochs=1, windows_per_epoch=64, batch_size=32, lr=1e-3, val_windows=32)
@@ -48,7 +57,7 @@ def test_synthetic_benchmark_columns_differ(tmp_path):
     small = [SyntheticDataset("a", "", 3, 10.0, 1, {"placements": ["handheld"], "motion": {"speed_max_m_s": 0.8}}),
              SyntheticDataset("b", "", 3, 12.0, 2, {"noise": {"acc_noise_m_s2": 0.5}})]
     cfg = MatrixConfig(synthetic_columns(tmp_path, small, gravity_of=None), synthetic=small)
-    from ckanio.matrix import prepare
+    from ckanio.study.matrix import prepare
     prepare(cfg, tmp_path, quiet=True)
     a, b = load_dataset(cfg.columns[0].data), load_dataset(cfg.columns[1].data)
     assert len(a) == len(b) == 3 and a[0].duration_s == pytest.approx(10.0, abs=0.1) and b[0].duration_s == pytest.approx(12.0, abs=0.1)
@@ -102,7 +111,7 @@ def test_matrix_runs_resumes_a_partial_cell_and_restarts_a_stale_one(tmp_path, t
 def test_nll_override_reaches_the_cell(tmp_path, tiny_dataset):
     cfg = MatrixConfig(data_columns([f"ronin:{tiny_dataset}"]), methods=["tlio"], train=TrainConfig(**FAST),
                        windows=WindowConfig(stride=20), method_train={"tlio": {"loss": "nll"}})
-    from ckanio.matrix import prepare
+    from ckanio.study.matrix import prepare
     prepare(cfg, tmp_path, quiet=True)
     s = run_cell(json.loads(json.dumps(cfg.to_dict())), "tiny", "tlio", str(tmp_path))
     config = json.loads((cell_dir(tmp_path, cfg.columns[0], "tlio") / CONFIG).read_text())
@@ -136,7 +145,7 @@ def test_killed_reproduce_resumes_from_the_cli(tmp_path, tiny_dataset, second_da
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, tiny_dataset):
     import pickle
 
-    from ckanio.errors import DataError
+    from ckanio.utils.errors import DataError
     e = pickle.loads(pickle.dumps(DataError("/x/data.hdf5", "missing key 'synced/time'")))  # crosses processes
     assert str(e) == "/x/data.hdf5: missing key 'synced/time'" and e.path == "/x/data.hdf5"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
@@ -150,7 +159,7 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, tiny_dataset):
 
 def test_benchmark_v2_has_ten_test_walks_per_column_and_an_unseen_column():
     from ckanio.data.windows import split_sequences
-    from ckanio.matrix import SYNTHETIC_BENCHMARK_V2
+    from ckanio.study.matrix import SYNTHETIC_BENCHMARK_V2
     mixed, unseen = SYNTHETIC_BENCHMARK_V2
     assert len(split_sequences([f"s{i}" for i in range(mixed.n_sequences)], 0)["test"]) >= 10
     assert unseen.unseen["n_sequences"] >= 10
@@ -160,9 +169,9 @@ def test_benchmark_v2_has_ten_test_walks_per_column_and_an_unseen_column():
 
 
 def test_unseen_walks_are_generated_as_the_fixed_test_split(tmp_path):
-    from ckanio import ExperimentConfig, TrainConfig, WindowConfig
-    from ckanio.errors import OutputError
-    from ckanio.plan import resolve
+    from ckanio import ExperimentConfig, WindowConfig
+    from ckanio.engine.plan import resolve
+    from ckanio.utils.errors import OutputError
     unseen = (2, SynthConfig(duration_s=8.0, placements=("swing",)))
     root = write_dataset(tmp_path / "d", 4, seed=3, cfg=SynthConfig(duration_s=8.0), unseen=unseen)
     assert json.loads((root / "split.json").read_text()) == {"test": ["unseen_000", "unseen_001"]}
@@ -174,14 +183,14 @@ def test_unseen_walks_are_generated_as_the_fixed_test_split(tmp_path):
     with pytest.raises(OutputError, match="unseen.n_sequences: 2 there, 3 requested"):
         write_dataset(root, 4, seed=3, cfg=SynthConfig(duration_s=8.0), unseen=(3, unseen[1]))
     (root / "split.json").write_text('{"test": ["nobody"]}')
-    from ckanio.errors import UsageError
+    from ckanio.utils.errors import UsageError
     with pytest.raises(UsageError, match="names sequences that are not there: nobody"):
         resolve(ExperimentConfig(data=f"synthetic:{root}", model_args={"channels": [4, 4, 4], "head_hidden": 4},
                                  windows=WindowConfig(stride=50)), tmp_path / "r")
 
 
 def test_a_matrix_folder_of_an_older_version_still_resumes(tmp_path):
-    from ckanio.matrix import prepare
+    from ckanio.study.matrix import prepare
     small = [SyntheticDataset("tiny", "t", 3, 8.0, 5)]
     cfg = MatrixConfig(synthetic_columns(tmp_path, small, gravity_of=None), methods=["ckanio"], synthetic=small)
     old = json.loads(json.dumps(cfg.to_dict()))

@@ -5,10 +5,17 @@ import pytest
 
 from ckanio.data.dataset import load_dataset
 from ckanio.data.windows import WindowConfig, WindowSet
-from ckanio.evaluate import sequence_result
-from ckanio.integrate import integrate_velocity
-from ckanio.metrics import (ate_elementwise, ate_euclidean, pde, pde_curve, rte_elementwise, rte_euclidean,
-                            trajectory_metrics)
+from ckanio.eval.evaluate import sequence_result
+from ckanio.eval.integrate import integrate_velocity
+from ckanio.eval.metrics import (
+    ate_elementwise,
+    ate_euclidean,
+    pde,
+    pde_curve,
+    rte_elementwise,
+    rte_euclidean,
+    trajectory_metrics,
+)
 
 rng = np.random.default_rng(0)
 GT = np.cumsum(rng.normal(size=(500, 2)), axis=0)

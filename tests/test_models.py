@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from ckanio.models import create_model, list_models, register_model
-from ckanio.runs import model_from_checkpoint
+from ckanio.storage.run_folder import model_from_checkpoint
 
 SMALL = {"ckanio": {"channels": [8, 16, 16], "head_hidden": 16}, "ckanio-noeksa": {"channels": [8, 16, 16], "head_hidden": 16}}
 
@@ -104,6 +104,6 @@ def test_checkpoint_rebuilds_the_model(tmp_path):
 def test_registry_refuses_duplicates_and_unknown_names():
     with pytest.raises(ValueError, match="already registered"):
         register_model("ckanio")(lambda **kw: None)
-    from ckanio.errors import UsageError
+    from ckanio.utils.errors import UsageError
     with pytest.raises(UsageError, match="unknown model no-such-model; registered: ronin-resnet, "):
         create_model("no-such-model")

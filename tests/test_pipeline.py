@@ -6,15 +6,20 @@ import subprocess
 import sys
 from pathlib import Path
 
-import h5py
 import numpy as np
 import pytest
 import torch
-
-from ckanio import ExperimentConfig, RunError, TrainConfig, WindowConfig, evaluate_run, run_experiment
-from ckanio.runs import load_model, read_metrics, read_predictions
-
 from conftest import TINY_MODEL
+
+from ckanio import (
+    ExperimentConfig,
+    RunError,
+    TrainConfig,
+    WindowConfig,
+    evaluate_run,
+    run_experiment,
+)
+from ckanio.storage.run_folder import load_model, read_metrics, read_predictions
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -92,8 +97,8 @@ def test_quickstart_example_runs(tmp_path):
 
 
 def test_import_ckanio_loads_no_viewer_stack():
-    code = ("import sys, ckanio, ckanio.experiment, ckanio.models, ckanio.data.synthetic.generate, ckanio.matrix, "
-            "ckanio.export, ckanio.distributed; ckanio.models.list_models(); "
+    code = ("import sys, ckanio, ckanio.engine.execute, ckanio.models, ckanio.data.synthetic.generate, ckanio.study.matrix, "
+            "ckanio.deploy.export, ckanio.engine.distributed; ckanio.models.list_models(); "
             "bad = [m for m in ('rerun', 'viser', 'plotly', 'workbench') if m in sys.modules]; "
             "print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
@@ -109,7 +114,7 @@ def test_ronin_sequence_protocol(tiny_dataset, tmp_path, model):
     import torch
 
     from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
-    from ckanio.runs import load_model
+    from ckanio.storage.run_folder import load_model
 
     cfg = ExperimentConfig(data=f"ronin:{tiny_dataset}", model=model, windows=WindowConfig(stride=20),
                            train=TrainConfig(epochs=1, lr=1e-3, batch_size=32, windows_per_epoch=64, val_windows=32,
@@ -126,7 +131,7 @@ def test_ronin_sequence_protocol(tiny_dataset, tmp_path, model):
 
 def test_sequence_protocol_refuses_window_models(tiny_dataset, tmp_path):
     from ckanio import ExperimentConfig, TrainConfig, run_experiment
-    from ckanio.errors import CkanioError
+    from ckanio.utils.errors import CkanioError
 
     cfg = ExperimentConfig(data=f"ronin:{tiny_dataset}", model="ckanio", train=TrainConfig(epochs=1, protocol="sequence"))
     with pytest.raises(CkanioError, match=r"cannot train with protocol .sequence. \(it supports: window\)"):
@@ -143,7 +148,7 @@ def test_compare_baselines_example_runs(tmp_path):
 def test_the_same_seed_settings_and_data_give_identical_metrics(tiny_dataset, tmp_path):
     """Determinism: two runs of one request agree bit for bit (CPU, eager)."""
     from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
-    from ckanio.runs import read_metrics, read_predictions
+    from ckanio.storage.run_folder import read_metrics, read_predictions
 
     cfg = ExperimentConfig(data=f"ronin:{tiny_dataset}", model="ckanio", model_args={"channels": [4, 8, 8], "head_hidden": 8},
                            windows=WindowConfig(stride=40), train=TrainConfig(epochs=2, lr=1e-3, batch_size=32,
@@ -159,7 +164,8 @@ def test_cosine_schedule_decays_to_a_hundredth_and_resumes_exactly(tiny_dataset,
     """lr_schedule="cosine": the LR falls every step to lr/100 at the last one; a run killed after epoch 1
     and resumed ends with the same weights as one that ran straight through."""
     import dataclasses
-    import ckanio.train as train_mod
+
+    import ckanio.engine.trainer as train_mod
     cfg = _cfg(tiny_dataset, 3)
     cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, lr_schedule="cosine", patience=3))
     run_experiment(cfg, tmp_path / "straight", quiet=True)

@@ -1,6 +1,5 @@
 """Rerun recordings, read back with rerun's own reader and CLI."""
 
-import os
 import re
 import signal
 import socket
@@ -13,15 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-
-from ckanio.errors import CkanioError, RunError
-from workbench import inspect
-from workbench.recording import write_recording
-from workbench.rerun_viewer import rerun_binary
-
+from conftest import sigint_default  # noqa: E402
 from rrd_read import points, read_rrd, strips
 
-from conftest import sigint_default  # noqa: E402
+from ckanio.models.layers.chebykan import chebykan_layers
+from ckanio.utils.errors import RunError
+from workbench import run_view
+from workbench.rerun.recording import write_recording
+from workbench.rerun.web_viewer import rerun_binary
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,7 +37,7 @@ def logged(rrd):
 def test_verify_and_entities(rrd, logged, tiny_run):
     r = subprocess.run([str(rerun_binary()), "rrd", "verify", str(rrd)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    view = inspect.RunView.load(tiny_run)
+    view = run_view.RunView.load(tiny_run)
     for seq in view.sequences():
         for suffix in ("world/gt/path", "world/ckanio/path", "world/ckanio/now", "topdown/ckanio", "error/ckanio",
                        "pde_time/ckanio", "pde_distance/ckanio", "velocity/x/gt", "velocity/y/ckanio",
@@ -51,7 +49,7 @@ def test_verify_and_entities(rrd, logged, tiny_run):
 
 
 def test_trajectory_equals_predictions(logged, tiny_run):
-    view = inspect.RunView.load(tiny_run)
+    view = run_view.RunView.load(tiny_run)
     for seq, pred in view.predictions.items():
         now = points(logged[f"/{seq}/world/ckanio/now"]["Points3D:positions"])
         assert len(pred["t"]) <= 5000  # tiny sequences are logged at full rate
@@ -65,9 +63,9 @@ def test_trajectory_equals_predictions(logged, tiny_run):
 
 
 def test_activation_curves_equal_the_models_phi(logged, tiny_run):
-    view = inspect.RunView.load(tiny_run)
-    x = inspect.x_grid()
-    for name, layer in inspect.chebykan_layers(view.model):
+    view = run_view.RunView.load(tiny_run)
+    x = run_view.x_grid()
+    for name, layer in chebykan_layers(view.model):
         got = strips(logged[f"/model/ckanio/chebykan/{name}/learned"]["LineStrips2D:strips"][0])
         assert len(got) == layer.in_channels
         # independent evaluation: the layer's response to a constant input on one channel
@@ -89,17 +87,17 @@ def test_activation_curves_equal_the_models_phi(logged, tiny_run):
 
 
 def test_eksa_map_equals_the_models_attention(logged, tiny_run):
-    view = inspect.RunView.load(tiny_run)
+    view = run_view.RunView.load(tiny_run)
     seq = view.sequences()[0]
     pred = view.predictions[seq]
-    k = inspect.chosen_windows(pred)[0]
+    k = run_view.chosen_windows(pred)[0]
     approx = np.array(logged[f"/model/ckanio/eksa/{seq}/w{k:05d}/approx"]["Tensor:data"][0][0]["buffer"], dtype=np.float32)
     model = view.model
     x = torch.from_numpy(np.ascontiguousarray(pred["features"][pred["window_start"][k]:][:200].T))[None]
     with torch.no_grad():
         h = model.backbone(x).transpose(1, 2)
         q, kk = model.eksa.q(h), model.eksa.k(h)
-        from ckanio.models.eksa import feature_map
+        from ckanio.models.layers.eksa import feature_map
         a = feature_map(q, model.eksa.order) @ feature_map(kk, model.eksa.order).transpose(1, 2)
         a = (a / a.sum(-1, keepdim=True))[0].numpy()
     np.testing.assert_allclose(approx.reshape(a.shape), a, rtol=1e-5)
@@ -121,7 +119,7 @@ def test_comparison_recording_holds_every_model(tiny_run, tmp_path):
     shutil.copytree(tiny_run, other)
     out = write_recording([tiny_run, other], tmp_path / "cmp.rrd", quiet=True)
     logged = read_rrd(out)
-    seq = inspect.RunView.load(tiny_run).sequences()[0]
+    seq = run_view.RunView.load(tiny_run).sequences()[0]
     assert f"/{seq}/world/ckanio.{tiny_run.name}/path" in logged and f"/{seq}/world/ckanio.other/path" in logged
 
 
@@ -176,6 +174,6 @@ def test_view_rerun_serves_and_ctrl_c_stops_everything(rrd):
 def test_baseline_without_chebykan_records_and_compares(tiny_run, resnet_run, tmp_path):
     out = write_recording([tiny_run, resnet_run], tmp_path / "mixed.rrd", quiet=True)
     logged = read_rrd(out)
-    seq = inspect.RunView.load(tiny_run).sequences()[0]
+    seq = run_view.RunView.load(tiny_run).sequences()[0]
     assert f"/{seq}/world/ronin-resnet/path" in logged and f"/{seq}/world/ckanio/path" in logged
     assert not [e for e in logged if e.startswith("/model/ronin-resnet")]

@@ -9,9 +9,18 @@ import pytest
 
 from ckanio.data.dataset import load_dataset
 from ckanio.data.formats.ronin import read_ronin
-from ckanio.data.synthetic.generate import SynthConfig, synthesize, write_recording_ronin
-from ckanio.errors import DataError
-from ckanio.geometry import quat_conj, quat_from_rotvec, quat_rotate, quat_to_matrix
+from ckanio.data.synthetic.generate import (
+    SynthConfig,
+    synthesize,
+    write_recording_ronin,
+)
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import (
+    quat_conj,
+    quat_from_rotvec,
+    quat_rotate,
+    quat_to_matrix,
+)
 
 
 def hand_made(folder, n=400, calib=(1, 0, 0, 0), **overrides):

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from ckanio.config import FORMAT_VERSION, ExperimentConfig, migrate
+from ckanio.config.experiment import FORMAT_VERSION, ExperimentConfig, migrate
+from ckanio.config.train import TrainConfig
 from ckanio.data.synthetic.generate import SynthConfig, write_dataset
-from ckanio.errors import RunError
-from ckanio.runs import read_config
-from ckanio.train import TrainConfig
+from ckanio.storage.run_folder import read_config
+from ckanio.utils.errors import RunError
 from workbench.cli import main
 
 FIXTURE = Path(__file__).parent / "fixtures" / "run_v1"

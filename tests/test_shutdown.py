@@ -3,7 +3,6 @@ the Rerun binary dies with its parent even when the parent is SIGKILLed (PR_SET_
 
 from __future__ import annotations
 
-import os
 import re
 import signal
 import socket
@@ -13,7 +12,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from conftest import sigint_default  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -77,7 +75,7 @@ def start(args: list[str], pattern: str) -> tuple[subprocess.Popen, re.Match]:
 
 @pytest.fixture(scope="module")
 def rrd(tiny_run, tmp_path_factory) -> Path:
-    from workbench.recording import write_recording
+    from workbench.rerun.recording import write_recording
     return write_recording([tiny_run], tmp_path_factory.mktemp("rrd") / "tiny.rrd", quiet=True)
 
 

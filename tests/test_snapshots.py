@@ -6,13 +6,13 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
+from conftest import TINY_MODEL
 
 from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
-from ckanio.kan_edges import basis_values, edge_coefficients, kan_layers
-from ckanio.runs import load_model
-from ckanio.snapshots import GRID, EpochSnapshots, read_snapshots
-
-from conftest import TINY_MODEL
+from ckanio.explain.kan.edges import basis_values, edge_coefficients
+from ckanio.explain.kan.snapshots import GRID, EpochSnapshots, read_snapshots
+from ckanio.models.layers.chebykan import chebykan_layers
+from ckanio.storage.run_folder import load_model
 
 
 def _cfg(data, epochs=3):
@@ -25,7 +25,7 @@ def test_every_epoch_is_kept_and_the_last_is_the_trained_model(tiny_dataset, tmp
     snap = read_snapshots(tmp_path / "run")
     assert snap["epoch"].tolist() == [1, 2, 3] and snap["eksa"].shape[:2] == (3, 3)
     model = load_model(tmp_path / "run", "checkpoint_last.pt")
-    for name, layer in kan_layers(model):
+    for name, layer in chebykan_layers(model):
         want = (edge_coefficients(layer) @ basis_values(layer, GRID[None])[0]).mean(0)
         np.testing.assert_allclose(snap[f"{name}/curves"][-1], want, rtol=2e-3, atol=2e-3)  # float16
         assert snap[f"{name}/importance"].shape == (3, layer.out_channels, layer.in_channels)
@@ -35,7 +35,7 @@ def test_every_epoch_is_kept_and_the_last_is_the_trained_model(tiny_dataset, tmp
 
 
 def test_a_resumed_run_keeps_one_row_per_epoch(tiny_dataset, tmp_path, monkeypatch):
-    import ckanio.train as train_mod
+    import ckanio.engine.trainer as train_mod
     real = train_mod.log
 
     def dying(msg, quiet=False):

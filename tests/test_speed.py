@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import torch
 
-from ckanio.compiled import AUTO_MIN_STEPS, decide
-from ckanio.errors import DataError, UsageError
+from ckanio.utils.errors import DataError, UsageError
+from ckanio.utils.torch_compile import AUTO_MIN_STEPS, decide
 from workbench.cli import main
 
 pytest.importorskip("onnxruntime")
@@ -34,7 +34,7 @@ def noeksa_run(tiny_dataset, tmp_path_factory) -> Path:
 def test_onnx_export_matches_torch_in_onnxruntime(which, request, tmp_path):
     import onnxruntime as ort
 
-    from ckanio.runs import load_model
+    from ckanio.storage.run_folder import load_model
     run = tmp_path / "run"
     shutil.copytree(request.getfixturevalue(which), run)
     assert main(["export", str(run), "--format", "onnx"]) == 0
@@ -63,7 +63,7 @@ def test_onnx_refuses_the_fused_kernel_with_one_line(tiny_run, tmp_path, capsys)
 
 
 def test_infer_on_a_dataset_matches_eval_and_opens_in_the_viewer(tiny_run, tiny_dataset, tmp_path):
-    from ckanio.runs import read_metrics, read_predictions
+    from ckanio.storage.run_folder import read_metrics, read_predictions
     from workbench.viewer.data import ViewerData
     run = tmp_path / "run"
     shutil.copytree(tiny_run, run)
@@ -85,8 +85,8 @@ def test_infer_on_a_dataset_matches_eval_and_opens_in_the_viewer(tiny_run, tiny_
 
 def test_streaming_matches_the_batch_path_with_bounded_memory(tiny_run, tiny_dataset, tmp_path):
     from ckanio.data.dataset import load_dataset
-    from ckanio.runs import read_predictions
-    from ckanio.streaming import read_imu_csv, write_imu_csv
+    from ckanio.deploy.streaming import read_imu_csv, write_imu_csv
+    from ckanio.storage.run_folder import read_predictions
     seq_name = next(iter(read_predictions(tiny_run)))
     seq = load_dataset(f"ronin:{tiny_dataset}", names=[seq_name])[0]
     csv = write_imu_csv(seq, tmp_path / "imu.csv")
@@ -100,7 +100,7 @@ def test_streaming_matches_the_batch_path_with_bounded_memory(tiny_run, tiny_dat
     # batch path; against single-window predictions the stream is exact (to the CSV's 6 decimals)
     np.testing.assert_allclose(got[:, 1:3], ref["v_pred"], atol=1e-4)
     from ckanio.data.windows import WindowConfig, WindowSet
-    from ckanio.runs import load_model
+    from ckanio.storage.run_folder import load_model
     ws = WindowSet([seq], WindowConfig(stride=20))
     x, _ = ws.gather(np.arange(len(ws)))
     with torch.no_grad():
@@ -111,7 +111,7 @@ def test_streaming_matches_the_batch_path_with_bounded_memory(tiny_run, tiny_dat
                                               * np.diff(ref["t_window"])[:, None], axis=0).ravel()]).reshape(-1, 2)
     np.testing.assert_allclose(got[:, 3:5], p_ref, atol=1e-4)
 
-    from ckanio.streaming import StreamingOdometry
+    from ckanio.deploy.streaming import StreamingOdometry
     odo = StreamingOdometry(load_model(tiny_run), 200, 20)
     for sample in read_imu_csv(csv):
         odo.push(*sample)
@@ -125,7 +125,7 @@ def test_stream_bad_input_is_one_error(tiny_run, tmp_path, capsys):
     assert "lacks column(s) qz" in capsys.readouterr().err
     assert not (tmp_path / "t.csv").exists()
     bad.write_text("t,gx,gy,gz,ax,ay,az,qw,qx,qy,qz\n0,0,0,0,0,0,9.8,1,0,0,0\n0,0,0,0,0,0,9.8,1,0,0,0\n")
-    from ckanio.streaming import read_imu_csv
+    from ckanio.deploy.streaming import read_imu_csv
     with pytest.raises(DataError, match="line 3: NaN/Inf or a time not after"):
         list(read_imu_csv(bad))
     assert main(["infer", str(tiny_run)]) == 2
@@ -135,13 +135,13 @@ def test_compile_policy(monkeypatch):
     assert decide("off", 10**6) == (False, "--compile off")
     assert decide("auto", AUTO_MIN_STEPS - 1)[0] is False
     assert decide("on", 1)[0] is True
-    import ckanio.compiled as c
+    import ckanio.utils.torch_compile as c
     monkeypatch.setattr(c.shutil, "which", lambda name: None)
     use, why = decide("auto", 10**6)
     assert not use and "no C/C++ compiler" in why
+    from ckanio.config.train import TrainConfig
+    from ckanio.engine.plan import check_train
     from ckanio.models.registry import model_info
-    from ckanio.plan import check_train
-    from ckanio.train import TrainConfig
     with pytest.raises(UsageError, match="--compile on: no C/C\\+\\+ compiler"):
         check_train(TrainConfig(compile="on"), model_info("ckanio"))
 
@@ -155,8 +155,8 @@ def test_history_records_the_compile_columns(tiny_run):
 @pytest.mark.slow
 def test_compiled_model_predicts_like_the_eager_one(tiny_run, tiny_dataset, tmp_path):
     """Inductor reorders float32 sums: predictions agree to 1e-4 m/s (measured ~1e-6)."""
-    from ckanio.backends import Backend
-    from ckanio.runs import load_model
+    from ckanio.deploy.backends import Backend
+    from ckanio.storage.run_folder import load_model
     model = load_model(tiny_run)
     x = torch.randn(50, 6, 200, generator=torch.Generator().manual_seed(0)) * 2
     with torch.no_grad():
@@ -175,7 +175,7 @@ def test_compiled_model_predicts_like_the_eager_one(tiny_run, tiny_dataset, tmp_
 def test_compiled_training_runs_and_keeps_an_eager_checkpoint(tiny_dataset, tmp_path):
     import csv
 
-    from ckanio.runs import load_model
+    from ckanio.storage.run_folder import load_model
     out = tmp_path / "run"
     assert main(["train", "--data", f"ronin:{tiny_dataset}", "--out", str(out), "--compile", "on", "--epochs", "2",
                  "--lr", "1e-3", "--batch-size", "64", "--windows-per-epoch", "256", "--stride", "20", "--quiet",

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ckanio.errors import UsageError
-from ckanio.stats import paired_ratio
+from ckanio.study.stats import paired_ratio
+from ckanio.utils.errors import UsageError
 from workbench.cli import main
 
 
@@ -105,7 +105,7 @@ def test_compare_refuses_what_cannot_be_compared(runs, tmp_path, capsys):
 
 
 def test_compare_matrix_folders_of_several_seeds(tmp_path, capsys):
-    from ckanio.matrix import Column, MatrixConfig, cell_dir
+    from ckanio.study.matrix import Column, MatrixConfig, cell_dir
     rng = np.random.default_rng(5)
     walks = [f"w{i}" for i in range(10)]
     dirs = []

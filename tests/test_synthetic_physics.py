@@ -9,8 +9,15 @@ import numpy as np
 import pytest
 
 from ckanio.data.synthetic.generate import SynthConfig, synthesize
-from ckanio.data.synthetic.motion import cumtrapz
-from ckanio.geometry import GRAVITY_M_S2, quat_conj, quat_from_rotvec, quat_mul, quat_rotate, quat_to_rotvec
+from ckanio.utils.arrays import cumulative_trapezoid
+from ckanio.utils.geometry import (
+    GRAVITY_M_S2,
+    quat_conj,
+    quat_from_rotvec,
+    quat_mul,
+    quat_rotate,
+    quat_to_rotvec,
+)
 
 POSITION_TOL_M = 5e-3      # over 60 s
 ATTITUDE_TOL_DEG = 0.2     # over 60 s
@@ -25,8 +32,8 @@ def test_strapdown_with_true_attitude_reproduces_trajectory(rec):
     seq = rec.true_sequence()
     dt = 1.0 / 200.0
     a_world = quat_rotate(seq.q_world_device, seq.acc) - np.array([0, 0, GRAVITY_M_S2])
-    v = seq.v_world[0] + cumtrapz(a_world, dt)
-    p = seq.p_world[0] + cumtrapz(v, dt)
+    v = seq.v_world[0] + cumulative_trapezoid(a_world, dt=dt)
+    p = seq.p_world[0] + cumulative_trapezoid(v, dt=dt)
     err = np.linalg.norm(p - seq.p_world, axis=1)
     path = np.linalg.norm(np.diff(seq.p_world, axis=0), axis=1).sum()
     assert path > 30.0  # it really walked

@@ -6,11 +6,17 @@ import json
 from pathlib import Path
 
 import pytest
-
-from ckanio.matrix import Column, MatrixConfig, cell_dir
-from workbench.table1 import build, collect, paper_frame, to_latex, to_markdown, write_tables
-
 from conftest import SHARED
+
+from ckanio.study.matrix import Column, MatrixConfig, cell_dir
+from workbench.reports.table1 import (
+    build,
+    collect,
+    paper_frame,
+    to_latex,
+    to_markdown,
+    write_tables,
+)
 
 # (column, method) -> (ATE, RTE)
 VALUES = {("A", "ronin-resnet"): (5.0, 3.0), ("A", "tlio"): (4.0, 3.5), ("A", "ckanio"): (3.0, 3.2),
@@ -123,7 +129,7 @@ def test_special_characters_render_in_every_format():
 
     import pandas as pd
 
-    from workbench.table1 import to_html_table
+    from workbench.reports.table1 import to_html_table
     col, meth = "50% walks & more_", "Net #1 {x}~^"
     df = pd.DataFrame([{"method": meth, "dataset": col, "base": None, "ate_m": 1.0, "rte_m": 2.0, "block": "comparison"},
                        {"method": "B", "dataset": col, "base": None, "ate_m": 3.0, "rte_m": 1.0, "block": "comparison"}])

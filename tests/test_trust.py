@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from ckanio.data.synthetic.generate import SynthConfig, write_dataset
-from ckanio.errors import OutputError
-from ckanio.ownership import MARKER, check_output_dir, claim_dir, remove_owned
+from ckanio.storage.ownership import MARKER, check_output_dir, claim_dir, remove_owned
+from ckanio.utils.errors import OutputError
 from workbench.cli import main
 
 TINY = ["--model-args", "channels", "[4,4,4]", "head_hidden", "4", "--epochs", "1", "--batch-size", "16",
@@ -144,8 +144,8 @@ def test_existing_run_and_resume_with_other_settings(capsys, ws):
 
 def test_split_seed_is_apart_from_the_training_seed(tiny_dataset):
     from ckanio import ExperimentConfig, TrainConfig, WindowConfig
-    from ckanio.plan import resolve
-    from workbench.cli_config import parse
+    from ckanio.engine.plan import resolve
+    from workbench.cli import parse
 
     assert parse("train", ["--seed", "3"]).experiment.split_seed == 0
     plans = [resolve(ExperimentConfig(data=f"ronin:{tiny_dataset}", model_args={"channels": [4, 4, 4], "head_hidden": 4},
@@ -159,7 +159,8 @@ def test_split_seed_is_apart_from_the_training_seed(tiny_dataset):
 
 def test_config_json_records_format_and_both_seeds(tiny_run):
     import json
-    from ckanio.config import FORMAT_VERSION
+
+    from ckanio.config.experiment import FORMAT_VERSION
     c = json.loads((tiny_run / "config.json").read_text())
     assert c["format_version"] == FORMAT_VERSION and c["data"]["split_seed"] == 0 and c["seed"] == 0
     assert (tiny_run / MARKER).is_file()
@@ -187,7 +188,7 @@ def test_checkpoints_are_fsynced_and_atomic(tmp_path, monkeypatch):
 
     import torch
 
-    from ckanio.runs import atomic_torch_save
+    from ckanio.storage.atomic import atomic_torch_save
     synced = []
     real = os.fsync
     monkeypatch.setattr(os, "fsync", lambda fd: (synced.append(fd), real(fd)))

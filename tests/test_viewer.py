@@ -10,14 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from ckanio.errors import RunError
-from workbench.viewer.data import ViewerData, expand_runs
-from workbench.viewer.session import WorkbenchSession
-
+from conftest import sigint_default  # noqa: E402
 from polling import wait_for
 
-from conftest import sigint_default  # noqa: E402
+from ckanio.utils.errors import RunError
+from workbench.viewer.data import ViewerData, expand_runs
+from workbench.viewer.session import WorkbenchSession
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -95,10 +93,11 @@ def test_plots_hold_the_right_data(app):
     gt = [d for d in vel.data if d.name == "vx gt"][0]
     assert len(gt.y) == min(len(seq.v_gt), 1000)
     # activation explorer: the learned curve is the layer's own phi for that channel
-    from workbench import inspect
-    layer = dict(inspect.chebykan_layers(data.runs[0].model))[s.act_layer.value]
+    from ckanio.models.layers.chebykan import chebykan_layers
+    from workbench import run_view
+    layer = dict(chebykan_layers(data.runs[0].model))[s.act_layer.value]
     s.act_channel.value = 2
-    curve = inspect.activation_curves(layer, inspect.x_grid())["mean"][2]
+    curve = run_view.activation_curves(layer, run_view.x_grid())["mean"][2]
     assert wait_for(lambda: np.allclose([d for d in s.act_plot.figure.data if d.name == "learned φ(x)"][0].y, curve))
     # EKSA panel shows the map of the window under the slider, exact kernel beside it
     heat = [d for d in s.eksa_plot.figure.data if d.type == "heatmap"]

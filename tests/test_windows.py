@@ -5,8 +5,8 @@ import pytest
 
 from ckanio.data.dataset import load_dataset
 from ckanio.data.windows import WindowConfig, WindowSet, rotate_yaw, split_sequences
-from ckanio.errors import DataError
-from ckanio.geometry import quat_from_yaw, quat_mul
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import quat_from_yaw, quat_mul
 
 
 @pytest.fixture(scope="module")

@@ -12,28 +12,31 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NamedTuple
 
-from ckanio.data.formats.canonical import is_canonical_sequence, read_canonical
-from ckanio.data.formats.euroc import is_euroc_sequence, read_euroc
-from ckanio.data.formats.foot import is_foot_sequence, read_foot_walk
-from ckanio.data.formats.ridi import is_ridi_sequence, read_imunet, read_ridi
-from ckanio.data.formats.rnin import is_rnin_sequence, read_rnin
-from ckanio.data.formats.ronin import is_ronin_sequence, read_ronin
-from ckanio.data.formats.tlio import is_tlio_sequence, read_tlio
+from ckanio.data.formats import canonical, euroc, foot, ridi, rnin, ronin, tlio
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.generate import MANIFEST
-from ckanio.errors import DataError
+from ckanio.utils.errors import DataError, warn
 
-READERS: dict[str, tuple[Callable[[Path], bool], Callable[[Path], ImuSequence]]] = {
-    "ronin": (is_ronin_sequence, read_ronin),
-    "euroc": (is_euroc_sequence, read_euroc),
-    "ridi": (is_ridi_sequence, read_ridi),
-    "imunet": (is_ridi_sequence, read_imunet),
-    "tlio": (is_tlio_sequence, read_tlio),
-    "rnin": (is_rnin_sequence, read_rnin),
-    "ckanio": (is_canonical_sequence, read_canonical),
-    "foot": (is_foot_sequence, read_foot_walk),
+
+class Reader(NamedTuple):
+    detect: Callable[[Path], bool]
+    """Whether a folder is one sequence in this layout."""
+    read: Callable[[Path], ImuSequence]
+    needs: str
+    """What a sequence folder of this layout holds (said when a folder is skipped)."""
+
+
+READERS: dict[str, Reader] = {
+    "ronin": Reader(ronin.is_ronin_sequence, ronin.read_ronin, f"{ronin.INFO} and {ronin.DATA}"),
+    "euroc": Reader(euroc.is_euroc_sequence, euroc.read_euroc, str(euroc.IMU)),
+    "ridi": Reader(ridi.is_ridi_sequence, ridi.read_ridi, str(ridi.DATA)),
+    "imunet": Reader(ridi.is_ridi_sequence, ridi.read_imunet, str(ridi.DATA)),
+    "tlio": Reader(tlio.is_tlio_sequence, tlio.read_tlio, tlio.DATA),
+    "rnin": Reader(rnin.is_rnin_sequence, rnin.read_rnin, rnin.DATA),
+    "ckanio": Reader(canonical.is_canonical_sequence, canonical.read_canonical, canonical.DATA),
+    "foot": Reader(foot.is_foot_sequence, foot.read_foot_walk, f"{foot.IMU} and {foot.MOCAP}"),
 }
 
 
@@ -57,19 +60,56 @@ class DataSpec:
         return f"{self.kind}:{self.path}"
 
 
-def sequence_folders(root: Path, kind: str) -> tuple[str, list[Path]]:
-    """The sequence folders under ``root`` and the reader kind they match."""
+def sequence_folders(root: Path, kind: str, quiet: bool = False) -> tuple[str, list[Path]]:
+    """The sequence folders under ``root`` and the reader kind they match. Sub-folders that are not
+    sequences of that layout are skipped with one warning that names them and says what they lack
+    (``skipped_folders``); hidden and ``_``-prefixed folders are never sequences and pass unmentioned."""
     if not root.is_dir():
         raise DataError(root, "dataset folder does not exist")
     subdirs = sorted(p for p in root.iterdir() if p.is_dir())
     kinds = [kind] if kind != "auto" else list(READERS)
     for k in kinds:
-        detect = READERS[k][0]
+        detect = READERS[k].detect
         found = [p for p in subdirs if detect(p)] or ([root] if detect(root) else [])
         if found:
+            skipped = skipped_folders(root, k, found)
+            if skipped and not quiet:
+                names = ", ".join(p.name for p in skipped[:5]) + (f" and {len(skipped) - 5} more" if len(skipped) > 5 else "")
+                warn(root, f"skipped {len(skipped)} folder(s) that are not {k} sequences (each needs "
+                           f"{READERS[k].needs}): {names}")
             return k, found
     wanted = " or ".join(kinds)
     raise DataError(root, f"no sequence folders in the {wanted} layout found (looked in {len(subdirs)} sub-folders)")
+
+
+def skipped_folders(root: Path, kind: str, found: list[Path]) -> list[Path]:
+    """Sub-folders of ``root`` that the ``kind`` layout does not read (not hidden, not ``_``-prefixed)."""
+    if found == [root]:
+        return []
+    keep = set(found)
+    return [p for p in sorted(root.iterdir()) if p.is_dir() and p not in keep and not p.name.startswith((".", "_"))]
+
+
+def resolved_spec(spec: str | DataSpec) -> str:
+    """The spec with its path made absolute (done once, when a run is planned, so that a run's data can be found
+    from any directory later). A bare PATH stays bare."""
+    s = DataSpec.parse(spec) if isinstance(spec, str) else spec
+    path = str(Path(s.path).expanduser().resolve())
+    return path if s.kind == "auto" else f"{s.kind}:{path}"
+
+
+def dataset_identity(spec: str | DataSpec) -> str:
+    """What makes two runs' walks the same data: for a generated synthetic dataset its manifest (synthetic.json:
+    generator version, seed, settings), so each matrix folder's own copy counts as the same data; otherwise the
+    spec with its path made absolute."""
+    s = DataSpec.parse(spec) if isinstance(spec, str) else spec
+    manifest = Path(s.path) / MANIFEST
+    if manifest.is_file():
+        try:
+            return "synthetic:" + json.dumps(json.loads(manifest.read_text()), sort_keys=True)
+        except (OSError, ValueError):
+            pass
+    return resolved_spec(s)
 
 
 SPLIT_FILE = "split.json"
@@ -116,7 +156,7 @@ def load_dataset(spec: DataSpec | str, names: list[str] | None = None,
         if missing:
             raise DataError(root, f"sequences not found: {', '.join(missing[:5])}")
         folders = [by_name[n] for n in names]
-    reader = READERS[kind][1]
+    reader = READERS[kind].read
     out = []
     for i, folder in enumerate(folders):
         out.append(reader(folder))

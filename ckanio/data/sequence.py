@@ -2,7 +2,7 @@
 
 Frames: the *device* frame is the IMU's own; the *world* frame is gravity-aligned, z up, with an
 arbitrary yaw per sequence. Orientation ``q_world_device`` is a unit quaternion in (w, x, y, z)
-order that takes device-frame vectors into the world frame (see ``ckanio.geometry``).
+order that takes device-frame vectors into the world frame (see ``ckanio.utils.geometry``).
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ckanio.errors import DataError
-from ckanio.geometry import GRAVITY_M_S2, quat_rotate
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import GRAVITY_M_S2, quat_rotate
 
 
 @dataclass

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ckanio.data.dataset import READERS, DataSpec, sequence_folders
+from ckanio.data.dataset import READERS, DataSpec, sequence_folders, skipped_folders
 from ckanio.data.sequence import ImuSequence
-from ckanio.errors import DataError
+from ckanio.utils.errors import DataError
 
 
 def describe(seq: ImuSequence) -> dict:
@@ -31,11 +31,14 @@ def describe(seq: ImuSequence) -> dict:
 def inspect_dataset(spec: DataSpec | str) -> list[dict]:
     spec = DataSpec.parse(spec) if isinstance(spec, str) else spec
     kind = "ronin" if spec.kind == "synthetic" else spec.kind
-    kind, folders = sequence_folders(Path(spec.path), kind)
+    kind, folders = sequence_folders(Path(spec.path), kind, quiet=True)
     rows = []
     for folder in folders:
         try:
-            rows.append(describe(READERS[kind][1](folder)))
+            rows.append(describe(READERS[kind].read(folder)))
         except DataError as e:
             rows.append({"sequence": folder.name, "format": kind, "status": f"error: {e}"})
+    for folder in skipped_folders(Path(spec.path), kind, folders):
+        rows.append({"sequence": folder.name, "format": "-", "status": f"skipped: not a {kind} sequence "
+                                                                   f"(needs {READERS[kind].needs})"})
     return rows

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ckanio.errors import DataError
+from ckanio.utils.errors import DataError
 
 MAX_DUPLICATE_FRACTION = 0.01
 

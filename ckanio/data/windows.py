@@ -19,7 +19,7 @@ import torch
 import tyro  # only its markers: which fields the generated CLI leaves out
 
 from ckanio.data.sequence import ImuSequence
-from ckanio.errors import DataError
+from ckanio.utils.errors import DataError
 
 
 @dataclass

@@ -1,5 +1,23 @@
-"""Networks: ChebyKAN layers, EKSA, CKANIO and the baselines, behind one registry."""
+"""The networks: CKANIO (ckanio.py) and the paper's baselines, one file each, every one registering
+itself with its metadata in registry.py (which imports no model); shared blocks in layers/.
+Importing this package registers every built-in model."""
 
-from ckanio.models.registry import create_model, list_models, register_model
+from ckanio.models import (  # noqa: F401  (registration)
+    ckanio,
+    imunet,
+    rnin,
+    ronin_lstm,
+    ronin_resnet,
+    ronin_tcn,
+    tlio,
+)
+from ckanio.models.registry import (
+    ModelInfo,
+    create_model,
+    display_name,
+    list_models,
+    model_info,
+    register_model,
+)
 
-__all__ = ["create_model", "list_models", "register_model"]
+__all__ = ["ModelInfo", "create_model", "display_name", "list_models", "model_info", "register_model"]

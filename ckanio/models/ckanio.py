@@ -21,8 +21,8 @@ from dataclasses import asdict, dataclass
 import torch
 import torch.nn as nn
 
-from ckanio.models.chebykan import ChebyKANConv1d
-from ckanio.models.eksa import EKSA
+from ckanio.models.layers.chebykan import ChebyKANConv1d
+from ckanio.models.layers.eksa import EKSA
 from ckanio.models.registry import register_model
 
 
@@ -69,7 +69,7 @@ class CKANIOConfig:
     eksa_order: int = 2
     eksa_normalize: str = "row"
     eksa_kernel: str = "paper"
-    """EKSA's kernel (ckanio/models/eksa_kernels.py): "paper" (eq. 8 literally; it averages), "essa" (the cited
+    """EKSA's kernel (ckanio/models/layers/eksa_kernels.py): "paper" (eq. 8 literally; it averages), "essa" (the cited
     ESSAformer code), "taylor" (a true finite map of sum rho^2n/n!), "exact" (exp(rho^2), quadratic), "mean"."""
     eksa_taylor_dim: int = 8
     """With eksa_kernel "taylor": the width q and k are projected to before their tensor powers."""
@@ -155,7 +155,7 @@ def _variant(kernel: str):
         if kwargs["eksa_kernel"] != kernel:
             raise ValueError(f"model ckanio-{kernel} has eksa_kernel {kernel!r}; got {kwargs['eksa_kernel']!r}")
         return CKANIO(_config(**kwargs))
-    factory.__doc__ = f"CKANIO with EKSA's {kernel!r} kernel (ckanio/models/eksa_kernels.py)."
+    factory.__doc__ = f"CKANIO with EKSA's {kernel!r} kernel (ckanio/models/layers/eksa_kernels.py)."
     return factory
 
 

@@ -9,6 +9,10 @@ which the plan checks (loss and protocol against what the model can do), the mat
 methods, cost order, original protocols), the tables (display names, blocks) and the viewer read,
 so adding a model is one file. Factories take only plain JSON-able keyword arguments, so a run's
 config.json and checkpoint rebuild any model from ``(name, args)`` alone.
+
+This module imports no model: each model file imports it and registers itself, and
+``ckanio.models`` (its ``__init__``) imports every built-in model file, as timm does; importing any
+``ckanio.models.*`` module runs that ``__init__`` first, so the registry is always complete.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from typing import Callable
 
 import torch.nn as nn
 
-from ckanio.errors import UsageError
+from ckanio.utils.errors import UsageError
 
 GROUPS = ("comparison", "ablation", "extra")
 OUTPUTS = ("velocity", "sigma", "frames")
@@ -78,7 +82,6 @@ def unregister_model(name: str) -> None:
 
 
 def model_info(name: str) -> ModelInfo:
-    _load_builtin()
     if name not in _REGISTRY:
         raise UsageError(f"unknown model {name}; registered: {', '.join(list_models())}")
     return _REGISTRY[name]
@@ -90,23 +93,10 @@ def create_model(name: str, **kwargs) -> nn.Module:
 
 def list_models(group: str | None = None) -> list[str]:
     """Registered names (of one group), in Table 1's row order."""
-    _load_builtin()
     infos = [i for i in _REGISTRY.values() if group is None or i.group == group]
     return [i.name for i in sorted(infos, key=lambda i: (i.table_order, i.name))]
 
 
 def display_name(name: str) -> str:
     """The display name of a registered model; the name itself for one not (or no longer) registered."""
-    _load_builtin()
     return _REGISTRY[name].display if name in _REGISTRY else name
-
-
-def _load_builtin() -> None:
-    """Import the modules that register the built-in models (idempotent)."""
-    import ckanio.models.ckanio  # noqa: F401
-    import ckanio.models.imunet  # noqa: F401
-    import ckanio.models.rnin  # noqa: F401
-    import ckanio.models.ronin_lstm  # noqa: F401
-    import ckanio.models.ronin_resnet  # noqa: F401
-    import ckanio.models.ronin_tcn  # noqa: F401
-    import ckanio.models.tlio  # noqa: F401

@@ -20,7 +20,12 @@ import torch
 import torch.nn as nn
 
 from ckanio.models.registry import register_model
-from ckanio.models.ronin_resnet import input_block, residual_groups, trunk_length, tuple_args
+from ckanio.models.ronin_resnet import (
+    input_block,
+    residual_groups,
+    trunk_length,
+    tuple_args,
+)
 from ckanio.models.tlio import LOG_SIGMA_RANGE
 
 

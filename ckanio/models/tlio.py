@@ -16,7 +16,13 @@ import torch
 import torch.nn as nn
 
 from ckanio.models.registry import register_model
-from ckanio.models.ronin_resnet import FCHead, input_block, residual_groups, trunk_length, tuple_args
+from ckanio.models.ronin_resnet import (
+    FCHead,
+    input_block,
+    residual_groups,
+    trunk_length,
+    tuple_args,
+)
 
 LOG_SIGMA_RANGE = (-5.0, 5.0)
 

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ckanio.errors import RunError
-from ckanio.runs import CONFIG
-from workbench import inspect
-from workbench.colors import model_color
-from workbench.recording import labels_for
+from ckanio.storage.run_folder import CONFIG
+from ckanio.utils.errors import RunError
+from workbench import run_view
+from workbench.figures.colors import model_color
+from workbench.rerun.recording import labels_for
 
 MAX_DRAWN_POINTS = 2_000
 """Points per drawn trajectory and per plotted curve; the full-rate arrays stay for lookups."""
@@ -77,7 +77,7 @@ class ViewerData:
     """Every run, loaded and preprocessed once."""
 
     def __init__(self, run_paths: list[Path]) -> None:
-        self.runs = [inspect.RunView.load(p) for p in expand_runs(run_paths)]
+        self.runs = [run_view.RunView.load(p) for p in expand_runs(run_paths)]
         self.labels = labels_for(self.runs)
         self.colors = [model_color(k) for k in range(len(self.runs))]
         names = sorted(set.intersection(*[set(r.sequences()) for r in self.runs]))
@@ -87,21 +87,21 @@ class ViewerData:
 
     def _sequence(self, name: str) -> SequenceData:
         first = self.runs[0].predictions[name]
-        inspect.check_comparable(self.runs, name)
+        run_view.check_comparable(self.runs, name)
         tracks, distance = [], None
         for run, label, color in zip(self.runs, self.labels, self.colors):
             pred = run.predictions[name]
-            curves = inspect.sequence_curves(pred)
+            curves = run_view.sequence_curves(pred)
             distance = curves["distance_m"] if distance is None else distance  # along the shared GT
             pde = np.where(curves["distance_m"] >= 5.0, curves["pde"], np.nan)
-            tracks.append(ModelTrack(label, color, inspect.as_xyz(pred["p_pred"]), curves["error_m"], pde, pred["v_pred"],
+            tracks.append(ModelTrack(label, color, run_view.as_xyz(pred["p_pred"]), curves["error_m"], pde, pred["v_pred"],
                                      run.metrics[name]))
         return SequenceData(
-            name=name, t=first["t"], p_gt=inspect.as_xyz(first["p_gt"]),
+            name=name, t=first["t"], p_gt=run_view.as_xyz(first["p_gt"]),
             distance_m=distance, t_window=first["t_window"], v_gt=first["v_gt"],
             window_start=first.get("window_start", np.arange(len(first["t_window"]))),
             t_features=first.get("t_features"), features=first.get("features"), tracks=tracks,
-            drawn=inspect.decimate(len(first["t"]), MAX_DRAWN_POINTS))
+            drawn=run_view.decimate(len(first["t"]), MAX_DRAWN_POINTS))
 
     def sorted_names(self, key: str = "name") -> list[str]:
         """Sequence names sorted by name, or by a metric of the first model, worst first."""

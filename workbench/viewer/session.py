@@ -16,12 +16,14 @@ import time
 
 import numpy as np
 
-from ckanio import attention_stats
-from workbench import inspect, plots
-from workbench.colors import GT_COLOR, hex_color
+from ckanio.explain import attention_stats
+from ckanio.models.layers.chebykan import chebykan_layers
+from workbench import run_view
+from workbench.figures import plots
+from workbench.figures.colors import GT_COLOR, hex_color
 from workbench.viewer.data import SequenceData, ViewerData
-from workbench.viewer.drift_panel import AttributionPanel, DriftPanel
-from workbench.viewer.kan_panel import KanGraphPanel
+from workbench.viewer.panels.drift import AttributionPanel, DriftPanel
+from workbench.viewer.panels.kan import KanGraphPanel
 
 SORT_KEYS = ("name", "ate_m", "rte_m", "pde")
 
@@ -82,7 +84,7 @@ class WorkbenchSession:
             self.attribution = AttributionPanel(self)
         self.drift = DriftPanel(self)
         # models with Chebyshev-KAN layers (the baselines have none)
-        self.kan_labels = [l for l, r in zip(data.labels, data.runs) if inspect.chebykan_layers(r.model)]
+        self.kan_labels = [l for l, r in zip(data.labels, data.runs) if chebykan_layers(r.model)]
         self.act_model = self.act_layer = self.act_channel = self.act_plot = self.eksa_plot = self.act_epoch = None
         self.eksa_diagnostic = ""
         with gui.add_folder("Inside the model"):
@@ -123,13 +125,13 @@ class WorkbenchSession:
 
     def _layer_names(self, label: str) -> list[str]:
         run = self.data.runs[self.data.labels.index(label)]
-        return [name for name, _ in inspect.chebykan_layers(run.model)]
+        return [name for name, _ in chebykan_layers(run.model)]
 
     def _run(self):
         return self.data.runs[self.data.labels.index(self.act_model.value)]
 
     def _sync_channel_slider(self) -> None:
-        layer = dict(inspect.chebykan_layers(self._run().model))[self.act_layer.value]
+        layer = dict(chebykan_layers(self._run().model))[self.act_layer.value]
         self.act_channel.max = layer.in_channels - 1
         if self.act_channel.value > layer.in_channels - 1:
             self.act_channel.value = 0
@@ -259,7 +261,7 @@ class WorkbenchSession:
             self.eksa_md.content = f"*{self.act_model.value} has no EKSA map to show*"
             return
         pred = run.predictions[seq.name]
-        maps = inspect.eksa_maps(run.model, inspect.window_input(pred, k, run.window))
+        maps = run_view.eksa_maps(run.model, run.window_input(seq.name, k))
         err = float(np.linalg.norm(pred["v_pred"][k] - pred["v_gt"][k]))
         kernel = run.model.eksa.kernel
         stats = attention_stats.summarize(maps[0])

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ckanio.data.sequence import ImuSequence
-from ckanio.errors import DataError
+from ckanio.utils.errors import DataError
 
 DATA = "sequence.h5"
 KEYS = ("t", "gyro", "acc", "q_world_device", "p_world")

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ckanio.errors import DataError
+from ckanio.utils.errors import DataError
 
 
 def clean_name(name: str) -> str:

@@ -21,8 +21,8 @@ import numpy as np
 from ckanio.data.formats.csvio import read_numeric_csv
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.timestamps import check_rate, keep_increasing
-from ckanio.errors import DataError
-from ckanio.geometry import first_unusable_quaternion, quat_normalize, quat_slerp
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import first_unusable_quaternion, quat_normalize, quat_slerp
 
 IMU = Path("mav0/imu0/data.csv")
 GT_CANDIDATES = (Path("mav0/state_groundtruth_estimate0/data.csv"), Path("mav0/gt0/data.csv"))

@@ -22,8 +22,8 @@ import numpy as np
 
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.sensor import ideal_gyro
-from ckanio.errors import DataError
-from ckanio.geometry import matrix_to_quat, quat_mul, quat_normalize, quat_slerp
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import matrix_to_quat, quat_mul, quat_normalize, quat_slerp
 
 IMU, MOCAP = "imu_sample.csv", "mocap_sample.csv"
 IMU_RATE_HZ, MOCAP_RATE_HZ = 204.8, 100.0

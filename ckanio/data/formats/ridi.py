@@ -19,8 +19,13 @@ import numpy as np
 from ckanio.data.formats.csvio import read_numeric_csv
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.timestamps import keep_increasing
-from ckanio.errors import DataError
-from ckanio.geometry import first_unusable_quaternion, quat_conj, quat_mul, quat_normalize
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import (
+    first_unusable_quaternion,
+    quat_conj,
+    quat_mul,
+    quat_normalize,
+)
 
 DATA = Path("processed/data.csv")
 COLS = (["time"] + [f"gyro_{a}" for a in "xyz"] + [f"acce_{a}" for a in "xyz"] + [f"pos_{a}" for a in "xyz"]

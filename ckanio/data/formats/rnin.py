@@ -21,8 +21,8 @@ import numpy as np
 from ckanio.data.formats.csvio import clean_name, read_numeric_csv
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.timestamps import keep_increasing
-from ckanio.errors import DataError
-from ckanio.geometry import first_unusable_quaternion, quat_normalize, quat_slerp
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import first_unusable_quaternion, quat_normalize, quat_slerp
 
 DATA = "SenseINS.csv"
 RATE_HZ = 100.0

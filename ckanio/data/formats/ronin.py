@@ -25,8 +25,13 @@ import numpy as np
 
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.timestamps import check_rate, keep_increasing
-from ckanio.errors import DataError
-from ckanio.geometry import first_unusable_quaternion, quat_conj, quat_mul, quat_normalize
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import (
+    first_unusable_quaternion,
+    quat_conj,
+    quat_mul,
+    quat_normalize,
+)
 
 INFO = "info.json"
 DATA = "data.hdf5"

@@ -18,8 +18,13 @@ import numpy as np
 
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.timestamps import check_rate, keep_increasing
-from ckanio.errors import DataError
-from ckanio.geometry import first_unusable_quaternion, quat_conj, quat_normalize, quat_rotate
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import (
+    first_unusable_quaternion,
+    quat_conj,
+    quat_normalize,
+    quat_rotate,
+)
 
 DATA = "imu0_resampled.npy"
 N_COLS = 17

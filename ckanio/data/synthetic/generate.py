@@ -15,15 +15,34 @@ from typing import Callable
 import numpy as np
 
 from ckanio.data.formats.ronin import write_ronin
-from ckanio.dictdiff import dict_diff
-from ckanio.errors import OutputError
-from ckanio.ownership import MARKER, check_output_dir, claim_dir, is_owned, relabel, remove_owned
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.motion import BodyMotion, MotionConfig, walker_motion
 from ckanio.data.synthetic.placement import placement_schedule
-from ckanio.data.synthetic.sensor import (NoiseConfig, SensorErrors, corrupt, game_rotation_vector,
-                                          ideal_acc, ideal_gyro)
-from ckanio.geometry import GRAVITY_M_S2, quat_conj, quat_from_yaw, quat_mul, quat_rotate
+from ckanio.data.synthetic.sensor import (
+    NoiseConfig,
+    SensorErrors,
+    corrupt,
+    game_rotation_vector,
+    ideal_acc,
+    ideal_gyro,
+)
+from ckanio.storage.ownership import (
+    MARKER,
+    check_output_dir,
+    claim_dir,
+    is_owned,
+    relabel,
+    remove_owned,
+)
+from ckanio.utils.dictdiff import dict_diff
+from ckanio.utils.errors import OutputError
+from ckanio.utils.geometry import (
+    GRAVITY_M_S2,
+    quat_conj,
+    quat_from_yaw,
+    quat_mul,
+    quat_rotate,
+)
 
 GENERATOR_VERSION = 1
 """Bumped whenever the generator's output changes (a cached dataset of another version is then

@@ -11,7 +11,7 @@ from ckanio.data.formats.ridi import write_ridi
 from ckanio.data.formats.rnin import write_rnin
 from ckanio.data.formats.tlio import write_tlio
 from ckanio.data.synthetic.generate import SyntheticRecording
-from ckanio.geometry import quat_rotate
+from ckanio.utils.geometry import quat_rotate
 
 
 def write_recording_ridi(rec: SyntheticRecording, folder: Path) -> Path:

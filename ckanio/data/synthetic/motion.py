@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ckanio.utils.arrays import cumulative_trapezoid
+
 
 @dataclass
 class MotionConfig:
@@ -63,12 +65,6 @@ def gaussian_smooth(x: np.ndarray, sigma_samples: float) -> np.ndarray:
     xp = np.concatenate([np.full(r, x[0]), x, np.full(r, x[-1])])
     return np.convolve(xp, k, mode="valid")
 
-
-def cumtrapz(y: np.ndarray, dt: float) -> np.ndarray:
-    """Cumulative trapezoid integral along axis 0, starting at 0, same length as y."""
-    out = np.zeros_like(y)
-    out[1:] = np.cumsum(0.5 * (y[1:] + y[:-1]) * dt, axis=0)
-    return out
 
 
 def _segment_targets(n: int, rate_hz: float, cfg: MotionConfig, rng: np.random.Generator):
@@ -114,13 +110,13 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
     segments = [{"type": k, "start_s": round(a / rate_hz, 3), "end_s": round(b / rate_hz, 3)} for k, a, b in segs]
     speed = np.clip(gaussian_smooth(speed_target, 0.6 * rate_hz), 0.0, None)
     turn_rate = gaussian_smooth(turn_target, 0.12 * rate_hz)
-    heading = rng.uniform(-np.pi, np.pi) + cumtrapz(turn_rate, dt)
+    heading = rng.uniform(-np.pi, np.pi) + cumulative_trapezoid(turn_rate, dt=dt)
 
     walking = np.clip(speed / 0.3, 0.0, 1.0)
     walking = walking * walking * (3 - 2 * walking)  # smoothstep: gait fades out when stopping
     personal = rng.uniform(-0.1, 0.1)  # each walker has their own cadence
     step_freq = 1.5 + 0.8 * np.clip((speed - 0.3) / 1.7, 0.0, 1.0) + personal
-    step_phase = 2 * np.pi * cumtrapz(step_freq, dt) + rng.uniform(0, 2 * np.pi)
+    step_phase = 2 * np.pi * cumulative_trapezoid(step_freq, dt=dt) + rng.uniform(0, 2 * np.pi)
     omega = 2 * np.pi * step_freq
 
     bounce_amp = (0.010 + 0.010 * speed) * walking              # m, vertical displacement
@@ -131,7 +127,7 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
     c, s = np.cos(heading), np.sin(heading)
     v_world = np.stack([c * v_fwd - s * v_lat, s * v_fwd + c * v_lat, v_up], axis=1)
     a_world = np.gradient(v_world, dt, axis=0, edge_order=2)
-    p_world = cumtrapz(v_world, dt)
+    p_world = cumulative_trapezoid(v_world, dt=dt)
     p_world[:, 2] += 1.0  # device carried about 1 m above the floor
     return BodyMotion(t=t, p_world=p_world, v_world=v_world, a_world=a_world, heading=heading,
                       speed=speed, step_phase=step_phase, walking=walking, segments=segments)

@@ -16,7 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ckanio.geometry import quat_conj, quat_from_rotvec, quat_mul, quat_normalize, quat_to_rotvec
+from ckanio.utils.geometry import (
+    quat_conj,
+    quat_from_rotvec,
+    quat_mul,
+    quat_normalize,
+    quat_to_rotvec,
+)
 
 PLACEMENTS = ("handheld", "pocket", "bag", "swing")
 

@@ -15,7 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ckanio.geometry import GRAVITY_M_S2, quat_conj, quat_from_yaw, quat_mul, quat_rotate, quat_to_rotvec
+from ckanio.utils.geometry import (
+    GRAVITY_M_S2,
+    quat_conj,
+    quat_from_yaw,
+    quat_mul,
+    quat_rotate,
+    quat_to_rotvec,
+)
 
 
 @dataclass

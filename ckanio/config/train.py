@@ -1,0 +1,63 @@
+"""``TrainConfig``: how one model is trained (the paper's protocol by default). Declared once here;
+the trainer (ckanio/engine/trainer.py) reads it, the CLI generates its options from it and
+ckanio/config/presets.py names deltas of it."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Literal
+
+
+@dataclass
+class TrainConfig:
+    epochs: int = 100
+    """Upper bound on epochs (the paper: 100)."""
+    batch_size: int = 512
+    """Windows per optimiser step (under torchrun: the global batch)."""
+    lr: float = 1e-4
+    """Adam learning rate (the paper: 1e-4)."""
+    weight_decay: float = 0.0
+    """Adam weight decay."""
+    patience: int = 10
+    """Stop after this many epochs without a better validation loss."""
+    lr_patience: int = 3
+    """ReduceLROnPlateau: halve the LR after this many epochs without improvement."""
+    lr_factor: float = 0.5
+    """ReduceLROnPlateau: multiply the LR by this factor."""
+    lr_schedule: Literal["plateau", "cosine"] = "plateau"
+    """"plateau": halve on a validation plateau (lr_patience, lr_factor); "cosine": decay every optimiser step from lr
+    to lr/100 over all epochs (a fixed budget that ends at a low LR, so the last epochs settle)."""
+    augment_yaw: bool = True
+    """Random rotation about world z of each training window (RoNIN's augmentation)."""
+    windows_per_epoch: int | None = None
+    """Train on a random subset of this many windows per epoch (None: all)."""
+    val_windows: int | None = None
+    """Validate on this many evenly spaced validation windows (None: all), the same every epoch."""
+    protocol: Literal["window", "sequence"] = "window"
+    """"window": the uniform protocol (every method, window -> mean velocity). "sequence": RoNIN's
+    sequence-to-sequence training of its LSTM and TCN: ``seq_window``-frame windows every
+    ``seq_stride`` frames, a velocity per frame, loss = MSE of the cumulative sums of the per-frame
+    velocities (RoNIN's GlobalPosLoss, mode "full", in frame x m/s units as the original)."""
+    seq_window: int = 400
+    """With protocol "sequence": frames per training window (RoNIN: 400)."""
+    seq_stride: int = 100
+    """With protocol "sequence": frames between training windows (RoNIN: 100)."""
+    loss: Literal["mse", "nll"] = "mse"
+    """"mse" (the uniform protocol) or "nll" (TLIO's Gaussian NLL; models with ``forward_with_sigma``)."""
+    nll_warmup_epochs: int = 0
+    """With loss="nll": train this many epochs on MSE first."""
+    seed: int = 0
+    """Training seed: initial weights, window order, augmentation (the split has its own seed)."""
+    device: str = "auto"
+    """"auto" (CUDA when present), "cpu" or "cuda"."""
+    compile: Literal["auto", "on", "off"] = "auto"
+    """torch.compile (inductor) of the training step: "auto" compiles runs of at least 1000 optimiser steps when a
+    C/C++ compiler is present (shorter runs do not repay the compile time; ckanio/utils/torch_compile.py), "on", "off"."""
+    epoch_snapshots: bool = True
+    """Keep every epoch's ChebyKAN activation curves, edge importance and EKSA maps of fixed validation windows in
+    RUN/epochs.h5 (ckanio/explain/kan/snapshots.py; models without ChebyKAN layers write none)."""
+    precision: Literal["fp32", "bf16"] = "fp32"
+    """"bf16": bfloat16 autocast in training and evaluation (for CUDA; slower on CPUs without bf16 units)."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)

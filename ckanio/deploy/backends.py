@@ -1,0 +1,81 @@
+"""Inference backends: one callable (B, 6, H*W) float32 tensor -> (B, D) velocity tensor, CPU out.
+
+    torch        the eager module under no_grad
+    compiled     torch.compile (inductor) of it; batches padded to one size, so one graph serves all
+    onnxruntime  the run's model exported to ONNX (ckanio/deploy/onnx_export.py) in ONNX Runtime
+    auto         compiled when a C/C++ compiler is present and there are at least
+                 ``AUTO_MIN_BATCHES`` batches to run (benchmarks/compile_payoff.py: inference
+                 compiles in ~9 s and gains 5-17 %, so it pays off only on hours of IMU), else torch
+
+``precision="bf16"`` runs the torch backends under bfloat16 autocast (meant for CUDA; on a CPU
+without bf16 matrix units it is slower); predictions come back as float32.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ckanio.utils.errors import UsageError
+from ckanio.utils.torch_compile import compile_module, compiler_missing
+
+BACKENDS = ("auto", "torch", "compiled", "onnxruntime")
+AUTO_MIN_BATCHES = 400
+PRECISIONS = ("fp32", "bf16")
+
+
+def resolve_backend(name: str, n_batches: int) -> str:
+    """The concrete backend for ``name`` (auto decided by the work size); raises on a bad name."""
+    if name not in BACKENDS:
+        raise UsageError(f"--backend {name!r} is not one of {', '.join(BACKENDS)}")
+    if name == "compiled" and compiler_missing():
+        raise UsageError(f"--backend compiled: {compiler_missing()}")
+    if name == "onnxruntime":
+        try:
+            import onnxruntime  # noqa: F401
+        except ImportError:
+            raise UsageError("--backend onnxruntime needs onnxruntime: pip install -e '.[onnx]'") from None
+    if name != "auto":
+        return name
+    return "compiled" if not compiler_missing() and n_batches >= AUTO_MIN_BATCHES else "torch"
+
+
+class Backend:
+    """``backend(x)`` -> velocity; ``name`` says which one runs."""
+
+    def __init__(self, model: torch.nn.Module, name: str, batch_size: int = 1024, device: torch.device | None = None,
+                 onnx_path: Path | None = None, precision: str = "fp32", threads: int | None = None,
+                 onnx_model: bytes | None = None) -> None:
+        if precision not in PRECISIONS:
+            raise UsageError(f"precision {precision!r} is not one of {', '.join(PRECISIONS)}")
+        self.name, self.batch_size, self.precision = name, batch_size, precision
+        self.model = model.eval()
+        self.device = device or next(model.parameters()).device
+        self.fn = compile_module(self.model) if name == "compiled" else self.model
+        self.session = None
+        if name == "onnxruntime":
+            from ckanio.deploy.onnx_export import onnx_session
+            if onnx_model is None and (onnx_path is None or not Path(onnx_path).is_file()):
+                raise UsageError("--backend onnxruntime needs the run's ONNX model: workbench export RUN --format onnx")
+            self.session = onnx_session(onnx_model if onnx_model is not None else onnx_path, threads)
+            self.input_name = self.session.get_inputs()[0].name
+
+    def _autocast(self):
+        if self.precision == "bf16":
+            return torch.autocast(self.device.type, dtype=torch.bfloat16)
+        return contextlib.nullcontext()
+
+    @torch.no_grad()
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        if self.session is not None:
+            out = self.session.run(None, {self.input_name: np.ascontiguousarray(x.numpy(), np.float32)})[0]
+            return torch.from_numpy(out)
+        n = len(x)
+        if self.name == "compiled" and n < self.batch_size:  # one static shape: pad, then drop the padding
+            x = torch.cat([x, x[-1:].expand(self.batch_size - n, *x.shape[1:])])
+        with self._autocast():
+            out = self.fn(x.to(self.device))
+        return out[:n].float().cpu()

@@ -1,0 +1,107 @@
+"""Inference with a trained run on new data, through the same readers and windows as training.
+
+    infer_dataset(run, "ronin:/new/walks", out, backend)  -> out/ (a run-like folder the viewer opens)
+    infer_stream(run, samples, out_csv, backend)          -> a trajectory CSV from raw IMU, bounded memory
+
+A dataset in a public layout has ground truth, so its folder gets metrics as an evaluation would;
+``out`` holds config.json (the source run's, with ``data`` naming the new walks, all of them the
+"test" split, and an ``inference`` block), checkpoint.pt (copied: the viewer looks inside the
+model), predictions.h5 and metrics.csv/json. A raw IMU stream (ckanio/deploy/streaming.py) has no
+ground truth: its output is the estimated trajectory only, t, vx, vy, x, y per window.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
+
+from ckanio.config.experiment import ExperimentConfig
+from ckanio.data.dataset import DataSpec, load_dataset
+from ckanio.deploy.backends import Backend, resolve_backend
+from ckanio.deploy.streaming import StreamingOdometry
+from ckanio.eval.evaluate import (
+    evaluate_model,
+    per_sequence_windows,
+    trivial_baselines,
+    write_results,
+)
+from ckanio.storage.atomic import atomic_text, atomic_write_bytes, atomic_write_json
+from ckanio.storage.ownership import check_output_dir, claim_dir
+from ckanio.storage.run_folder import CHECKPOINT, CONFIG, load_model, read_config
+from ckanio.utils.errors import OutputError, RunError
+from ckanio.utils.progress import Progress, log
+
+
+def _backend(run: Path, model, name: str, n_batches: int, batch: int) -> Backend:
+    concrete = resolve_backend(name, n_batches)
+    return Backend(model, concrete, batch, onnx_path=Path(run) / "export" / "model.onnx")
+
+
+def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet: bool = False) -> dict:
+    """Predict every sequence of ``data`` with the run's best model into the run-like folder ``out``."""
+    run, out = Path(run), Path(out)
+    config = read_config(run)
+    cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))
+    if (out / CONFIG).exists():
+        raise RunError(out, "already holds a run; choose another --out")
+    check_output_dir(out, "run")
+    resolve_backend(backend, 0)
+    model = load_model(run, CHECKPOINT)
+    spec = DataSpec.parse(data)
+    sequences = load_dataset(spec)
+    windows = per_sequence_windows(sequences, cfg.windows)
+    batch = max(1, 1024 // cfg.windows.history)
+    runner = _backend(run, model, backend, sum(-(-len(w) // batch) for w in windows), batch)
+    log(f"infer {len(sequences)} sequence(s) with {cfg.model} ({runner.name})", quiet)
+    t0 = time.monotonic()
+    results = evaluate_model(model, sequences, cfg.windows, device="cpu", quiet=quiet, windows=windows, backend=runner)
+    seconds = time.monotonic() - t0
+    names = [s.name for s in sequences]
+    claim_dir(out, "run")
+    new = {**config, "data": {**config["data"], "spec": str(spec), "split": {"train": [], "val": [], "test": names}},
+           "inference": {"source_run": str(run.resolve()), "backend": runner.name, "seconds": seconds,
+                         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}}
+    atomic_write_json(out / CONFIG, new)
+    atomic_write_bytes(out / CHECKPOINT, (run / CHECKPOINT).read_bytes())
+    speed = config["data"].get("train_mean_speed_m_s", 1.0)
+    extra = {"model": cfg.model, "data": str(spec), "backend": runner.name, "inference_seconds": seconds,
+             "baselines": trivial_baselines(sequences, cfg.windows, speed, windows), "baseline_mean_speed_m_s": speed}
+    return write_results(out, results, extra)
+
+
+def infer_stream(run: Path, samples: Iterable, out_csv: Path | None = None, backend: str = "torch",
+                 quiet: bool = False, on_estimate: Callable | None = None) -> int:
+    """Run the streaming estimator over ``samples`` ((t, gyro, acc, q) tuples, e.g. read_imu_csv) in bounded
+    memory: each window's estimate is written as it comes (t, v..., p... rows to ``<out_csv>.tmp``, renamed onto
+    ``out_csv`` at the end, removed if the stream fails) and handed to ``on_estimate``; nothing is kept. Returns
+    the number of window estimates."""
+    run = Path(run)
+    config = read_config(run)
+    cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))
+    if out_csv is not None and Path(out_csv).exists():
+        raise OutputError(out_csv, "exists; choose another --out (nothing was written)")
+    model = load_model(run, CHECKPOINT)
+    runner = Backend(model, resolve_backend(backend, 0), 1, onnx_path=run / "export" / "model.onnx")
+    odo = StreamingOdometry(model, cfg.windows.window, cfg.windows.stride, cfg.windows.history,
+                            cfg.windows.remove_gravity, backend=runner)
+    bar = Progress("stream", 1, "win", quiet)
+    axes = "xyz"[:cfg.windows.target_dim]
+    header = "t," + ",".join(f"v{a}" for a in axes) + "," + ",".join(axes) + "\n"
+    n = 0
+    with contextlib.ExitStack() as stack:
+        f = stack.enter_context(atomic_text(Path(out_csv))) if out_csv is not None else None
+        if f is not None:
+            f.write(header)
+        for t, gyro, acc, q in samples:
+            for e in odo.push(t, gyro, acc, q):
+                n += 1
+                if f is not None:
+                    f.write(",".join(f"{x:.6f}" for x in np.concatenate([[e.t], e.v, e.p])) + "\n")
+                if on_estimate is not None:
+                    on_estimate(e)
+        bar.update(1, f"{n} windows")
+    return n

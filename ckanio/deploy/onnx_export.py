@@ -1,0 +1,125 @@
+"""ONNX export of a run's best model, for ONNX Runtime on phones and boards.
+
+    export_onnx(run, out_dir) -> out_dir/model.onnx + out_dir/model.onnx.json
+
+The graph takes ``imu`` (batch, 6, history * window) float32 — the world-frame [gyro rad/s,
+acc m/s^2] window exactly as training saw it — and returns ``velocity`` (batch, D) m/s in the
+world frame. The batch axis is dynamic; the input standardisation (CKANIO's training-set mean and
+std, buffers of the model) is inside the graph, so a deployment feeds raw world-frame IMU.
+
+Checked before anything is written: the run loads, the model has no part without an ONNX form
+(the hand-written autograd kernel of ``chebyshev="fused"``), onnx/onnxscript are installed. After
+export the file is run in ONNX Runtime against torch on a random batch and the largest
+difference is recorded in model.onnx.json (the tests hold it to 1e-4).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import logging
+import os
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ckanio.storage.atomic import atomic_write_bytes
+from ckanio.storage.run_folder import CHECKPOINT, load_model, read_config
+from ckanio.utils.errors import UsageError
+
+OPSET = 18
+
+
+def unsupported_part(model: torch.nn.Module) -> str | None:
+    """The first module that has no ONNX form, as words; None when every part exports."""
+    for name, mod in model.named_modules():
+        if getattr(mod, "method", None) == "fused":
+            return (f"layer {name} uses chebyshev='fused' (a hand-written autograd kernel without an ONNX form); "
+                    "retrain or rebuild with chebyshev 'trig' or 'recurrence', which compute the same values")
+    return None
+
+
+def check_exportable(run: Path) -> torch.nn.Module:
+    for mod in ("onnx", "onnxscript"):
+        try:
+            __import__(mod)
+        except ImportError:
+            raise UsageError(f"ONNX export needs the {mod} package: pip install -e '.[onnx]'") from None
+    model = load_model(run, CHECKPOINT)
+    why = unsupported_part(model)
+    if why:
+        raise UsageError(f"{run}: cannot export to ONNX: {why}")
+    return model
+
+
+def export_onnx(run: Path, out_dir: Path) -> list[Path]:
+    """Write model.onnx (+ .json) into ``out_dir``; returns the files written."""
+    from ckanio.storage.ownership import check_output_dir, claim_dir
+
+    run, out_dir = Path(run), Path(out_dir)
+    check_output_dir(out_dir, "export")
+    model = check_exportable(run).eval()
+    cfg = read_config(run)
+    window = cfg["windows"]["window"] * cfg["windows"].get("history", 1)
+    data = onnx_bytes(model, window, f"{run}: ONNX export of {cfg['model']['name']}")
+    diff = max_difference(data, model, window)
+    meta = {"model": cfg["model"]["name"], "model_args": cfg["model"]["args"], "opset": OPSET,
+            "input": {"name": "imu", "shape": ["batch", 6, window], "dtype": "float32",
+                      "meaning": "world-frame [gyro x,y,z rad/s, acc x,y,z m/s^2] of one window, time last; "
+                                 "raw values: the input standardisation is inside the graph"},
+            "output": {"name": "velocity", "shape": ["batch", cfg["windows"]["target_dim"]],
+                       "meaning": "mean world-frame velocity of the window, m/s"},
+            "max_abs_difference_vs_torch": diff}
+    claim_dir(out_dir, "export")
+    atomic_write_bytes(out_dir / "model.onnx", data)
+    atomic_write_bytes(out_dir / "model.onnx.json", (json.dumps(meta, indent=2) + "\n").encode())
+    return [out_dir / "model.onnx", out_dir / "model.onnx.json"]
+
+
+def onnx_bytes(model: torch.nn.Module, window: int, what: str = "ONNX export") -> bytes:
+    """The ONNX file of ``model`` for inputs (batch, 6, window), batch dynamic; UsageError on failure."""
+    x = torch.randn(4, 6, window)
+    with tempfile.TemporaryDirectory(prefix="ckanio-onnx-") as tmp:
+        path = Path(tmp) / "model.onnx"
+        try:
+            with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):  # the exporter's chatter
+                warnings.simplefilter("ignore")
+                logging.getLogger("torch.onnx").setLevel(logging.ERROR)
+                program = torch.onnx.export(model.eval(), (x,), input_names=["imu"], output_names=["velocity"],
+                                            verbose=False, dynamic_shapes={"x": {0: torch.export.Dim("batch")}},
+                                            opset_version=OPSET, dynamo=True, external_data=False, optimize=True)
+                program.save(str(path), external_data=False)
+        except Exception as e:  # the exporter raises many kinds; one line names the model and the cause
+            raise UsageError(f"{what} failed: {e.__class__.__name__}: {str(e).splitlines()[0][:200]}") from None
+        return path.read_bytes()
+
+
+def max_difference(onnx_bytes: bytes, model: torch.nn.Module, window: int, batch: int = 7) -> float | None:
+    """Largest |onnxruntime - torch| on a random batch (a batch size the export never saw);
+    None when onnxruntime is not installed."""
+    try:
+        import onnxruntime as ort
+    except ImportError:
+        return None
+    sess = ort.InferenceSession(onnx_bytes, providers=["CPUExecutionProvider"])
+    x = torch.randn(batch, 6, window, generator=torch.Generator().manual_seed(0)) * 3
+    with torch.no_grad():
+        want = model(x).numpy()
+    got = sess.run(None, {sess.get_inputs()[0].name: x.numpy()})[0]
+    return float(np.abs(got - want).max())
+
+
+def onnx_session(path_or_bytes, threads: int | None = None):
+    """An ONNX Runtime session on the CPU (``threads`` intra-op threads; None: its default)."""
+    import onnxruntime as ort
+
+    opts = ort.SessionOptions()
+    if threads:
+        opts.intra_op_num_threads = threads
+    opts.log_severity_level = 3
+    src = path_or_bytes if isinstance(path_or_bytes, bytes) else os.fspath(path_or_bytes)
+    return ort.InferenceSession(src, sess_options=opts, providers=["CPUExecutionProvider"])

@@ -1,0 +1,125 @@
+"""Streaming inference: IMU samples in as they arrive, a velocity and a position out per new window.
+
+    odo = StreamingOdometry(model, window=200, stride=10)
+    for t, gyro, acc, q in samples:            # device-frame gyro rad/s, acc m/s^2 (+g up), q wxyz world<-device
+        for est in odo.push(t, gyro, acc, q):  # one Estimate every `stride` samples once a window is full
+            print(est.t, est.v, est.p)
+
+Memory is bounded: a ring of ``history * window + 1`` feature rows (6 float32 each) and nothing per
+sample else. The features are built exactly as ``ImuSequence.features`` builds them (rotated
+into the world frame by q; g subtracted from world z when the run was trained without gravity), and
+the positions are the trapezoid integration of ckanio/eval/integrate.py between window centres,
+starting at ``p0``. The same model on the same samples therefore gives the velocities of the
+batch path: identical to predicting one window at a time, and within 1e-4 m/s of batches of 1024
+(float32 convolutions sum in another order per batch size; measured 2.3e-5; tests/test_speed.py).
+
+``read_imu_csv(path)`` reads an IMU log incrementally (one row at a time, never the whole file):
+columns ``t, gx, gy, gz, ax, ay, az, qw, qx, qy, qz`` (header line required).
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+import torch
+
+from ckanio.utils.errors import DataError
+from ckanio.utils.geometry import GRAVITY_M_S2, quat_rotate
+
+CSV_COLUMNS = ("t", "gx", "gy", "gz", "ax", "ay", "az", "qw", "qx", "qy", "qz")
+
+
+@dataclass
+class Estimate:
+    t: float
+    """Time of the window's centre sample, s."""
+    v: np.ndarray
+    """(D,) mean world-frame velocity of the window, m/s."""
+    p: np.ndarray
+    """(D,) integrated position at the window's centre, m (from p0)."""
+
+
+class StreamingOdometry:
+    def __init__(self, model: torch.nn.Module, window: int = 200, stride: int = 10, history: int = 1,
+                 remove_gravity: bool = False, p0=None, backend=None) -> None:
+        self.model, self.window, self.stride, self.history = model.eval(), window, stride, history
+        self.remove_gravity, self.backend = remove_gravity, backend
+        self.size = history * window + 1          # a window is read one sample after it is full (as in batch)
+        self.ring = np.zeros((self.size, 6), np.float32)
+        self.times = np.zeros(window, np.float64)   # the last `window` timestamps (for the centre time)
+        self.count = 0                              # samples seen
+        self.p0 = p0
+        self.p: np.ndarray | None = None
+        self.last: tuple[float, np.ndarray] | None = None
+
+    def push(self, t: float, gyro, acc, q) -> list[Estimate]:
+        """Add one sample; returns the estimates it completes (zero or one)."""
+        q = np.asarray(q, np.float64)[None]
+        row = np.concatenate([quat_rotate(q, np.asarray(gyro, np.float64)[None])[0],
+                              quat_rotate(q, np.asarray(acc, np.float64)[None])[0]])
+        if self.remove_gravity:
+            row[5] -= GRAVITY_M_S2
+        self.ring[self.count % self.size] = row
+        self.times[self.count % self.window] = t
+        self.count += 1
+        start = self.count - self.window - 1     # batch windows start at s with s + W < N: one sample beyond
+        if start < 0 or start % self.stride:
+            return []
+        return [self._estimate(start)]
+
+    def _input(self, start: int) -> np.ndarray:
+        """(6, history * window) for the window starting at ``start`` (earlier rows repeat the first)."""
+        idx = np.arange(start - (self.history - 1) * self.window, start + self.window)
+        idx = np.maximum(idx, 0) % self.size
+        return self.ring[idx].T
+
+    @torch.no_grad()
+    def _estimate(self, start: int) -> Estimate:
+        x = torch.from_numpy(np.ascontiguousarray(self._input(start)))[None]
+        v = (self.backend(x) if self.backend is not None else self.model(x)).numpy()[0].astype(np.float64)
+        t_centre = float(self.times[(start + self.window // 2) % self.window])
+        if self.p is None:
+            self.p = np.zeros(len(v)) if self.p0 is None else np.asarray(self.p0, np.float64)[:len(v)].copy()
+        else:
+            t_prev, v_prev = self.last
+            self.p = self.p + 0.5 * (v + v_prev) * (t_centre - t_prev)
+        self.last = (t_centre, v)
+        return Estimate(t_centre, v, self.p.copy())
+
+
+def read_imu_csv(path: str | Path) -> Iterator[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
+    """Yield (t, gyro, acc, q) row by row from an IMU CSV (see module doc); DataError on bad rows."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(path, "IMU CSV does not exist")
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = [h.strip() for h in next(reader, [])]
+        missing = [c for c in CSV_COLUMNS if c not in header]
+        if missing:
+            raise DataError(path, f"IMU CSV lacks column(s) {', '.join(missing)} (needs {', '.join(CSV_COLUMNS)})")
+        col = [header.index(c) for c in CSV_COLUMNS]
+        last_t = -np.inf
+        for line_no, row in enumerate(reader, start=2):
+            try:
+                v = np.array([float(row[i]) for i in col])
+            except (ValueError, IndexError):
+                raise DataError(path, f"line {line_no}: not {len(CSV_COLUMNS)} numbers") from None
+            if not np.isfinite(v).all() or v[0] <= last_t:
+                raise DataError(path, f"line {line_no}: NaN/Inf or a time not after the previous one")
+            last_t = v[0]
+            yield float(v[0]), v[1:4], v[4:7], v[7:11] / np.linalg.norm(v[7:11])
+
+
+def write_imu_csv(seq, path: str | Path) -> Path:
+    """An ImuSequence as an IMU CSV of CSV_COLUMNS (for tests and for feeding other tools)."""
+    from ckanio.storage.atomic import atomic_write_bytes
+
+    rows = np.column_stack([seq.t, seq.gyro, seq.acc, seq.q_world_device])
+    body = "\n".join(",".join(repr(float(v)) for v in r) for r in rows)
+    atomic_write_bytes(Path(path), (",".join(CSV_COLUMNS) + "\n" + body + "\n").encode())
+    return Path(path)

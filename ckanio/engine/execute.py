@@ -1,0 +1,160 @@
+"""One training + evaluation run, end to end, into a run folder:
+
+    dataset files -> ImuSequence -> split -> windows -> model -> train -> velocity
+    -> trajectory -> metrics -> sessions/<run>/
+
+``run_experiment`` = ``execute(resolve(...))``: ckanio/engine/plan.py checks everything and writes
+nothing; ``execute`` is the only code here that writes, so a bad request leaves no folder
+behind. ``evaluate_run`` re-scores a finished run from its folder alone.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ckanio.config.experiment import FORMAT_VERSION, ExperimentConfig
+from ckanio.data.dataset import DataSpec, load_dataset
+from ckanio.data.windows import WindowSet
+from ckanio.deploy.backends import Backend, resolve_backend
+from ckanio.engine import distributed as dist
+from ckanio.engine.plan import RunPlan, resolve
+from ckanio.engine.trainer import train
+from ckanio.eval.evaluate import (
+    evaluate_model,
+    per_sequence_windows,
+    trivial_baselines,
+    write_results,
+)
+from ckanio.explain import attention_stats
+from ckanio.storage.atomic import atomic_write_json
+from ckanio.storage.ownership import claim_dir
+from ckanio.storage.run_folder import (
+    CHECKPOINT,
+    CONFIG,
+    load_model,
+    read_config,
+    run_data,
+)
+from ckanio.utils.arrays import evenly_spaced
+from ckanio.utils.device import pick_device
+from ckanio.utils.progress import Progress, log
+
+
+def versions() -> dict:
+    import h5py
+    import torch
+
+    import ckanio
+    return {"ckanio": ckanio.__version__, "python": platform.python_version(), "torch": torch.__version__,
+            "numpy": np.__version__, "h5py": h5py.__version__}
+
+
+def run_experiment(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, quiet: bool = False,
+                   observer=None) -> dict:
+    """Train and evaluate; everything lands in ``run_dir``. Returns the metrics summary. ``observer``
+    (optional): an object with ``start(plan)`` and ``epoch(epoch, row, model)``, told about every epoch
+    on rank 0 (workbench's live stream); it never changes what is trained or written."""
+    bar = Progress("read dataset", 1, "seq", quiet)
+    plan = resolve(cfg, Path(run_dir), resume, progress=lambda i, n: (setattr(bar, "total", n), bar.update(i)))
+    return execute(plan, quiet, observer)
+
+
+def execute(plan: RunPlan, quiet: bool = False, observer=None) -> dict:
+    """Write the run folder, train, evaluate. Under torchrun every rank runs this; rank 0 writes."""
+    cfg, run_dir = plan.cfg, plan.run_dir
+    dist.init_from_env(pick_device(cfg.train.device))
+    quiet = quiet or not dist.is_main()
+    t_start = time.monotonic()
+    log(f"{cfg.model}: {plan.n_parameters:,} parameters; {len(plan.train_set):,} train / {len(plan.val_set):,} val "
+        f"windows; split {len(plan.parts['train'])}/{len(plan.parts['val'])}/{len(plan.parts['test'])} sequences",
+        quiet)
+    if dist.is_main() and not plan.resume:
+        claim_dir(run_dir, "run")
+        atomic_write_json(run_dir / CONFIG, {
+            "format_version": FORMAT_VERSION,
+            "model": {"name": cfg.model, "args": plan.model_args, "n_parameters": plan.n_parameters},
+            "data": {"spec": cfg.data, "resolved": plan.data_resolved, "split_seed": cfg.split_seed, "split": plan.split,
+                     "train_mean_speed_m_s": mean_speed(plan.train_set)},
+            "windows": cfg.windows.to_dict(), "train": cfg.train.to_dict(), "seed": cfg.train.seed,
+            "versions": versions(), "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "processes": dist.world_size(),
+        })
+    dist.barrier()
+    on_epoch = None
+    if observer is not None and dist.is_main():
+        observer.start(plan)
+        on_epoch = observer.epoch
+    history = train(plan.model, cfg.model, plan.model_args, plan.train_set, plan.val_set, cfg.train, run_dir,
+                    resume=plan.resume, quiet=quiet, on_epoch=on_epoch)
+    if not dist.is_main():  # rank 0 evaluates
+        dist.barrier()
+        return {}
+    summary = evaluate_run(run_dir, plan.parts["test"], quiet=quiet)
+    summary["train_seconds"] = float(sum(h["seconds"] for h in history))
+    summary["wall_seconds"] = time.monotonic() - t_start
+    summary["processes"] = dist.world_size()
+    atomic_write_json(run_dir / "metrics.json", summary)
+    dist.barrier()
+    return summary
+
+
+def mean_speed(windows: WindowSet) -> float:
+    """Mean horizontal speed of the windows' targets, m/s (the straight-line baseline's speed)."""
+    return float(np.mean(np.linalg.norm(windows.targets[:, :2], axis=1)))
+
+
+def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str = "auto",
+                 data: str | None = None, backend: str = "auto") -> dict:
+    """Score the best checkpoint of a run on its test split (read from config.json when not given).
+    ``data`` reads the test walks from another dataset spec (a dataset that moved since training);
+    ``backend`` is one of ckanio.deploy.backends.BACKENDS."""
+    run_dir = Path(run_dir)
+    config = read_config(run_dir)
+    cfg = ExperimentConfig.from_dict(config, str(run_dir / CONFIG))
+    model = load_model(run_dir, CHECKPOINT)  # checked before the data is read
+    resolve_backend(backend, 0)
+    spec = DataSpec.parse(data) if data else None
+    if sequences is None:
+        spec = spec or DataSpec.parse(run_data(run_dir, config))
+        sequences = load_dataset(spec, names=config["data"]["split"]["test"])
+    windows = per_sequence_windows(sequences, cfg.windows)
+    name = resolve_backend(backend, sum(-(-len(w) // 1024) for w in windows))
+    dev = pick_device(device)
+    runner = None if name == "torch" and cfg.train.precision == "fp32" else Backend(
+        model.to(dev), name, 1024 // cfg.windows.history, dev, run_dir / "export" / "model.onnx", cfg.train.precision)
+    log(f"evaluate with backend {name}", quiet)
+    results = evaluate_model(model, sequences, cfg.windows, device=device, quiet=quiet, windows=windows, backend=runner)
+    extra = {"model": cfg.model, "data": str(data or cfg.data), "backend": name}
+    speed = config["data"].get("train_mean_speed_m_s")
+    if speed is None:  # runs made before config.json recorded it: read the training split again
+        train_seqs = load_dataset(spec or DataSpec.parse(run_data(run_dir, config)), names=config["data"]["split"]["train"])
+        speed = mean_speed(WindowSet(train_seqs, cfg.windows))
+    extra["baselines"] = trivial_baselines(sequences, cfg.windows, speed, windows)
+    extra["baseline_mean_speed_m_s"] = speed
+    diagnostic = eksa_diagnostic(model, windows)
+    if diagnostic is not None:
+        extra["eksa"] = diagnostic
+    return write_results(run_dir, results, extra)
+
+
+@torch.no_grad()
+def eksa_diagnostic(model, windows: list[WindowSet], n_windows: int = 200) -> dict | None:
+    """Degeneracy of the model's EKSA maps (ckanio/explain/attention_stats.py) over up to ``n_windows``
+    test windows, evenly spaced over all test walks; None for a model without EKSA."""
+    eksa = getattr(model, "eksa", None)
+    if eksa is None or not hasattr(model, "backbone"):
+        return None
+    model = model.cpu().eval()
+    xs = []
+    for ws in windows:
+        idx = evenly_spaced(len(ws), max(1, n_windows // len(windows)))
+        xs.append(ws.gather(idx)[0])
+    x = torch.cat(xs)
+    maps, _ = eksa.maps(model.backbone(x).transpose(1, 2))
+    stats = attention_stats.summarize(maps.numpy())
+    return {"kernel": eksa.kernel, "windows": int(len(x)), **stats, "label": attention_stats.label(stats)}

@@ -1,0 +1,200 @@
+"""Resolve, then execute: one pure step turns a run request into a plan and makes every check.
+
+    resolve(ExperimentConfig, run_dir, resume) -> RunPlan      reads only; raises CkanioError
+    ckanio.engine.execute.execute(RunPlan)                          the only code that writes
+
+The checks, in order, each one line naming the file or setting and the problem:
+settings (epochs, batch size, lr, windows ... in range), the model (registered; its metadata
+allows the loss and protocol; the factory accepts the model arguments), the device, the output
+folder (new, empty or ours; an existing run only with ``resume``, and then with the same
+settings), the data (spec, layout, every sequence readable and longer than a window, at least
+three sequences for the 8:1:1 split, on resume the same split as recorded).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import torch
+
+from ckanio.config.experiment import ExperimentConfig
+from ckanio.config.train import TrainConfig
+from ckanio.data.dataset import DataSpec, fixed_test_split, load_dataset, resolved_spec
+from ckanio.data.sequence import ImuSequence
+from ckanio.data.windows import WindowConfig, WindowSet, require_window, split_sequences
+from ckanio.models.registry import ModelInfo, create_model, model_info
+from ckanio.storage.ownership import check_output_dir
+from ckanio.storage.run_folder import CHECKPOINT_LAST, CONFIG, read_config
+from ckanio.utils.dictdiff import dict_diff
+from ckanio.utils.errors import CkanioError, RunError, UsageError
+
+DEVICES = ("auto", "cpu", "cuda", "cuda:N")
+
+
+@dataclass
+class RunPlan:
+    cfg: ExperimentConfig
+    """The request with the model's window history filled in."""
+    run_dir: Path
+    resume: bool
+    model: torch.nn.Module
+    model_args: dict
+    """Factory arguments as recorded (in_channels, out_dim, window filled in)."""
+    info: ModelInfo
+    sequences: list[ImuSequence]
+    split: dict[str, list[str]]
+    parts: dict[str, list[ImuSequence]]
+    train_set: WindowSet
+    val_set: WindowSet
+    data_resolved: str = ""
+    """The data spec with its path made absolute when the run was planned (config.json data.resolved), so that
+    the run's walks are found from any directory later."""
+
+    @property
+    def n_parameters(self) -> int:
+        return sum(p.numel() for p in self.model.parameters())
+
+
+def check_train(t: TrainConfig, info: ModelInfo) -> None:
+    """Every training setting in range and supported by the model (registry metadata)."""
+    positive = {"epochs": t.epochs, "batch_size": t.batch_size, "patience": t.patience, "seq_window": t.seq_window,
+                "seq_stride": t.seq_stride}
+    for name, v in positive.items():
+        if not isinstance(v, int) or v < 1:
+            raise UsageError(f"--{name.replace('_', '-')} must be a positive integer, got {v!r}")
+    for name in ("windows_per_epoch", "val_windows"):
+        v = getattr(t, name)
+        if v is not None and (not isinstance(v, int) or v < 1):
+            raise UsageError(f"--{name.replace('_', '-')} must be a positive integer or None, got {v!r}")
+    if not t.lr > 0:
+        raise UsageError(f"--lr must be positive, got {t.lr!r}")
+    if t.weight_decay < 0 or t.lr_patience < 0 or t.nll_warmup_epochs < 0:
+        raise UsageError("--weight-decay, --lr-patience and --nll-warmup-epochs must not be negative")
+    if not 0 < t.lr_factor < 1:
+        raise UsageError(f"--lr-factor must lie in (0, 1), got {t.lr_factor!r}")
+    if t.lr_schedule not in ("plateau", "cosine"):
+        raise UsageError(f"--lr-schedule must be plateau or cosine, got {t.lr_schedule!r}")
+    if t.loss not in info.losses:
+        raise UsageError(f"model {info.name} cannot train with loss {t.loss!r} (it supports: {', '.join(info.losses)})")
+    if t.protocol not in info.protocols:
+        raise UsageError(f"model {info.name} cannot train with protocol {t.protocol!r} "
+                         f"(it supports: {', '.join(info.protocols)})")
+    check_device(t.device)
+    from ckanio.utils.torch_compile import compiler_missing
+    if t.compile == "on" and compiler_missing():
+        raise UsageError(f"--compile on: {compiler_missing()} (use --compile off or auto)")
+
+
+def check_device(name: str) -> None:
+    if name in ("auto", "cpu"):
+        return
+    if name == "cuda" or (name.startswith("cuda:") and name[5:].isdigit()):
+        if not torch.cuda.is_available():
+            raise UsageError(f"--device {name}: CUDA is not available on this machine (use cpu or auto)")
+        if ":" in name and int(name[5:]) >= torch.cuda.device_count():
+            raise UsageError(f"--device {name}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+        return
+    raise UsageError(f"--device {name!r} is not one of {', '.join(DEVICES)}")
+
+
+def check_windows(w: WindowConfig) -> None:
+    if not isinstance(w.window, int) or w.window < 2:
+        raise UsageError(f"--window must be an integer of at least 2 samples, got {w.window!r}")
+    if not isinstance(w.stride, int) or w.stride < 1:
+        raise UsageError(f"--stride must be a positive integer, got {w.stride!r}")
+    if w.target_dim not in (2, 3):
+        raise UsageError(f"--target-dim must be 2 or 3, got {w.target_dim!r}")
+
+
+def build_model(cfg: ExperimentConfig) -> tuple[torch.nn.Module, dict]:
+    """The model, built from the training seed (its initial weights are part of the run)."""
+    args = {"in_channels": 6, "out_dim": cfg.windows.target_dim, "window": cfg.windows.window, **cfg.model_args}
+    torch.manual_seed(cfg.train.seed)
+    try:
+        model = create_model(cfg.model, **args)
+    except CkanioError:
+        raise
+    except (KeyError, TypeError, ValueError, RuntimeError) as e:
+        raise UsageError(f"model {cfg.model} does not accept --model-args {cfg.model_args}: "
+                         f"{str(e).splitlines()[0] if str(e) else e.__class__.__name__}") from None
+    if cfg.train.protocol == "sequence":  # trained per frame: a window's velocity is its frames' mean
+        args["readout"] = model.readout = "mean"
+    return model, args
+
+
+def check_output(run_dir: Path, cfg: ExperimentConfig, resume: bool) -> dict | None:
+    """A new run needs a new, empty or ours-and-unused folder; a resumed one the same settings.
+    Returns the resumed run's (migrated) config.json, None for a new run."""
+    has_run = (run_dir / CONFIG).is_file() or (run_dir / CHECKPOINT_LAST).is_file()
+    if not resume:
+        if has_run:
+            raise RunError(run_dir, "already holds a run; pass --resume to continue it or choose another --out")
+        check_output_dir(run_dir, "run")
+        return None
+    if not (run_dir / CONFIG).is_file():
+        raise RunError(run_dir, "has no run to resume (no config.json); drop --resume to start one")
+    recorded = read_config(run_dir)
+    have = ExperimentConfig.from_dict(recorded, str(run_dir / CONFIG)).request_dict()
+    have["model"]["args"] = {k: v for k, v in recorded["model"].get("args", {}).items()}
+    want = cfg.request_dict()
+    want["model"]["args"] = {**have["model"]["args"], **cfg.model_args}  # filled-in args are the run's own
+    for key in ("device", "compile"):  # a run may move to another device, or resume compiled or eager
+        have["train"].pop(key, None), want["train"].pop(key, None)
+    diff = dict_diff(have, want, "in the run", "requested")
+    if diff:
+        raise RunError(run_dir / CONFIG, "--resume with other settings than the run's (" + "; ".join(diff[:4])
+                       + (f"; and {len(diff) - 4} more" if len(diff) > 4 else "") + "); repeat the run's own settings")
+    return recorded
+
+
+def check_request(cfg: ExperimentConfig, run_dir: Path, resume: bool = False):
+    """Every check that needs no data: settings, model, device, output folder. Writes nothing.
+    Returns the request with the model's window history filled in, the model, its args, its info and,
+    on resume, the run's recorded config."""
+    info = model_info(cfg.model)
+    check_windows(cfg.windows)
+    check_train(cfg.train, info)
+    model, args = build_model(cfg)
+    cfg = replace(cfg, windows=replace(cfg.windows, history=getattr(model, "context_windows", 1)))
+    recorded = check_output(Path(run_dir), cfg, resume)
+    DataSpec.parse(cfg.data)
+    return cfg, model, args, info, recorded
+
+
+def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
+            progress=None) -> RunPlan:
+    """Check everything and build what training needs; writes nothing."""
+    run_dir = Path(run_dir)
+    cfg, model, args, info, recorded = check_request(cfg, run_dir, resume)
+    spec = DataSpec.parse(cfg.data)
+    sequences = load_dataset(spec, progress=progress)
+    if len(sequences) < 3:
+        raise UsageError(f"{spec.path}: {len(sequences)} sequence(s); the 8:1:1 train/val/test split needs at least 3")
+    for seq in sequences:
+        require_window(seq, cfg.windows.window)
+    try:
+        split = split_sequences([s.name for s in sequences], cfg.split_seed, test=fixed_test_split(spec.path))
+    except ValueError as e:
+        raise UsageError(f"{spec.path}: {e}") from None
+    if recorded is not None:
+        if recorded["data"].get("split") not in (None, split):
+            raise RunError(run_dir / CONFIG, f"the dataset {cfg.data} no longer gives the run's split "
+                                             "(sequences were added or removed); nothing was written")
+    by_name = {s.name: s for s in sequences}
+    parts = {k: [by_name[n] for n in names] for k, names in split.items()}
+    train_windows = cfg.windows
+    if cfg.train.protocol == "sequence":  # RoNIN's LSTM/TCN protocol; validation keeps the uniform windows
+        train_windows = replace(cfg.windows, window=cfg.train.seq_window, stride=cfg.train.seq_stride,
+                                frame_targets=True)
+        for seq in parts["train"]:
+            require_window(seq, train_windows.window)
+    train_set, val_set = WindowSet(parts["train"], train_windows), WindowSet(parts["val"], cfg.windows)
+    if len(train_set) == 0 or len(val_set) == 0:
+        raise UsageError(f"{spec.path}: no training or validation windows at window {cfg.windows.window}, "
+                         f"stride {cfg.windows.stride}")
+    if hasattr(model, "set_input_stats"):
+        model.set_input_stats(*train_set.channel_stats())
+    return RunPlan(cfg, run_dir, resume, model, args, info, sequences, split, parts, train_set, val_set,
+                   resolved_spec(spec))
+

@@ -1,0 +1,37 @@
+"""Velocity -> trajectory.
+
+Window k starts at frame s_k and its velocity v_k (m/s) is the mean over the W-sample window, so
+it belongs to the window's centre frame c_k = s_k + W/2 (time tau_k). The trajectory is
+
+    P_0     = p_gt[c_0]                                     (start at the ground truth)
+    P_{k+1} = P_k + (v_k + v_{k+1}) / 2 * (tau_{k+1} - tau_k)   (trapezoid rule)
+
+at the window rate, then linearly interpolated to every frame c_0 .. c_{K-1}. RoNIN uses the
+rectangle rule on window start times; the trapezoid on centres removes its half-window lag.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ckanio.utils.arrays import cumulative_trapezoid
+
+
+def window_centres(starts: np.ndarray, window: int) -> np.ndarray:
+    """(K,) start frames -> (K,) centre frames."""
+    return np.asarray(starts) + window // 2
+
+
+def integrate_velocity(t: np.ndarray, starts: np.ndarray, window: int, v: np.ndarray,
+                       p_start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate window velocities (K, D) into per-frame positions.
+
+    t: (N,) s, every frame of the sequence; starts: (K,) window start frames, increasing;
+    p_start: (D,) position at the first window's centre. Returns (frames (M,), positions (M, D))
+    for frames c_0 .. c_{K-1}."""
+    centres = window_centres(starts, window)
+    tau = t[centres]
+    knots = p_start + cumulative_trapezoid(v, tau)
+    frames = np.arange(centres[0], centres[-1] + 1)
+    pos = np.stack([np.interp(t[frames], tau, knots[:, d]) for d in range(v.shape[1])], axis=1)
+    return frames, pos

@@ -1,0 +1,153 @@
+"""Methods against a baseline on the same test walks: per-walk scores from run folders or matrix
+folders, stacked over training seeds, compared with ckanio.study.stats.paired_ratio.
+
+    compare(paths, baseline=None, metrics=("ate_m", "rte_m")) -> list of result dicts
+      (method, baseline, column, metric, ratio, ci_low, ci_high, n_walks, n_seeds, verdict, ...)
+
+``paths`` are either run folders (each one training of one method; runs of one model with the same
+arguments are seeds of one method) or matrix folders of `workbench reproduce` (several: one per
+training seed, the same columns and split). A comparison is only made between scores on the same
+test walks (the same data and the same test split): anything else is refused, never compared.
+Reading only.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ckanio.data.dataset import DataSpec
+from ckanio.storage.run_folder import (
+    CONFIG,
+    METRICS_CSV,
+    read_config,
+    read_json,
+    read_metrics,
+    run_data_identity,
+)
+from ckanio.study.stats import N_BOOT, paired_ratio
+from ckanio.utils.errors import RunError, UsageError
+
+METRICS = ("ate_m", "rte_m", "pde", "ate_euclid_m", "rte_euclid_m")
+
+
+@dataclass
+class Scores:
+    """One method on one column: per-walk metrics of each seed."""
+    method: str
+    column: str
+    walks: list[str]
+    data: str
+    by_seed: dict[int, dict[str, dict[str, float]]] = field(default_factory=dict)  # seed -> walk -> metric -> v
+
+    def array(self, metric: str) -> tuple[list[int], np.ndarray]:
+        seeds = sorted(self.by_seed)
+        return seeds, np.array([[self.by_seed[s][w][metric] for w in self.walks] for s in seeds])
+
+
+def _run_scores(run: Path) -> tuple[str, str, str, list[str], int, dict]:
+    """(method label, column, data spec, test walks, seed, walk -> metrics) of one run folder."""
+    if not (run / CONFIG).is_file() or not (run / METRICS_CSV).is_file():
+        raise RunError(run, "is not a finished run folder (needs config.json and metrics.csv)")
+    config = read_config(run)
+    rows = {r["sequence"]: r for r in read_metrics(run)}
+    walks = sorted(rows)
+    spec = config["data"]["spec"]
+    return (config["model"]["name"], Path(DataSpec.parse(spec).path).name, run_data_identity(run, config), walks,
+            int(config.get("seed", 0)), rows)
+
+
+def _add(table: dict, method: str, column: str, data: str, walks: list[str], seed: int, rows: dict, where: Path) -> None:
+    key = (method, column)
+    s = table.setdefault(key, Scores(method, column, walks, data))
+    if s.walks != walks or s.data != data:
+        raise UsageError(f"{where}: scored on other test walks than the other {method} runs of {column} "
+                         "(different data or split); refusing to compare")
+    if seed in s.by_seed:
+        raise UsageError(f"{where}: a second {method} run with seed {seed} on {column}; give each seed once")
+    s.by_seed[seed] = rows
+
+
+def collect(paths: list[Path]) -> dict[tuple[str, str], Scores]:
+    """Scores per (method, column) from run folders or matrix folders (not a mix)."""
+    paths = [Path(p) for p in paths]
+    for p in paths:
+        if not p.exists():
+            raise RunError(p, "does not exist")
+    kinds = {"matrix" if (p / "matrix.json").is_file() else "run" if (p / CONFIG).is_file() else None for p in paths}
+    if None in kinds:
+        bad = next(p for p in paths if not (p / "matrix.json").is_file() and not (p / CONFIG).is_file())
+        raise RunError(bad, "is neither a run folder (config.json) nor a matrix folder (matrix.json)")
+    if len(kinds) > 1:
+        raise UsageError("give run folders or matrix folders, not both")
+    table: dict[tuple[str, str], Scores] = {}
+    if kinds == {"run"}:
+        for p in paths:
+            method, column, data, walks, seed, rows = _run_scores(p)
+            _add(table, method, column, data, walks, seed, rows, p)
+        return table
+    from ckanio.study.matrix import MatrixConfig, cell_dir
+    first = None
+    for d in paths:
+        cfg = MatrixConfig.from_dict(read_json(d / "matrix.json"))
+        shape = ([c.name for c in cfg.columns], cfg.split_seed)
+        if first is not None and shape != first:
+            raise UsageError(f"{d}: another matrix (columns or split seed differ from {paths[0]}); refusing to compare")
+        first = shape
+        for col in cfg.columns:
+            for m in cfg.methods:
+                cell = cell_dir(d, col, m)
+                if (cell / METRICS_CSV).is_file() and (cell / CONFIG).is_file():
+                    _, _, data, walks, seed, rows = _run_scores(cell)
+                    _add(table, m, col.name, data, walks, seed, rows, cell)
+    if not table:
+        raise RunError(paths[0], "holds no finished cells")
+    return table
+
+
+def compare(paths: list[Path], baseline: str | None = None, metrics: tuple[str, ...] = ("ate_m", "rte_m"),
+            n_boot: int = N_BOOT, seed: int = 0) -> list[dict]:
+    """Every method against ``baseline`` (default: the first method found) on every column and metric."""
+    for m in metrics:
+        if m not in METRICS:
+            raise UsageError(f"unknown metric {m!r}; choose from {', '.join(METRICS)}")
+    table = collect(paths)
+    methods = list(dict.fromkeys(m for m, _ in table))
+    baseline = baseline or methods[0]
+    if baseline not in methods:
+        raise UsageError(f"--baseline {baseline!r} is not among the methods found ({', '.join(methods)})")
+    out = []
+    for (method, column), scores in table.items():
+        base = table.get((baseline, column))
+        if base is None:
+            continue
+        if scores.walks != base.walks or scores.data != base.data:
+            raise UsageError(f"{method} and {baseline} on {column} were scored on different test walks; refusing to compare")
+        if method == baseline and len(methods) > 1:
+            continue
+        for metric in metrics:
+            seeds_a, a = scores.array(metric)
+            seeds_b, b = base.array(metric)
+            c = paired_ratio(a, b, n_boot=n_boot, seed=seed, pair_seeds=seeds_a == seeds_b)
+            out.append({"method": method, "baseline": baseline, "column": column, "metric": metric,
+                        "ratio": c.ratio, "ci_low": c.ci_low, "ci_high": c.ci_high, "n_walks": c.n_walks,
+                        "n_seeds": min(c.n_seeds_a, c.n_seeds_b), "n_seeds_method": c.n_seeds_a,
+                        "n_seeds_baseline": c.n_seeds_b, "verdict": c.verdict, "half_width": c.half_width,
+                        "n_boot": n_boot})
+    return out
+
+
+def format_results(results: list[dict]) -> str:
+    lines = []
+    for r in results:
+        lines.append(f"{r['method']:>16} vs {r['baseline']:<14} {r['column']:<22} {r['metric']:<6} "
+                     f"ratio {r['ratio']:.3f}  95% CI [{r['ci_low']:.3f}, {r['ci_high']:.3f}]  "
+                     f"{r['n_walks']} walks x {r['n_seeds_method']}/{r['n_seeds_baseline']} seeds  {r['verdict']}")
+    return "\n".join(lines)
+
+
+def to_json(results: list[dict]) -> str:
+    return json.dumps(results, indent=2)

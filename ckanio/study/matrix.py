@@ -1,0 +1,337 @@
+"""The experiment matrix behind Table 1: every method x dataset cell, trained and evaluated
+under one protocol, each into ``DIR/<dataset>/<method>/`` (an ordinary run folder).
+
+    MatrixConfig -> cells (dataset column x method) -> run_experiment per cell -> DIR/...
+    DIR/matrix.json  the settings, the columns and their data specs (checked on every rerun)
+
+A column is a dataset spec plus ``remove_gravity``: the paper's gravity ablation is the same
+data with g subtracted from the world-frame acceleration ("<name> (w/o gravity)"); as in the
+paper it holds the comparison methods, not the component ablation (``ckanio-noeksa``).
+
+Resumable: a cell with metrics.json is done and skipped; a cell with config.json continues from
+its checkpoint_last.pt (or its first epoch); a cell folder without config.json is an attempt
+that died before writing anything and is started again. Cells run in ``jobs`` worker processes
+(torch threads split between them), the slowest methods first; each worker's progress goes to
+DIR/_logs/<column>__<method>.log and the main process prints what every running cell is doing
+once a minute.
+
+Without data arguments the columns are the synthetic benchmark: synthetic pedestrian datasets
+that differ in placement mix, speed range, noise and sequence length (``SYNTHETIC_BENCHMARK``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field, replace
+from multiprocessing import get_context
+from pathlib import Path
+
+from ckanio.config.train import TrainConfig
+from ckanio.data.dataset import DataSpec, sequence_folders
+from ckanio.data.synthetic.generate import SynthConfig, check_target, write_dataset
+from ckanio.data.windows import WindowConfig
+from ckanio.models.registry import list_models, model_info
+from ckanio.storage.atomic import atomic_write_json
+from ckanio.storage.ownership import check_output_dir, claim_dir, is_owned
+from ckanio.storage.run_folder import CONFIG, METRICS_JSON, read_json
+from ckanio.utils.errors import CkanioError, RunError
+from ckanio.utils.progress import log
+
+
+def default_methods() -> list[str]:
+    """Every registered model of Table 1's comparison and ablation blocks (the registry's metadata)."""
+    return list_models("comparison") + list_models("ablation")
+
+
+def is_ablation(method: str) -> bool:
+    return method in list_models("ablation")
+
+
+def original_protocols(methods: list[str]) -> dict[str, dict]:
+    """Per-method TrainConfig overrides for how each original trained (registry metadata)."""
+    return {m: dict(model_info(m).original_protocol) for m in methods if model_info(m).original_protocol}
+
+
+@dataclass
+class SyntheticDataset:
+    """One synthetic benchmark column: how to generate it."""
+    name: str
+    what: str
+    n_sequences: int
+    duration_s: float
+    seed: int
+    config: dict = field(default_factory=dict)
+    """SynthConfig overrides: motion / noise dicts, placements, placement_segment_s."""
+    unseen: dict | None = None
+    """{"n_sequences": n, "config": {...}}: n extra walks from conditions outside the training ranges,
+    fixed as the test split (split.json), like RoNIN's unseen subjects."""
+
+    def synth_config(self) -> SynthConfig:
+        return SynthConfig.from_dict({"duration_s": self.duration_s, **self.config})
+
+    def unseen_part(self) -> tuple[int, SynthConfig] | None:
+        if not self.unseen:
+            return None
+        return self.unseen["n_sequences"], SynthConfig.from_dict({"duration_s": self.duration_s, **self.unseen["config"]})
+
+
+_NOISY = {"gyro_noise_rad_s": 0.012, "gyro_bias_rad_s": 0.015, "acc_noise_m_s2": 0.12, "acc_bias_m_s2": 0.15,
+          "yaw_drift_deg_min": 2.0, "yaw_walk_deg_sqrt_s": 0.06}
+SYNTHETIC_BENCHMARK = [
+    SyntheticDataset("synth-mixed", "all four placements changing every 15-45 s, 0.3-2 m/s, default sensor errors",
+                     20, 60.0, 101),
+    SyntheticDataset("synth-handheld", "handheld only, slow walking 0.3-1.2 m/s, default sensor errors",
+                     20, 60.0, 202, {"placements": ["handheld"], "motion": {"speed_max_m_s": 1.2}}),
+    SyntheticDataset("synth-noisy", "pocket/bag/swing, brisk 0.8-2 m/s, 3x sensor noise, bias and yaw drift, "
+                     "longer walks", 16, 90.0, 303,
+                     {"placements": ["pocket", "bag", "swing"], "motion": {"speed_min_m_s": 0.8}, "noise": _NOISY}),
+]
+SYNTHETIC_BENCHMARK_V2 = [
+    SyntheticDataset("synth-mixed", "all four placements changing every 15-45 s, 0.3-2 m/s, default sensor errors; "
+                     "100 walks: 10 test walks", 100, 60.0, 1101),
+    SyntheticDataset("synth-unseen", "train/val: handheld, pocket and bag at 0.3-1.6 m/s (90 walks); test: 12 walks with "
+                     "the device swinging in the hand at 1.6-2.0 m/s - a placement and a speed band never seen in "
+                     "training", 90, 60.0, 1202,
+                     {"placements": ["handheld", "pocket", "bag"], "motion": {"speed_max_m_s": 1.6}},
+                     unseen={"n_sequences": 12, "config": {"placements": ["swing"],
+                                                           "motion": {"speed_min_m_s": 1.6, "speed_max_m_s": 2.0}}}),
+]
+"""Benchmark v2: columns whose 8:1:1 split holds >= 10 test walks, and an unseen column."""
+BENCHMARKS = {"v1": SYNTHETIC_BENCHMARK, "v2": SYNTHETIC_BENCHMARK_V2}
+GRAVITY_ABLATION_OF = "synth-mixed"
+
+
+@dataclass
+class Column:
+    name: str
+    data: str
+    """Dataset spec KIND:PATH."""
+    remove_gravity: bool = False
+    base: str | None = None
+    """For a w/o-gravity column: the with-gravity column it is compared against."""
+
+
+@dataclass
+class MatrixConfig:
+    columns: list[Column]
+    methods: list[str] = field(default_factory=default_methods)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    windows: WindowConfig = field(default_factory=WindowConfig)
+    split_seed: int = 0
+    synthetic: list[SyntheticDataset] = field(default_factory=list)
+    """The synthetic columns' recipes (generated into DIR/_data/<name> before any cell runs)."""
+    method_train: dict[str, dict] = field(default_factory=dict)
+    """Per-method TrainConfig overrides, e.g. {"tlio": {"loss": "nll"}} (an original's own loss)."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @staticmethod
+    def from_dict(d: dict) -> "MatrixConfig":
+        return MatrixConfig(columns=[Column(**c) for c in d["columns"]], methods=list(d["methods"]),
+                            train=TrainConfig(**d["train"]), windows=WindowConfig(**d["windows"]),
+                            split_seed=d["split_seed"], synthetic=[SyntheticDataset(**s) for s in d["synthetic"]],
+                            method_train=d.get("method_train", {}))
+
+
+def synthetic_columns(out: Path, datasets: list[SyntheticDataset] = SYNTHETIC_BENCHMARK,
+                      gravity_of: str | None = GRAVITY_ABLATION_OF) -> list[Column]:
+    # generated (by ``prepare``) in the RoNIN layout, so the cells read them with the RoNIN reader
+    cols = [Column(d.name, f"ronin:{out / '_data' / d.name}") for d in datasets]
+    cols += [Column(f"{c.name} (w/o gravity)", c.data, True, c.name) for c in list(cols) if c.name == gravity_of]
+    return cols
+
+
+def data_columns(specs: list[str], gravity_of: str | None = None) -> list[Column]:
+    """Columns for user datasets KIND:PATH (named after the folder); ``gravity_of`` adds that
+    column's w/o-gravity ablation."""
+    cols = []
+    for spec in specs:
+        s = DataSpec.parse(spec)
+        cols.append(Column(Path(s.path).name or s.kind, spec))
+    names = [c.name for c in cols]
+    if len(set(names)) != len(names):
+        raise CkanioError(f"two datasets share a folder name ({', '.join(names)}); column names must differ")
+    if gravity_of is not None:
+        if gravity_of not in names:
+            raise CkanioError(f"--gravity-ablation {gravity_of!r} is not one of the columns ({', '.join(names)})")
+        cols.append(Column(f"{gravity_of} (w/o gravity)", cols[names.index(gravity_of)].data, True, gravity_of))
+    return cols
+
+
+def cells(cfg: MatrixConfig) -> list[tuple[Column, str]]:
+    """(column, method) pairs; w/o-gravity columns hold only the comparison methods."""
+    out = [(c, m) for c in cfg.columns for m in cfg.methods if not (c.remove_gravity and is_ablation(m))]
+    return sorted(out, key=lambda cm: -model_info(cm[1]).cost_rank)  # slowest first: workers finish together
+
+
+def cell_dir(out: Path, column: Column, method: str) -> Path:
+    return Path(out) / column.name.replace(" ", "_").replace("(", "").replace(")", "").replace("/", "") / method
+
+
+def cell_state(path: Path) -> str:
+    """'done', 'partial' (resume it), 'stale' (start it again) or 'new'."""
+    if (path / METRICS_JSON).is_file():
+        return "done"
+    if (path / CONFIG).is_file():
+        return "partial"
+    return "stale" if path.exists() else "new"
+
+
+def _experiment(cfg: MatrixConfig, column: Column, method: str):
+    from ckanio.config.experiment import ExperimentConfig
+    return ExperimentConfig(data=column.data, model=method, windows=replace(cfg.windows, remove_gravity=column.remove_gravity),
+                            train=replace(cfg.train, **cfg.method_train.get(method, {})), split_seed=cfg.split_seed)
+
+
+def run_cell(cfg_dict: dict, column_name: str, method: str, out: str, threads: int | None = None,
+             quiet: bool = False) -> dict:
+    """Train + evaluate one cell (in a worker process or in-process). Returns its summary."""
+    import torch
+
+    from ckanio.engine.execute import run_experiment
+    if threads:
+        torch.set_num_threads(threads)
+    cfg = MatrixConfig.from_dict(cfg_dict)
+    column = next(c for c in cfg.columns if c.name == column_name)
+    path = cell_dir(Path(out), column, method)
+    state = cell_state(path)
+    if state == "done":
+        return read_json(path / METRICS_JSON)
+    # "stale" (our marker, no config.json: an attempt that died before writing it, or one another job is just
+    # starting) is never deleted: the run is planned into the same folder, whose files are all rewritten atomically
+    with contextlib.ExitStack() as stack:
+        if threads is not None:  # a worker: progress into DIR/_logs/, tailed by run_matrix
+            log_path = log_file(Path(out), column, method)
+            log_path.parent.mkdir(parents=True, exist_ok=True)
+            stack.enter_context(contextlib.redirect_stderr(stack.enter_context(open(log_path, "a"))))
+        return run_experiment(_experiment(cfg, column, method), path, resume=(state == "partial"), quiet=quiet)
+
+
+def log_file(out: Path, column: Column, method: str) -> Path:
+    return Path(out) / "_logs" / f"{cell_dir(out, column, method).parent.name}__{method}.log"
+
+
+def _last_line(path: Path) -> str:
+    try:
+        with open(path, "rb") as f:
+            f.seek(max(0, f.seek(0, 2) - 400))
+            lines = f.read().decode(errors="replace").strip().splitlines()
+        return lines[-1] if lines else ""
+    except OSError:
+        return ""
+
+
+def prepare(cfg: MatrixConfig, out: Path, quiet: bool = False) -> None:
+    """Write or check DIR/matrix.json and generate the synthetic columns' data."""
+    out = Path(out)
+    generated = {c.data for c in synthetic_columns(out, cfg.synthetic, gravity_of=None)}
+    for col in cfg.columns:  # every user dataset is found before anything is written
+        if col.data not in generated:
+            spec = DataSpec.parse(col.data)
+            sequence_folders(Path(spec.path), "ronin" if spec.kind == "synthetic" else spec.kind, quiet=True)
+    manifest = out / "matrix.json"
+    if manifest.is_file():  # a matrix folder (made before markers, or ours): resume it
+        old = read_json(manifest)  # older ckanio versions lack newer settings: compare with their defaults filled in
+        try:
+            old = _jsonable(MatrixConfig.from_dict(old).to_dict())
+        except (KeyError, TypeError) as e:
+            raise RunError(manifest, f"is not a matrix settings file this ckanio can read ({e})") from None
+        if old != _jsonable(cfg.to_dict()):
+            raise RunError(manifest, "holds a matrix with other settings; use another --out or the same options")
+    else:
+        check_output_dir(out, "matrix")
+    from ckanio.engine.plan import check_train, check_windows
+    check_windows(cfg.windows)
+    for m in cfg.methods:  # every method can train as asked (registry metadata), before the first write
+        check_train(replace(cfg.train, **cfg.method_train.get(m, {})), model_info(m))
+    for d in cfg.synthetic:  # every generation target is checked before the first write
+        check_target(out / "_data" / d.name, d.n_sequences, d.seed, d.synth_config(), d.unseen_part())
+    for c, m in cells(cfg):
+        path = cell_dir(out, c, m)
+        if cell_state(path) == "stale":
+            if not is_owned(path, "run"):
+                raise RunError(path, "holds files that ckanio did not write (no run marker, no config.json); "
+                                     "nothing was written: move them away")
+    if not manifest.is_file():
+        claim_dir(out, "matrix")
+        atomic_write_json(manifest, cfg.to_dict())
+    from ckanio.utils.progress import Progress
+    for d in cfg.synthetic:
+        bar = Progress(f"generate {d.name}", d.n_sequences, "seq", quiet)
+        write_dataset(out / "_data" / d.name, d.n_sequences, d.seed, d.synth_config(), lambda i, n: bar.update(i),
+                      d.unseen_part())
+
+
+def _jsonable(d: dict) -> dict:
+    import json
+    return json.loads(json.dumps(d))
+
+
+def stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Drop the queued calls and stop the worker processes now, instead of waiting for the running cells."""
+    if hasattr(pool, "terminate_workers"):  # Python >= 3.14
+        pool.terminate_workers()
+        return
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # the executor's own children; shutdown
+    pool.shutdown(wait=False, cancel_futures=True)                    # forgets them, so take them first
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        proc.join(timeout=10)
+
+
+def run_matrix(cfg: MatrixConfig, out: Path, jobs: int = 1, quiet: bool = False, heartbeat_s: float = 60.0) -> dict:
+    """Run every pending cell; returns {"cells": n, "ran": n, "skipped": n, "wall_seconds": s}."""
+    out = Path(out)
+    t0 = time.monotonic()
+    prepare(cfg, out, quiet)
+    todo = cells(cfg)
+    pending = [(c, m) for c, m in todo if cell_state(cell_dir(out, c, m)) != "done"]
+    log(f"matrix: {len(todo)} cells, {len(todo) - len(pending)} already done, {len(pending)} to run "
+        f"in {jobs} process(es)", quiet)
+    cfg_dict = _jsonable(cfg.to_dict())
+    done = 0
+
+    def report(c: Column, m: str, s: dict, t: float) -> None:
+        nonlocal done
+        done += 1
+        mean = s.get("mean", {})
+        log(f"[{done}/{len(pending)}] {c.name} / {m}: ATE {mean.get('ate_m', float('nan')):.2f} m, "
+            f"RTE {mean.get('rte_m', float('nan')):.2f} m ({t:.0f} s since start)", quiet)
+
+    if jobs <= 1:
+        for c, m in pending:
+            report(c, m, run_cell(cfg_dict, c.name, m, str(out), quiet=quiet), time.monotonic() - t0)
+    else:
+        threads = max(1, (os.cpu_count() or 1) // jobs)
+        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+            futures = {pool.submit(run_cell, cfg_dict, c.name, m, str(out), threads): (c, m) for c, m in pending}
+            waiting = set(futures)
+            while waiting:
+                finished, waiting = wait(waiting, timeout=heartbeat_s, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    c, m = futures[f]
+                    try:
+                        summary = f.result()
+                    except BaseException:  # a failed cell stops the matrix now: queued cells are dropped and
+                        running = [f"{c.name} / {m}" for g, (c, m) in futures.items() if g.running()]
+                        stop_workers(pool)  # the running ones stopped (each resumes from its last epoch next time)
+                        if running:
+                            log(f"matrix: a cell failed; stopped {', '.join(running)} (rerun to resume them)", quiet)
+                        raise
+                    report(c, m, summary, time.monotonic() - t0)
+                if not finished:  # a heartbeat: what each running cell is doing
+                    for f in waiting:  # (the pool marks queued calls running too: those have no log yet)
+                        c, m = futures[f]
+                        if f.running() and log_file(out, c, m).is_file():
+                            log(f"  running {c.name} / {m}: {_last_line(log_file(out, c, m))}", quiet)
+    timing = {"cells": len(todo), "ran": len(pending), "skipped": len(todo) - len(pending), "jobs": jobs,
+              "wall_seconds": time.monotonic() - t0, "cpu_count": os.cpu_count(),
+              "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    history = read_json(out / "timing.json")["invocations"] if (out / "timing.json").is_file() else []
+    atomic_write_json(out / "timing.json", {"invocations": history + [timing]})
+    return timing

@@ -1,0 +1,207 @@
+"""The matrix commands: ``reproduce`` (every method x dataset cell of Table 1; its options from the
+config dataclasses), ``table`` (Table 1 of one or several matrix folders) and ``compare`` (methods
+scored on the same test walks, with paired intervals).
+
+    workbench reproduce --out DIR [--data KIND:PATH ...] [--methods m1 m2] [--preset reduced] [--jobs N]
+    workbench table DIR [DIR ...] [--paper] [--out FOLDER]
+    workbench compare PATH [PATH ...] [--baseline MODEL] [--metric ate_m ...] [--json]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, ClassVar, Literal
+
+import tyro
+
+from ckanio.config.train import TrainConfig
+from ckanio.data.windows import WindowConfig
+from ckanio.study.launch import LaunchConfig
+from ckanio.utils.errors import UsageError
+from workbench.cli.common import Preset
+
+Flat = tyro.conf.OmitArgPrefixes
+PAPER_TABLE = Path(__file__).resolve().parents[2].parent / "shared" / "paper" / "table1.csv"
+
+
+def _methods(names: tuple[str, ...]) -> list[str]:
+    """--methods a b or a,b; none: the registry's comparison and ablation models."""
+    from ckanio.models import list_models
+    from ckanio.study.matrix import default_methods
+
+    names = [m.strip() for n in names for m in n.split(",") if m.strip()]
+    if not names:
+        return default_methods()
+    unknown = [m for m in names if m not in list_models()]
+    if unknown:
+        raise UsageError(f"unknown method(s) {', '.join(unknown)}; registered: {', '.join(list_models())}")
+    return names
+
+
+def cmd_status(out: Path) -> int:
+    """``workbench reproduce DIR --status``: every cell's state; submits and writes nothing."""
+    from ckanio.storage.run_folder import read_json
+    from ckanio.study.launch import cell_status
+    from ckanio.study.matrix import MatrixConfig
+    from ckanio.utils.errors import RunError
+
+    manifest = Path(out) / "matrix.json"
+    if not manifest.is_file():
+        raise RunError(out, "is not a matrix folder (no matrix.json)")
+    try:
+        cfg = MatrixConfig.from_dict(read_json(manifest))
+    except (KeyError, TypeError) as e:
+        raise RunError(manifest, f"is not a matrix settings file this ckanio can read ({e})") from None
+    rows = cell_status(cfg, out)
+    width = max(len(f"{r['column']} / {r['method']}") for r in rows)
+    for r in rows:
+        print(f"{r['column'] + ' / ' + r['method']:<{width}}  {r['state']:<11}  {r['detail']}".rstrip())
+    counts = {}
+    for r in rows:
+        counts[r["state"]] = counts.get(r["state"], 0) + 1
+    print(", ".join(f"{n} {state}" for state, n in counts.items()))
+    return 0
+
+
+@dataclass
+class ReproduceArgs:
+    """Train and evaluate every method x dataset cell of Table 1 (default: the synthetic benchmark) under one
+    protocol, into DIR/<dataset>/<method>/. Rerun the same command to resume: finished cells are skipped."""
+    dir: tyro.conf.Positional[Annotated[Path | None, tyro.conf.arg(metavar="DIR")]] = None
+    """Matrix folder (the same as --out)."""
+    out: Path | None = None
+    """Matrix folder (required, here or as DIR)."""
+    data: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
+    """Dataset column KIND:PATH, once per column; none: the synthetic benchmark."""
+    methods: tuple[str, ...] = ()
+    """Registry names, space- or comma-separated (none: every comparison and ablation model of the registry)."""
+    benchmark: Literal["v1", "v2"] = "v2"
+    """Without --data: the synthetic benchmark (ckanio/study/matrix.py). v2: synth-mixed, 100 walks (10 test walks), and
+    synth-unseen (test walks of a placement and speed band never seen in training); v1: the earlier 4 small columns."""
+    gravity_ablation: str | None = None
+    """Add this column's w/o-gravity column (the synthetic benchmark's default: synth-mixed)."""
+    gravity_column: bool = True
+    """Add the w/o-gravity column (--no-gravity-column: none)."""
+    original_protocols: bool = False
+    """Where an original trained differently (registry metadata): RoNIN LSTM/TCN sequence to sequence, TLIO and RNIN
+    with their Gaussian NLL; off, every method trains under the uniform protocol."""
+    train: Annotated[TrainConfig, Flat] = field(default_factory=TrainConfig)
+    windows: Annotated[WindowConfig, Flat] = field(default_factory=WindowConfig)
+    split_seed: int = 0
+    """Seed of every column's train/val/test split (keep it to compare training seeds)."""
+    preset: Preset = "paper"
+    """Start from a named set of training settings (paper, reduced, standard, demo); options given here override it."""
+    jobs: int = 1
+    """Cells in parallel worker processes (the local launcher)."""
+    launch: Annotated[LaunchConfig, Flat] = field(default_factory=LaunchConfig)
+    status: bool = False
+    """Print each cell's state (finished, running with its epoch, queued, failed with its error) and submit nothing."""
+    quiet: bool = False
+    """No progress output."""
+
+    def __call__(self) -> int:
+        from ckanio.study.launch import check_launch, launch
+        from ckanio.study.matrix import (
+            BENCHMARKS,
+            MatrixConfig,
+            data_columns,
+            original_protocols,
+            run_matrix,
+            synthetic_columns,
+        )
+        from workbench.reports.table1 import write_tables
+
+        if self.out is None and self.dir is None:
+            raise UsageError("workbench reproduce: give the matrix folder (--out DIR, or DIR)")
+        if self.out is not None and self.dir is not None and self.out != self.dir:
+            raise UsageError(f"workbench reproduce: two matrix folders ({self.dir} and --out {self.out}); give one")
+        self.out = self.out or self.dir
+        if self.status:
+            return cmd_status(self.out)
+        check_launch(self.launch)  # a launcher that cannot start: refused before anything is written
+        methods = _methods(self.methods)
+        if self.data:
+            columns = data_columns(list(self.data), self.gravity_ablation if self.gravity_column else None)
+            synthetic = []
+        else:
+            gravity = (self.gravity_ablation or "synth-mixed") if self.gravity_column else None
+            bench = BENCHMARKS[self.benchmark]
+            columns, synthetic = synthetic_columns(self.out, bench, gravity), list(bench)
+        cfg = MatrixConfig(columns=columns, methods=methods, train=self.train, windows=self.windows,
+                           split_seed=self.split_seed, synthetic=synthetic,
+                           method_train=original_protocols(methods) if self.original_protocols else {})
+        if self.launch.launcher != "local":
+            result = launch(cfg, self.out, self.launch, quiet=self.quiet)
+            if result["failed"]:
+                print(f"matrix: {len(result['failed'])} cell(s) failed:\n  " + "\n  ".join(result["failed"]))
+                print(f"rerun the same command to resubmit them; `workbench reproduce {self.out} --status` shows each cell")
+                return 1
+            if self.launch.launcher == "slurm" and (result["submitted"] or result["in_flight"]):
+                print(f"matrix: {result['submitted']} cell(s) submitted, {result['skipped']} finished or in flight; "
+                      f"`workbench reproduce {self.out} --status` follows them; rerun this command once they are done "
+                      "(it resubmits failed cells and writes the tables)")
+                return 0
+            timing = {"ran": result["submitted"], "skipped": result["skipped"], "wall_seconds": result["wall_seconds"],
+                      "jobs": f"{self.launch.array_parallelism} submitit-local"}
+        else:
+            timing = run_matrix(cfg, self.out, jobs=self.jobs, quiet=self.quiet)
+        paths = write_tables(self.out / "table", self.out)
+        print(paths["md"].read_text())
+        print(f"matrix: {timing['ran']} cell(s) run, {timing['skipped']} already done, {timing['wall_seconds'] / 60:.1f} min "
+              f"wall in {timing['jobs']} process(es); tables in {self.out / 'table'}")
+        return 0
+
+
+@dataclass
+class TableArgs:
+    """Render matrix folders (from `workbench reproduce`) in Table 1's layout: Markdown, CSV, LaTeX, HTML (+ plotly
+    bars). Several folders (runs of `reproduce --seed N`) are averaged, min/max kept."""
+    at_least_one: ClassVar[str] = "dirs"
+    dirs: tyro.conf.Positional[Annotated[tuple[Path, ...], tyro.conf.arg(metavar="DIR [DIR ...]")]]
+    """Matrix folders."""
+    paper: bool = False
+    """Also the paper's reported numbers (from --paper-csv)."""
+    paper_csv: Path = PAPER_TABLE
+    """The paper's Table 1 as CSV, for --paper."""
+    out: Path | None = None
+    """Output folder (default: DIR/table)."""
+    ci: bool = False
+    """Print each cell as mean ± half-width of its 95 % interval."""
+
+    def __call__(self) -> int:
+        from ckanio.storage.ownership import check_output_dir
+        from workbench.reports.table1 import write_tables
+
+        out = self.out or self.dirs[0] / "table"
+        check_output_dir(out, "table")
+        paths = write_tables(out, list(self.dirs), self.paper_csv if self.paper else None, show_ci=self.ci)
+        print(paths["md"].read_text())
+        print("wrote " + ", ".join(str(p) for p in paths.values()))
+        return 0
+
+
+@dataclass
+class CompareArgs:
+    """Compare methods scored on the same test walks: run folders (runs of one model are its seeds) or matrix
+    folders (one per training seed). For each method, column and metric: the ratio of mean errors to the
+    baseline's, its hierarchical paired bootstrap 95 % interval (seeds, then walks; ckanio/study/stats.py), and
+    win/tie/loss (a tie: the interval holds 1). Runs scored on different test walks are refused."""
+    at_least_one: ClassVar[str] = "paths"
+    paths: tyro.conf.Positional[Annotated[tuple[Path, ...], tyro.conf.arg(metavar="PATH [PATH ...]")]]
+    """Run folders, or matrix folders."""
+    baseline: str | None = None
+    """Model name of the baseline (default: the first method found)."""
+    metric: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
+    """ate_m, rte_m, pde, ate_euclid_m, rte_euclid_m (repeatable; none: ate_m and rte_m)."""
+    boot: int = 2000
+    """Bootstrap resamples."""
+    json: bool = False
+    """JSON: method, baseline, column, metric, ratio, ci_low, ci_high, n_walks, n_seeds, ..."""
+
+    def __call__(self) -> int:
+        from ckanio.study.comparison import compare, format_results, to_json
+
+        results = compare(list(self.paths), self.baseline, tuple(self.metric or ("ate_m", "rte_m")), n_boot=self.boot)
+        print(to_json(results) if self.json else format_results(results))
+        return 0

@@ -1,0 +1,126 @@
+"""``workbench train`` and ``workbench demo``: their options are generated from ckanio's config
+dataclasses (ExperimentConfig, WindowConfig, TrainConfig, SyntheticSpec) plus what only the command
+has (--out, --resume, --live ...), declared once in the dataclasses below; field docstrings become
+the help. Nested settings are flat on the command line (``--epochs``, ``--window``), except the
+demo's synthetic walks (``--synthetic.n-sequences``), whose ``seed`` would clash with the training seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Annotated
+
+import tyro
+
+from ckanio.config.experiment import ExperimentConfig
+from ckanio.data.synthetic.generate import SyntheticSpec
+from ckanio.utils.errors import UsageError
+from workbench.cli.common import DEFAULT_SESSIONS, Preset, run_dir
+
+Flat = tyro.conf.OmitArgPrefixes
+
+
+@dataclass
+class TrainArgs:
+    """Train a registered model with the paper's protocol (Adam, lr 1e-4, batch 512, up to 100 epochs, best on
+    validation) and evaluate it on the test split. Under torchrun the same command trains across processes."""
+    experiment: Annotated[ExperimentConfig, Flat] = field(default_factory=ExperimentConfig)
+    preset: Preset = "paper"
+    """Start from a named set of training settings (paper, reduced, standard, demo); options given here override it."""
+    out: Path | None = None
+    """Run folder; None: sessions/<time>-<model>."""
+    resume: bool = False
+    """Continue the killed run in --out (with the run's own settings)."""
+    live: bool = False
+    """Stream losses, learning rate, activation curves and a validation walk's trajectory to the Rerun web viewer
+    (served on 127.0.0.1, URL printed) while training."""
+    connect: str | None = None
+    """With --live: stream to this running Rerun viewer instead (e.g. rerun+http://127.0.0.1:9876/proxy)."""
+    quiet: bool = False
+    """No progress output."""
+
+    def __call__(self) -> int:
+        from ckanio import run_experiment
+        from ckanio.engine import distributed
+        from workbench.reports.tables import format_run
+
+        if self.resume and not self.out:
+            raise UsageError("--resume needs --out RUN (the run folder to continue)")
+        run = run_dir(self.out, self.experiment.model)
+        if self.connect and not self.live:
+            raise UsageError("--connect needs --live (it names where the live stream goes)")
+        live = None
+        if self.live:
+            from workbench.rerun.live import LiveStream
+            live = LiveStream(connect=self.connect)
+        try:
+            run_experiment(self.experiment, run, resume=self.resume, quiet=self.quiet, observer=live)
+        finally:
+            if live is not None:
+                live.close()
+        if not distributed.is_main():  # under torchrun rank 0 reports
+            return 0
+        print(format_run(run))
+        print(f"\nrun folder: {run}")
+        return 0
+
+
+@dataclass
+class DemoArgs:
+    """Generate (or reuse) synthetic pedestrian walks under sessions/_data/, train CKANIO briefly, evaluate it on
+    held-out walks, print the metrics and open the browser workbench."""
+    experiment: Annotated[ExperimentConfig, Flat] = field(default_factory=ExperimentConfig)
+    synthetic: SyntheticSpec = field(default_factory=SyntheticSpec)
+    preset: Preset = "demo"
+    """Start from a named set of training settings (paper, reduced, standard, demo); options given here override it."""
+    out: Path | None = None
+    """Run folder; None: sessions/<time>-<model>."""
+    resume: bool = False
+    """Continue the run in --out."""
+    quiet: bool = False
+    """No progress output."""
+    view: bool = True
+    """Serve the browser workbench on the run at the end (--no-view: print the metrics and exit)."""
+    host: str = "127.0.0.1"
+    """Viewer bind address."""
+    port: int = 0
+    """Viewer port (0: a free port)."""
+
+    def __call__(self) -> int:
+        """The explicit generation step into a folder the project owns, then an ordinary run."""
+        import time
+
+        from ckanio import run_experiment
+        from ckanio.data.dataset import DataSpec
+        from ckanio.data.synthetic.generate import (
+            SynthConfig,
+            check_target,
+            write_dataset,
+        )
+        from ckanio.engine.plan import check_request
+        from ckanio.utils.progress import Progress
+        from workbench.cli.common import serve_viser
+        from workbench.reports.tables import format_run
+
+        cfg = self.experiment
+        if cfg.data == ExperimentConfig.data:  # the default: a cache folder named after the walks it holds
+            cfg = replace(cfg, data=f"synthetic:{DEFAULT_SESSIONS / '_data' / self.synthetic.folder_name()}")
+        spec = DataSpec.parse(cfg.data)
+        if spec.kind != "synthetic":
+            raise UsageError(f"workbench demo trains on synthetic walks; --data {cfg.data} is not synthetic:PATH "
+                             "(use workbench train for other data)")
+        run = run_dir(self.out, cfg.model)
+        s = self.synthetic
+        synth = SynthConfig(duration_s=s.duration_s)
+        check_request(cfg, run, self.resume)  # settings, model, output folder: before the walks are written
+        check_target(Path(spec.path), s.n_sequences, s.seed, synth)
+        t0 = time.monotonic()
+        bar = Progress("generate synthetic", s.n_sequences, "seq", self.quiet)
+        write_dataset(spec.path, s.n_sequences, s.seed, synth, lambda i, n: bar.update(i))
+        run_experiment(cfg, run, resume=self.resume, quiet=self.quiet)
+        print(format_run(run))
+        print(f"\nrun folder: {run}   wall time: {time.monotonic() - t0:.0f} s")
+        if self.view:
+            return serve_viser([run], self.host, self.port)
+        return 0
