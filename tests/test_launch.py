@@ -36,6 +36,7 @@ def small_dataset(tmp_path_factory):
     return write_dataset(tmp_path_factory.mktemp("l") / "walks", n_sequences=5, seed=7, cfg=SynthConfig(duration_s=15.0))
 
 
+@pytest.mark.slow  # submitit-local jobs end to end (30-100 s each on a slow day); CI runs -m slow
 def test_submitit_local_runs_every_cell_and_the_table(tmp_path, tiny_dataset, small_dataset):
     out = tmp_path / "m"
     r = workbench("reproduce", out, *data_args(tiny_dataset, small_dataset), "--methods", "ckanio-noeksa,ronin-lstm",
@@ -82,6 +83,7 @@ def _wait_for_epoch(cell: Path, proc, timeout=300):
         time.sleep(0.05)
 
 
+@pytest.mark.slow  # submitit-local jobs end to end (30-100 s each on a slow day); CI runs -m slow
 def test_a_killed_job_is_resumed_by_the_next_invocation_with_the_same_metrics(tmp_path, small_dataset):
     ref = workbench(*_one_cell(tmp_path / "ref", small_dataset))
     assert ref.returncode == 0, ref.stderr
@@ -109,6 +111,7 @@ def test_a_killed_job_is_resumed_by_the_next_invocation_with_the_same_metrics(tm
     assert b["ate_m"] == pytest.approx(a["ate_m"], rel=1e-4) and b["rte_m"] == pytest.approx(a["rte_m"], rel=1e-4)
 
 
+@pytest.mark.slow  # submitit-local jobs end to end (30-100 s each on a slow day); CI runs -m slow
 def test_a_preempted_job_is_requeued_and_finishes(tmp_path, small_dataset):
     out = tmp_path / "pre"
     proc = subprocess.Popen([sys.executable, "-m", "workbench", *map(str, _one_cell(out, small_dataset))],
@@ -124,6 +127,7 @@ def test_a_preempted_job_is_requeued_and_finishes(tmp_path, small_dataset):
     assert "resuming after epoch" in (out / "_logs" / "walks__ckanio-noeksa.log").read_text()
 
 
+@pytest.mark.slow  # submitit-local jobs end to end (30-100 s each on a slow day); CI runs -m slow
 def test_status_reports_a_failing_cells_error(tmp_path, small_dataset):
     out = tmp_path / "bad"
     cell = out / "walks" / "ckanio-noeksa"
