@@ -34,7 +34,7 @@ FORMAT_VERSION = 2
 @dataclass
 class ExperimentConfig:
     data: str = "synthetic:sessions/_data/synthetic-30x120s-seed0"
-    """Dataset spec KIND:PATH (kinds: ronin, ridi, imunet, tlio, rnin, euroc, foot, ckanio, synthetic; a bare PATH is
+    """Dataset spec KIND:PATH (kinds: ronin, ridi, imunet, tlio, rnin, euroc, foot, oxiod, oxiod-rig, ckanio, synthetic; a bare PATH is
     auto-detected). The default is the folder `workbench demo` generates."""
     model: str = "ckanio"
     """Registered model name (`workbench reproduce --help` lists them)."""

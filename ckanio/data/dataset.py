@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, NamedTuple
 
-from ckanio.data.formats import canonical, euroc, foot, ridi, rnin, ronin, tlio
+from ckanio.data.formats import canonical, euroc, foot, oxiod, ridi, rnin, ronin, tlio
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.generate import MANIFEST
 from ckanio.utils.errors import DataError, warn
@@ -26,6 +26,10 @@ class Reader(NamedTuple):
     read: Callable[[Path], ImuSequence]
     needs: str
     """What a sequence folder of this layout holds (said when a folder is skipped)."""
+    find: Callable[[Path], list[Path]] | None = None
+    """For layouts whose sequences are files, not folders (OxIOD's syn/imuN.csv): the root's sequences.
+    Then ``detect`` takes the root, ``read`` takes (path, root), and a sequence's name is ``name(path, root)``."""
+    name: Callable[[Path, Path], str] | None = None
 
 
 READERS: dict[str, Reader] = {
@@ -37,7 +41,13 @@ READERS: dict[str, Reader] = {
     "rnin": Reader(rnin.is_rnin_sequence, rnin.read_rnin, rnin.DATA),
     "ckanio": Reader(canonical.is_canonical_sequence, canonical.read_canonical, canonical.DATA),
     "foot": Reader(foot.is_foot_sequence, foot.read_foot_walk, f"{foot.IMU} and {foot.MOCAP}"),
+    "oxiod": Reader(oxiod.is_oxiod_root, lambda p, root: oxiod.read_oxiod(p, root, "oxiod"),
+                    "<placement>/<dataK>/syn/imuN.csv and viN.csv", oxiod.find_oxiod, oxiod.oxiod_name),
+    "oxiod-rig": Reader(oxiod.is_oxiod_root, lambda p, root: oxiod.read_oxiod(p, root, "oxiod-rig"),
+                        "<placement>/<dataK>/syn/imuN.csv and viN.csv", oxiod.find_oxiod, oxiod.oxiod_name),
 }
+AUTO_KINDS = [k for k in READERS if k != "oxiod-rig"]
+"""What a bare PATH is tried as (oxiod-rig is only ever asked for by name)."""
 
 
 @dataclass
@@ -67,9 +77,14 @@ def sequence_folders(root: Path, kind: str, quiet: bool = False) -> tuple[str, l
     if not root.is_dir():
         raise DataError(root, "dataset folder does not exist")
     subdirs = sorted(p for p in root.iterdir() if p.is_dir())
-    kinds = [kind] if kind != "auto" else list(READERS)
+    kinds = [kind] if kind != "auto" else AUTO_KINDS
     for k in kinds:
         detect = READERS[k].detect
+        if READERS[k].find is not None:  # a layout of sequence files
+            found = READERS[k].find(root)
+            if found:
+                return k, found
+            continue
         found = [p for p in subdirs if detect(p)] or ([root] if detect(root) else [])
         if found:
             skipped = skipped_folders(root, k, found)
@@ -82,9 +97,15 @@ def sequence_folders(root: Path, kind: str, quiet: bool = False) -> tuple[str, l
     raise DataError(root, f"no sequence folders in the {wanted} layout found (looked in {len(subdirs)} sub-folders)")
 
 
+def sequence_name(kind: str, path: Path, root: Path) -> str:
+    """A sequence's name within its dataset: its folder's name, or the layout's own (OxIOD: from the path)."""
+    reader = READERS[kind]
+    return reader.name(path, root) if reader.name is not None else path.name
+
+
 def skipped_folders(root: Path, kind: str, found: list[Path]) -> list[Path]:
     """Sub-folders of ``root`` that the ``kind`` layout does not read (not hidden, not ``_``-prefixed)."""
-    if found == [root]:
+    if found == [root] or READERS[kind].find is not None:
         return []
     keep = set(found)
     return [p for p in sorted(root.iterdir()) if p.is_dir() and p not in keep and not p.name.startswith((".", "_"))]
@@ -150,16 +171,16 @@ def load_dataset(spec: DataSpec | str, names: list[str] | None = None,
     if spec.kind == "synthetic":
         require_synthetic(root)
     kind, folders = sequence_folders(root, kind)
+    reader = READERS[kind]
     if names is not None:
-        by_name = {p.name: p for p in folders}
+        by_name = {sequence_name(kind, p, root): p for p in folders}
         missing = [n for n in names if n not in by_name]
         if missing:
             raise DataError(root, f"sequences not found: {', '.join(missing[:5])}")
         folders = [by_name[n] for n in names]
-    reader = READERS[kind].read
     out = []
     for i, folder in enumerate(folders):
-        out.append(reader(folder))
+        out.append(reader.read(folder, root) if reader.find is not None else reader.read(folder))
         if progress:
             progress(i + 1, len(folders))
     return out

@@ -8,7 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ckanio.data.dataset import READERS, DataSpec, sequence_folders, skipped_folders
+from ckanio.data.dataset import (
+    READERS,
+    DataSpec,
+    sequence_folders,
+    sequence_name,
+    skipped_folders,
+)
 from ckanio.data.sequence import ImuSequence
 from ckanio.utils.errors import DataError
 
@@ -35,9 +41,10 @@ def inspect_dataset(spec: DataSpec | str) -> list[dict]:
     rows = []
     for folder in folders:
         try:
-            rows.append(describe(READERS[kind].read(folder)))
+            reader = READERS[kind]
+            rows.append(describe(reader.read(folder, Path(spec.path)) if reader.find else reader.read(folder)))
         except DataError as e:
-            rows.append({"sequence": folder.name, "format": kind, "status": f"error: {e}"})
+            rows.append({"sequence": sequence_name(kind, folder, Path(spec.path)), "format": kind, "status": f"error: {e}"})
     for folder in skipped_folders(Path(spec.path), kind, folders):
         rows.append({"sequence": folder.name, "format": "-", "status": f"skipped: not a {kind} sequence "
                                                                    f"(needs {READERS[kind].needs})"})
