@@ -46,6 +46,9 @@ class ExperimentConfig:
     split_seed: int = 0
     """Seed of the 8:1:1 train/val/test split by sequence; kept apart from the training seed so that runs of
     several training seeds are scored on the same test walks."""
+    init_from: str | None = None
+    """Fine-tune: start from the best weights (and the input standardisation) of this trained run, same model and
+    model arguments; config.json records the run, its epoch and validation loss. None: fresh weights from the seed."""
 
     @staticmethod
     def from_dict(d: dict, where: str = "config.json") -> "ExperimentConfig":
@@ -55,13 +58,14 @@ class ExperimentConfig:
                                 model_args=dict(d["model"].get("args", {})),
                                 windows=build(WindowConfig, d.get("windows", {}), f"{where}: windows"),
                                 train=build(TrainConfig, d.get("train", {}), f"{where}: train"),
-                                split_seed=data.get("split_seed", 0))
+                                split_seed=data.get("split_seed", 0), init_from=(d.get("init_from") or {}).get("run"))
 
     def request_dict(self) -> dict:
         """The settings a resumed run must match, in config.json's shape."""
         return {"data": {"spec": self.data, "split_seed": self.split_seed},
                 "model": {"name": self.model, "args": self.model_args},
-                "windows": dataclasses.asdict(self.windows), "train": dataclasses.asdict(self.train)}
+                "windows": dataclasses.asdict(self.windows), "train": dataclasses.asdict(self.train),
+                "init_from": self.init_from}
 
 
 def build(cls: type, d: dict, where: str) -> Any:

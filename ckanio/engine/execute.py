@@ -22,7 +22,7 @@ from ckanio.data.dataset import DataSpec, load_dataset
 from ckanio.data.windows import WindowSet
 from ckanio.deploy.backends import Backend, resolve_backend
 from ckanio.engine import distributed as dist
-from ckanio.engine.plan import RunPlan, resolve
+from ckanio.engine.plan import RunPlan, init_provenance, resolve
 from ckanio.engine.trainer import train
 from ckanio.eval.evaluate import (
     evaluate_model,
@@ -83,6 +83,7 @@ def execute(plan: RunPlan, quiet: bool = False, observer=None) -> dict:
             "windows": cfg.windows.to_dict(), "train": cfg.train.to_dict(), "seed": cfg.train.seed,
             "versions": versions(), "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "processes": dist.world_size(),
+            **({"init_from": init_provenance(cfg.init_from)} if cfg.init_from else {}),
         })
     dist.barrier()
     on_epoch = None

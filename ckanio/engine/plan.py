@@ -25,7 +25,13 @@ from ckanio.data.sequence import ImuSequence
 from ckanio.data.windows import WindowConfig, WindowSet, require_window, split_sequences
 from ckanio.models.registry import ModelInfo, create_model, model_info
 from ckanio.storage.ownership import check_output_dir
-from ckanio.storage.run_folder import CHECKPOINT_LAST, CONFIG, read_config
+from ckanio.storage.run_folder import (
+    CHECKPOINT,
+    CHECKPOINT_LAST,
+    CONFIG,
+    load_checkpoint,
+    read_config,
+)
 from ckanio.utils.dictdiff import dict_diff
 from ckanio.utils.errors import CkanioError, RunError, UsageError
 
@@ -120,7 +126,40 @@ def build_model(cfg: ExperimentConfig) -> tuple[torch.nn.Module, dict]:
                          f"{str(e).splitlines()[0] if str(e) else e.__class__.__name__}") from None
     if cfg.train.protocol == "sequence":  # trained per frame: a window's velocity is its frames' mean
         args["readout"] = model.readout = "mean"
+    if cfg.init_from:
+        load_init_weights(cfg, model, args)
     return model, args
+
+
+def load_init_weights(cfg: ExperimentConfig, model: torch.nn.Module, args: dict) -> dict:
+    """``--init-from RUN``: the run's best weights into ``model`` (same registered model, same arguments, every
+    tensor's shape). Returns the provenance config.json records; one-line errors, nothing written."""
+    path = Path(cfg.init_from) / CHECKPOINT
+    if not Path(cfg.init_from).is_dir():
+        raise RunError(cfg.init_from, "--init-from: run folder does not exist")
+    ckpt = load_checkpoint(path)
+    if ckpt.get("model") != cfg.model:
+        raise UsageError(f"--init-from {cfg.init_from}: its model is {ckpt.get('model')!r}, this run trains "
+                         f"{cfg.model!r} (fine-tuning keeps the model)")
+    theirs = ckpt.get("model_args", {})
+    differ = sorted(k for k in set(theirs) | set(args) if k != "readout" and theirs.get(k) != args.get(k))
+    if differ:
+        raise UsageError(f"--init-from {cfg.init_from}: other model arguments ("
+                         + "; ".join(f"{k}: {theirs.get(k)!r} there, {args.get(k)!r} here" for k in differ[:4])
+                         + "); repeat the run's own --model-args and --window")
+    try:
+        model.load_state_dict(ckpt["state_dict"])
+    except (KeyError, RuntimeError) as e:
+        raise RunError(path, f"--init-from: the weights do not fit the model ({str(e).splitlines()[0][:160]})") from None
+    return init_provenance(cfg.init_from, ckpt)
+
+
+def init_provenance(init_from: str, ckpt: dict | None = None) -> dict:
+    """Where a fine-tuned run's first weights came from: config.json's ``init_from`` block."""
+    ckpt = ckpt if ckpt is not None else load_checkpoint(Path(init_from) / CHECKPOINT)
+    return {"run": init_from, "resolved": str(Path(init_from).resolve()), "epoch": ckpt.get("epoch"),
+            "val_loss": ckpt.get("val_loss")}
+
 
 
 def check_output(run_dir: Path, cfg: ExperimentConfig, resume: bool) -> dict | None:
@@ -193,7 +232,7 @@ def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
     if len(train_set) == 0 or len(val_set) == 0:
         raise UsageError(f"{spec.path}: no training or validation windows at window {cfg.windows.window}, "
                          f"stride {cfg.windows.stride}")
-    if hasattr(model, "set_input_stats"):
+    if hasattr(model, "set_input_stats") and not cfg.init_from:  # fine-tuned weights keep their own standardisation
         model.set_input_stats(*train_set.channel_stats())
     return RunPlan(cfg, run_dir, resume, model, args, info, sequences, split, parts, train_set, val_set,
                    resolved_spec(spec))
