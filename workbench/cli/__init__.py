@@ -66,8 +66,8 @@ def parse_argv(argv: list[str]) -> Any:
     preset = parsing.preset_in(argv[1:]) if command else None
     app = parsing.app_type(COMMANDS, {c: (lambda c=c: defaults(c, preset if c == command else None))
                                       for c in PRESET_COMMANDS})
-    args = parsing.parse_app(app, argv)
-    parsing.check_positionals(args)
+    args = parsing.parse_app(app, argv, COMMANDS)
+    parsing.check_positionals(args, COMMANDS)
     if hasattr(args, "experiment"):
         args = replace(args, experiment=replace(args.experiment, model_args=parsing.json_values(args.experiment.model_args)))
     return args

@@ -81,7 +81,6 @@ def check_preset(command: str, name: str) -> None:
 def app_type(commands: dict[str, type], defaults: dict[str, Callable[[], Any]]) -> Any:
     """The Union of every command, each a tyro subcommand (with its default instance where it has one)."""
     members = []
-    _COMMAND_NAMES.update(commands)
     for name, cls in commands.items():
         marker = (tyro.conf.subcommand(name, default=defaults[name]()) if name in defaults
                   else tyro.conf.subcommand(name))
@@ -89,38 +88,36 @@ def app_type(commands: dict[str, type], defaults: dict[str, Callable[[], Any]]) 
     return Union[tuple(members)]  # type: ignore[return-value]
 
 
-def parse_app(app: Any, argv: list[str], prog: str = "workbench") -> Any:
+def parse_app(app: Any, argv: list[str], commands: dict[str, type], prog: str = "workbench") -> Any:
     """argv -> the chosen command's dataclass; a parse failure is a UsageError of one line (exit 2)."""
     try:
         with tyro_errors.on_parse_error(_hook):
             return tyro.cli(app, args=argv, prog=prog)
     except _Refused as e:
-        where = e.prog if e.prog.startswith(prog + " ") else _command_path(prog, argv)
+        where = e.prog if e.prog.startswith(prog + " ") else _command_path(prog, argv, commands)
         raise UsageError(f"{where}: {e} (see {where} --help)") from None
 
 
-def _command_path(prog: str, argv: list[str]) -> str:
+def _command_path(prog: str, argv: list[str], commands: dict[str, type]) -> str:
     """``workbench train`` (or ``workbench data synth``) from the leading command words of argv."""
     words = [prog]
-    if argv and argv[0] in _COMMAND_NAMES:
+    if argv and argv[0] in commands:
         words.append(argv[0])
-        sub = getattr(_COMMAND_NAMES[argv[0]], "subcommands", ())
+        sub = getattr(commands[argv[0]], "subcommands", ())
         if len(argv) > 1 and argv[1] in sub:
             words.append(argv[1])
     return " ".join(words)
 
 
-def check_positionals(args: Any, prog: str = "workbench") -> None:
+def check_positionals(args: Any, commands: dict[str, type], prog: str = "workbench") -> None:
     """A command whose ``at_least_one`` names a positional tuple needs one value there at least."""
     name = getattr(args, "at_least_one", None)
     if name is not None and not getattr(args, name):
-        command = next((c for c, cls in _COMMAND_NAMES.items() if isinstance(args, cls)), "")
+        command = next((c for c, cls in commands.items() if isinstance(args, cls)), "")
         what = {'runs': 'RUN', 'dirs': 'DIR', 'paths': 'PATH'}.get(name, name)
         raise UsageError(f"{prog} {command}: give at least one {what} (see {prog} {command} --help)")
 
 
-_COMMAND_NAMES: dict[str, type] = {}
-"""Filled by app_type: command name -> dataclass (for messages)."""
 
 
 def json_values(d: dict) -> dict:
