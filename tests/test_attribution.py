@@ -27,7 +27,7 @@ def window(model, seed=0):
     return torch.tensor(x[None], dtype=torch.float32)
 
 
-@pytest.mark.parametrize("name", list_models())
+@pytest.mark.parametrize("name", [m for m in list_models() if m != "pdr"])  # pdr: a step count, not a network
 def test_completeness_for_every_registered_model(name):
     torch.manual_seed(0)
     kwargs = SMALL.get(name.split("-")[0] if name.startswith("ckanio") else name, {})

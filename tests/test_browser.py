@@ -101,3 +101,20 @@ def test_kan_graph_opens_and_an_edge_is_picked_in_the_browser(chromium, tiny_run
             _not_blank(page.screenshot(path=str(tmp_path / "kan.png")))
     finally:
         app.stop()
+
+
+def test_realism_report_renders_every_figure(chromium, tmp_path):
+    from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+    from workbench.browser import browser_page
+    from workbench.cli import main
+
+    v1 = write_dataset(tmp_path / "v1", 3, 0, SynthConfig.v1(duration_s=30.0))
+    v2 = write_dataset(tmp_path / "v2", 3, 0, SynthConfig(duration_s=30.0))
+    out = tmp_path / "realism"
+    assert main(["data", "realism", f"synthetic:{v1}", f"synthetic:{v2}", "--label", "v1", "v2", "--out", str(out), "--quiet"]) == 0
+    with browser_page(1300, 1800) as page:
+        page.goto((out / "realism.html").as_uri(), wait_until="load")
+        wait_for(lambda: page.evaluate("document.querySelectorAll('.js-plotly-plot .main-svg').length") >= 7, 60)
+        assert page.evaluate("document.querySelectorAll('.js-plotly-plot').length") == 7
+        assert page.evaluate("document.querySelectorAll('#fig-cadence .scatterlayer .trace').length") == 4  # 2 x (points, line)
+        _not_blank(page.screenshot(path=str(tmp_path / "realism.png")))

@@ -56,3 +56,33 @@ def test_train_from_a_ridi_dataset(ridi_root, tmp_path):
            "--model-args", "channels", "[8,16,16]", "head_hidden", "16", "--out", tmp_path / "run", "--quiet")
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "run" / "metrics.csv").is_file() and "ate_m" in r.stdout
+
+
+def test_realism_compares_datasets_and_refuses_bad_input(tmp_path):
+    import json
+
+    from ckanio.data.synthetic.generate import write_dataset
+    v1 = write_dataset(tmp_path / "v1", 3, 0, SynthConfig.v1(duration_s=30.0))
+    v2 = write_dataset(tmp_path / "v2", 3, 0, SynthConfig(duration_s=30.0))
+    out = tmp_path / "report"
+    r = wb("data", "realism", f"synthetic:{v1}", f"synthetic:{v2}", "--label", "world 1", "world 2", "--out", out, "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert "world 1: 3 walks" in r.stdout and "Hz at 0.8 m/s" in r.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary) == ["world 1", "world 2"] and summary["world 2"]["walks"] == 3
+    assert summary["world 1"]["step_hz_median"] > summary["world 2"]["step_hz_median"]  # v1 stepped too fast
+    figures = json.loads((out / "figures.json").read_text())
+    assert set(figures) == {"cadence", "acc_spectrum", "gyro_spectrum", "placement", "turn", "speed", "standing"}
+    assert all(fig["data"] for fig in figures.values())
+    assert "<h1>Gait realism</h1>" in (out / "realism.html").read_text()
+    # a dataset that is not there: one line, exit 2, nothing written
+    bad = wb("data", "realism", f"synthetic:{v1}", f"ronin:{tmp_path / 'nope'}", "--out", tmp_path / "r2")
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "nope" in bad.stderr
+    assert not (tmp_path / "r2").exists()
+    # a folder of the user's: never written into
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("x")
+    mine = wb("data", "realism", f"synthetic:{v1}", "--out", tmp_path / "mine")
+    assert mine.returncode == 2 and sorted(p.name for p in (tmp_path / "mine").iterdir()) == ["notes.txt"]
+    labels = wb("data", "realism", f"synthetic:{v1}", f"synthetic:{v2}", "--label", "one", "--out", tmp_path / "r3")
+    assert labels.returncode == 2 and "--label gives 1 names for 2 datasets" in labels.stderr

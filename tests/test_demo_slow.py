@@ -20,3 +20,6 @@ def test_demo_end_to_end(tmp_path):
     # the trained model must beat standing still by a wide margin (measured: 1.8 m vs 20 m ATE)
     assert summary["mean"]["ate_m"] < 0.5 * summary["baselines"]["zero_velocity"]["ate_m"]
     assert "wall time" in r.stdout
+    # one line on a real phone walk: its distance ratio where ../shared is beside the checkout, else why not
+    line = next(x for x in r.stdout.splitlines() if x.startswith("real phone walk"))
+    assert ("x the distance" in line) == (ROOT.parent / "shared" / "data" / "oxiod_handheld").is_dir(), line

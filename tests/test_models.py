@@ -4,10 +4,14 @@ checkpoints rebuild their model; the registry refuses duplicates."""
 import pytest
 import torch
 
-from ckanio.models import create_model, list_models, register_model
+from ckanio.models import create_model, list_models, model_info, register_model
 from ckanio.storage.run_folder import model_from_checkpoint
 
 SMALL = {"ckanio": {"channels": [8, 16, 16], "head_hidden": 16}, "ckanio-noeksa": {"channels": [8, 16, 16], "head_hidden": 16}}
+
+
+def input_channels(name: str) -> int:
+    return 9 if "forward_axis" in model_info(name).inputs else 6
 
 
 @pytest.mark.parametrize("name", list_models())
@@ -15,8 +19,8 @@ SMALL = {"ckanio": {"channels": [8, 16, 16], "head_hidden": 16}, "ckanio-noeksa"
 def test_forward_backward(name, out_dim):
     torch.manual_seed(0)
     model = create_model(name, out_dim=out_dim, window=200, **SMALL.get(name, {}))
-    # RNIN reads its window and the windows before it, end to end
-    x = torch.randn(4, 6, 200 * getattr(model, "context_windows", 1)) * 5
+    # RNIN reads its window and the windows before it, end to end; PDR reads the forward axis too
+    x = torch.randn(4, input_channels(name), 200 * getattr(model, "context_windows", 1)) * 5
     y = model(x)
     assert y.shape == (4, out_dim) and torch.isfinite(y).all()
     loss = y.square().sum()

@@ -25,7 +25,7 @@ def old_run(tmp_path) -> tuple[Path, Path]:
     """A copy of the format-1 run and the walks it was trained on, regenerated (same recipe)."""
     run = tmp_path / "run_v1"
     shutil.copytree(FIXTURE, run)
-    data = write_dataset(tmp_path / "data", n_sequences=3, seed=7, cfg=SynthConfig(duration_s=8.0))
+    data = write_dataset(tmp_path / "data", n_sequences=3, seed=7, cfg=SynthConfig.v1(duration_s=8.0))  # its walks: generator v1
     return run, data
 
 

@@ -64,24 +64,28 @@ def test_seeded_and_reproducible():
     assert not np.allclose(a.acc_meas, c.acc_meas)
 
 
-def test_gait_speed_stops_and_placements():
-    recs = [synthesize(s, SynthConfig(duration_s=120)) for s in range(4)]
+@pytest.mark.parametrize("version", [1, 2])
+def test_gait_speed_stops_and_placements(version):
+    cfg = SynthConfig.v1(duration_s=120) if version == 1 else SynthConfig(duration_s=120)
+    recs = [synthesize(s, cfg) for s in range(4)]
     speeds = np.concatenate([r.body.speed for r in recs])
-    assert speeds.max() > 1.5 and np.quantile(speeds[speeds > 0.05], 0.05) < 0.6
+    fastest, slow_q05 = (1.5, 0.6) if version == 1 else (1.2, 0.65)  # version 2 walks slower (motion.py)
+    assert speeds.max() > fastest and np.quantile(speeds[speeds > 0.05], 0.05) < slow_q05
     assert (speeds < 0.05).mean() > 0.01  # stops happen
     for r in recs:
         assert len({s["placement"] for s in r.schedule}) >= 2  # placement changes within a sequence
     # the vertical acceleration's dominant frequency while walking is the step frequency
     r = recs[0]
-    walking = r.body.speed > 1.0
-    a_up = r.body.a_world[:, 2]
+    walking = r.body.speed > (1.0 if version == 1 else 0.7)
+    # (version 2: of the body's bounce; the device adds its placement's own motion, checked in test_generator_calibration)
+    a_up = r.body.a_world[:, 2] if version == 1 else np.gradient(np.gradient(r.body.bounce_z, 1 / 200), 1 / 200)
     seg = a_up[np.flatnonzero(walking)[:2000]]
     freqs = np.fft.rfftfreq(len(seg), 1 / 200)
     peak = freqs[np.argmax(np.abs(np.fft.rfft(seg - seg.mean())))]
     assert 1.4 <= peak <= 2.4
     # and its size grows with speed, so speed is learnable from the signal
     amp = np.abs(a_up)
-    slow, fast = (r.body.speed > 0.4) & (r.body.speed < 0.9), r.body.speed > 1.4
+    slow, fast = (r.body.speed > 0.4) & (r.body.speed < 0.8), r.body.speed > (1.4 if version == 1 else 1.1)
     if slow.any() and fast.any():
         assert amp[fast].mean() > amp[slow].mean()
 

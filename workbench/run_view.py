@@ -175,7 +175,8 @@ def _evaluate_in_memory(path: Path, config: dict, model) -> tuple[dict, dict, di
     from ckanio.eval.evaluate import evaluate_model
 
     cfg = ExperimentConfig.from_dict(config, str(path / "config.json"))
-    seqs = load_dataset(run_data(path, config), names=config["data"]["split"]["test"])
+    seqs = load_dataset(run_data(path, config), names=config["data"]["split"]["test"],
+                        rate_hz=cfg.windows.rate_hz)
     results = evaluate_model(model, seqs, cfg.windows, quiet=True)
     predictions = {r["name"]: {k: np.asarray(v) for k, v in r.items() if k not in ("name", "metrics")} for r in results}
     metrics = {r["name"]: {"sequence": r["name"], **r["metrics"]} for r in results}

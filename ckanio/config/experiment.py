@@ -13,7 +13,8 @@ what the run found (split, parameters, versions):
 
 Migration (``migrate``): format 1 (runs before 2026-12-14) had no ``format_version`` and kept a
 ``data.synthetic`` block (what to generate when the data was absent: generation is now an explicit
-step, so the block is dropped). Reading any format: keys this version does not know are warned
+step, so the block is dropped). Format 2 (before 2026-12-16) had no ``windows.rate_hz``: those runs windowed
+each dataset at its native rate, so the migration sets it to None. Reading any format: keys this version does not know are warned
 about and ignored; keys that are missing take the dataclass defaults documented on each field.
 """
 
@@ -27,13 +28,13 @@ from ckanio.config.train import TrainConfig
 from ckanio.data.windows import WindowConfig
 from ckanio.utils.errors import RunError, warn
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 """config.json format written now; see ``migrate`` for the older ones."""
 
 
 @dataclass
 class ExperimentConfig:
-    data: str = "synthetic:sessions/_data/synthetic-30x120s-seed0"
+    data: str = "synthetic:sessions/_data/synthetic-30x120s-seed0-v2"
     """Dataset spec KIND:PATH (kinds: ronin, ridi, imunet, tlio, rnin, euroc, foot, oxiod, oxiod-rig, ckanio, synthetic; a bare PATH is
     auto-detected). The default is the folder `workbench demo` generates."""
     model: str = "ckanio"
@@ -89,5 +90,8 @@ def migrate(d: dict, path: str = "config.json") -> dict:
     if version == 1:  # -> 2: synthetic generation left the experiment
         d["data"].pop("synthetic", None)
         version = 2
+    if version == 2:  # -> 3: windows.rate_hz (one rate rule); older runs used each dataset's native rate
+        d["windows"] = {"rate_hz": None, **d.get("windows", {})}
+        version = 3
     d["format_version"] = version
     return d

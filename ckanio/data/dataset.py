@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable, NamedTuple
 
 from ckanio.data.formats import canonical, euroc, foot, oxiod, ridi, rnin, ronin, tlio
+from ckanio.data.resample import to_rate
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.generate import MANIFEST
 from ckanio.utils.errors import DataError, warn
@@ -163,8 +164,10 @@ def require_synthetic(root: Path) -> None:
 
 
 def load_dataset(spec: DataSpec | str, names: list[str] | None = None,
-                 progress: Callable[[int, int], None] | None = None) -> list[ImuSequence]:
-    """Read every sequence (or only ``names``) of a dataset, sorted by name."""
+                 progress: Callable[[int, int], None] | None = None,
+                 rate_hz: float | None = None) -> list[ImuSequence]:
+    """Read every sequence (or only ``names``) of a dataset, sorted by name; at ``rate_hz`` when given
+    (a run's ``windows.rate_hz``: ckanio/data/resample.py), else at each sequence's native rate."""
     spec = DataSpec.parse(spec) if isinstance(spec, str) else spec
     root = Path(spec.path)
     kind = "ronin" if spec.kind == "synthetic" else spec.kind
@@ -180,7 +183,8 @@ def load_dataset(spec: DataSpec | str, names: list[str] | None = None,
         folders = [by_name[n] for n in names]
     out = []
     for i, folder in enumerate(folders):
-        out.append(reader.read(folder, root) if reader.find is not None else reader.read(folder))
+        seq = reader.read(folder, root) if reader.find is not None else reader.read(folder)
+        out.append(to_rate(seq, rate_hz))
         if progress:
             progress(i + 1, len(folders))
     return out

@@ -54,16 +54,20 @@ class ImuSequence:
     def duration_s(self) -> float:
         return float(self.t[-1] - self.t[0])
 
-    def features(self, remove_gravity: bool = False) -> np.ndarray:
+    def features(self, remove_gravity: bool = False, forward_axis: bool = False) -> np.ndarray:
         """The network input: (N, 6) float32 ``[gyro_world, acc_world]``.
 
-        ``remove_gravity`` subtracts g from the world z axis of acc (the paper's "w/o gravity").
+        ``remove_gravity`` subtracts g from the world z axis of acc (the paper's "w/o gravity");
+        ``forward_axis`` appends the device's y axis in the world frame, (N, 9) (``WindowConfig.forward_axis``).
         """
         gyro_w = quat_rotate(self.q_world_device, self.gyro)
         acc_w = quat_rotate(self.q_world_device, self.acc)
         if remove_gravity:
             acc_w[:, 2] -= GRAVITY_M_S2
-        return np.concatenate([gyro_w, acc_w], axis=1).astype(np.float32)
+        parts = [gyro_w, acc_w]
+        if forward_axis:
+            parts.append(quat_rotate(self.q_world_device, np.broadcast_to([0.0, 1.0, 0.0], (self.n, 3))))
+        return np.concatenate(parts, axis=1).astype(np.float32)
 
     def validate(self, min_samples: int = 2) -> "ImuSequence":
         """Check shapes, finiteness, monotonic time and unit quaternions. Raises DataError."""

@@ -26,6 +26,9 @@ from ckanio.utils.errors import DataError
 class WindowConfig:
     window: int = 200
     """Samples per window (1 s at 200 Hz)."""
+    rate_hz: float | None = 200.0
+    """Every sequence is brought to this rate before windowing (ckanio/data/resample.py: linear, slerp for the
+    orientation, low-passed when going down); None keeps each dataset's native rate (runs before 2026-12-16)."""
     stride: int = 10
     """Frames between window starts."""
     target_dim: int = 2
@@ -35,6 +38,10 @@ class WindowConfig:
     frame_targets: Annotated[bool, tyro.conf.Suppress] = False
     """Set by the run plan from the protocol, not by users. Per-frame velocity targets (B, W, D) instead of the window mean (B, D): RoNIN's
     sequence-to-sequence protocol for its LSTM and TCN (``TrainConfig.protocol = "sequence"``)."""
+    forward_axis: Annotated[bool, tyro.conf.Suppress] = False
+    """Set by the run plan from the model, not by users. Three more input channels: the device's y axis (the top
+    of a portrait phone, its forward axis when held in front) in the world frame, for a model that takes its
+    heading from it (``pdr``); an input is then (9, ...)."""
     history: Annotated[int, tyro.conf.Suppress] = 1
     """Set by the run plan from the model, not by users. Windows per model input: the target window and the ``history - 1`` windows before it, end
     to end (RNIN's sequence of windows); an input is then (6, history * window). Samples before a
@@ -73,7 +80,7 @@ class WindowSet:
         for k, seq in enumerate(sequences):
             require_window(seq, cfg.window)
             local = np.arange(0, seq.n - cfg.window, cfg.stride)
-            feats.append(seq.features(cfg.remove_gravity))
+            feats.append(seq.features(cfg.remove_gravity, cfg.forward_axis))
             targets.append(window_targets(seq, cfg.window, cfg.target_dim)[local].astype(np.float32))
             if cfg.frame_targets:
                 frames.append(frame_velocity(seq, cfg.target_dim).astype(np.float32))
@@ -128,11 +135,11 @@ class WindowSet:
 
 
 def rotate_yaw(x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rotate windows about world z. x: (B, W, 6) [gyro_w, acc_w]; y: (B, D) or (B, W, D), D >= 2;
-    yaw: (B,)."""
+    """Rotate windows about world z. x: (B, W, 3K) world vectors [gyro_w, acc_w (, forward axis)]; y: (B, D)
+    or (B, W, D), D >= 2; yaw: (B,)."""
     c, s = np.cos(yaw).astype(np.float32), np.sin(yaw).astype(np.float32)
     x = x.copy()
-    for j in (0, 3):  # gyro and acc x-y pairs
+    for j in range(0, x.shape[2], 3):  # the x-y pair of every world vector
         a, b = x[:, :, j].copy(), x[:, :, j + 1].copy()
         x[:, :, j] = c[:, None] * a - s[:, None] * b
         x[:, :, j + 1] = s[:, None] * a + c[:, None] * b

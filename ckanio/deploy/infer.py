@@ -2,6 +2,7 @@
 
     infer_dataset(run, "ronin:/new/walks", out, backend)  -> out/ (a run-like folder the viewer opens)
     infer_stream(run, samples, out_csv, backend)          -> a trajectory CSV from raw IMU, bounded memory
+    score_walks(run, "oxiod:/real/walks", names)          -> per-walk metrics in memory (nothing written)
 
 A dataset in a public layout has ground truth, so its folder gets metrics as an evaluation would;
 ``out`` holds config.json (the source run's, with ``data`` naming the new walks, all of them the
@@ -26,6 +27,7 @@ from ckanio.deploy.streaming import StreamingOdometry
 from ckanio.eval.evaluate import (
     evaluate_model,
     per_sequence_windows,
+    sequence_result,
     trivial_baselines,
     write_results,
 )
@@ -52,7 +54,7 @@ def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet:
     resolve_backend(backend, 0)
     model = load_model(run, CHECKPOINT)
     spec = DataSpec.parse(data)
-    sequences = load_dataset(spec)
+    sequences = load_dataset(spec, rate_hz=cfg.windows.rate_hz)
     windows = per_sequence_windows(sequences, cfg.windows)
     batch = max(1, 1024 // cfg.windows.history)
     runner = _backend(run, model, backend, sum(-(-len(w) // batch) for w in windows), batch)
@@ -73,6 +75,23 @@ def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet:
     return write_results(out, results, extra)
 
 
+def score_walks(run: Path, data: str, names: list[str] | None = None) -> list[dict]:
+    """The run's best model on some walks of ``data``, in memory: per walk its name, duration and metrics,
+    with standing still's (zero velocity) beside them as ``zero_velocity``. Writes nothing."""
+    run = Path(run)
+    config = read_config(run)
+    cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))
+    model = load_model(run, CHECKPOINT)
+    sequences = load_dataset(data, names=names, rate_hz=cfg.windows.rate_hz)
+    windows = per_sequence_windows(sequences, cfg.windows)
+    results = evaluate_model(model, sequences, cfg.windows, device="cpu", quiet=True, windows=windows)
+    out = []
+    for seq, w, r in zip(sequences, windows, results):
+        still = sequence_result(seq, w, np.zeros_like(w.targets))["metrics"]
+        out.append({"name": r["name"], "duration_s": seq.duration_s, "metrics": r["metrics"], "zero_velocity": still})
+    return out
+
+
 def infer_stream(run: Path, samples: Iterable, out_csv: Path | None = None, backend: str = "torch",
                  quiet: bool = False, on_estimate: Callable | None = None) -> int:
     """Run the streaming estimator over ``samples`` ((t, gyro, acc, q) tuples, e.g. read_imu_csv) in bounded
@@ -87,7 +106,7 @@ def infer_stream(run: Path, samples: Iterable, out_csv: Path | None = None, back
     model = load_model(run, CHECKPOINT)
     runner = Backend(model, resolve_backend(backend, 0), 1, onnx_path=run / "export" / "model.onnx")
     odo = StreamingOdometry(model, cfg.windows.window, cfg.windows.stride, cfg.windows.history,
-                            cfg.windows.remove_gravity, backend=runner)
+                            cfg.windows.remove_gravity, backend=runner, forward_axis=cfg.windows.forward_axis)
     bar = Progress("stream", 1, "win", quiet)
     axes = "xyz"[:cfg.windows.target_dim]
     header = "t," + ",".join(f"v{a}" for a in axes) + "," + ",".join(axes) + "\n"

@@ -122,7 +122,7 @@ def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str
     spec = DataSpec.parse(data) if data else None
     if sequences is None:
         spec = spec or DataSpec.parse(run_data(run_dir, config))
-        sequences = load_dataset(spec, names=config["data"]["split"]["test"])
+        sequences = load_dataset(spec, names=config["data"]["split"]["test"], rate_hz=cfg.windows.rate_hz)
     windows = per_sequence_windows(sequences, cfg.windows)
     name = resolve_backend(backend, sum(-(-len(w) // 1024) for w in windows))
     dev = pick_device(device)
@@ -133,7 +133,8 @@ def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str
     extra = {"model": cfg.model, "data": str(data or cfg.data), "backend": name}
     speed = config["data"].get("train_mean_speed_m_s")
     if speed is None:  # runs made before config.json recorded it: read the training split again
-        train_seqs = load_dataset(spec or DataSpec.parse(run_data(run_dir, config)), names=config["data"]["split"]["train"])
+        train_seqs = load_dataset(spec or DataSpec.parse(run_data(run_dir, config)), names=config["data"]["split"]["train"],
+                                     rate_hz=cfg.windows.rate_hz)
         speed = mean_speed(WindowSet(train_seqs, cfg.windows))
     extra["baselines"] = trivial_baselines(sequences, cfg.windows, speed, windows)
     extra["baseline_mean_speed_m_s"] = speed

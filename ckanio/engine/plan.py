@@ -116,6 +116,10 @@ def check_windows(w: WindowConfig) -> None:
 def build_model(cfg: ExperimentConfig) -> tuple[torch.nn.Module, dict]:
     """The model, built from the training seed (its initial weights are part of the run)."""
     args = {"in_channels": 6, "out_dim": cfg.windows.target_dim, "window": cfg.windows.window, **cfg.model_args}
+    if "rate" in model_info(cfg.model).inputs:
+        if cfg.windows.rate_hz is None:
+            raise UsageError(f"model {cfg.model} needs one sample rate for all walks: set --rate-hz")
+        args.setdefault("rate_hz", cfg.windows.rate_hz)
     torch.manual_seed(cfg.train.seed)
     try:
         model = create_model(cfg.model, **args)
@@ -195,7 +199,8 @@ def check_request(cfg: ExperimentConfig, run_dir: Path, resume: bool = False):
     check_windows(cfg.windows)
     check_train(cfg.train, info)
     model, args = build_model(cfg)
-    cfg = replace(cfg, windows=replace(cfg.windows, history=getattr(model, "context_windows", 1)))
+    cfg = replace(cfg, windows=replace(cfg.windows, history=getattr(model, "context_windows", 1),
+                                       forward_axis="forward_axis" in model_info(cfg.model).inputs))
     recorded = check_output(Path(run_dir), cfg, resume)
     DataSpec.parse(cfg.data)
     return cfg, model, args, info, recorded
@@ -207,7 +212,7 @@ def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
     run_dir = Path(run_dir)
     cfg, model, args, info, recorded = check_request(cfg, run_dir, resume)
     spec = DataSpec.parse(cfg.data)
-    sequences = load_dataset(spec, progress=progress)
+    sequences = load_dataset(spec, progress=progress, rate_hz=cfg.windows.rate_hz)
     if len(sequences) < 3:
         raise UsageError(f"{spec.path}: {len(sequences)} sequence(s); the 8:1:1 train/val/test split needs at least 3")
     for seq in sequences:
@@ -234,6 +239,8 @@ def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
                          f"stride {cfg.windows.stride}")
     if hasattr(model, "set_input_stats") and not cfg.init_from:  # fine-tuned weights keep their own standardisation
         model.set_input_stats(*train_set.channel_stats())
+    if hasattr(model, "calibrate") and not cfg.init_from:  # a closed-form fit on the training split (pdr)
+        model.calibrate(train_set)
     return RunPlan(cfg, run_dir, resume, model, args, info, sequences, split, parts, train_set, val_set,
                    resolved_spec(spec))
 

@@ -7,6 +7,12 @@ Two conventions, named in every key so they cannot be mixed up:
 - Euclidean (``ate_euclid_m``, ``rte_euclid_m``): sqrt(mean ||e||^2) over N frames, as RNIN
   reports. For D = 2, euclid = sqrt(2) x element-wise.
 
+Named beside them (never replacing them): ``path_ratio``, the estimate's path length over the ground
+truth's (1 = walked as far as the person did), and ``ate_yaw_aligned_m``, the element-wise ATE after the
+rotation about the start point that best fits the estimate to the ground truth (closed form, 2-D
+Procrustes on the horizontal positions): a heading error at the start then costs nothing (paths on positions 0.5 s apart), as when a real
+walk's yaw offset is unknown.
+
 PDE (position drift error, CTIN; TLIO's drift_pos) is ||p_hat_N - p_N|| / ground-truth path
 length, in metres per metre (unitless).
 """
@@ -77,6 +83,28 @@ def pde_curve(est: np.ndarray, gt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return dist, curve
 
 
+PATH_STEP_S = 0.5
+"""path_ratio measures both paths on positions this many seconds apart, so the body's sway within a step
+(in the ground truth, not in a window-rate estimate) does not count as distance."""
+
+
+def path_ratio(est: np.ndarray, gt: np.ndarray, step: int) -> float:
+    """Path length of ``est`` over that of ``gt``, both on every ``step``-th position (and the last)."""
+    idx = np.unique(np.append(np.arange(0, len(gt), step), len(gt) - 1))
+    return path_length(est[idx]) / max(path_length(gt[idx]), 1e-9)
+
+
+def yaw_align(est: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """``est`` turned about its start point (horizontal axes only) by the angle that minimises
+    sum ||R (est_i - est_0) - (gt_i - gt_0)||^2: theta = atan2(sum e x g, sum e . g)."""
+    e, g = est[:, :2] - est[:1, :2], gt[:, :2] - est[:1, :2]
+    theta = np.arctan2(np.sum(e[:, 0] * g[:, 1] - e[:, 1] * g[:, 0]), np.sum(e * g))
+    c, s = np.cos(theta), np.sin(theta)
+    out = est.copy()
+    out[:, :2] = est[:1, :2] + e @ np.array([[c, s], [-s, c]])
+    return out
+
+
 def trajectory_metrics(est: np.ndarray, gt: np.ndarray, rate_hz: float) -> dict[str, float]:
     """Every metric of one trajectory, keys carry their unit and convention."""
     per_min = int(round(60.0 * rate_hz))
@@ -88,6 +116,8 @@ def trajectory_metrics(est: np.ndarray, gt: np.ndarray, rate_hz: float) -> dict[
         "rte_euclid_m": rte_euclidean(est, gt, per_min),
         "final_error_m": float(np.linalg.norm(est[-1] - gt[-1])),
         "path_length_m": path_length(gt),
+        "path_ratio": path_ratio(est, gt, max(1, int(round(PATH_STEP_S * rate_hz)))),
+        "ate_yaw_aligned_m": ate_elementwise(yaw_align(est, gt), gt),
     }
 
 
@@ -99,4 +129,6 @@ CONVENTIONS = {
     "rte_euclid_m": "Euclidean RMSE of 1-minute relative displacements, m (RNIN T-RTE)",
     "final_error_m": "||p_hat_N - p_N||, m",
     "path_length_m": "ground-truth path length, m",
+    "path_ratio": "estimate path length / ground-truth path length",
+    "ate_yaw_aligned_m": "RoNIN element-wise ATE after the best rotation about the start point, m",
 }

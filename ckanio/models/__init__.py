@@ -1,10 +1,11 @@
-"""The networks: CKANIO (ckanio.py) and the paper's baselines, one file each, every one registering
+"""The networks: CKANIO (ckanio.py), the paper's baselines and classical PDR (pdr.py), one file each, every one registering
 itself with its metadata in registry.py (which imports no model); shared blocks in layers/.
 Importing this package registers every built-in model."""
 
 from ckanio.models import (  # noqa: F401  (registration)
     ckanio,
     imunet,
+    pdr,
     rnin,
     ronin_lstm,
     ronin_resnet,

@@ -50,6 +50,10 @@ class ModelInfo:
     """TrainConfig overrides for how the original trained (``reproduce --original-protocols``)."""
     table_order: int = 1000
     """Row order in Table 1 (then by name)."""
+    inputs: tuple[str, ...] = ("imu",)
+    """What the model reads: "imu" (world-frame gyro and acc, 6 channels); "forward_axis" adds the device's y
+    axis in the world frame (3 more channels, ``WindowConfig.forward_axis``); "rate": the factory takes the
+    run's sample rate as ``rate_hz``."""
 
 
 _REGISTRY: dict[str, ModelInfo] = {}
@@ -59,7 +63,7 @@ def register_model(name: str, *, display: str | None = None, group: str = "extra
                    outputs: tuple[str, ...] = ("velocity",), losses: tuple[str, ...] = ("mse",),
                    protocols: tuple[str, ...] = ("window",), cost_rank: int = 50,
                    original_protocol: dict | None = None, table_order: int = 1000,
-                   ) -> Callable[[Callable[..., nn.Module]], Callable[..., nn.Module]]:
+                   inputs: tuple[str, ...] = ("imu",)) -> Callable[[Callable[..., nn.Module]], Callable[..., nn.Module]]:
     if group not in GROUPS:
         raise ValueError(f"model '{name}': group must be one of {GROUPS}")
     if "nll" in losses and "sigma" not in outputs:
@@ -71,7 +75,8 @@ def register_model(name: str, *, display: str | None = None, group: str = "extra
         if name in _REGISTRY:
             raise ValueError(f"model '{name}' is already registered")
         _REGISTRY[name] = ModelInfo(name, factory, display or name, group, tuple(outputs), tuple(losses),
-                                    tuple(protocols), cost_rank, dict(original_protocol or {}), table_order)
+                                    tuple(protocols), cost_rank, dict(original_protocol or {}), table_order,
+                                    tuple(inputs))
         return factory
     return deco
 

@@ -1,4 +1,4 @@
-"""``workbench data synth | inspect | convert``: dataset tools."""
+"""``workbench data synth | inspect | convert | realism``: dataset tools."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Annotated, ClassVar, Union
 
 import tyro
 
-from ckanio.data.synthetic.generate import SyntheticSpec
+from ckanio.data.synthetic.generate import GENERATOR_VERSION, SyntheticSpec
 
 
 @dataclass
@@ -22,6 +22,10 @@ class SynthArgs:
     """Seconds per sequence."""
     seed: int = SyntheticSpec.seed
     """Generator seed."""
+    version: int = GENERATOR_VERSION
+    """Gait model: 2 (calibrated against real phone walks) or 1 (the world before 2026-12-16, for comparison)."""
+    rate_hz: float = 200.0
+    """Sample rate of the IMU and ground truth (200, or 100 as OxIOD and RNIN)."""
     quiet: bool = False
     """No progress output."""
 
@@ -31,9 +35,14 @@ class SynthArgs:
             check_target,
             write_dataset,
         )
+        from ckanio.utils.errors import UsageError
         from ckanio.utils.progress import Progress
 
-        cfg = SynthConfig(duration_s=self.duration)
+        if self.version not in (1, 2):
+            raise UsageError(f"--version must be 1 or 2, got {self.version}")
+        if not 20.0 <= self.rate_hz <= 1000.0:
+            raise UsageError(f"--rate-hz must be between 20 and 1000, got {self.rate_hz:g}")
+        cfg = (SynthConfig.v1 if self.version == 1 else SynthConfig)(duration_s=self.duration, rate_hz=self.rate_hz)
         if check_target(self.out, self.n, self.seed, cfg):
             print(f"{self.out} already holds these {self.n} sequences of {self.duration:g} s (nothing written)")
             return 0
@@ -92,16 +101,60 @@ class ConvertArgs:
         return 0
 
 
+@dataclass
+class RealismArgs:
+    """The gait statistics of datasets side by side (step frequency against speed, |acc| and gyro spectra,
+    |acc| per placement, turn rates, speeds, standing time): an HTML report, the figures as plotly JSON and a
+    summary JSON. How the synthetic generator is judged against real walks."""
+    paths: tyro.conf.Positional[list[Annotated[str, tyro.conf.arg(metavar="KIND:PATH")]]]
+    """Datasets to compare, KIND:PATH or bare PATHs (any reader; synthetic folders too)."""
+    out: Path = Path("sessions/realism")
+    """Report folder (absent or empty; written only when every dataset was read)."""
+    label: list[str] = field(default_factory=list)
+    """One name per dataset, in order (default: the folder names)."""
+    quiet: bool = False
+    """No progress output."""
+
+    def __call__(self) -> int:
+        from ckanio.data.dataset import DataSpec
+        from ckanio.data.gait import dataset_gait
+        from ckanio.storage.ownership import check_output_dir, claim_dir
+        from ckanio.utils.errors import UsageError
+        from ckanio.utils.progress import Progress
+        from workbench.reports.realism_report import write_realism
+
+        if self.label and len(self.label) != len(self.paths):
+            raise UsageError(f"--label gives {len(self.label)} names for {len(self.paths)} datasets")
+        labels = self.label or [Path(DataSpec.parse(p).path).name or p for p in self.paths]
+        if len(set(labels)) != len(labels):
+            raise UsageError(f"two datasets have the same name ({', '.join(labels)}); name them with --label")
+        check_output_dir(self.out, "realism")  # before any work: a user's folder is never written into
+        datasets = {}
+        bar = Progress("gait statistics", len(self.paths), "dataset", self.quiet)
+        for i, (label, spec) in enumerate(zip(labels, self.paths)):
+            datasets[label] = dataset_gait(spec)
+            bar.update(i + 1, label)
+        claim_dir(self.out, "realism")
+        paths = write_realism(datasets, self.out)
+        for label, (_, s) in datasets.items():
+            print(f"{label}: {s['walks']} walks, {s['speed_median_m_s']:.2f} m/s, {s['step_hz_median']:.2f} Hz "
+                  f"({s['cadence_line']['at_0.8_m_s_hz']:.2f} Hz at 0.8 m/s), |acc| std {s['acc_std_walking_m_s2']:.2f} m/s^2")
+        print(f"report: {paths['html']}")
+        return 0
+
+
 def _sub(name: str):
     return tyro.conf.subcommand(name, prefix_name=False)
 
 
 @dataclass
 class DataArgs:
-    """Dataset tools: write the synthetic walks, inspect a dataset, convert one to ckanio's HDF5 layout."""
-    subcommands: ClassVar[tuple[str, ...]] = ("synth", "inspect", "convert")
+    """Dataset tools: write the synthetic walks, inspect a dataset, convert one to ckanio's HDF5 layout, compare
+    datasets' gait (realism)."""
+    subcommands: ClassVar[tuple[str, ...]] = ("synth", "inspect", "convert", "realism")
     command: Annotated[Union[Annotated[SynthArgs, _sub("synth")], Annotated[InspectDataArgs, _sub("inspect")],
-                             Annotated[ConvertArgs, _sub("convert")]], tyro.conf.OmitArgPrefixes] = field(
+                             Annotated[ConvertArgs, _sub("convert")], Annotated[RealismArgs, _sub("realism")]],
+                       tyro.conf.OmitArgPrefixes] = field(
         default=tyro.MISSING)  # type: ignore[assignment]
 
     def __call__(self) -> int:

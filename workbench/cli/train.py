@@ -66,6 +66,30 @@ class TrainArgs:
         return 0
 
 
+REAL_DATA = f"oxiod:{Path(__file__).resolve().parents[2].parent / 'shared' / 'data' / 'oxiod_handheld'}"
+"""The OxIOD handheld walks, where a checkout sits beside ../shared (the project's real-walk data)."""
+
+
+def real_walk_line(run: Path, data: str, walk: str) -> str:
+    """One line: the demo's model on a real phone walk (path length ratio, yaw-aligned ATE, standing still's)."""
+    if not data:
+        return ""
+    from ckanio.data.dataset import DataSpec
+    from ckanio.deploy.infer import score_walks
+    from ckanio.utils.errors import CkanioError
+
+    if not Path(DataSpec.parse(data).path).exists():
+        return f"\nreal phone walk: {DataSpec.parse(data).path} is absent, so the demo cannot try one (see README, Real phone walks)"
+    try:
+        r = score_walks(run, data, [walk] if walk else None)[0]
+    except CkanioError as e:
+        return f"\nreal phone walk: not tried ({e})"
+    m, z = r["metrics"], r["zero_velocity"]
+    return (f"\nreal phone walk ({r['name']}, {r['duration_s']:.0f} s, {m['path_length_m']:.0f} m): the estimate walks "
+            f"{m['path_ratio']:.2f} x the distance; ATE after the best yaw {m['ate_yaw_aligned_m']:.1f} m "
+            f"(standing still: {z['ate_yaw_aligned_m']:.1f} m)")
+
+
 @dataclass
 class DemoArgs:
     """Generate (or reuse) synthetic pedestrian walks under sessions/_data/, train CKANIO briefly, evaluate it on
@@ -86,6 +110,11 @@ class DemoArgs:
     """Viewer bind address."""
     port: int = 0
     """Viewer port (0: a free port)."""
+    real_data: str = REAL_DATA
+    """Real phone walks to try the trained model on at the end, KIND:PATH (a line says so when they are absent;
+    "" to skip)."""
+    real_walk: str = "handheld_data1_imu2"
+    """The walk of --real-data to try ("" for its first)."""
 
     def __call__(self) -> int:
         """The explicit generation step into a folder the project owns, then an ordinary run."""
@@ -120,6 +149,7 @@ class DemoArgs:
         write_dataset(spec.path, s.n_sequences, s.seed, synth, lambda i, n: bar.update(i))
         run_experiment(cfg, run, resume=self.resume, quiet=self.quiet)
         print(format_run(run))
+        print(real_walk_line(run, self.real_data, self.real_walk))
         print(f"\nrun folder: {run}   wall time: {time.monotonic() - t0:.0f} s")
         if self.view:
             return serve_viser([run], self.host, self.port)

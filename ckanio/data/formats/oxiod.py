@@ -56,6 +56,20 @@ UNIT_TOLERANCE = 0.01
 ORIENTATIONS = {"oxiod": "coremotion", "oxiod-rig": "rig"}
 
 
+PLACEMENT_FOLDERS = {"handheld": "handheld", "pocket": "pocket", "handbag": "bag", "trolley": "trolley"}
+"""OxIOD's top folders that name a placement; the others (running, slow walking, multi users, multi devices)
+were recorded handheld (Chen et al. 2018, Table 1)."""
+
+
+def placement_of(imu_path: Path, root: Path | None) -> str:
+    """The placement a walk was recorded in, from its top folder under the dataset root."""
+    try:
+        top = imu_path.relative_to(Path(root)).parts[0] if root is not None else imu_path.parents[2].name
+    except (ValueError, IndexError):
+        return ""
+    return PLACEMENT_FOLDERS.get(top, "handheld")
+
+
 def find_oxiod(root: Path) -> list[Path]:
     """The imuN.csv files of every sequence under ``root`` (any depth, in a ``syn`` folder), sorted."""
     return sorted(p for p in Path(root).rglob("imu*.csv") if p.parent.name == "syn" and p.stem[3:].isdigit())
@@ -185,6 +199,7 @@ def read_oxiod(imu_path: str | Path, root: str | Path | None = None, kind: str =
         gyro=imu[:, 4:7].copy(), acc=-(imu[:, 7:10] + imu[:, 10:13]) * GRAVITY_M_S2,
         q_world_device=quat_normalize(matrix_to_quat(R)), p_world=vi[:, 2:5].copy(), source=str(imu_path),
         meta={"format": kind, "orientation": orientation, "rate_hz": RATE_HZ,
+              "placement": placement_of(imu_path, root),
               "clock": "rebuilt from the row index at 100 Hz (the files' Time column is too coarse to use)",
               "gravity_residual_m_s2": residual,
               "rig_to_phone_deg": _angle_deg(B), "world_offset_yaw_deg": float(np.degrees(np.arctan2(W[1, 0], W[0, 0]))),

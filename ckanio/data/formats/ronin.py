@@ -105,7 +105,9 @@ def read_ronin(folder: str | Path) -> ImuSequence:
     mask, repairs = keep_increasing(arrays["synced/time"], data_path, row_offset=0)
     mask[:start] = False
     arrays = {k: v[mask] for k, v in arrays.items()}
-    check_rate(arrays["synced/time"] - arrays["synced/time"][0], 200.0, data_path)
+    synth = info.get("synthetic") if isinstance(info.get("synthetic"), dict) else {}
+    layout_hz = float(synth.get("rate_hz", 200.0))  # RoNIN is 200 Hz; the generator can also write 100 Hz
+    check_rate(arrays["synced/time"] - arrays["synced/time"][0], layout_hz, data_path)
     sl = slice(None)
     game_rv = quat_normalize(arrays["synced/game_rv"][sl])
     tango_ori = quat_normalize(arrays["pose/tango_ori"][sl])
@@ -118,7 +120,8 @@ def read_ronin(folder: str | Path) -> ImuSequence:
         q_world_device=quat_normalize(quat_mul(init, game_rv)),
         p_world=arrays["pose/tango_pos"][sl],
         source=str(data_path),
-        meta={"format": "ronin", "device": str(info.get("device", "")), "repairs": repairs},
+        meta={"format": "ronin", "device": str(info.get("device", "")), "repairs": repairs,
+              **_synthetic_labels(info)},
     )
     return seq.validate()
 
@@ -146,3 +149,11 @@ def write_ronin(folder: str | Path, *, t: np.ndarray, gyro_uncalib: np.ndarray, 
     tmp_info.write_text(json.dumps(info, indent=2))
     tmp_info.replace(folder / INFO)
     return folder
+
+
+def _synthetic_labels(info: dict) -> dict:
+    """The generator's placement schedule and generator version (synthetic walks only), for the gait report."""
+    synth = info.get("synthetic") if isinstance(info.get("synthetic"), dict) else None
+    if not synth:
+        return {}
+    return {"placements": synth.get("placements") or [], "generator_version": synth.get("generator_version")}

@@ -8,7 +8,7 @@ RoNIN layout so the default pipeline reads them through the real RoNIN reader.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
@@ -17,7 +17,7 @@ import numpy as np
 from ckanio.data.formats.ronin import write_ronin
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.motion import BodyMotion, MotionConfig, walker_motion
-from ckanio.data.synthetic.placement import placement_schedule
+from ckanio.data.synthetic.placement import placement_schedule, shake_gain
 from ckanio.data.synthetic.sensor import (
     NoiseConfig,
     SensorErrors,
@@ -25,6 +25,7 @@ from ckanio.data.synthetic.sensor import (
     game_rotation_vector,
     ideal_acc,
     ideal_gyro,
+    walking_vibration,
 )
 from ckanio.storage.ownership import (
     MARKER,
@@ -44,9 +45,11 @@ from ckanio.utils.geometry import (
     quat_rotate,
 )
 
-GENERATOR_VERSION = 1
-"""Bumped whenever the generator's output changes (a cached dataset of another version is then
-reported as differing, never silently replaced)."""
+GENERATOR_VERSION = 2
+"""The newest gait model (motion.py, placement.py): version 2, calibrated against real phone walks, is the
+default; ``SynthConfig.v1()`` still writes version 1's world for comparison. A manifest records the version
+its walks were written with, so a cached dataset of another version is reported as differing, never
+silently replaced; datasets of either version read alike (the RoNIN layout)."""
 MANIFEST = "synthetic.json"
 
 
@@ -62,9 +65,23 @@ class SynthConfig:
     """Each placement lasts between these many seconds before the device is moved."""
     placements: tuple[str, ...] | None = None
     """Placements to draw from (None: all of ckanio.data.synthetic.placement.PLACEMENTS)."""
+    version: int = GENERATOR_VERSION
+    """Gait model: 2 (calibrated against real walks) or 1 (the world before 2026-12-16)."""
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        if self.version == 1:  # version 1's manifests had neither field: cached v1 datasets still match
+            d.pop("version")
+            d["motion"].pop("preferred_speed_m_s")
+            for key in ("vibration_acc_m_s2", "vibration_gyro_rad_s"):
+                d["noise"].pop(key)
+        return d
+
+    @staticmethod
+    def v1(**overrides) -> "SynthConfig":
+        """Version 1's world (its noise levels and gait) with any field overridden."""
+        noise = NoiseConfig(gyro_noise_rad_s=0.004, acc_noise_m_s2=0.04, vibration_acc_m_s2=0.0, vibration_gyro_rad_s=0.0)
+        return SynthConfig(**{"version": 1, "noise": noise, **overrides})
 
     @staticmethod
     def from_dict(d: dict) -> "SynthConfig":
@@ -72,6 +89,7 @@ class SynthConfig:
         d["motion"] = MotionConfig(**d.get("motion", {}))
         d["noise"] = NoiseConfig(**d.get("noise", {}))
         d["placement_segment_s"] = tuple(d.get("placement_segment_s", (15.0, 45.0)))
+        d.setdefault("version", 1)
         if d.get("placements") is not None:
             d["placements"] = tuple(d["placements"])
         return SynthConfig(**d)
@@ -87,9 +105,11 @@ class SyntheticSpec:
     duration_s: float = 120.0
     """Seconds per walk."""
 
-    def folder_name(self) -> str:
-        """A cache folder name that differs whenever the walks differ (so no cache is ever replaced)."""
-        return f"synthetic-{self.n_sequences}x{self.duration_s:g}s-seed{self.seed}"
+    def folder_name(self, version: int = GENERATOR_VERSION) -> str:
+        """A cache folder name that differs whenever the walks differ (so no cache is ever replaced); version 1's
+        folders kept their old names."""
+        suffix = "" if version == 1 else f"-v{version}"
+        return f"synthetic-{self.n_sequences}x{self.duration_s:g}s-seed{self.seed}{suffix}"
 
 
 @dataclass
@@ -115,24 +135,41 @@ class SyntheticRecording:
                            self.body.p_world, self.body.v_world, source=f"synthetic:{self.name}")
 
 
+def _with_offset(body: BodyMotion, offset_walker: np.ndarray, dt: float) -> BodyMotion:
+    """The device's own motion: the body's plus its walker-frame offset turned by the heading (version 2)."""
+    e = quat_rotate(quat_from_yaw(body.heading), offset_walker)
+    v_e = np.gradient(e, dt, axis=0, edge_order=2)
+    v = body.v_world + v_e
+    return replace(body, p_world=body.p_world + e - e[:1], v_world=v,
+                   a_world=body.a_world + np.gradient(v_e, dt, axis=0, edge_order=2))
+
+
 def synthesize(seed: int, cfg: SynthConfig | None = None, name: str | None = None) -> SyntheticRecording:
     cfg = cfg or SynthConfig()
+    if cfg.version not in (1, 2):
+        raise ValueError(f"unknown generator version {cfg.version} (1 or 2)")
     rng = np.random.default_rng(seed)
     dt = 1.0 / cfg.rate_hz
-    body = walker_motion(cfg.duration_s, cfg.rate_hz, cfg.motion, rng)
-    q_walker_device, schedule = placement_schedule(body.step_phase, body.walking, cfg.rate_hz, rng,
-                                                   segment_s=cfg.placement_segment_s,
-                                                   placements=cfg.placements)
+    body = walker_motion(cfg.duration_s, cfg.rate_hz, cfg.motion, rng, cfg.version)
+    q_walker_device, offset, schedule = placement_schedule(
+        body.step_phase, body.walking, cfg.rate_hz, rng, segment_s=cfg.placement_segment_s,
+        placements=cfg.placements, version=cfg.version, bounce=body.bounce_z)
+    if cfg.version == 2:
+        body = _with_offset(body, offset, dt)
     q_world_device = quat_mul(quat_from_yaw(body.heading), q_walker_device)
     gyro_true = ideal_gyro(q_world_device, dt)
     acc_true = ideal_acc(q_world_device, body.a_world)
     gyro_m, acc_m, errors = corrupt(gyro_true, acc_true, dt, cfg.noise, rng)
+    if cfg.version == 2:
+        shake_gyro, shake_acc = walking_vibration(body.walking * shake_gain(schedule, body.t), dt, cfg.noise, rng)
+        gyro_m, acc_m = gyro_m + shake_gyro, acc_m + shake_acc
     q_game = game_rotation_vector(q_world_device, dt, cfg.noise, rng)
     return SyntheticRecording(name or f"synth_{seed:05d}", body, q_world_device, gyro_true, acc_true,
                               gyro_m, acc_m, q_game, errors, schedule)
 
 
-def write_recording_ronin(rec: SyntheticRecording, folder: Path, cfg: NoiseConfig, seed: int) -> Path:
+def write_recording_ronin(rec: SyntheticRecording, folder: Path, cfg: NoiseConfig, seed: int,
+                          version: int = GENERATOR_VERSION) -> Path:
     """Write one recording in the RoNIN layout, with a slightly wrong calibration in info.json."""
     rng = np.random.default_rng(seed + 7_919)
     miss = cfg.calib_error_frac
@@ -147,8 +184,8 @@ def write_recording_ronin(rec: SyntheticRecording, folder: Path, cfg: NoiseConfi
         "imu_acce_scale": rec.errors.acc_scale.tolist(),
         "start_calibration": [1.0, 0.0, 0.0, 0.0],
         "start_frame": 0,
-        "synthetic": {"seed": seed, "generator_version": GENERATOR_VERSION, "placements": rec.schedule,
-                      "segments": rec.body.segments},
+        "synthetic": {"seed": seed, "generator_version": version, "rate_hz": round(1.0 / float(np.median(np.diff(rec.t))), 6),
+                      "placements": rec.schedule, "segments": rec.body.segments},
     }
     extra = {
         "synced/gyro": rec.gyro_meas - gyro_bias_est,
@@ -164,7 +201,7 @@ def write_recording_ronin(rec: SyntheticRecording, folder: Path, cfg: NoiseConfi
 
 def manifest(n_sequences: int, seed: int, cfg: SynthConfig, unseen: tuple[int, SynthConfig] | None = None) -> dict:
     """What ``synthetic.json`` records: enough to tell whether a cached dataset is the one asked for."""
-    m = {"format": "ronin", "generator": "ckanio.synthetic", "generator_version": GENERATOR_VERSION,
+    m = {"format": "ronin", "generator": "ckanio.synthetic", "generator_version": cfg.version,
          "n_sequences": n_sequences, "seed": seed, "config": json.loads(json.dumps(cfg.to_dict()))}
     if unseen is not None:
         m["unseen"] = {"n_sequences": unseen[0], "config": json.loads(json.dumps(unseen[1].to_dict()))}
@@ -219,7 +256,7 @@ def write_dataset(root: str | Path, n_sequences: int, seed: int = 0, cfg: SynthC
     for i in range(n_sequences):
         s = seed * 100_003 + i
         rec = synthesize(s, cfg, name=f"synth_{i:03d}")
-        write_recording_ronin(rec, tmp / rec.name, cfg.noise, s)
+        write_recording_ronin(rec, tmp / rec.name, cfg.noise, s, cfg.version)
         if progress:
             progress(i + 1, n_sequences)
     if unseen is not None:
@@ -227,7 +264,7 @@ def write_dataset(root: str | Path, n_sequences: int, seed: int = 0, cfg: SynthC
         for i in range(unseen[0]):
             s = seed * 100_003 + 50_000 + i
             rec = synthesize(s, unseen[1], name=f"unseen_{i:03d}")
-            write_recording_ronin(rec, tmp / rec.name, unseen[1].noise, s)
+            write_recording_ronin(rec, tmp / rec.name, unseen[1].noise, s, unseen[1].version)
             names.append(rec.name)
         (tmp / "split.json").write_text(json.dumps({"test": names}, indent=2))
     (tmp / MANIFEST).write_text(json.dumps(manifest(n_sequences, seed, cfg, unseen), indent=2))

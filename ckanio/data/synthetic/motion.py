@@ -8,7 +8,28 @@ Everything is built at the velocity level and is smooth (Gaussian-filtered targe
 are mutually consistent; strapdown integration of the resulting IMU reproduces ``p_world``
 (tests/test_synthetic_physics.py states the tolerance).
 
-Gait model (per step, step frequency f = 1.5 .. 2.3 Hz rising with speed):
+Two gait models (``SynthConfig.version``):
+
+Version 2 (the default since 2026-12-16), calibrated against real gait (tests/test_generator_calibration.py
+checks it against the four OxIOD handheld walks through ckanio/data/gait.py):
+- each walker has a stature h ~ U(1.55, 1.90) m and a preferred speed v_pref ~ U(0.65, 1.35) m/s; segment
+  speeds are v_pref x U(0.7, 1.3) (indoor walks with a phone are slower than the 1.3-1.4 m/s of free
+  outdoor walking, Bohannon 1997; the OxIOD walkers kept to 0.8 m/s);
+- step length L = L_REF (h / 1.70 m) (v / 1 m/s)^0.42, times a personal factor N(1, 0.04): the power law
+  of preferred step length against speed (Grieve 1968; explained by Kuo 2001, "A simple model of bipedal
+  walking predicts the preferred speed-step length relationship", J Biomech Eng 123:264) scaled by stature
+  (Dean 1965: step length ~ 0.41 h at normal speed). L_REF = 0.61 m gives 1.9 Hz (114 steps/min) at 1.3 m/s,
+  the normal adult cadence, and 1.44 Hz at 0.8 m/s for a 1.70 m walker. Cadence f = v / L;
+- vertical bounce: the inverted pendulum's rise over a step, leg length l = 0.53 h, half-angle
+  asin(L / 2l), rise l (1 - cos), reduced by the knees and ankles to a factor c ~ U(0.45, 0.75) per walker
+  (the pendulum overestimates the measured excursion of the centre of mass, Gard, Miff & Kuo 2004), with a
+  second harmonic (the double bump of heel strike and push-off) of relative acceleration U(0.2, 0.5);
+- forward surge 0.08 v, lateral sway 0.02 m at f/2.
+How much of this reaches the phone depends on where it is carried (placement.py: the hand damps or adds,
+a thigh or a swinging arm is a lever).
+
+Version 1 (datasets written before 2026-12-16; kept so they can be regenerated and compared), per step,
+step frequency f = 1.5 .. 2.3 Hz rising with speed:
 - vertical bounce of the centre of mass, displacement amplitude 0.010 + 0.010*s m, at f
   (peak vertical acceleration about 3 m/s^2 at 1.2 m/s, 6 m/s^2 at 2 m/s);
 - forward surge, velocity amplitude 0.12*s m/s, at f;
@@ -38,6 +59,14 @@ class MotionConfig:
     """Chance that a segment starts with a sharp turn (60-180 deg in about 1 s)."""
     smooth_turn_prob: float = 0.35
     """Chance that a segment is a steady curve (0.1-0.5 rad/s)."""
+    preferred_speed_m_s: tuple[float, float] = (0.65, 1.35)
+    """Version 2: each walker's preferred speed is drawn from this range; segments vary around it."""
+
+
+L_REF_M = 0.61
+"""Version 2: step length of a 1.70 m walker at 1 m/s (module doc)."""
+STEP_EXPONENT = 0.42
+"""Version 2: L ~ v^0.42 (Grieve 1968; Kuo 2001)."""
 
 
 @dataclass
@@ -50,6 +79,8 @@ class BodyMotion:
     speed: np.ndarray      # (N,) m/s, horizontal body speed without gait surge
     step_phase: np.ndarray  # (N,) rad, 2*pi per step
     walking: np.ndarray    # (N,) 0..1, gait intensity
+    bounce_z: np.ndarray | None = None
+    """(N,) the centre of mass's vertical oscillation about its mean, m (version 2; placements scale it)."""
     segments: list = field(default_factory=list)
     """[{"type": "stop" | "straight" | "smooth curve" | "sharp turn", "start_s", "end_s"}, ...]: what the walker
     was asked to do (the targets before smoothing), for the drift analysis; the signals do not depend on it."""
@@ -67,7 +98,8 @@ def gaussian_smooth(x: np.ndarray, sigma_samples: float) -> np.ndarray:
 
 
 
-def _segment_targets(n: int, rate_hz: float, cfg: MotionConfig, rng: np.random.Generator):
+def _segment_targets(n: int, rate_hz: float, cfg: MotionConfig, rng: np.random.Generator,
+                     speed_draw=None):
     """Piecewise-constant speed and turn-rate targets, one segment after another, and the segments'
     types (the same random draws with or without them)."""
     speed = np.zeros(n)
@@ -82,7 +114,7 @@ def _segment_targets(n: int, rate_hz: float, cfg: MotionConfig, rng: np.random.G
             i += length
             continue
         length = int(rng.uniform(3.0, 12.0) * rate_hz)
-        speed[i:i + length] = rng.uniform(cfg.speed_min_m_s, cfg.speed_max_m_s)
+        speed[i:i + length] = speed_draw() if speed_draw else rng.uniform(cfg.speed_min_m_s, cfg.speed_max_m_s)
         u = rng.random()
         if u < cfg.sharp_turn_prob:
             turn_len = int(rng.uniform(0.8, 1.5) * rate_hz)
@@ -98,12 +130,20 @@ def _segment_targets(n: int, rate_hz: float, cfg: MotionConfig, rng: np.random.G
     return speed, turn_rate, [s for s in segments if s[2] > s[1]]
 
 
-def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.random.Generator) -> BodyMotion:
-    """Simulate one walk of ``duration_s`` seconds sampled at ``rate_hz``."""
+def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.random.Generator,
+                  version: int = 2) -> BodyMotion:
+    """Simulate one walk of ``duration_s`` seconds sampled at ``rate_hz`` with gait model ``version``."""
     n = int(round(duration_s * rate_hz))
     dt = 1.0 / rate_hz
     t = np.arange(n) * dt
-    speed_target, turn_target, segs = _segment_targets(n, rate_hz, cfg, rng)
+    speed_draw = None
+    if version == 2:
+        stature = rng.uniform(1.55, 1.90)
+        v_pref = rng.uniform(*cfg.preferred_speed_m_s)
+
+        def speed_draw():
+            return float(np.clip(v_pref * rng.uniform(0.7, 1.3), cfg.speed_min_m_s, cfg.speed_max_m_s))
+    speed_target, turn_target, segs = _segment_targets(n, rate_hz, cfg, rng, speed_draw)
     start = int(2.0 * rate_hz)
     speed_target[:start] = 0.0  # every walk starts standing still (2 s target)
     segs = [("stop", 0, min(start, n))] + [(k, max(a, start), b) for k, a, b in segs if b > start]
@@ -114,6 +154,8 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
 
     walking = np.clip(speed / 0.3, 0.0, 1.0)
     walking = walking * walking * (3 - 2 * walking)  # smoothstep: gait fades out when stopping
+    if version == 2:
+        return _gait_v2(t, dt, speed, heading, walking, stature, rng, segments)
     personal = rng.uniform(-0.1, 0.1)  # each walker has their own cadence
     step_freq = 1.5 + 0.8 * np.clip((speed - 0.3) / 1.7, 0.0, 1.0) + personal
     step_phase = 2 * np.pi * cumulative_trapezoid(step_freq, dt=dt) + rng.uniform(0, 2 * np.pi)
@@ -131,3 +173,29 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
     p_world[:, 2] += 1.0  # device carried about 1 m above the floor
     return BodyMotion(t=t, p_world=p_world, v_world=v_world, a_world=a_world, heading=heading,
                       speed=speed, step_phase=step_phase, walking=walking, segments=segments)
+
+
+def _gait_v2(t, dt, speed, heading, walking, stature, rng, segments) -> BodyMotion:
+    """Version 2's gait on top of the speed and heading profiles (module doc)."""
+    personal = rng.normal(1.0, 0.04)
+    v_gait = np.maximum(speed, 0.35)  # cadence while slowing to a stop: the last steps, not infinitely long ones
+    step_len = L_REF_M * (stature / 1.70) * v_gait ** STEP_EXPONENT * personal
+    step_freq = v_gait / step_len
+    step_phase = 2 * np.pi * cumulative_trapezoid(step_freq, dt=dt) + rng.uniform(0, 2 * np.pi)
+    omega = 2 * np.pi * step_freq
+    leg = 0.53 * stature
+    rise = leg * (1 - np.cos(np.arcsin(np.clip(step_len / (2 * leg), 0, 0.9))))
+    amp = 0.5 * rng.uniform(0.45, 0.75) * rise * walking   # m, displacement amplitude of the fundamental
+    h2, psi2 = rng.uniform(0.2, 0.5), rng.uniform(0, 2 * np.pi)
+    # z = amp (cos phi + h2/4 cos(2 phi + psi2)): the second harmonic's acceleration is h2 times the first's
+    bounce = amp * (np.cos(step_phase) + h2 / 4 * np.cos(2 * step_phase + psi2))
+    v_up = np.gradient(bounce, dt)
+    v_fwd = speed + 0.08 * speed * walking * np.sin(step_phase + 0.6)
+    v_lat = 0.02 * walking * (omega / 2) * np.cos(step_phase / 2)
+    c, s = np.cos(heading), np.sin(heading)
+    v_world = np.stack([c * v_fwd - s * v_lat, s * v_fwd + c * v_lat, v_up], axis=1)
+    a_world = np.gradient(v_world, dt, axis=0, edge_order=2)
+    p_world = cumulative_trapezoid(v_world, dt=dt)
+    p_world[:, 2] += 1.0
+    return BodyMotion(t=t, p_world=p_world, v_world=v_world, a_world=a_world, heading=heading, speed=speed,
+                      step_phase=step_phase, walking=walking, bounce_z=bounce, segments=segments)

@@ -8,8 +8,24 @@ Walker frame: x forward, y left, z up, yawed by the walking heading. For each pl
 - ``bag``:      any fixed attitude (uniformly random); 3 deg bounce wobble at f.
 - ``swing``:    in a swinging hand, long axis down the arm; arm swing +-30..50 deg at f/2.
 
-The device point is taken to move with the body (no lever arm): placements change the attitude,
-and through it what the accelerometer and gyroscope see, but not the device's position.
+Version 1: the device point moves with the body (no lever arm): placements change the attitude, and
+through it what the accelerometer and gyroscope see, but not the device's position.
+
+Version 2 adds where the device *is* relative to the body, an offset e(t) in the walker frame that the
+ground truth follows (the phone's own position, as a Tango or Vicon rig on the phone measures):
+- ``handheld``: held in portrait, the top of the screen (device y) forward (version 1: device x); the arm passes the body's vertical bounce on with a per-walker gain k ~ U(0.9, 2.6)
+  (e_z = (k - 1) * bounce: some hold the phone steady, some let it bob; the four OxIOD walks span
+  |acc| std 0.8-2.1 m/s^2), and the wobble is 2-8 deg;
+- ``pocket``: the phone sits 0.22 m down the thigh, which swings by theta = +-25..35 deg at f/2:
+  e = 0.22 (sin theta, 0, 1 - cos theta), and the attitude turns with the same theta;
+- ``swing``: the phone is in the hand, 0.60 m below the shoulder, arm swing +-15..30 deg at f/2 (slow
+  walking; the arm's lever makes this the roughest placement);
+- ``bag``: the bag bounces a little more than the body, gain U(1.0, 1.4).
+- the broadband shake of walking (sensor.walking_vibration) reaches each placement with its own gain
+  (``SHAKE_GAIN``): a thigh takes every heel strike (2.5), a swinging hand a little less (2.0), a hand held in
+  front damps it (1.0, the OxIOD walks' level), a bag on its strap the most (0.8).
+Only the handheld figures are checked against real phones here (the data at hand); the others follow
+the geometry.
 """
 
 from __future__ import annotations
@@ -37,33 +53,66 @@ def _random_quat(rng: np.random.Generator) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def placement_attitude(kind: str, step_phase: np.ndarray, walking: np.ndarray,
-                       rng: np.random.Generator) -> np.ndarray:
-    """q_walker_device (N, 4) for one placement over the whole time line."""
+THIGH_M, ARM_M = 0.22, 0.60
+SHAKE_GAIN = {"handheld": 1.0, "pocket": 2.5, "swing": 2.0, "bag": 0.8}
+
+
+def shake_gain(schedule: list[dict], t: np.ndarray) -> np.ndarray:
+    """(N,) the placement's SHAKE_GAIN at times ``t`` (version 2), piecewise constant over the schedule."""
+    out = np.ones(len(t))
+    for s in schedule:
+        out[t >= s["start_s"]] = SHAKE_GAIN[s["placement"]]
+    return out
+
+
+def _lever(length: float, theta: np.ndarray) -> np.ndarray:
+    """(N, 3) walker-frame offset of a point ``length`` below a pivot swung forward by ``theta``, from rest."""
+    return length * np.stack([np.sin(theta), np.zeros_like(theta), 1 - np.cos(theta)], axis=1)
+
+
+def placement_attitude(kind: str, step_phase: np.ndarray, walking: np.ndarray, rng: np.random.Generator,
+                       version: int = 1, bounce: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """q_walker_device (N, 4) and the device's walker-frame offset from the body (N, 3), m, for one placement
+    over the whole time line (the offset is zero in version 1)."""
     n = step_phase.shape[0]
     x, y, z = np.eye(3)
+    offset = np.zeros((n, 3))
+    bounce = np.zeros(n) if bounce is None else bounce
     if kind == "handheld":
         tilt = np.deg2rad(rng.uniform(20, 50))
         base = quat_mul(_axis_angle(z, np.full(1, rng.uniform(-0.2, 0.2))), _axis_angle(y, np.full(1, -tilt)))[0]
-        wobble = np.deg2rad(2.0) * walking * np.sin(step_phase)
+        if version == 2:  # portrait, as phones are held: the top of the screen (device y) points forward
+            base = quat_mul(base, _axis_angle(z, np.full(1, -np.pi / 2)))[0]
+        wobble_deg = 2.0 if version == 1 else rng.uniform(2.0, 8.0)
+        wobble = np.deg2rad(wobble_deg) * walking * np.sin(step_phase)
         osc = quat_mul(_axis_angle(y, wobble), _axis_angle(x, 0.5 * wobble))
+        if version == 2:
+            offset[:, 2] = (rng.uniform(0.9, 2.6) - 1.0) * bounce
     elif kind == "pocket":
         # screen facing forward or backward, top of the phone up or down the thigh
         base = quat_mul(_axis_angle(x, np.full(1, np.pi / 2 * rng.choice([-1, 1]))),
                         _axis_angle(z, np.full(1, rng.uniform(-0.4, 0.4))))[0]
         amp = np.deg2rad(rng.uniform(25, 35))
-        osc = _axis_angle(y, amp * walking * np.sin(step_phase / 2 + rng.uniform(0, 2 * np.pi)))
+        theta = amp * walking * np.sin(step_phase / 2 + rng.uniform(0, 2 * np.pi))
+        osc = _axis_angle(y, theta)
+        if version == 2:
+            offset = _lever(THIGH_M, theta)
     elif kind == "bag":
         base = _random_quat(rng)
         wobble = np.deg2rad(3.0) * walking * np.sin(step_phase + 1.0)
         osc = _axis_angle(x, wobble)
+        if version == 2:
+            offset[:, 2] = (rng.uniform(1.0, 1.4) - 1.0) * bounce
     elif kind == "swing":
         base = quat_mul(_axis_angle(y, np.full(1, np.pi / 2)), _axis_angle(z, np.full(1, rng.uniform(-0.5, 0.5))))[0]
-        amp = np.deg2rad(rng.uniform(30, 50))
-        osc = _axis_angle(y, amp * walking * np.sin(step_phase / 2 + rng.uniform(0, 2 * np.pi)))
+        amp = np.deg2rad(rng.uniform(30, 50) if version == 1 else rng.uniform(15, 30))
+        theta = amp * walking * np.sin(step_phase / 2 + rng.uniform(0, 2 * np.pi))
+        osc = _axis_angle(y, theta)
+        if version == 2:
+            offset = _lever(ARM_M, theta)
     else:
         raise ValueError(f"unknown placement {kind!r}; choose from {PLACEMENTS}")
-    return quat_normalize(quat_mul(osc, np.broadcast_to(base, (n, 4))))
+    return quat_normalize(quat_mul(osc, np.broadcast_to(base, (n, 4)))), offset
 
 
 def _blend(qa: np.ndarray, qb: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -75,11 +124,13 @@ def _blend(qa: np.ndarray, qb: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 def placement_schedule(step_phase: np.ndarray, walking: np.ndarray, rate_hz: float,
                        rng: np.random.Generator, segment_s: tuple[float, float] = (15.0, 45.0),
-                       transition_s: float = 1.5, placements: tuple[str, ...] | None = None) -> tuple[np.ndarray, list[dict]]:
+                       transition_s: float = 1.5, placements: tuple[str, ...] | None = None,
+                       version: int = 1, bounce: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, list[dict]]:
     """Placements drawn from ``placements`` (default: all) that change within the sequence,
     blended smoothly over ``transition_s``; with one placement the device is re-seated in it.
 
-    Returns q_walker_device (N, 4) and the schedule [{"placement", "start_s", "end_s"}, ...].
+    Returns q_walker_device (N, 4), the device's walker-frame offset (N, 3) m (blended with the same
+    weights) and the schedule [{"placement", "start_s", "end_s"}, ...].
     """
     pool = tuple(placements or PLACEMENTS)
     unknown = [k for k in pool if k not in PLACEMENTS]
@@ -92,14 +143,15 @@ def placement_schedule(step_phase: np.ndarray, walking: np.ndarray, rate_hz: flo
     kinds = [str(rng.choice(pool))]
     for _ in range(len(bounds) - 2):
         kinds.append(str(rng.choice([k for k in pool if k != kinds[-1]] or list(pool))))
-    q = placement_attitude(kinds[0], step_phase, walking, rng)
+    q, offset = placement_attitude(kinds[0], step_phase, walking, rng, version, bounce)
     half = int(transition_s * rate_hz / 2)
     idx = np.arange(n)
     for b, kind in zip(bounds[1:-1], kinds[1:]):
-        q_next = placement_attitude(kind, step_phase, walking, rng)
+        q_next, offset_next = placement_attitude(kind, step_phase, walking, rng, version, bounce)
         u = np.clip((idx - (b - half)) / max(2 * half, 1), 0.0, 1.0)
         u = u * u * (3 - 2 * u)  # smoothstep keeps angular velocity continuous
         q = _blend(q, q_next, u)
+        offset = offset + u[:, None] * (offset_next - offset)
     schedule = [{"placement": k, "start_s": round(a / rate_hz, 3), "end_s": round(b / rate_hz, 3)}
                 for k, a, b in zip(kinds, bounds[:-1], bounds[1:])]
-    return q, schedule
+    return q, offset, schedule

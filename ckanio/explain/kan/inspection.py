@@ -65,7 +65,8 @@ def _windows(run: Path, config: dict, model) -> tuple[torch.Tensor, torch.Tensor
     from ckanio.data.windows import WindowSet
     cfg = ExperimentConfig.from_dict(config, str(run / "config.json"))
     try:
-        seqs = load_dataset(run_data(run, config), names=config["data"]["split"]["val"])
+        seqs = load_dataset(run_data(run, config), names=config["data"]["split"]["val"],
+                            rate_hz=cfg.windows.rate_hz)
         ws = WindowSet(seqs, cfg.windows)
         source = f"validation split ({len(seqs)} walks)"
     except CkanioError:

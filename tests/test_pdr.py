@@ -1,0 +1,56 @@
+"""The PDR baseline (ckanio/models/pdr.py): Weinberg's step length times the step frequency along the
+device's forward axis, checked on a planted window by hand, fitted in closed form on a planted handheld walk
+and run through the ordinary train/eval pipeline (which gives it the forward-axis channels)."""
+
+import numpy as np
+import pytest
+import torch
+
+from ckanio.data.synthetic.generate import SynthConfig, synthesize
+from ckanio.data.windows import WindowConfig, WindowSet
+from ckanio.eval.evaluate import evaluate_model
+from ckanio.models import create_model
+
+
+def test_a_planted_window_by_hand():
+    rate, f, amp, theta = 200.0, 1.75, 2.0, 0.6
+    t = np.arange(800) / rate
+    x = np.zeros((1, 9, 800), np.float32)
+    x[0, 5] = 9.81 + amp * np.sin(2 * np.pi * f * t)
+    x[0, 6], x[0, 7] = np.cos(theta), np.sin(theta)  # forward axis in the world frame
+    model = create_model("pdr", window=200, rate_hz=rate)
+    with torch.no_grad():
+        model.k.fill_(0.5)
+        v = model(torch.from_numpy(x))[0].numpy()
+    span = 2 * amp * np.max(np.abs(np.sin(2 * np.pi * f * t[-200:])))  # max - min over the last window
+    assert np.degrees(np.arctan2(v[1], v[0])) == pytest.approx(np.degrees(theta), abs=1e-3)
+    assert np.linalg.norm(v) == pytest.approx(0.5 * f * span ** 0.25, rel=0.02)  # f on a 1/32 Hz grid
+    x[0, 5] = 9.81 + 0.2 * np.sin(2 * np.pi * f * t)  # a phone at rest: no steps
+    with torch.no_grad():
+        assert np.linalg.norm(model(torch.from_numpy(x))[0].numpy()) == 0.0
+
+
+def test_fitted_on_one_handheld_walk_walks_as_far_on_another():
+    cfg = WindowConfig(window=200, stride=20, history=4, forward_axis=True)
+    walks = [synthesize(s, SynthConfig(duration_s=90.0, placements=("handheld",))).true_sequence() for s in (1, 2)]
+    model = create_model("pdr", window=200, rate_hz=200.0).eval()
+    model.calibrate(WindowSet(walks[:1], cfg))
+    assert 0.2 < model.k.item() < 1.0
+    r = evaluate_model(model, walks[1:], cfg, device="cpu", quiet=True)[0]
+    assert 0.85 <= r["metrics"]["path_ratio"] <= 1.15, r["metrics"]
+    heading_error = np.degrees(np.abs(np.angle(
+        (r["v_pred"][:, 0] + 1j * r["v_pred"][:, 1]) * np.conj(r["v_gt"][:, 0] + 1j * r["v_gt"][:, 1]))))
+    moving = np.linalg.norm(r["v_gt"], axis=1) > 0.5
+    assert np.median(heading_error[moving]) < 10
+
+
+def test_trains_and_evaluates_through_the_cli(tmp_path, tiny_dataset):
+    from workbench.cli import main
+    run = tmp_path / "pdr"
+    assert main(["train", "--data", f"synthetic:{tiny_dataset}", "--model", "pdr", "--epochs", "1",
+                 "--windows-per-epoch", "500", "--out", str(run), "--quiet"]) == 0
+    import json
+    c = json.loads((run / "config.json").read_text())
+    assert c["windows"]["forward_axis"] is True and c["windows"]["history"] == 4
+    assert c["model"]["args"]["rate_hz"] == 200.0
+    assert (run / "metrics.json").is_file()
