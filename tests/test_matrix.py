@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ckanio.config.train import TrainConfig
@@ -166,6 +167,21 @@ def test_benchmark_v2_has_ten_test_walks_per_column_and_an_unseen_column():
     train_cfg, (_, test_cfg) = unseen.synth_config(), unseen.unseen_part()
     assert not set(train_cfg.placements) & set(test_cfg.placements)          # a placement never seen in training
     assert test_cfg.motion.speed_min_m_s >= train_cfg.motion.speed_max_m_s   # and a speed band above the training one
+
+
+def test_benchmark_v3_is_v2s_design_in_generator_v2s_world():
+    from ckanio.data.synthetic.generate import synthesize
+    from ckanio.study.matrix import SYNTHETIC_BENCHMARK_V2, SYNTHETIC_BENCHMARK_V3
+    assert [c.name for c in SYNTHETIC_BENCHMARK_V3] == [c.name for c in SYNTHETIC_BENCHMARK_V2]
+    assert all(c.synth_config().version == 2 for c in SYNTHETIC_BENCHMARK_V3)
+    assert all(c.synth_config().version == 1 for c in SYNTHETIC_BENCHMARK_V2)  # v2's walks are as they were
+    unseen = SYNTHETIC_BENCHMARK_V3[1]
+    test_cfg = unseen.unseen_part()[1]
+    assert test_cfg.version == 2 and set(test_cfg.placements) == {"swing"}
+    speeds = synthesize(5, test_cfg).body.speed
+    moving = speeds > 1.0
+    assert moving.mean() > 0.5 and speeds[moving].min() > 1.0 and 1.6 <= np.median(speeds[moving]) <= 2.0
+    assert unseen.synth_config().motion.speed_max_m_s <= test_cfg.motion.speed_min_m_s
 
 
 def test_unseen_walks_are_generated_as_the_fixed_test_split(tmp_path):

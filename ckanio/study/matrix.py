@@ -99,8 +99,21 @@ SYNTHETIC_BENCHMARK_V2 = [
                      unseen={"n_sequences": 12, "config": {"placements": ["swing"],
                                                            "motion": {"speed_min_m_s": 1.6, "speed_max_m_s": 2.0}}}),
 ]
-"""Benchmark v2: columns whose 8:1:1 split holds >= 10 test walks, and an unseen column."""
-BENCHMARKS = {"v1": SYNTHETIC_BENCHMARK, "v2": SYNTHETIC_BENCHMARK_V2}
+"""Benchmark v2: columns whose 8:1:1 split holds >= 10 test walks, and an unseen column (generator v1's world)."""
+_V2_WORLD = {"version": 2}
+SYNTHETIC_BENCHMARK_V3 = [
+    SyntheticDataset("synth-mixed", "generator v2 (gait calibrated against real phone walks): all four placements "
+                     "changing every 15-45 s, walkers' preferred speeds 0.65-1.35 m/s; 100 walks: 10 test walks",
+                     100, 60.0, 2101, dict(_V2_WORLD)),
+    SyntheticDataset("synth-unseen", "generator v2: train/val handheld, pocket and bag at the walkers' own speeds "
+                     "(90 walks); test: 12 walks swinging in the hand at 1.6-2.0 m/s, a placement and a speed band "
+                     "never seen in training", 90, 60.0, 2202,
+                     {**_V2_WORLD, "placements": ["handheld", "pocket", "bag"], "motion": {"speed_max_m_s": 1.6}},
+                     unseen={"n_sequences": 12, "config": {**_V2_WORLD, "placements": ["swing"], "motion": {
+                         "speed_min_m_s": 1.6, "speed_max_m_s": 2.0, "preferred_speed_m_s": [1.5, 1.9]}}}),
+]
+"""Benchmark v3: benchmark v2's design in generator v2's calibrated world (the default since 2026-12-16)."""
+BENCHMARKS = {"v1": SYNTHETIC_BENCHMARK, "v2": SYNTHETIC_BENCHMARK_V2, "v3": SYNTHETIC_BENCHMARK_V3}
 GRAVITY_ABLATION_OF = "synth-mixed"
 
 

@@ -76,9 +76,10 @@ class ReproduceArgs:
     """Dataset column KIND:PATH, once per column; none: the synthetic benchmark."""
     methods: tuple[str, ...] = ()
     """Registry names, space- or comma-separated (none: every comparison and ablation model of the registry)."""
-    benchmark: Literal["v1", "v2"] = "v2"
-    """Without --data: the synthetic benchmark (ckanio/study/matrix.py). v2: synth-mixed, 100 walks (10 test walks), and
-    synth-unseen (test walks of a placement and speed band never seen in training); v1: the earlier 4 small columns."""
+    benchmark: Literal["v1", "v2", "v3"] = "v3"
+    """Without --data: the synthetic benchmark (ckanio/study/matrix.py). v3: v2's columns in generator v2's world
+    (calibrated against real phone walks); v2: synth-mixed, 100 walks (10 test walks), and synth-unseen (test walks of
+    a placement and speed band never seen in training), generator v1; v1: the earlier 4 small columns."""
     gravity_ablation: str | None = None
     """Add this column's w/o-gravity column (the synthetic benchmark's default: synth-mixed)."""
     gravity_column: bool = True
