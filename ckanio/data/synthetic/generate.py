@@ -124,15 +124,21 @@ class SyntheticRecording:
     q_game: np.ndarray           # (N, 4) game-rotation-vector-like estimate
     errors: SensorErrors
     schedule: list[dict]         # placements over time
+    device: BodyMotion | None = None
+    """The phone's own motion where it differs from the body's (version 2: the hand, thigh or arm it rides on).
+    The IMU feels the device; the ground truth written is the body's, as RoNIN's Tango on a harness measures
+    the walker and not the phone (a thigh or a swinging arm would add +-0.5-1 m/s at half the step frequency
+    to every target)."""
 
     @property
     def t(self) -> np.ndarray:
         return self.body.t
 
     def true_sequence(self) -> ImuSequence:
-        """Noise-free IMU with the true attitude (for physics checks)."""
+        """Noise-free IMU with the true attitude and the device's own trajectory (for physics checks)."""
+        moving = self.device or self.body
         return ImuSequence(self.name, self.t, self.gyro_true, self.acc_true, self.q_world_device,
-                           self.body.p_world, self.body.v_world, source=f"synthetic:{self.name}")
+                           moving.p_world, moving.v_world, source=f"synthetic:{self.name}")
 
 
 def _with_offset(body: BodyMotion, offset_walker: np.ndarray, dt: float) -> BodyMotion:
@@ -154,18 +160,17 @@ def synthesize(seed: int, cfg: SynthConfig | None = None, name: str | None = Non
     q_walker_device, offset, schedule = placement_schedule(
         body.step_phase, body.walking, cfg.rate_hz, rng, segment_s=cfg.placement_segment_s,
         placements=cfg.placements, version=cfg.version, bounce=body.bounce_z)
-    if cfg.version == 2:
-        body = _with_offset(body, offset, dt)
+    device = _with_offset(body, offset, dt) if cfg.version == 2 else None
     q_world_device = quat_mul(quat_from_yaw(body.heading), q_walker_device)
     gyro_true = ideal_gyro(q_world_device, dt)
-    acc_true = ideal_acc(q_world_device, body.a_world)
+    acc_true = ideal_acc(q_world_device, (device or body).a_world)
     gyro_m, acc_m, errors = corrupt(gyro_true, acc_true, dt, cfg.noise, rng)
     if cfg.version == 2:
         shake_gyro, shake_acc = walking_vibration(body.walking * shake_gain(schedule, body.t), dt, cfg.noise, rng)
         gyro_m, acc_m = gyro_m + shake_gyro, acc_m + shake_acc
     q_game = game_rotation_vector(q_world_device, dt, cfg.noise, rng)
     return SyntheticRecording(name or f"synth_{seed:05d}", body, q_world_device, gyro_true, acc_true,
-                              gyro_m, acc_m, q_game, errors, schedule)
+                              gyro_m, acc_m, q_game, errors, schedule, device)
 
 
 def write_recording_ronin(rec: SyntheticRecording, folder: Path, cfg: NoiseConfig, seed: int,

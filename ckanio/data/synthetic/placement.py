@@ -11,8 +11,8 @@ Walker frame: x forward, y left, z up, yawed by the walking heading. For each pl
 Version 1: the device point moves with the body (no lever arm): placements change the attitude, and
 through it what the accelerometer and gyroscope see, but not the device's position.
 
-Version 2 adds where the device *is* relative to the body, an offset e(t) in the walker frame that the
-ground truth follows (the phone's own position, as a Tango or Vicon rig on the phone measures):
+Version 2 adds where the device *is* relative to the body, an offset e(t) in the walker frame: the IMU
+feels it, the ground truth stays the body's (generate.py, ``SyntheticRecording.device``):
 - ``handheld``: held in portrait, the top of the screen (device y) forward (version 1: device x); the arm passes the body's vertical bounce on with a per-walker gain k ~ U(0.9, 2.6)
   (e_z = (k - 1) * bounce: some hold the phone steady, some let it bob; the four OxIOD walks span
   |acc| std 0.8-2.1 m/s^2), and the wobble is 2-8 deg;
