@@ -11,7 +11,7 @@ the best rotation about the start), rte_m, and the same for standing still (the 
                                      [--work DIR] [--out benchmarks/sim_to_real.json]
 
 Needs ../shared/data/oxiod_handheld (exits 2 without it). The demo's budget (preset demo: 6 epochs x 20,000
-windows, 30 synthetic walks of 120 s, seed 0); fine-tuning: preset demo with 3 epochs x 10,000 windows on
+windows, 30 synthetic walks of 120 s, seed 0); fine-tuning: preset demo with 2 epochs x 8,000 windows on
 the two training walks of each fold (the third is validation), lr 3e-4 from a synthetic run, 1e-3 from scratch.
 """
 
@@ -117,7 +117,7 @@ def real_folds(work: Path) -> list[tuple[str, Path]]:
 
 def finetune_runs(work: Path, models: list[str], world: str) -> dict:
     results = {}
-    budget = ["--preset", "demo", "--epochs", "3", "--windows-per-epoch", "10000"]
+    budget = ["--preset", "demo", "--epochs", "2", "--windows-per-epoch", "8000"]
     for model in models:
         for how in ("fine-tuned", "from scratch"):
             rows = {}

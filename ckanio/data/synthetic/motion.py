@@ -24,7 +24,10 @@ checks it against the four OxIOD handheld walks through ckanio/data/gait.py):
   asin(L / 2l), rise l (1 - cos), reduced by the knees and ankles to a factor c ~ U(0.45, 0.75) per walker
   (the pendulum overestimates the measured excursion of the centre of mass, Gard, Miff & Kuo 2004), with a
   second harmonic (the double bump of heel strike and push-off) of relative acceleration U(0.2, 0.5);
-- forward surge 0.08 v, lateral sway 0.02 m at f/2.
+- forward surge: the velocity swings by U(0.12, 0.25) v per step, and the trunk sways sideways by
+  U(0.02, 0.04) m at f/2: with the hand's own sway (placement.py) this gives the horizontal
+  acceleration of real handheld walks (0.5-4 Hz RMS 0.9-1.8 m/s^2, as large as the vertical; trunk
+  accelerometry puts anteroposterior RMS near 1 m/s^2 at normal speed, Moe-Nilssen 1998).
 How much of this reaches the phone depends on where it is carried (placement.py: the hand damps or adds,
 a thigh or a swinging arm is a lever).
 
@@ -190,8 +193,9 @@ def _gait_v2(t, dt, speed, heading, walking, stature, rng, segments) -> BodyMoti
     # z = amp (cos phi + h2/4 cos(2 phi + psi2)): the second harmonic's acceleration is h2 times the first's
     bounce = amp * (np.cos(step_phase) + h2 / 4 * np.cos(2 * step_phase + psi2))
     v_up = np.gradient(bounce, dt)
-    v_fwd = speed + 0.08 * speed * walking * np.sin(step_phase + 0.6)
-    v_lat = 0.02 * walking * (omega / 2) * np.cos(step_phase / 2)
+    surge = rng.uniform(0.12, 0.25)  # forward velocity swing per step, a fraction of the speed (module doc)
+    v_fwd = speed + surge * speed * walking * np.sin(step_phase + 0.6)
+    v_lat = rng.uniform(0.02, 0.04) * walking * (omega / 2) * np.cos(step_phase / 2)
     c, s = np.cos(heading), np.sin(heading)
     v_world = np.stack([c * v_fwd - s * v_lat, s * v_fwd + c * v_lat, v_up], axis=1)
     a_world = np.gradient(v_world, dt, axis=0, edge_order=2)

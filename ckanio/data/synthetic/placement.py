@@ -15,7 +15,7 @@ Version 2 adds where the device *is* relative to the body, an offset e(t) in the
 feels it, the ground truth stays the body's (generate.py, ``SyntheticRecording.device``):
 - ``handheld``: held in portrait, the top of the screen (device y) forward (version 1: device x); the arm passes the body's vertical bounce on with a per-walker gain k ~ U(0.9, 2.6)
   (e_z = (k - 1) * bounce: some hold the phone steady, some let it bob; the four OxIOD walks span
-  |acc| std 0.8-2.1 m/s^2), and the wobble is 2-8 deg;
+  |acc| std 0.8-2.1 m/s^2), the hand sways 0.5-3 cm in a direction of its own at f, and the wobble is 2-8 deg;
 - ``pocket``: the phone sits 0.22 m down the thigh, which swings by theta = +-25..35 deg at f/2:
   e = 0.22 (sin theta, 0, 1 - cos theta), and the attitude turns with the same theta;
 - ``swing``: the phone is in the hand, 0.60 m below the shoulder, arm swing +-15..30 deg at f/2 (slow
@@ -88,6 +88,10 @@ def placement_attitude(kind: str, step_phase: np.ndarray, walking: np.ndarray, r
         osc = quat_mul(_axis_angle(y, wobble), _axis_angle(x, 0.5 * wobble))
         if version == 2:
             offset[:, 2] = (rng.uniform(0.9, 2.6) - 1.0) * bounce
+            # the hand's own sway in a direction of its own, at the step frequency: 0.5-3 cm
+            sway = rng.uniform(0.005, 0.03) * walking * np.sin(step_phase + rng.uniform(0, 2 * np.pi))
+            direction = rng.uniform(0, 2 * np.pi)
+            offset[:, 0], offset[:, 1] = np.cos(direction) * sway, np.sin(direction) * sway
     elif kind == "pocket":
         # screen facing forward or backward, top of the phone up or down the thigh
         base = quat_mul(_axis_angle(x, np.full(1, np.pi / 2 * rng.choice([-1, 1]))),
