@@ -30,9 +30,20 @@ def test_a_planted_window_by_hand():
         assert np.linalg.norm(model(torch.from_numpy(x))[0].numpy()) == 0.0
 
 
-def test_fitted_on_one_handheld_walk_walks_as_far_on_another():
+def _part(seq, sl):
+    from dataclasses import replace
+    return replace(seq, name=f"{seq.name}_{sl.start}", t=seq.t[sl] - seq.t[sl][0], gyro=seq.gyro[sl], acc=seq.acc[sl],
+                   q_world_device=seq.q_world_device[sl], p_world=seq.p_world[sl],
+                   v_world=None if seq.v_world is None else seq.v_world[sl])
+
+
+def test_fitted_on_a_handheld_walk_walks_as_far_on_its_second_half():
+    # one walker (Weinberg's K is personal: stature and how the hand passes the bounce on), fitted on the first
+    # 90 s, scored on the next 90 s
     cfg = WindowConfig(window=200, stride=20, history=4, forward_axis=True)
-    walks = [synthesize(s, SynthConfig(duration_s=90.0, placements=("handheld",))).true_sequence() for s in (1, 2)]
+    whole = synthesize(1, SynthConfig(duration_s=180.0, placements=("handheld",))).true_sequence()
+    half = whole.n // 2
+    walks = [_part(whole, slice(0, half)), _part(whole, slice(half, whole.n))]
     model = create_model("pdr", window=200, rate_hz=200.0).eval()
     model.calibrate(WindowSet(walks[:1], cfg))
     assert 0.2 < model.k.item() < 1.0
