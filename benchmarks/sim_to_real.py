@@ -32,15 +32,11 @@ WORKBENCH = [sys.executable, "-m", "workbench"]
 KEYS = ("path_ratio", "ate_yaw_aligned_m", "ate_m", "rte_m")
 
 
-def matmul_peak_gflops(n: int = 2048) -> float:
+def matmul_peak_gflops() -> float:
+    """The fp32 matmul peak as benchmarks/throughput.py measures it (this script runs from benchmarks/)."""
     import torch
-    a, b = torch.randn(n, n), torch.randn(n, n)
-    best = 0.0
-    for _ in range(5):
-        t0 = time.perf_counter()
-        a @ b
-        best = max(best, 2 * n ** 3 / (time.perf_counter() - t0))
-    return best / 1e9
+    from throughput import matmul_peak
+    return matmul_peak(torch.device("cpu")) / 1e9
 
 
 def train(run: Path, *args: str) -> None:

@@ -77,15 +77,20 @@ def spectrum_hz() -> np.ndarray:
 def placement_labels(seq: ImuSequence, t: np.ndarray) -> np.ndarray:
     """The placement at times ``t`` from the sequence's meta: a schedule [{"placement", "start_s", "end_s"}]
     (synthetic walks) or one "placement" for the whole walk (OxIOD's folder); "" where unknown."""
-    out = np.full(len(t), "", dtype=object)
-    schedule = seq.meta.get("placements")
-    if schedule:
-        for s in schedule:
-            out[(t >= s["start_s"]) & (t < s["end_s"])] = s["placement"]
-        out[t >= schedule[-1]["end_s"]] = schedule[-1]["placement"]
-    elif seq.meta.get("placement"):
-        out[:] = seq.meta["placement"]
-    return out
+    if seq.meta.get("placements"):
+        return label_at(t, seq.meta["placements"], "placement")
+    return np.full(len(t), seq.meta.get("placement") or "", dtype=object)
+
+
+def label_at(t: np.ndarray, spans: list[dict], field: str) -> np.ndarray:
+    """(len(t),) the ``field`` of the span [start_s, end_s) holding each time; after the last span, its
+    label; "" before the first."""
+    labels = np.full(len(t), "", dtype=object)
+    for s in spans:
+        labels[(t >= s["start_s"]) & (t < s["end_s"])] = s[field]
+    if len(spans):
+        labels[t >= spans[-1]["end_s"]] = spans[-1][field]
+    return labels
 
 
 def _psd(x: np.ndarray, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:

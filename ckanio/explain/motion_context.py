@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ckanio.data.gait import label_at
 from ckanio.explain.drift import STATIONARY_M_S
 
 MIN_TURN_SPEED_M_S = 0.2
@@ -43,17 +44,8 @@ def window_context(t_window: np.ndarray, v_gt: np.ndarray, info: dict | None = N
     synth = (info or {}).get("synthetic") or {}
     for key, name, field in (("placements", "placement", "placement"), ("segments", "segment", "type")):
         if synth.get(key):
-            out[name] = _label_at(t, synth[key], field)
+            out[name] = label_at(t, synth[key], field)
     return out
-
-
-def _label_at(t: np.ndarray, spans: list[dict], field: str) -> np.ndarray:
-    labels = np.full(len(t), "", dtype=object)
-    for s in spans:
-        labels[(t >= s["start_s"]) & (t < s["end_s"])] = s[field]
-    if len(spans):
-        labels[t >= spans[-1]["end_s"]] = spans[-1][field]
-    return labels
 
 
 def walk_info(data_spec: str, walk: str) -> dict | None:
