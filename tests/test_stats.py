@@ -10,33 +10,62 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ckanio.study.planted import coverage, planted_crossed
 from ckanio.study.stats import paired_ratio
 from ckanio.utils.errors import UsageError
 from workbench.cli import main
 
 
-def planted(rng, ratio, seeds=3, walks=20, walk_sd=0.5, seed_sd=0.05, noise_sd=0.15):
-    """ATE of two methods on the same walks: walk difficulty shared, seed and noise factors independent,
-    all multiplicative with the same law, so E[a] / E[b] = ratio exactly."""
-    d = np.exp(rng.normal(0, walk_sd, walks))
-    a = ratio * d * np.exp(rng.normal(0, seed_sd, (seeds, 1)) + rng.normal(0, noise_sd, (seeds, walks)))
-    b = d * np.exp(rng.normal(0, seed_sd, (seeds, 1)) + rng.normal(0, noise_sd, (seeds, walks)))
-    return a, b
+@pytest.mark.parametrize("seeds,walks", [(3, 10), (3, 50), (5, 10), (5, 50)])
+def test_interval_covers_the_planted_ratio_of_crossed_studies(seeds, walks):
+    """Walks crossed with seeds, method x walk sd 0.3, method x seed sd 0.1 (the issue's design): the 95 %
+    interval holds the true ratio in >= 93 % of 600 studies; one true ratio suffices for coverage (the
+    interval is scale-equivariant: a / b and 0.8 a / b give the same coverage of their own truth)."""
+    for ratio in (1.0, 0.8):
+        r = coverage(600, seeds, walks, ratio, seed=seeds * 100 + walks)
+        assert r["coverage"] >= 0.93, r
+        if ratio == 1.0:
+            assert r["excludes_1"] <= 0.07, r
+    if (seeds, walks) == (5, 50):  # a real 20 % improvement is found in most studies at 5 x 50
+        assert coverage(600, 5, 50, 0.8, seed=7)["excludes_1"] > 0.5
 
 
-@pytest.mark.parametrize("truth", [1.0, 0.8])
-def test_interval_covers_the_planted_ratio(truth):
-    rng = np.random.default_rng(1)
-    covered = excluded_one = 0
-    for i in range(200):
-        c = paired_ratio(*planted(rng, truth), n_boot=2000, seed=i)
-        covered += c.ci_low <= truth <= c.ci_high
-        excluded_one += c.ci_high < 1.0
-    assert covered / 200 >= 0.90, covered
-    if truth == 0.8:
-        assert excluded_one / 200 >= 0.9  # a real 20 % improvement is found
-    else:
-        assert excluded_one / 200 <= 0.1  # no difference is rarely called a win
+def test_the_old_per_seed_walk_bootstrap_under_covers_and_the_design_matters():
+    """The check can fail: an interval that ignores the crossing (walks per seed slot) covers ~75 %;
+    the corrected crossed bootstrap is kept as an option and is measured, not trusted."""
+    rng = np.random.default_rng(0)
+    hold = 0
+    for i in range(300):
+        a, b = planted_crossed(rng, 3, 10)
+        r = np.random.default_rng(i)
+        s = r.integers(0, 3, size=(500, 3))
+        w = r.integers(0, 10, size=(500, 3, 10))
+        boot = a[s[:, :, None], w].mean(axis=(1, 2)) / b[s[:, :, None], w].mean(axis=(1, 2))
+        lo, hi = np.quantile(boot, [0.025, 0.975])
+        hold += lo <= 1.0 <= hi
+    assert hold / 300 < 0.85
+    assert 0.80 < coverage(200, 5, 50, 1.0, method="bootstrap", n_boot=400)["coverage"] <= 1.0
+
+
+def test_t_quantile_against_printed_tables():
+    from ckanio.study.stats import t_cdf, t_quantile
+    for df, q in [(1, 12.7062), (2, 4.3027), (3, 3.1824), (9, 2.2622), (30, 2.0423), (1e9, 1.9600)]:
+        assert t_quantile(0.975, df) == pytest.approx(q, abs=2e-4)
+    assert t_cdf(0.0, 4.5) == pytest.approx(0.5) and t_cdf(-2.0, 7) == pytest.approx(1 - t_cdf(2.0, 7))
+
+
+def test_the_interval_widens_with_the_crossed_variance():
+    """Independent formula: with no seed effect and no residual, the walk part alone gives
+    log r +- t(W-1) sd(z_w)/sqrt(W), z_w = a_w/mean(a) - b_w/mean(b)."""
+    from ckanio.study.stats import t_quantile
+    rng = np.random.default_rng(4)
+    a1, b1 = rng.lognormal(size=12), rng.lognormal(size=12)
+    a, b = np.tile(a1, (3, 1)), np.tile(b1, (3, 1))   # three identical seeds
+    c = paired_ratio(a, b)
+    z = a1 / a1.mean() - b1 / b1.mean()
+    half = t_quantile(0.975, 11) * z.std(ddof=1) / np.sqrt(12)
+    assert np.log(c.ci_high / c.ratio) == pytest.approx(half, rel=1e-9)
+    assert c.df == pytest.approx(11)
 
 
 def test_identical_methods_give_exactly_one_and_verdicts():
@@ -44,15 +73,19 @@ def test_identical_methods_give_exactly_one_and_verdicts():
     c = paired_ratio(a, a)
     assert (c.ratio, c.ci_low, c.ci_high, c.verdict) == (1.0, 1.0, 1.0, "tie")
     assert paired_ratio(a * 0.5, a).verdict == "win" and paired_ratio(a * 2, a).verdict == "loss"
+    assert paired_ratio(a[:2] * 0.5, a[:2]).verdict == "undecided"  # 2 seeds: no verdict (coverage 91 %)
+    assert paired_ratio(a[:1], a[:1]).verdict == "tie"               # a run against itself
     with pytest.raises(UsageError, match="different numbers of test walks"):
         paired_ratio(a, a[:, :9])
     with pytest.raises(UsageError, match="NaN"):
         paired_ratio(a * np.nan, a)
 
 
-def fake_run(path: Path, model: str, seed: int, values: dict[str, float], data="ronin:/d/walks") -> Path:
+def fake_run(path: Path, model: str, seed: int, values: dict[str, float], data="ronin:/d/walks",
+             train: dict | None = None) -> Path:
     path.mkdir(parents=True)
     (path / "config.json").write_text(json.dumps({"model": {"name": model, "args": {}}, "seed": seed,
+                                                  "train": {"seed": seed, **(train or {})},
                                                   "data": {"spec": data, "split_seed": 0}}))
     with open(path / "metrics.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -90,6 +123,39 @@ def test_compare_a_with_a_is_one(runs, capsys):
     assert main(["compare", *map(str, resnet), "--json", "--metric", "ate_m"]) == 0
     (r,) = json.loads(capsys.readouterr().out)
     assert (r["ratio"], r["ci_low"], r["ci_high"]) == (1.0, 1.0, 1.0)
+
+
+def test_a_run_against_itself_is_exactly_one(runs, capsys):
+    a = runs[0]
+    assert main(["compare", str(a), str(a), "--json", "--metric", "ate_m"]) == 0
+    (r,) = json.loads(capsys.readouterr().out)
+    assert (r["ratio"], r["ci_low"], r["ci_high"], r["verdict"]) == (1.0, 1.0, 1.0, "tie")
+
+
+def test_two_configurations_of_one_model_are_two_methods(tmp_path, capsys):
+    """Runs of ckanio at two learning rates are two methods named by the setting that differs, not seeds of one;
+    --label names them; a second run of one configuration and seed is refused."""
+    rng = np.random.default_rng(8)
+    walks = [f"w{i}" for i in range(10)]
+    runs = []
+    for seed in range(3):
+        base = {w: float(rng.lognormal()) + 1 for w in walks}
+        runs.append(fake_run(tmp_path / f"slow{seed}", "ckanio", seed, base, train={"lr": 3e-4, "epochs": 10}))
+        runs.append(fake_run(tmp_path / f"fast{seed}", "ckanio", seed, {w: 0.5 * v for w, v in base.items()},
+                             train={"lr": 1e-3, "epochs": 10, "device": "cuda"}))  # the device is not the method
+    assert main(["compare", *map(str, runs), "--json", "--metric", "ate_m", "--baseline", "ckanio (lr=0.0003)"]) == 0
+    (r,) = json.loads(capsys.readouterr().out)
+    assert r["method"] == "ckanio (lr=0.001)" and r["baseline"] == "ckanio (lr=0.0003)"
+    assert r["ratio"] == pytest.approx(0.5) and r["n_seeds"] == 3 and r["verdict"] == "win"
+    labels = [f"--label={p}={'fast' if 'fast' in p.name else 'slow'}" for p in runs]
+    assert main(["compare", *map(str, runs), *labels, "--json", "--metric", "ate_m", "--baseline", "slow"]) == 0
+    (r,) = json.loads(capsys.readouterr().out)
+    assert (r["method"], r["baseline"]) == ("fast", "slow")
+    assert main(["compare", *map(str, runs), "--baseline", "ckanio"]) == 2  # a model name of two configurations
+    assert "names 2 configurations" in capsys.readouterr().err
+    twin = fake_run(tmp_path / "twin", "ckanio", 0, {w: 1.0 for w in walks}, train={"lr": 3e-4, "epochs": 10})
+    assert main(["compare", *map(str, runs), str(twin)]) == 2
+    assert "a second run of ckanio (lr=0.0003) with seed 0" in capsys.readouterr().err
 
 
 def test_compare_refuses_what_cannot_be_compared(runs, tmp_path, capsys):

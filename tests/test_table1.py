@@ -9,6 +9,7 @@ import pytest
 from conftest import SHARED
 
 from ckanio.study.matrix import Column, MatrixConfig, cell_dir
+from ckanio.utils.errors import RunError
 from workbench.reports.table1 import (
     build,
     collect,
@@ -192,4 +193,24 @@ def test_marks_follow_the_intervals(tmp_path):
     assert any("(tie)" in c for c in b_cells) and not any("**" in c for c in b_cells)
     assert "↑" in rows["RoNIN ResNet"].split("|")[6] and "≈" in rows["CKANIO"].split("|")[6]
     assert " ± " in rows["CKANIO"].split("|")[2]
-    assert "paired 95 % bootstrap CI" in md and "3 seed(s), 12 test walks per column" in md
+    assert "paired 95 % interval" in md and "3 seed(s), 12 test walks per column" in md
+
+
+def test_matrices_of_other_settings_are_not_averaged_as_seeds(tmp_path):
+    """Two matrices that differ in the learning rate are two methods, not seeds of one (ckanio/study/identity.py)."""
+    cols = [Column("A", "ronin:/a")]
+    dirs = []
+    for seed, lr in ((0, 1e-3), (1, 3e-4)):
+        d = tmp_path / f"m{seed}"
+        d.mkdir()
+        cfg = MatrixConfig(cols, methods=["ckanio"])
+        cfg.train.lr, cfg.train.seed = lr, seed
+        (d / "matrix.json").write_text(json.dumps(cfg.to_dict()))
+        _cell(cell_dir(d, cols[0], "ckanio"), "ckanio", seed, {"w0": 1.0, "w1": 2.0}, "ronin:/a")
+        dirs.append(d)
+    with pytest.raises(RunError, match="differs from .* in lr, not only in the seed"):
+        write_tables(tmp_path / "out", dirs)
+    cfg = json.loads((dirs[1] / "matrix.json").read_text())
+    cfg["train"]["lr"] = 1e-3
+    (dirs[1] / "matrix.json").write_text(json.dumps(cfg))  # only the seed differs now
+    assert write_tables(tmp_path / "out2", dirs)["md"].is_file()

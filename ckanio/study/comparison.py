@@ -4,8 +4,8 @@ folders, stacked over training seeds, compared with ckanio.study.stats.paired_ra
     compare(paths, baseline=None, metrics=("ate_m", "rte_m")) -> list of result dicts
       (method, baseline, column, metric, ratio, ci_low, ci_high, n_walks, n_seeds, verdict, ...)
 
-``paths`` are either run folders (each one training of one method; runs of one model with the same
-arguments are seeds of one method) or matrix folders of `workbench reproduce` (several: one per
+``paths`` are either run folders (each one training of one method; runs that differ only in their
+seed are seeds of one method: a method is a configuration, ckanio/study/identity.py) or matrix folders of `workbench reproduce` (several: one per
 training seed, the same columns and split). A comparison is only made between scores on the same
 test walks (the same data and the same test split): anything else is refused, never compared.
 Reading only.
@@ -28,6 +28,12 @@ from ckanio.storage.run_folder import (
     read_metrics,
     run_data_identity,
 )
+from ckanio.study.identity import (
+    matrix_settings,
+    method_labels,
+    method_settings,
+    settings_key,
+)
 from ckanio.study.stats import N_BOOT, paired_ratio
 from ckanio.utils.errors import RunError, UsageError
 
@@ -48,15 +54,15 @@ class Scores:
         return seeds, np.array([[self.by_seed[s][w][metric] for w in self.walks] for s in seeds])
 
 
-def _run_scores(run: Path) -> tuple[str, str, str, list[str], int, dict]:
-    """(method label, column, data spec, test walks, seed, walk -> metrics) of one run folder."""
+def _run_scores(run: Path) -> tuple[dict, str, str, list[str], int, dict]:
+    """(config, column, data identity, test walks, seed, walk -> metrics) of one run folder."""
     if not (run / CONFIG).is_file() or not (run / METRICS_CSV).is_file():
         raise RunError(run, "is not a finished run folder (needs config.json and metrics.csv)")
     config = read_config(run)
     rows = {r["sequence"]: r for r in read_metrics(run)}
     walks = sorted(rows)
     spec = config["data"]["spec"]
-    return (config["model"]["name"], Path(DataSpec.parse(spec).path).name, run_data_identity(run, config), walks,
+    return (config, Path(DataSpec.parse(spec).path).name, run_data_identity(run, config), walks,
             int(config.get("seed", 0)), rows)
 
 
@@ -67,16 +73,45 @@ def _add(table: dict, method: str, column: str, data: str, walks: list[str], see
         raise UsageError(f"{where}: scored on other test walks than the other {method} runs of {column} "
                          "(different data or split); refusing to compare")
     if seed in s.by_seed:
-        raise UsageError(f"{where}: a second {method} run with seed {seed} on {column}; give each seed once")
+        raise UsageError(f"{where}: a second run of {method} with seed {seed} on {column} (the same configuration); "
+                         "give each seed once, or tell them apart with --label RUN=NAME")
     s.by_seed[seed] = rows
 
 
-def collect(paths: list[Path]) -> dict[tuple[str, str], Scores]:
-    """Scores per (method, column) from run folders or matrix folders (not a mix)."""
-    paths = [Path(p) for p in paths]
+def _unique(paths: list[Path]) -> list[Path]:
+    """The paths, each folder once (``compare A A`` is A against itself)."""
+    seen, out = set(), []
+    for p in paths:
+        key = Path(p).resolve()
+        if key not in seen:
+            seen.add(key)
+            out.append(Path(p))
+    return out
+
+
+def parse_labels(items: list[str] | tuple[str, ...]) -> dict[Path, str]:
+    """--label RUN=NAME items -> {resolved folder: NAME}."""
+    out = {}
+    for item in items:
+        path, sep, name = item.rpartition("=")
+        if not sep or not path or not name.strip():
+            raise UsageError(f"--label {item!r}: expected RUN=NAME (a run or matrix folder, then the method's name)")
+        out[Path(path).resolve()] = name.strip()
+    return out
+
+
+def collect(paths: list[Path], labels: dict[Path, str] | None = None) -> dict[tuple[str, str], Scores]:
+    """Scores per (method, column) from run folders or matrix folders (not a mix). A method is a
+    configuration (ckanio/study/identity.py), named by its model and what differs from the same model's
+    other configurations, or by ``labels`` ({folder: NAME}, from --label)."""
+    paths = _unique([Path(p) for p in paths])
+    labels = labels or {}
     for p in paths:
         if not p.exists():
             raise RunError(p, "does not exist")
+    for p in labels:
+        if p not in {q.resolve() for q in paths}:
+            raise UsageError(f"--label {p}: not one of the folders given")
     kinds = {"matrix" if (p / "matrix.json").is_file() else "run" if (p / CONFIG).is_file() else None for p in paths}
     if None in kinds:
         bad = next(p for p in paths if not (p / "matrix.json").is_file() and not (p / CONFIG).is_file())
@@ -85,40 +120,64 @@ def collect(paths: list[Path]) -> dict[tuple[str, str], Scores]:
         raise UsageError("give run folders or matrix folders, not both")
     table: dict[tuple[str, str], Scores] = {}
     if kinds == {"run"}:
-        for p in paths:
-            method, column, data, walks, seed, rows = _run_scores(p)
+        scored = [(p, _run_scores(p)) for p in paths]
+        settings = {p: method_settings(sc[0]) for p, sc in scored}
+        auto = method_labels({settings_key(s): s for s in settings.values()})
+        for p, (config, column, data, walks, seed, rows) in scored:
+            method = labels.get(p.resolve()) or auto[settings_key(settings[p])]
             _add(table, method, column, data, walks, seed, rows, p)
         return table
     from ckanio.study.matrix import MatrixConfig, cell_dir
-    first = None
+    first, found = None, []
     for d in paths:
-        cfg = MatrixConfig.from_dict(read_json(d / "matrix.json"))
+        manifest = read_json(d / "matrix.json")
+        cfg = MatrixConfig.from_dict(manifest)
         shape = ([c.name for c in cfg.columns], cfg.split_seed)
         if first is not None and shape != first:
             raise UsageError(f"{d}: another matrix (columns or split seed differ from {paths[0]}); refusing to compare")
         first = shape
+        found.append((d, cfg, matrix_settings(manifest)))
+    configs = {(m, settings_key(ms)): {"model": m, **ms} for _, cfg, ms in found for m in cfg.methods}
+    auto = method_labels(configs)
+    for d, cfg, ms in found:
         for col in cfg.columns:
             for m in cfg.methods:
                 cell = cell_dir(d, col, m)
                 if (cell / METRICS_CSV).is_file() and (cell / CONFIG).is_file():
                     _, _, data, walks, seed, rows = _run_scores(cell)
-                    _add(table, m, col.name, data, walks, seed, rows, cell)
+                    name = labels.get(d.resolve())
+                    _add(table, f"{m} ({name})" if name else auto[(m, settings_key(ms))], col.name, data, walks,
+                         seed, rows, cell)
     if not table:
         raise RunError(paths[0], "holds no finished cells")
     return table
 
 
+def resolve_baseline(baseline: str | None, methods: list[str]) -> str:
+    """A method label, or a model name that names exactly one configuration."""
+    if baseline is None:
+        return methods[0]
+    if baseline in methods:
+        return baseline
+    of_model = [m for m in methods if m.split(" (")[0] == baseline]
+    if len(of_model) == 1:
+        return of_model[0]
+    if of_model:
+        raise UsageError(f"--baseline {baseline!r} names {len(of_model)} configurations ({'; '.join(of_model)}); "
+                         "give one of them")
+    raise UsageError(f"--baseline {baseline!r} is not among the methods found ({', '.join(methods)})")
+
+
 def compare(paths: list[Path], baseline: str | None = None, metrics: tuple[str, ...] = ("ate_m", "rte_m"),
-            n_boot: int = N_BOOT, seed: int = 0) -> list[dict]:
+            n_boot: int = N_BOOT, seed: int = 0, labels: dict[Path, str] | None = None,
+            interval: str = "t") -> list[dict]:
     """Every method against ``baseline`` (default: the first method found) on every column and metric."""
     for m in metrics:
         if m not in METRICS:
             raise UsageError(f"unknown metric {m!r}; choose from {', '.join(METRICS)}")
-    table = collect(paths)
+    table = collect(paths, labels)
     methods = list(dict.fromkeys(m for m, _ in table))
-    baseline = baseline or methods[0]
-    if baseline not in methods:
-        raise UsageError(f"--baseline {baseline!r} is not among the methods found ({', '.join(methods)})")
+    baseline = resolve_baseline(baseline, methods)
     out = []
     for (method, column), scores in table.items():
         base = table.get((baseline, column))
@@ -131,19 +190,21 @@ def compare(paths: list[Path], baseline: str | None = None, metrics: tuple[str, 
         for metric in metrics:
             seeds_a, a = scores.array(metric)
             seeds_b, b = base.array(metric)
-            c = paired_ratio(a, b, n_boot=n_boot, seed=seed, pair_seeds=seeds_a == seeds_b)
+            c = paired_ratio(a, b, n_boot=n_boot, seed=seed, pair_seeds=seeds_a == seeds_b, method=interval)
             out.append({"method": method, "baseline": baseline, "column": column, "metric": metric,
                         "ratio": c.ratio, "ci_low": c.ci_low, "ci_high": c.ci_high, "n_walks": c.n_walks,
                         "n_seeds": min(c.n_seeds_a, c.n_seeds_b), "n_seeds_method": c.n_seeds_a,
                         "n_seeds_baseline": c.n_seeds_b, "verdict": c.verdict, "half_width": c.half_width,
-                        "n_boot": n_boot})
+                        "df": c.df, "interval": interval, "n_boot": c.n_boot})
     return out
 
 
 def format_results(results: list[dict]) -> str:
     lines = []
+    wm = max((len(r["method"]) for r in results), default=16)
+    wb = max((len(r["baseline"]) for r in results), default=14)
     for r in results:
-        lines.append(f"{r['method']:>16} vs {r['baseline']:<14} {r['column']:<22} {r['metric']:<6} "
+        lines.append(f"{r['method']:>{wm}} vs {r['baseline']:<{wb}} {r['column']:<22} {r['metric']:<6} "
                      f"ratio {r['ratio']:.3f}  95% CI [{r['ci_low']:.3f}, {r['ci_high']:.3f}]  "
                      f"{r['n_walks']} walks x {r['n_seeds_method']}/{r['n_seeds_baseline']} seeds  {r['verdict']}")
     return "\n".join(lines)

@@ -4,7 +4,7 @@ scored on the same test walks, with paired intervals).
 
     workbench reproduce --out DIR [--data KIND:PATH ...] [--methods m1 m2] [--preset reduced] [--jobs N]
     workbench table DIR [DIR ...] [--paper] [--out FOLDER]
-    workbench compare PATH [PATH ...] [--baseline MODEL] [--metric ate_m ...] [--json]
+    workbench compare PATH [PATH ...] [--baseline METHOD] [--label RUN=NAME ...] [--metric ate_m ...] [--json]
 """
 
 from __future__ import annotations
@@ -184,15 +184,22 @@ class TableArgs:
 
 @dataclass
 class CompareArgs:
-    """Compare methods scored on the same test walks: run folders (runs of one model are its seeds) or matrix
-    folders (one per training seed). For each method, column and metric: the ratio of mean errors to the
-    baseline's, its hierarchical paired bootstrap 95 % interval (seeds, then walks; ckanio/study/stats.py), and
-    win/tie/loss (a tie: the interval holds 1). Runs scored on different test walks are refused."""
+    """Compare methods scored on the same test walks: run folders or matrix folders (one per training seed). A
+    method is a configuration: runs that differ only in their seed are its seeds; runs of one model that differ in
+    a setting are two methods, named by what differs (e.g. "ckanio (lr=0.0003)"), or by --label. For each method,
+    column and metric: the ratio of mean errors to the baseline's, its paired 95 % interval (walks crossed with
+    seeds; ckanio/study/stats.py), and win/tie/loss (a tie: the interval holds 1; "undecided" with fewer than 3
+    seeds). Runs scored on different test walks are refused. A folder against itself is 1 [1, 1]."""
     at_least_one: ClassVar[str] = "paths"
     paths: tyro.conf.Positional[Annotated[tuple[Path, ...], tyro.conf.arg(metavar="PATH [PATH ...]")]]
     """Run folders, or matrix folders."""
     baseline: str | None = None
-    """Model name of the baseline (default: the first method found)."""
+    """The baseline: a method as printed, or a model name with one configuration (default: the first found)."""
+    label: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
+    """RUN=NAME: name the method of this run (or matrix) folder; runs given one NAME are seeds of one method."""
+    interval: Literal["t", "bootstrap"] = "t"
+    """t: t interval on the log ratio, walks and seeds crossed (covers >= 93 % at 3+ seeds); bootstrap: the
+    crossed bootstrap (under-covers with few seeds; benchmarks/interval_coverage.py)."""
     metric: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
     """ate_m, rte_m, pde, ate_euclid_m, rte_euclid_m (repeatable; none: ate_m and rte_m)."""
     boot: int = 2000
@@ -201,8 +208,14 @@ class CompareArgs:
     """JSON: method, baseline, column, metric, ratio, ci_low, ci_high, n_walks, n_seeds, ..."""
 
     def __call__(self) -> int:
-        from ckanio.study.comparison import compare, format_results, to_json
+        from ckanio.study.comparison import (
+            compare,
+            format_results,
+            parse_labels,
+            to_json,
+        )
 
-        results = compare(list(self.paths), self.baseline, tuple(self.metric or ("ate_m", "rte_m")), n_boot=self.boot)
+        results = compare(list(self.paths), self.baseline, tuple(self.metric or ("ate_m", "rte_m")), n_boot=self.boot,
+                          labels=parse_labels(self.label), interval=self.interval)
         print(to_json(results) if self.json else format_results(results))
         return 0

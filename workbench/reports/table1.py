@@ -49,13 +49,21 @@ def collect(out: Path) -> tuple[pd.DataFrame, MatrixConfig]:
 
 
 def collect_many(dirs: list[Path]) -> tuple[pd.DataFrame, MatrixConfig]:
-    """Several matrices of the same settings but the training seed (``reproduce --seed``), stacked."""
+    """Several matrices of the same settings but the training seed (``reproduce --seed``), stacked. Matrices
+    that differ in any other setting hold other methods (a method is a configuration,
+    ckanio/study/identity.py): refused here, compared with `workbench compare`."""
+    from ckanio.study.identity import differing, matrix_settings
     frames, cfgs = zip(*(collect(d) for d in dirs))
     first = cfgs[0]
+    first_settings = matrix_settings(read_json(Path(dirs[0]) / "matrix.json"))
     for d, cfg in zip(dirs[1:], cfgs[1:]):
         if ([c.name for c in cfg.columns], cfg.methods, cfg.split_seed) != ([c.name for c in first.columns], first.methods, first.split_seed):
             raise RunError(Path(d) / "matrix.json", f"holds other columns, methods or split than {dirs[0]}; "
                            "only matrices that differ in --seed can be averaged")
+        other = differing([first_settings, matrix_settings(read_json(Path(d) / "matrix.json"))])
+        if other:
+            raise RunError(Path(d) / "matrix.json", f"differs from {dirs[0]} in {', '.join(other)}, not only in the "
+                           "seed: its cells are other methods; compare them with `workbench compare`")
     return pd.concat(frames, ignore_index=True), first
 
 

@@ -16,9 +16,10 @@ from __future__ import annotations
 from ckanio.study.stats import mean_interval, paired_ratio
 from workbench.reports.table_layout import METRICS, Table
 
-RULE = ("bold/underlined: the lowest mean of its block whose paired 95 % bootstrap CI of the ratio to every "
-        "other method of the block excludes 1 (seeds, then walks; ckanio/study/stats.py); (tie): lowest, not separable; "
-        "↑/↓ only where the CI of w/o gravity / with gravity excludes 1, ≈ otherwise")
+RULE = ("bold/underlined: the lowest mean of its block whose paired 95 % interval of the ratio to every "
+        "other method of the block excludes 1 (t interval on the log ratio, walks and seeds crossed; "
+        "ckanio/study/stats.py; a verdict needs 3 seeds); (tie): lowest, not separable; "
+        "↑/↓ only where the interval of w/o gravity / with gravity excludes 1, ≈ otherwise")
 
 
 def apply_intervals(t: Table, df, scores: dict) -> Table:
@@ -35,7 +36,7 @@ def apply_intervals(t: Table, df, scores: dict) -> Table:
                     continue
                 low = min(labels, key=lambda lab: t.values[(lab, col, m)])
                 a = get(low, col).array(m)[1]
-                separable = all(paired_ratio(a, get(o, col).array(m)[1]).ci_high < 1.0
+                separable = all(paired_ratio(a, get(o, col).array(m)[1]).verdict == "win"
                                 for o in labels if o != low and model_of.get(o) != model_of.get(low))
                 t.marks[(low, col, m)] = good if separable else "tie"
             for _, lab in t.rows:
@@ -48,7 +49,7 @@ def apply_intervals(t: Table, df, scores: dict) -> Table:
                     ref = get(lab, t.bases[col])
                     if ref is not None and ref.walks == s.walks:
                         c = paired_ratio(s.array(m)[1], ref.array(m)[1])
-                        t.marks[(lab, col, m, "arrow")] = "up" if c.ci_low > 1 else "down" if c.ci_high < 1 else "tie"
+                        t.marks[(lab, col, m, "arrow")] = {"loss": "up", "win": "down"}.get(c.verdict, "tie")
     n_seeds = max((len(s.by_seed) for s in scores.values()), default=0)
     n_walks = sorted({len(s.walks) for s in scores.values()})
     t.notes.append(RULE + f"; {n_seeds} seed(s), {', '.join(map(str, n_walks))} test walks per column")
