@@ -182,6 +182,9 @@ def test_benchmark_v3_is_v2s_design_in_generator_v2s_world():
     moving = speeds > 1.0
     assert moving.mean() > 0.5 and speeds[moving].min() > 1.0 and 1.6 <= np.median(speeds[moving]) <= 2.0
     assert unseen.synth_config().motion.speed_max_m_s <= test_cfg.motion.speed_min_m_s
+    mixed = SYNTHETIC_BENCHMARK_V3[0]  # >= 50 test walks per column, the mixed column's from its own world
+    assert all(c.unseen["n_sequences"] >= 50 for c in SYNTHETIC_BENCHMARK_V3)
+    assert mixed.unseen_part()[1].to_dict() == mixed.synth_config().to_dict()
 
 
 def test_unseen_walks_are_generated_as_the_fixed_test_split(tmp_path):
@@ -213,3 +216,45 @@ def test_a_matrix_folder_of_an_older_version_still_resumes(tmp_path):
     del old["train"]["compile"], old["train"]["precision"], old["synthetic"][0]["unseen"]  # as 2026-12-13 wrote it
     (tmp_path / "matrix.json").write_text(json.dumps(old))
     prepare(cfg, tmp_path, quiet=True)  # no "other settings" error
+
+
+def test_lr_tuning_on_a_tiny_matrix(tmp_path, tiny_dataset, capsys):
+    """--tune-lr: per column and method one validation-only run per LR (never the test split), the lowest
+    validation loss wins, is recorded in matrix.json and trains the cell; the ablation column takes its base
+    column's LR; another seed's matrix reuses the choice with --tune-from; a rerun tunes nothing again."""
+    from ckanio.study.tuning import tune_dir
+    grid = [1e-4, 3e-3]
+    cfg = MatrixConfig(data_columns([f"ronin:{tiny_dataset}"], gravity_of="tiny"), methods=["ronin-tcn"],
+                       train=TrainConfig(**FAST), windows=WindowConfig(stride=20), tune_lr=grid, tune_epochs=1)
+    run_matrix(cfg, tmp_path / "m0", quiet=True)
+    manifest = json.loads((tmp_path / "m0" / "matrix.json").read_text())
+    tuned, table = manifest["tuned_lr"], manifest["tuning"]
+    col = cfg.columns[0]
+    for m in cfg.methods:
+        losses = table["tiny"][m]
+        assert set(losses) == {"0.0001", "0.003"}
+        assert tuned["tiny"][m] == float(min(losses, key=losses.get))  # the rule: lowest validation loss
+        for lr in grid:
+            run = tune_dir(tmp_path / "m0", cell_dir(tmp_path / "m0", col, m), lr)
+            assert (run / "validation.json").is_file() and not (run / METRICS_JSON).is_file()
+            assert not (run / "predictions.h5").exists()  # the test split was never scored
+            assert json.loads((run / CONFIG).read_text())["train"]["lr"] == lr
+        cell = json.loads((cell_dir(tmp_path / "m0", col, m) / CONFIG).read_text())
+        assert cell["train"]["lr"] == tuned["tiny"][m]
+    assert tuned["tiny (w/o gravity)"]["ronin-tcn"] == tuned["tiny"]["ronin-tcn"]
+    mtime = (tmp_path / "m0" / "matrix.json").stat().st_mtime_ns
+    run_matrix(cfg, tmp_path / "m0", quiet=True)  # resumed: nothing tuned or trained again
+    assert (tmp_path / "m0" / "matrix.json").stat().st_mtime_ns == mtime
+    seed1 = MatrixConfig(**{**cfg.__dict__, "train": TrainConfig(**{**FAST, "seed": 1}),
+                            "tune_from": str(tmp_path / "m0")})
+    run_matrix(seed1, tmp_path / "m1", quiet=True)
+    assert json.loads((tmp_path / "m1" / "matrix.json").read_text())["tuned_lr"] == tuned
+    assert not (tmp_path / "m1" / "_tune").exists()
+    from workbench.cli import main
+    capsys.readouterr()
+    assert main(["compare", str(tmp_path / "m0"), str(tmp_path / "m1"), "--json", "--metric", "ate_m"]) == 0
+    res = json.loads(capsys.readouterr().out)  # two seeds of one method each: the tuned LR is not the method
+    assert {r["method"] for r in res} == {"ronin-tcn"} and all(r["n_seeds"] == 2 for r in res)
+    bad = MatrixConfig(**{**cfg.__dict__, "tune_lr": [1e-3, 3e-3], "tune_from": str(tmp_path / "m0")})
+    with pytest.raises(RunError, match="another grid"):
+        run_matrix(bad, tmp_path / "m2", quiet=True)

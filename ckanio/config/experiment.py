@@ -14,7 +14,8 @@ what the run found (split, parameters, versions):
 Migration (``migrate``): format 1 (runs before 2026-12-14) had no ``format_version`` and kept a
 ``data.synthetic`` block (what to generate when the data was absent: generation is now an explicit
 step, so the block is dropped). Format 2 (before 2026-12-16) had no ``windows.rate_hz``: those runs windowed
-each dataset at its native rate, so the migration sets it to None. Reading any format: keys this version does not know are warned
+each dataset at its native rate, so the migration sets it to None. Format 3 (before 2026-12-17) had no
+``train.input_treatment``: its baselines read raw input, so the migration sets "as-published". Reading any format: keys this version does not know are warned
 about and ignored; keys that are missing take the dataclass defaults documented on each field.
 """
 
@@ -28,7 +29,7 @@ from ckanio.config.train import TrainConfig
 from ckanio.data.windows import WindowConfig
 from ckanio.utils.errors import RunError, warn
 
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 """config.json format written now; see ``migrate`` for the older ones."""
 
 
@@ -93,5 +94,8 @@ def migrate(d: dict, path: str = "config.json") -> dict:
     if version == 2:  # -> 3: windows.rate_hz (one rate rule); older runs used each dataset's native rate
         d["windows"] = {"rate_hz": None, **d.get("windows", {})}
         version = 3
+    if version == 3:  # -> 4: train.input_treatment; older baselines read raw input (CKANIO standardised itself)
+        d["train"] = {"input_treatment": "as-published", **d.get("train", {})}
+        version = 4
     d["format_version"] = version
     return d

@@ -46,6 +46,12 @@ class TrainConfig:
     """"mse" (the uniform protocol) or "nll" (TLIO's Gaussian NLL; models with ``forward_with_sigma``)."""
     nll_warmup_epochs: int = 0
     """With loss="nll": train this many epochs on MSE first."""
+    input_treatment: Literal["standardised", "as-published"] = "standardised"
+    """"standardised" (the uniform protocol): every network's input is standardised per channel with the training
+    split's mean and std, stored in the model (checkpoint, ONNX graph); "as-published": as each original, i.e.
+    CKANIO standardises (the paper) and the baselines read raw world-frame gyro and acc (gravity on z). PDR is
+    closed-form physics on raw input under both. With per-channel standardisation a constant g on acc z is removed
+    by the mean, so a "w/o gravity" column only shows a difference "as-published" (README, gravity ablation)."""
     seed: int = 0
     """Training seed: initial weights, window order, augmentation (the split has its own seed)."""
     device: str = "auto"

@@ -54,17 +54,22 @@ def versions() -> dict:
             "numpy": np.__version__, "h5py": h5py.__version__}
 
 
+VALIDATION_JSON = "validation.json"
+"""What a validation-only run (LR tuning) writes instead of metrics.json: its best validation loss."""
+
+
 def run_experiment(cfg: ExperimentConfig, run_dir: Path, resume: bool = False, quiet: bool = False,
-                   observer=None) -> dict:
+                   observer=None, validate_only: bool = False) -> dict:
     """Train and evaluate; everything lands in ``run_dir``. Returns the metrics summary. ``observer``
     (optional): an object with ``start(plan)`` and ``epoch(epoch, row, model)``, told about every epoch
-    on rank 0 (workbench's live stream); it never changes what is trained or written."""
+    on rank 0 (workbench's live stream); it never changes what is trained or written. ``validate_only``
+    (LR tuning): train and validate, never read the test split; writes validation.json."""
     bar = Progress("read dataset", 1, "seq", quiet)
     plan = resolve(cfg, Path(run_dir), resume, progress=lambda i, n: (setattr(bar, "total", n), bar.update(i)))
-    return execute(plan, quiet, observer)
+    return execute(plan, quiet, observer, validate_only)
 
 
-def execute(plan: RunPlan, quiet: bool = False, observer=None) -> dict:
+def execute(plan: RunPlan, quiet: bool = False, observer=None, validate_only: bool = False) -> dict:
     """Write the run folder, train, evaluate. Under torchrun every rank runs this; rank 0 writes."""
     cfg, run_dir = plan.cfg, plan.run_dir
     dist.init_from_env(pick_device(cfg.train.device))
@@ -95,6 +100,14 @@ def execute(plan: RunPlan, quiet: bool = False, observer=None) -> dict:
     if not dist.is_main():  # rank 0 evaluates
         dist.barrier()
         return {}
+    if validate_only:
+        best = min(history, key=lambda h: h["val_loss"] if np.isfinite(h["val_loss"]) else np.inf)  # diverged: last
+        summary = {"best_val_loss": float(best["val_loss"]), "best_epoch": int(best["epoch"]), "lr": cfg.train.lr,
+                   "epochs": len(history), "train_seconds": float(sum(h["seconds"] for h in history)),
+                   "wall_seconds": time.monotonic() - t_start}
+        atomic_write_json(run_dir / VALIDATION_JSON, summary)
+        dist.barrier()
+        return summary
     summary = evaluate_run(run_dir, plan.parts["test"], quiet=quiet)
     summary["train_seconds"] = float(sum(h["seconds"] for h in history))
     summary["wall_seconds"] = time.monotonic() - t_start

@@ -23,6 +23,7 @@ from ckanio.config.train import TrainConfig
 from ckanio.data.dataset import DataSpec, fixed_test_split, load_dataset, resolved_spec
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.windows import WindowConfig, WindowSet, require_window, split_sequences
+from ckanio.models.layers.standardize import InputStandardization
 from ckanio.models.registry import ModelInfo, create_model, model_info
 from ckanio.storage.ownership import check_output_dir
 from ckanio.storage.run_folder import (
@@ -237,8 +238,13 @@ def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
     if len(train_set) == 0 or len(val_set) == 0:
         raise UsageError(f"{spec.path}: no training or validation windows at window {cfg.windows.window}, "
                          f"stride {cfg.windows.stride}")
-    if hasattr(model, "set_input_stats") and not cfg.init_from:  # fine-tuned weights keep their own standardisation
-        model.set_input_stats(*train_set.channel_stats())
+    if not cfg.init_from:  # fine-tuned weights keep their own standardisation
+        norm = getattr(model, "input_norm", None)
+        if isinstance(norm, InputStandardization):  # the baselines: standardised or raw, as the protocol says
+            if cfg.train.input_treatment == "standardised":
+                norm.set(*train_set.channel_stats())
+        elif hasattr(model, "set_input_stats"):  # CKANIO standardises under both (the paper's own input treatment)
+            model.set_input_stats(*train_set.channel_stats())
     if hasattr(model, "calibrate") and not cfg.init_from:  # a closed-form fit on the training split (pdr)
         model.calibrate(train_set)
     return RunPlan(cfg, run_dir, resume, model, args, info, sequences, split, parts, train_set, val_set,

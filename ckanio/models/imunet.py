@@ -18,6 +18,7 @@ from __future__ import annotations
 import torch
 import torch.nn as nn
 
+from ckanio.models.layers.standardize import InputStandardization
 from ckanio.models.registry import register_model
 from ckanio.models.ronin_resnet import input_block, trunk_length
 
@@ -68,6 +69,7 @@ class IMUNet(nn.Module):
         if in_channels * window != out_channels * length:
             raise ValueError(f"IMUNet's noise layer needs in_channels x window ({in_channels} x {window}) = "
                              f"{out_channels} x {length} features (the original window of 200 fits)")
+        self.input_norm = InputStandardization(in_channels)
         self.input_block = input_block(in_channels, 64, maxpool=True)
         self.blocks = nn.Sequential(*[DSBlock(*p) for p in PLAN])
         self.output_block = nn.Sequential(nn.Conv1d(1024, out_channels, 2), nn.BatchNorm1d(out_channels))
@@ -76,6 +78,7 @@ class IMUNet(nn.Module):
         self.fc = nn.Linear(out_channels * length, out_dim)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = self.input_norm(x)
         f = self.output_block(self.blocks(self.input_block(x))).flatten(1)
         return self.fc(self.act(self.noise(f, x.flatten(1))))
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import torch
 import torch.nn as nn
 
+from ckanio.models.layers.standardize import InputStandardization
 from ckanio.models.registry import register_model
 from ckanio.models.ronin_resnet import (
     input_block,
@@ -41,6 +42,7 @@ class RNIN(nn.Module):
                  group_sizes=(2, 2, 2, 2), lstm_size: int = 256, lstm_layers: int = 1, code_channels: int = 128) -> None:
         super().__init__()
         self.window, self.context_windows = window, context_windows
+        self.input_norm = InputStandardization(in_channels)
         self.input_block = input_block(in_channels, 64, maxpool=False)
         self.residual_groups, c_out = residual_groups(64, group_sizes)
         self.post = nn.Sequential(nn.Conv1d(c_out, code_channels, 1, bias=False), nn.BatchNorm1d(code_channels))
@@ -55,7 +57,7 @@ class RNIN(nn.Module):
         s = self.context_windows
         if n != s * self.window:
             raise ValueError(f"RNIN expects {s} windows of {self.window} samples ({s * self.window}), got {n}")
-        w = x.reshape(b, c, s, self.window).permute(0, 2, 1, 3).reshape(b * s, c, self.window)
+        w = self.input_norm(x).reshape(b, c, s, self.window).permute(0, 2, 1, 3).reshape(b * s, c, self.window)
         code = self.post(self.residual_groups(self.input_block(w))).reshape(b, s, -1)
         out, _ = self.lstm(code)
         return out[:, -1]

@@ -16,6 +16,7 @@ from __future__ import annotations
 import torch
 import torch.nn as nn
 
+from ckanio.models.layers.standardize import InputStandardization
 from ckanio.models.registry import register_model
 
 
@@ -26,13 +27,14 @@ class RoninLSTM(nn.Module):
         if readout not in ("last", "mean"):
             raise ValueError(f"readout must be 'last' or 'mean', not {readout!r}")
         self.readout = readout
+        self.input_norm = InputStandardization(in_channels)
         self.lstm = nn.LSTM(in_channels, hidden, layers, batch_first=True, dropout=dropout)
         self.linear1 = nn.Linear(hidden, 10)
         self.linear2 = nn.Linear(10, out_dim)
 
     def forward_frames(self, x: torch.Tensor) -> torch.Tensor:
         """(B, 6, W) -> (B, W, out_dim): a velocity per frame."""
-        h, _ = self.lstm(x.transpose(1, 2))          # (B, W, hidden)
+        h, _ = self.lstm(self.input_norm(x).transpose(1, 2))          # (B, W, hidden)
         return self.linear2(self.linear1(h))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

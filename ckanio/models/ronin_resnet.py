@@ -15,6 +15,7 @@ from __future__ import annotations
 import torch
 import torch.nn as nn
 
+from ckanio.models.layers.standardize import InputStandardization
 from ckanio.models.registry import register_model
 
 
@@ -87,13 +88,14 @@ class RoninResNet1D(nn.Module):
                  base_plane: int = 64, kernel_size: int = 3, fc_dim: int = 512, trans_planes: int = 128,
                  dropout: float = 0.5) -> None:
         super().__init__()
+        self.input_norm = InputStandardization(in_channels)
         self.input_block = input_block(in_channels, base_plane, maxpool=True)
         self.residual_groups, c_out = residual_groups(base_plane, group_sizes, kernel_size)
         head = FCHead(c_out, trunk_length(window, len(group_sizes), True), out_dim, trans_planes, fc_dim, dropout)
         self.transition, self.fc = head.transition, head.fc  # the original's module names
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.fc(self.transition(self.residual_groups(self.input_block(x))))
+        return self.fc(self.transition(self.residual_groups(self.input_block(self.input_norm(x)))))
 
 
 def tuple_args(kwargs: dict, *keys: str) -> dict:

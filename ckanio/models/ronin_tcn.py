@@ -19,6 +19,7 @@ import torch
 import torch.nn as nn
 from torch.nn.utils.parametrizations import weight_norm
 
+from ckanio.models.layers.standardize import InputStandardization
 from ckanio.models.registry import register_model
 from ckanio.models.ronin_resnet import tuple_args
 
@@ -52,6 +53,7 @@ class RoninTCN(nn.Module):
         if readout not in ("last", "mean"):
             raise ValueError(f"readout must be 'last' or 'mean', not {readout!r}")
         self.readout = readout
+        self.input_norm = InputStandardization(in_channels)
         blocks, c_in = [], in_channels
         for i, c in enumerate(channels):
             blocks.append(TemporalBlock(c_in, c, kernel_size, 2 ** i, dropout))
@@ -63,7 +65,7 @@ class RoninTCN(nn.Module):
 
     def forward_frames(self, x: torch.Tensor) -> torch.Tensor:
         """(B, 6, W) -> (B, W, out_dim): a velocity per frame (causal)."""
-        return self.output_layer(self.drop(self.tcn(x))).transpose(1, 2)
+        return self.output_layer(self.drop(self.tcn(self.input_norm(x)))).transpose(1, 2)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         v = self.forward_frames(x)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import torch
 import torch.nn as nn
 
+from ckanio.models.layers.standardize import InputStandardization
 from ckanio.models.registry import register_model
 from ckanio.models.ronin_resnet import (
     FCHead,
@@ -33,6 +34,7 @@ class TLIONet(nn.Module):
     def __init__(self, in_channels: int = 6, out_dim: int = 3, window: int = 200, group_sizes=(2, 2, 2, 2),
                  base_plane: int = 64, dropout: float = 0.5) -> None:
         super().__init__()
+        self.input_norm = InputStandardization(in_channels)
         self.input_block = input_block(in_channels, base_plane, maxpool=True)
         self.residual_groups, c_out = residual_groups(base_plane, group_sizes)
         length = trunk_length(window, len(group_sizes), True)
@@ -40,11 +42,11 @@ class TLIONet(nn.Module):
         self.log_sigma_head = FCHead(c_out, length, out_dim, dropout=dropout)
 
     def forward_with_sigma(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        z = self.residual_groups(self.input_block(x))
+        z = self.residual_groups(self.input_block(self.input_norm(x)))
         return self.mean_head(z), self.log_sigma_head(z).clamp(*LOG_SIGMA_RANGE)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.mean_head(self.residual_groups(self.input_block(x)))  # the sigma head only under NLL
+        return self.mean_head(self.residual_groups(self.input_block(self.input_norm(x))))  # the sigma head only under NLL
 
 
 @register_model("tlio", display="TLIO", group="comparison", outputs=("velocity", "sigma"),

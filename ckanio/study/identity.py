@@ -24,9 +24,9 @@ NOT_THE_METHOD = {
 }
 """Settings that do not make another method: the seed (runs of several seeds are one method's
 samples) and how a run was executed; and the window fields the plan derives from the model."""
-NOT_THE_MATRIX = {"columns", "methods", "synthetic", "split_seed", "tuned_lr", "tuning"}
+NOT_THE_MATRIX = {"columns", "methods", "synthetic", "split_seed", "tuned_lr", "tuning", "tune_from"}
 """A matrix's settings without its cells (columns, methods; which walks: checked apart) and without what LR
-tuning chose (the rule, ``tune``, is the method; the LR it picked per column is its outcome)."""
+tuning chose or where it was taken from (the rule, ``tune_lr``, is the method; the LR it picked is its outcome)."""
 
 
 def _value(v: Any) -> Any:

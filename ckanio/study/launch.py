@@ -107,7 +107,7 @@ class CellJob(_Base):
 
     def __call__(self, cfg_dict: dict, column: str, method: str, out: str, threads: int) -> dict:
         from ckanio.study.matrix import run_cell
-        return run_cell(cfg_dict, column, method, out, threads)
+        return run_cell(cfg_dict, column, method, out, threads=threads)
 
     def checkpoint(self, *args, **kwargs):
         # the state is on disk (checkpoint_last.pt every epoch): requeue the same call, which resumes
@@ -204,8 +204,8 @@ def _epoch(path: Path) -> str:
 
 
 def _last_log_line(out: Path, job_id: str) -> str:
-    from ckanio.study.matrix import _last_line
-    return _last_line(_job_paths(out, job_id).stderr)
+    from ckanio.study.pool import last_line
+    return last_line(_job_paths(out, job_id).stderr)
 
 
 def cell_status(cfg, out: Path) -> list[dict]:
@@ -271,10 +271,24 @@ def _executor(lc: LaunchConfig, out: Path):
 def launch(cfg, out: Path, lc: LaunchConfig, quiet: bool = False, poll_s: float = 2.0) -> dict:
     """Submit every cell that is neither finished nor queued/running; with submitit-local wait for them
     (at most ``array_parallelism`` at once). Returns {"cells", "submitted", "skipped", "failed", ...}."""
-    from ckanio.study.matrix import _jsonable, cell_dir, cell_state, cells, prepare
+    from ckanio.study.matrix import (
+        _jsonable,
+        cell_dir,
+        cell_state,
+        cells,
+        prepare,
+        tune_matrix,
+    )
     out = Path(out)
     t0 = time.monotonic()
+    if cfg.tune_lr and not cfg.tune_from and not (out / "matrix.json").is_file():
+        raise UsageError("--tune-lr tunes in this process, not through the launcher: run the tuning with "
+                         "--launcher local, or give --tune-from a matrix folder that was tuned")
     prepare(cfg, out, quiet)
+    if cfg.tune_lr:
+        if not cfg.tune_from and not read_json(out / "matrix.json").get("tuned_lr"):
+            raise UsageError(f"{out}: not tuned yet; --tune-lr tunes only with --launcher local (or give --tune-from)")
+        tune_matrix(cfg, out, quiet=quiet)  # copies --tune-from's choice into matrix.json
     records = _records(out)
     states = slurm_states(out, records)
     todo, skipped, in_flight = [], 0, 0

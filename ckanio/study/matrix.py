@@ -24,9 +24,7 @@ from __future__ import annotations
 import contextlib
 import os
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, replace
-from multiprocessing import get_context
 from pathlib import Path
 
 from ckanio.config.train import TrainConfig
@@ -37,6 +35,8 @@ from ckanio.models.registry import list_models, model_info
 from ckanio.storage.atomic import atomic_write_json
 from ckanio.storage.ownership import check_output_dir, claim_dir, is_owned
 from ckanio.storage.run_folder import CONFIG, METRICS_JSON, read_json
+from ckanio.study.pool import run_tasks
+from ckanio.study.tuning import choose, tune_dir, tune_tasks, tuned_from
 from ckanio.utils.errors import CkanioError, RunError
 from ckanio.utils.progress import log
 
@@ -101,18 +101,21 @@ SYNTHETIC_BENCHMARK_V2 = [
 ]
 """Benchmark v2: columns whose 8:1:1 split holds >= 10 test walks, and an unseen column (generator v1's world)."""
 _V2_WORLD = {"version": 2}
+_V3_MIXED = {**_V2_WORLD}
+_V3_UNSEEN_TRAIN = {**_V2_WORLD, "placements": ["handheld", "pocket", "bag"], "motion": {"speed_max_m_s": 1.6}}
 SYNTHETIC_BENCHMARK_V3 = [
     SyntheticDataset("synth-mixed", "generator v2 (gait calibrated against real phone walks): all four placements "
-                     "changing every 15-45 s, walkers' preferred speeds 0.65-1.35 m/s; 100 walks: 10 test walks",
-                     100, 60.0, 2101, dict(_V2_WORLD)),
+                     "changing every 15-45 s, walkers' preferred speeds 0.65-1.35 m/s; 90 walks split 80/10 into "
+                     "train/val, and 50 more walks of the same world fixed as the test split (written unseen_000...)",
+                     90, 60.0, 2101, dict(_V3_MIXED), unseen={"n_sequences": 50, "config": dict(_V3_MIXED)}),
     SyntheticDataset("synth-unseen", "generator v2: train/val handheld, pocket and bag at the walkers' own speeds "
-                     "(90 walks); test: 12 walks swinging in the hand at 1.6-2.0 m/s, a placement and a speed band "
-                     "never seen in training", 90, 60.0, 2202,
-                     {**_V2_WORLD, "placements": ["handheld", "pocket", "bag"], "motion": {"speed_max_m_s": 1.6}},
-                     unseen={"n_sequences": 12, "config": {**_V2_WORLD, "placements": ["swing"], "motion": {
+                     "(90 walks); test: 50 walks swinging in the hand at 1.6-2.0 m/s, a placement and a speed band "
+                     "never seen in training", 90, 60.0, 2202, dict(_V3_UNSEEN_TRAIN),
+                     unseen={"n_sequences": 50, "config": {**_V2_WORLD, "placements": ["swing"], "motion": {
                          "speed_min_m_s": 1.6, "speed_max_m_s": 2.0, "preferred_speed_m_s": [1.5, 1.9]}}}),
 ]
-"""Benchmark v3: benchmark v2's design in generator v2's calibrated world (the default since 2026-12-16)."""
+"""Benchmark v3: benchmark v2's design in generator v2's calibrated world, with 50 test walks per column (test walks
+cost only evaluation; at 10 the walk part of the interval dominated). The default since 2026-12-16."""
 BENCHMARKS = {"v1": SYNTHETIC_BENCHMARK, "v2": SYNTHETIC_BENCHMARK_V2, "v3": SYNTHETIC_BENCHMARK_V3}
 GRAVITY_ABLATION_OF = "synth-mixed"
 
@@ -138,6 +141,13 @@ class MatrixConfig:
     """The synthetic columns' recipes (generated into DIR/_data/<name> before any cell runs)."""
     method_train: dict[str, dict] = field(default_factory=dict)
     """Per-method TrainConfig overrides, e.g. {"tlio": {"loss": "nll"}} (an original's own loss)."""
+    tune_lr: list[float] = field(default_factory=list)
+    """Learning rates to choose from per column and method on the validation split (ckanio/study/tuning.py);
+    empty: every cell trains at ``train.lr``."""
+    tune_epochs: int | None = None
+    """Epochs of each tuning run (None: the cells' own)."""
+    tune_from: str | None = None
+    """Another matrix folder whose tuned LRs every cell uses (the same columns and grid; e.g. seed 0's)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -147,7 +157,8 @@ class MatrixConfig:
         return MatrixConfig(columns=[Column(**c) for c in d["columns"]], methods=list(d["methods"]),
                             train=TrainConfig(**d["train"]), windows=WindowConfig(**d["windows"]),
                             split_seed=d["split_seed"], synthetic=[SyntheticDataset(**s) for s in d["synthetic"]],
-                            method_train=d.get("method_train", {}))
+                            method_train=d.get("method_train", {}), tune_lr=[float(x) for x in d.get("tune_lr", [])],
+                            tune_epochs=d.get("tune_epochs"), tune_from=d.get("tune_from"))
 
 
 def synthetic_columns(out: Path, datasets: list[SyntheticDataset] = SYNTHETIC_BENCHMARK,
@@ -194,48 +205,63 @@ def cell_state(path: Path) -> str:
     return "stale" if path.exists() else "new"
 
 
-def _experiment(cfg: MatrixConfig, column: Column, method: str):
+def _experiment(cfg: MatrixConfig, column: Column, method: str, lr: float | None = None, tune: bool = False):
     from ckanio.config.experiment import ExperimentConfig
+    train = replace(cfg.train, **cfg.method_train.get(method, {}))
+    if lr is not None:
+        train = replace(train, lr=lr)
+    if tune and cfg.tune_epochs:
+        train = replace(train, epochs=cfg.tune_epochs)
     return ExperimentConfig(data=column.data, model=method, windows=replace(cfg.windows, remove_gravity=column.remove_gravity),
-                            train=replace(cfg.train, **cfg.method_train.get(method, {})), split_seed=cfg.split_seed)
+                            train=train, split_seed=cfg.split_seed)
 
 
-def run_cell(cfg_dict: dict, column_name: str, method: str, out: str, threads: int | None = None,
-             quiet: bool = False) -> dict:
-    """Train + evaluate one cell (in a worker process or in-process). Returns its summary."""
+def cell_lr(cfg: MatrixConfig, out: Path, column: Column, method: str) -> float | None:
+    """The cell's tuned LR from DIR/matrix.json (None without tuning)."""
+    if not cfg.tune_lr:
+        return None
+    tuned = read_json(Path(out) / "matrix.json").get("tuned_lr") or {}
+    if method not in tuned.get(column.name, {}):
+        raise RunError(Path(out) / "matrix.json", f"has no tuned learning rate for {column.name} / {method} yet "
+                                                  "(the matrix tunes before its cells run)")
+    return float(tuned[column.name][method])
+
+
+def run_cell(cfg_dict: dict, column_name: str, method: str, out: str, tune_lr: float | None = None,
+             threads: int | None = None, quiet: bool = False) -> dict:
+    """Train + evaluate one cell (in a worker process or in-process), or with ``tune_lr`` one validation-only
+    tuning run of it at that LR. Returns its summary."""
     import torch
 
-    from ckanio.engine.execute import run_experiment
+    from ckanio.engine.execute import VALIDATION_JSON, run_experiment
     if threads:
         torch.set_num_threads(threads)
     cfg = MatrixConfig.from_dict(cfg_dict)
     column = next(c for c in cfg.columns if c.name == column_name)
-    path = cell_dir(Path(out), column, method)
-    state = cell_state(path)
-    if state == "done":
-        return read_json(path / METRICS_JSON)
-    # "stale" (our marker, no config.json: an attempt that died before writing it, or one another job is just
-    # starting) is never deleted: the run is planned into the same folder, whose files are all rewritten atomically
+    if tune_lr is not None:
+        path = tune_dir(Path(out), cell_dir(Path(out), column, method), tune_lr)
+        if (path / VALIDATION_JSON).is_file():
+            return read_json(path / VALIDATION_JSON)
+        exp, resume = _experiment(cfg, column, method, tune_lr, tune=True), (path / CONFIG).is_file()
+    else:
+        path = cell_dir(Path(out), column, method)
+        state = cell_state(path)
+        if state == "done":
+            return read_json(path / METRICS_JSON)
+        # "stale" (our marker, no config.json: an attempt that died before writing it, or one another job is just
+        # starting) is never deleted: the run is planned into the same folder, whose files are all rewritten atomically
+        exp, resume = _experiment(cfg, column, method, cell_lr(cfg, Path(out), column, method)), state == "partial"
     with contextlib.ExitStack() as stack:
         if threads is not None:  # a worker: progress into DIR/_logs/, tailed by run_matrix
-            log_path = log_file(Path(out), column, method)
+            log_path = log_file(Path(out), column, method, tune_lr)
             log_path.parent.mkdir(parents=True, exist_ok=True)
             stack.enter_context(contextlib.redirect_stderr(stack.enter_context(open(log_path, "a"))))
-        return run_experiment(_experiment(cfg, column, method), path, resume=(state == "partial"), quiet=quiet)
+        return run_experiment(exp, path, resume=resume, quiet=quiet, validate_only=tune_lr is not None)
 
 
-def log_file(out: Path, column: Column, method: str) -> Path:
-    return Path(out) / "_logs" / f"{cell_dir(out, column, method).parent.name}__{method}.log"
-
-
-def _last_line(path: Path) -> str:
-    try:
-        with open(path, "rb") as f:
-            f.seek(max(0, f.seek(0, 2) - 400))
-            lines = f.read().decode(errors="replace").strip().splitlines()
-        return lines[-1] if lines else ""
-    except OSError:
-        return ""
+def log_file(out: Path, column: Column, method: str, tune_lr: float | None = None) -> Path:
+    lr = "" if tune_lr is None else f"__tune_{tune_lr:g}"
+    return Path(out) / "_logs" / f"{cell_dir(out, column, method).parent.name}__{method}{lr}.log"
 
 
 def prepare(cfg: MatrixConfig, out: Path, quiet: bool = False) -> None:
@@ -284,64 +310,66 @@ def _jsonable(d: dict) -> dict:
     return json.loads(json.dumps(d))
 
 
-def stop_workers(pool: ProcessPoolExecutor) -> None:
-    """Drop the queued calls and stop the worker processes now, instead of waiting for the running cells."""
-    if hasattr(pool, "terminate_workers"):  # Python >= 3.14
-        pool.terminate_workers()
-        return
-    procs = list((getattr(pool, "_processes", None) or {}).values())  # the executor's own children; shutdown
-    pool.shutdown(wait=False, cancel_futures=True)                    # forgets them, so take them first
-    for proc in procs:
-        proc.terminate()
-    for proc in procs:
-        proc.join(timeout=10)
+def _run_tasks(tasks: list[tuple[Column, str, float | None]], cfg_dict: dict, out: Path, jobs: int, quiet: bool,
+               heartbeat_s: float, report) -> None:
+    """``run_cell`` for every (column, method, tune_lr) task (ckanio/study/pool.py)."""
+    run_tasks(run_cell, tasks, lambda t: (cfg_dict, t[0].name, t[1], str(out), t[2]), lambda t: log_file(out, *t),
+              lambda t: f"{t[0].name} / {t[1]}" + ("" if t[2] is None else f" (tuning lr {t[2]:g})"), jobs, quiet,
+              heartbeat_s, lambda t, s: report(*t, s))
+
+
+def tune_matrix(cfg: MatrixConfig, out: Path, jobs: int = 1, quiet: bool = False, heartbeat_s: float = 60.0) -> dict:
+    """Choose every (column, method)'s LR on the validation split (ckanio/study/tuning.py) and record it in
+    DIR/matrix.json; a matrix tuned before (or ``tune_from``) is not tuned again. Returns tuned_lr."""
+    manifest = read_json(out / "matrix.json")
+    if manifest.get("tuned_lr"):
+        return manifest["tuned_lr"]
+    todo = cells(cfg)
+    if cfg.tune_from:
+        tuned, table = tuned_from(cfg, Path(cfg.tune_from), todo)
+        log(f"matrix: learning rates from {cfg.tune_from}", quiet)
+    else:
+        tasks = tune_tasks(cfg, todo)
+        log(f"matrix: tuning the learning rate ({', '.join(f'{x:g}' for x in cfg.tune_lr)}) of {len(tasks) // len(cfg.tune_lr)} "
+            f"column x method pairs on the validation split: {len(tasks)} runs", quiet)
+        losses: dict = {}
+        t0 = time.monotonic()
+
+        def report(c: Column, m: str, lr: float | None, s: dict) -> None:
+            losses[(c.name, m, lr)] = s["best_val_loss"]
+            log(f"[tune {len(losses)}/{len(tasks)}] {c.name} / {m} lr {lr:g}: best val loss {s['best_val_loss']:.4f} "
+                f"(epoch {s['best_epoch']}; {time.monotonic() - t0:.0f} s since start)", quiet)
+
+        _run_tasks(tasks, _jsonable(cfg.to_dict()), out, jobs, quiet, heartbeat_s, report)
+        tuned, table = choose(cfg, todo, losses)
+    atomic_write_json(out / "matrix.json", {**cfg.to_dict(), "tuned_lr": tuned, "tuning": table})
+    for col, by_method in tuned.items():
+        log(f"matrix: tuned LR on {col}: " + ", ".join(f"{m} {lr:g}" for m, lr in by_method.items()), quiet)
+    return tuned
 
 
 def run_matrix(cfg: MatrixConfig, out: Path, jobs: int = 1, quiet: bool = False, heartbeat_s: float = 60.0) -> dict:
-    """Run every pending cell; returns {"cells": n, "ran": n, "skipped": n, "wall_seconds": s}."""
+    """Run every pending cell (after LR tuning when ``cfg.tune_lr``); returns {"cells": n, "ran": n, "skipped": n,
+    "wall_seconds": s}."""
     out = Path(out)
     t0 = time.monotonic()
     prepare(cfg, out, quiet)
+    if cfg.tune_lr:
+        tune_matrix(cfg, out, jobs, quiet, heartbeat_s)
     todo = cells(cfg)
     pending = [(c, m) for c, m in todo if cell_state(cell_dir(out, c, m)) != "done"]
     log(f"matrix: {len(todo)} cells, {len(todo) - len(pending)} already done, {len(pending)} to run "
         f"in {jobs} process(es)", quiet)
-    cfg_dict = _jsonable(cfg.to_dict())
     done = 0
 
-    def report(c: Column, m: str, s: dict, t: float) -> None:
+    def report(c: Column, m: str, lr: float | None, s: dict) -> None:
         nonlocal done
         done += 1
         mean = s.get("mean", {})
         log(f"[{done}/{len(pending)}] {c.name} / {m}: ATE {mean.get('ate_m', float('nan')):.2f} m, "
-            f"RTE {mean.get('rte_m', float('nan')):.2f} m ({t:.0f} s since start)", quiet)
+            f"RTE {mean.get('rte_m', float('nan')):.2f} m ({time.monotonic() - t0:.0f} s since start)", quiet)
 
-    if jobs <= 1:
-        for c, m in pending:
-            report(c, m, run_cell(cfg_dict, c.name, m, str(out), quiet=quiet), time.monotonic() - t0)
-    else:
-        threads = max(1, (os.cpu_count() or 1) // jobs)
-        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(run_cell, cfg_dict, c.name, m, str(out), threads): (c, m) for c, m in pending}
-            waiting = set(futures)
-            while waiting:
-                finished, waiting = wait(waiting, timeout=heartbeat_s, return_when=FIRST_COMPLETED)
-                for f in finished:
-                    c, m = futures[f]
-                    try:
-                        summary = f.result()
-                    except BaseException:  # a failed cell stops the matrix now: queued cells are dropped and
-                        running = [f"{c.name} / {m}" for g, (c, m) in futures.items() if g.running()]
-                        stop_workers(pool)  # the running ones stopped (each resumes from its last epoch next time)
-                        if running:
-                            log(f"matrix: a cell failed; stopped {', '.join(running)} (rerun to resume them)", quiet)
-                        raise
-                    report(c, m, summary, time.monotonic() - t0)
-                if not finished:  # a heartbeat: what each running cell is doing
-                    for f in waiting:  # (the pool marks queued calls running too: those have no log yet)
-                        c, m = futures[f]
-                        if f.running() and log_file(out, c, m).is_file():
-                            log(f"  running {c.name} / {m}: {_last_line(log_file(out, c, m))}", quiet)
+    _run_tasks([(c, m, None) for c, m in pending], _jsonable(cfg.to_dict()), out, jobs, quiet, heartbeat_s, report)
     timing = {"cells": len(todo), "ran": len(pending), "skipped": len(todo) - len(pending), "jobs": jobs,
               "wall_seconds": time.monotonic() - t0, "cpu_count": os.cpu_count(),
               "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}

@@ -87,6 +87,14 @@ class ReproduceArgs:
     original_protocols: bool = False
     """Where an original trained differently (registry metadata): RoNIN LSTM/TCN sequence to sequence, TLIO and RNIN
     with their Gaussian NLL; off, every method trains under the uniform protocol."""
+    tune_lr: tuple[float, ...] = ()
+    """Learning rates to choose from (e.g. 3e-4 1e-3 3e-3): per column and method, a run per LR on the training split,
+    the one with the lowest validation loss recorded in DIR/matrix.json and used by the cell (ckanio/study/tuning.py).
+    None given: every cell trains at --lr."""
+    tune_epochs: int | None = None
+    """Epochs of each tuning run (None: the cells' own --epochs)."""
+    tune_from: Path | None = None
+    """Use the LRs another matrix folder tuned (same columns and --tune-lr), e.g. seed 0's for every other seed."""
     train: Annotated[TrainConfig, Flat] = field(default_factory=TrainConfig)
     windows: Annotated[WindowConfig, Flat] = field(default_factory=WindowConfig)
     split_seed: int = 0
@@ -131,7 +139,13 @@ class ReproduceArgs:
             columns, synthetic = synthetic_columns(self.out, bench, gravity), list(bench)
         cfg = MatrixConfig(columns=columns, methods=methods, train=self.train, windows=self.windows,
                            split_seed=self.split_seed, synthetic=synthetic,
-                           method_train=original_protocols(methods) if self.original_protocols else {})
+                           method_train=original_protocols(methods) if self.original_protocols else {},
+                           tune_lr=sorted(float(x) for x in self.tune_lr), tune_epochs=self.tune_epochs,
+                           tune_from=str(self.tune_from.resolve()) if self.tune_from else None)
+        if any(x <= 0 for x in cfg.tune_lr) or (self.tune_epochs is not None and self.tune_epochs < 1):
+            raise UsageError("--tune-lr takes positive learning rates and --tune-epochs a positive count")
+        if self.tune_from and not self.tune_lr:
+            raise UsageError("--tune-from needs the --tune-lr grid it was tuned over")
         if self.launch.launcher != "local":
             result = launch(cfg, self.out, self.launch, quiet=self.quiet)
             if result["failed"]:
