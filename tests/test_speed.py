@@ -103,8 +103,12 @@ def test_streaming_matches_the_batch_path_with_bounded_memory(tiny_run, tiny_dat
     from ckanio.storage.run_folder import load_model
     ws = WindowSet([seq], WindowConfig(stride=20))
     x, _ = ws.gather(np.arange(len(ws)))
+    from ckanio.deploy.fold import (
+        inference_copy,  # what every backend runs (tests/test_fold.py: = the model)
+    )
+    model = inference_copy(load_model(tiny_run))
     with torch.no_grad():
-        single = torch.cat([load_model(tiny_run)(x[i:i + 1]) for i in range(len(x))]).numpy()
+        single = torch.cat([model(x[i:i + 1]) for i in range(len(x))]).numpy()
     np.testing.assert_allclose(got[:, 1:3], single, atol=1e-6)
     # positions: the batch path's trapezoid from the same start, here from 0
     p_ref = np.concatenate([[0, 0], np.cumsum(0.5 * (ref["v_pred"][1:] + ref["v_pred"][:-1])
@@ -185,3 +189,20 @@ def test_compiled_training_runs_and_keeps_an_eager_checkpoint(tiny_dataset, tmp_
     sd = torch.load(out / "checkpoint.pt", weights_only=True)["state_dict"]
     assert not any(k.startswith("_orig_mod") for k in sd)  # the eager module's keys
     load_model(out)
+
+
+@pytest.mark.parametrize("which", ["tiny_run", "resnet_run"])
+def test_int8_backend_is_measured_by_its_ate_change(which, request, tmp_path):
+    """int8 (static, calibrated on training windows) is not exact: the export records its largest output
+    difference, and evaluation through it is scored like any backend; its ATE change against fp32 on the same
+    walks is what the user reads (here it must stay a sane fraction; the demo's figure is in the README)."""
+    from ckanio.engine.execute import evaluate_run
+    run = tmp_path / "run"
+    shutil.copytree(request.getfixturevalue(which), run)
+    assert main(["export", str(run), "--format", "onnx"]) == 0
+    meta = json.loads((run / "export" / "model.onnx.json").read_text())
+    assert (run / "export" / "model.int8.onnx").is_file() and meta["int8"]["max_abs_difference_vs_torch"] is not None
+    fp32 = evaluate_run(run, quiet=True, backend="torch")["mean"]["ate_m"]
+    int8 = evaluate_run(run, quiet=True, backend="onnxruntime-int8")["mean"]["ate_m"]
+    assert np.isfinite(int8) and abs(int8 / fp32 - 1) < 0.5, (fp32, int8)
+    assert evaluate_run(run, quiet=True, backend="onnxruntime")["mean"]["ate_m"] == pytest.approx(fp32, rel=1e-4)

@@ -3,9 +3,14 @@
     torch        the eager module under no_grad
     compiled     torch.compile (inductor) of it; batches padded to one size, so one graph serves all
     onnxruntime  the run's model exported to ONNX (ckanio/deploy/onnx_export.py) in ONNX Runtime
+    onnxruntime-int8  the same graph quantized to int8 (ckanio/deploy/quantize.py; export writes model.int8.onnx,
+                 static, calibrated on training windows); not exact: its ATE change is measured, never a default
     auto         compiled when a C/C++ compiler is present and there are at least
                  ``AUTO_MIN_BATCHES`` batches to run (benchmarks/compile_payoff.py: inference
                  compiles in ~9 s and gains 5-17 %, so it pays off only on hours of IMU), else torch
+
+Every backend runs the run's inference copy (``fold=True``, ckanio/deploy/fold.py): BatchNorm folded into the
+layer before it and the KAN layers' T_0 channel turned into a bias, exact up to float rounding.
 
 ``precision="bf16"`` runs the torch backends under bfloat16 autocast (meant for CUDA; on a CPU
 without bf16 matrix units it is slower); predictions come back as float32.
@@ -19,10 +24,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ckanio.deploy.fold import inference_copy
+from ckanio.deploy.quantize import INT8_FILE
 from ckanio.utils.errors import UsageError
 from ckanio.utils.torch_compile import compile_module, compiler_missing
 
-BACKENDS = ("auto", "torch", "compiled", "onnxruntime")
+BACKENDS = ("auto", "torch", "compiled", "onnxruntime", "onnxruntime-int8")
 AUTO_MIN_BATCHES = 400
 PRECISIONS = ("fp32", "bf16")
 
@@ -33,11 +40,11 @@ def resolve_backend(name: str, n_batches: int) -> str:
         raise UsageError(f"--backend {name!r} is not one of {', '.join(BACKENDS)}")
     if name == "compiled" and compiler_missing():
         raise UsageError(f"--backend compiled: {compiler_missing()}")
-    if name == "onnxruntime":
+    if name.startswith("onnxruntime"):
         try:
             import onnxruntime  # noqa: F401
         except ImportError:
-            raise UsageError("--backend onnxruntime needs onnxruntime: pip install -e '.[onnx]'") from None
+            raise UsageError(f"--backend {name} needs onnxruntime: pip install -e '.[onnx]'") from None
     if name != "auto":
         return name
     return "compiled" if not compiler_missing() and n_batches >= AUTO_MIN_BATCHES else "torch"
@@ -48,18 +55,21 @@ class Backend:
 
     def __init__(self, model: torch.nn.Module, name: str, batch_size: int = 1024, device: torch.device | None = None,
                  onnx_path: Path | None = None, precision: str = "fp32", threads: int | None = None,
-                 onnx_model: bytes | None = None) -> None:
+                 onnx_model: bytes | None = None, fold: bool = True) -> None:
         if precision not in PRECISIONS:
             raise UsageError(f"precision {precision!r} is not one of {', '.join(PRECISIONS)}")
         self.name, self.batch_size, self.precision = name, batch_size, precision
-        self.model = model.eval()
+        # the inference copy (ckanio/deploy/fold.py: BatchNorm folded, KAN T_0 as a bias): the same function, less work
+        self.model = inference_copy(model) if fold else model.eval()
         self.device = device or next(model.parameters()).device
         self.fn = compile_module(self.model) if name == "compiled" else self.model
         self.session = None
-        if name == "onnxruntime":
+        if name.startswith("onnxruntime"):
             from ckanio.deploy.onnx_export import onnx_session
+            if name == "onnxruntime-int8" and onnx_path is not None:
+                onnx_path = Path(onnx_path).with_name(INT8_FILE)
             if onnx_model is None and (onnx_path is None or not Path(onnx_path).is_file()):
-                raise UsageError("--backend onnxruntime needs the run's ONNX model: workbench export RUN --format onnx")
+                raise UsageError(f"--backend {name} needs the run's ONNX model: workbench export RUN --format onnx")
             self.session = onnx_session(onnx_model if onnx_model is not None else onnx_path, threads)
             self.input_name = self.session.get_inputs()[0].name
 

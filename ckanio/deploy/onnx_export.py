@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ckanio.deploy.quantize import INT8_FILE, int8_bytes
 from ckanio.storage.atomic import atomic_write_bytes
 from ckanio.storage.run_folder import CHECKPOINT, load_model, read_config
 from ckanio.utils.errors import UsageError
@@ -65,7 +66,10 @@ def export_onnx(run: Path, out_dir: Path) -> list[Path]:
     model = check_exportable(run).eval()
     cfg = read_config(run)
     window = cfg["windows"]["window"] * cfg["windows"].get("history", 1)
-    data = onnx_bytes(model, window, f"{run}: ONNX export of {cfg['model']['name']}")
+    from ckanio.deploy.fold import (
+        inference_copy,  # the graph of the folded copy, checked against the original
+    )
+    data = onnx_bytes(inference_copy(model), window, f"{run}: ONNX export of {cfg['model']['name']}")
     diff = max_difference(data, model, window)
     meta = {"model": cfg["model"]["name"], "model_args": cfg["model"]["args"], "opset": OPSET,
             "input": {"name": "imu", "shape": ["batch", 6, window], "dtype": "float32",
@@ -74,10 +78,35 @@ def export_onnx(run: Path, out_dir: Path) -> list[Path]:
             "output": {"name": "velocity", "shape": ["batch", cfg["windows"]["target_dim"]],
                        "meaning": "mean world-frame velocity of the window, m/s"},
             "max_abs_difference_vs_torch": diff}
+    int8 = int8_bytes(data, calibration_windows(run, cfg))
+    meta["int8"] = {"file": INT8_FILE, "quantization": "static QDQ, int8 weights and activations, ranges from 512 "
+                    "training windows (ckanio/deploy/quantize.py); not exact: measure its ATE change "
+                    "(workbench eval RUN --backend onnxruntime-int8)",
+                    "max_abs_difference_vs_torch": max_difference(int8, model, window)}
     claim_dir(out_dir, "export")
     atomic_write_bytes(out_dir / "model.onnx", data)
+    atomic_write_bytes(out_dir / INT8_FILE, int8)
     atomic_write_bytes(out_dir / "model.onnx.json", (json.dumps(meta, indent=2) + "\n").encode())
-    return [out_dir / "model.onnx", out_dir / "model.onnx.json"]
+    return [out_dir / "model.onnx", out_dir / INT8_FILE, out_dir / "model.onnx.json"]
+
+
+def calibration_windows(run: Path, cfg: dict, n: int = 512) -> np.ndarray | None:
+    """``n`` evenly spaced training windows of the run (raw input, (n, 6, H W)); None when its data is gone."""
+    from ckanio.config.experiment import ExperimentConfig
+    from ckanio.data.dataset import DataSpec, load_dataset
+    from ckanio.data.windows import WindowSet
+    from ckanio.storage.run_folder import run_data
+    from ckanio.utils.arrays import evenly_spaced
+    from ckanio.utils.errors import CkanioError
+    try:
+        exp = ExperimentConfig.from_dict(cfg)
+        seqs = load_dataset(DataSpec.parse(run_data(run, cfg)), names=cfg["data"]["split"]["train"],
+                            rate_hz=exp.windows.rate_hz)
+    except (CkanioError, OSError, KeyError):
+        return None
+    ws = WindowSet(seqs, exp.windows)
+    x, _ = ws.gather(evenly_spaced(len(ws), n))
+    return x.numpy()
 
 
 def onnx_bytes(model: torch.nn.Module, window: int, what: str = "ONNX export") -> bytes:

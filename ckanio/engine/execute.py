@@ -139,8 +139,8 @@ def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str
     windows = per_sequence_windows(sequences, cfg.windows)
     name = resolve_backend(backend, sum(-(-len(w) // 1024) for w in windows))
     dev = pick_device(device)
-    runner = None if name == "torch" and cfg.train.precision == "fp32" else Backend(
-        model.to(dev), name, 1024 // cfg.windows.history, dev, run_dir / "export" / "model.onnx", cfg.train.precision)
+    runner = Backend(model.to(dev), name, 1024 // cfg.windows.history, dev, run_dir / "export" / "model.onnx",
+                     cfg.train.precision)  # the folded inference copy on every backend (ckanio/deploy/fold.py)
     log(f"evaluate with backend {name}", quiet)
     results = evaluate_model(model, sequences, cfg.windows, device=device, quiet=quiet, windows=windows, backend=runner)
     extra = {"model": cfg.model, "data": str(data or cfg.data), "backend": name}

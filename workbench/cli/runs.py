@@ -12,7 +12,7 @@ import tyro
 from ckanio.utils.errors import OutputError, UsageError
 from workbench.cli.common import DEFAULT_SESSIONS, serve_viser
 
-Backend = str  # auto, torch, compiled, onnxruntime: checked by ckanio.deploy.backends with one clear line
+Backend = str  # auto, torch, compiled, onnxruntime, onnxruntime-int8: checked by ckanio.deploy.backends with one clear line
 
 
 @dataclass
@@ -23,8 +23,8 @@ class EvalArgs:
     data: str | None = None
     """Read the test walks from here, KIND:PATH (a dataset that moved since training)."""
     backend: Backend = "auto"
-    """auto (compiled for long test sets when a compiler is present), torch, compiled, onnxruntime (after
-    `export --format onnx`)."""
+    """auto (compiled for long test sets when a compiler is present), torch, compiled, onnxruntime,
+    onnxruntime-int8 (both after `export --format onnx`; int8 is not exact: this is how to measure its ATE change)."""
     device: str = "auto"
     """auto, cpu or cuda."""
     quiet: bool = False
@@ -138,7 +138,7 @@ class ExportArgs:
     run: tyro.conf.Positional[Annotated[Path, tyro.conf.arg(metavar="RUN")]]
     """Run folder."""
     format: Literal["tum", "csv", "all", "onnx"] = "all"
-    """tum, csv, all (both) trajectories; onnx: the best model for ONNX Runtime (model.onnx)."""
+    """tum, csv, all (both) trajectories; onnx: the best model for ONNX Runtime (model.onnx, and its int8 form)."""
     out: Path | None = None
     """Output folder (default: RUN/export)."""
 
@@ -152,9 +152,11 @@ class ExportArgs:
             from ckanio.deploy.onnx_export import export_onnx
 
             files = export_onnx(self.run, out)
-            diff = json.loads(files[1].read_text())["max_abs_difference_vs_torch"]
+            meta = json.loads(files[-1].read_text())
+            diff, int8 = meta["max_abs_difference_vs_torch"], meta["int8"]["max_abs_difference_vs_torch"]
             print(f"wrote {files[0]} (input 'imu' (batch, 6, window) world-frame IMU, standardisation inside; output "
-                  f"'velocity' m/s; ONNX Runtime vs torch: max |difference| {diff:.2e}) and {files[1].name}")
+                  f"'velocity' m/s; ONNX Runtime vs torch: max |difference| {diff:.2e}), {files[1].name} (int8, not exact: "
+                  f"max |difference| {int8:.2e}; --backend onnxruntime-int8) and {files[2].name}")
             return 0
         formats = FORMATS if self.format == "all" else (self.format,)
         files = export_run(self.run, out, formats)
@@ -175,7 +177,7 @@ class InferArgs:
     stream: Path | None = None
     """Raw IMU CSV, read one row at a time."""
     backend: Backend = "auto"
-    """auto, torch, compiled, onnxruntime (after `export --format onnx`)."""
+    """auto, torch, compiled, onnxruntime, onnxruntime-int8 (both after `export --format onnx`; int8 is not exact)."""
     out: Path | None = None
     """Output folder (--data) or CSV (--stream)."""
     quiet: bool = False

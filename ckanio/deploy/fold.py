@@ -1,0 +1,122 @@
+"""An inference copy of a trained network: the same function, less work. Exact up to float rounding
+(tests/test_fold.py checks every registered network against its eval-mode original to 1e-5).
+
+    inference_copy(model) -> a folded deep copy in eval mode (the original is untouched)
+
+1. BatchNorm folded into the layer before it. In eval mode BN is y = g (x - mu) / sqrt(var + eps) + b per
+   channel; a convolution (or a Chebyshev-KAN convolution, whose last step is a convolution of its basis)
+   followed by it becomes one convolution with W' = W s and bias b' = (b0 - mu) s + b, s = g / sqrt(var + eps).
+   Pairs are a BatchNorm1d registered right after a Conv1d / ChebyKANConv1d of as many output channels
+   (in an nn.Sequential, or as sibling attributes: conv1/bn1, kan1/bn1, depthwise/bn1 ...), which is how
+   every network here is written; the test proves each fold exact on every model.
+2. The Chebyshev-KAN convolution without its T_0 channel. T_0(tanh x) = 1 everywhere, so its share of the
+   convolution is a constant per output channel, except where the kernel reaches into the zero padding.
+   The copy convolves T_1..T_n only and adds that share as a bias over output positions, computed once per
+   input length: 1/(n+1) fewer multiply-adds in every KAN layer (20 % at degree 4), the same result. The basis
+   is computed by the three-term recurrence (no arccos/cos), which equals the paper's trig form to float
+   rounding.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from ckanio.models.layers.chebykan import ChebyKANConv1d, chebyshev_terms
+
+
+class FoldedChebyKANConv1d(nn.Module):
+    """ChebyKANConv1d for inference: T_1..T_n convolved, T_0's share added as a per-position bias, plus a bias
+    (from a folded BatchNorm). (B, C_in, L) -> (B, C_out, L_out)."""
+
+    def __init__(self, layer: ChebyKANConv1d, bias: torch.Tensor | None = None) -> None:
+        super().__init__()
+        c_out, c_in, n1, k = layer.out_channels, layer.in_channels, layer.degree + 1, layer.kernel_size
+        w = layer.weight.detach().view(c_out, c_in, n1, k)
+        self.in_channels, self.out_channels, self.degree = c_in, c_out, layer.degree
+        self.kernel_size, self.stride = k, layer.stride
+        self.register_buffer("weight", w[:, :, 1:].reshape(c_out, c_in * layer.degree, k).contiguous())
+        self.register_buffer("weight0", w[:, :, 0].sum(1, keepdim=True).transpose(0, 1).contiguous())  # (1, C_out, k)
+        self.register_buffer("bias", torch.zeros(c_out) if bias is None else bias.detach().clone())
+        self._t0: dict[int, torch.Tensor] = {}
+
+    def t0_share(self, length: int, like: torch.Tensor) -> torch.Tensor:
+        """(C_out, L_out) = conv of a constant-1 channel (zero-padded) with T_0's summed weights."""
+        cached = self._t0.get(length)
+        if cached is None or cached.dtype != like.dtype or cached.device != like.device:
+            ones = torch.ones(1, 1, length, dtype=like.dtype, device=like.device)
+            w0 = self.weight0.to(like).transpose(0, 1)                                   # (C_out, 1, k)
+            cached = F.conv1d(ones, w0, stride=self.stride, padding=self.kernel_size // 2)[0]
+            if not torch.jit.is_tracing() and not torch.compiler.is_compiling():
+                self._t0[length] = cached
+        return cached
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        b, c, length = x.shape
+        basis = chebyshev_terms(torch.tanh(x), self.degree)[:, :, 1:].flatten(1, 2)      # (B, C_in*n, L)
+        y = F.conv1d(basis, self.weight, stride=self.stride, padding=self.kernel_size // 2)
+        return y + (self.t0_share(length, y) + self.bias[:, None])
+
+
+def _scale_shift(bn: nn.BatchNorm1d) -> tuple[torch.Tensor, torch.Tensor]:
+    s = bn.weight.detach() / torch.sqrt(bn.running_var + bn.eps) if bn.affine else 1 / torch.sqrt(bn.running_var + bn.eps)
+    shift = (bn.bias.detach() if bn.affine else 0) - bn.running_mean * s
+    return s, shift
+
+
+def _fold_conv(conv: nn.Conv1d, bn: nn.BatchNorm1d) -> nn.Conv1d:
+    s, shift = _scale_shift(bn)
+    out = copy.deepcopy(conv)
+    out.weight = nn.Parameter(conv.weight.detach() * s.view(-1, 1, 1), requires_grad=False)
+    b0 = conv.bias.detach() if conv.bias is not None else torch.zeros_like(s)
+    out.bias = nn.Parameter(b0 * s + shift, requires_grad=False)
+    return out
+
+
+def _fold_kan(layer: ChebyKANConv1d, bn: nn.BatchNorm1d | None) -> FoldedChebyKANConv1d:
+    if bn is None:
+        return FoldedChebyKANConv1d(layer)
+    s, shift = _scale_shift(bn)
+    scaled = copy.deepcopy(layer)
+    scaled.weight = nn.Parameter(layer.weight.detach() * s.view(-1, 1, 1), requires_grad=False)
+    return FoldedChebyKANConv1d(scaled, shift)
+
+
+def _foldable(prev: nn.Module, bn: nn.Module) -> bool:
+    if not isinstance(bn, nn.BatchNorm1d) or not bn.track_running_stats or bn.running_mean is None:
+        return False
+    if isinstance(prev, nn.Conv1d):
+        return prev.out_channels == bn.num_features and prev.groups >= 1
+    return isinstance(prev, ChebyKANConv1d) and prev.out_channels == bn.num_features
+
+
+def _fold_children(module: nn.Module) -> int:
+    """Fold every (producer, BN) pair among ``module``'s direct children; returns how many."""
+    names = list(module._modules)
+    folded = 0
+    for a, b in zip(names, names[1:]):
+        prev, bn = module._modules[a], module._modules[b]
+        if prev is None or bn is None or not _foldable(prev, bn):
+            continue
+        module._modules[a] = _fold_conv(prev, bn) if isinstance(prev, nn.Conv1d) else _fold_kan(prev, bn)
+        module._modules[b] = nn.Identity()
+        folded += 1
+    for name, child in list(module._modules.items()):
+        if isinstance(child, ChebyKANConv1d):  # a KAN layer without a BN after it
+            module._modules[name] = _fold_kan(child, None)
+    return folded
+
+
+@torch.no_grad()
+def inference_copy(model: nn.Module) -> nn.Module:
+    """A deep copy in eval mode with BatchNorm folded and the KAN layers rewritten (module doc)."""
+    out = copy.deepcopy(model).eval()
+    for m in list(out.modules()):
+        _fold_children(m)
+    for p in out.parameters():
+        p.requires_grad_(False)
+    out.folded_batchnorms = sum(isinstance(m, nn.Identity) for m in out.modules())
+    return out
