@@ -18,12 +18,13 @@ setup: $(BIN)/workbench
 demo: setup
 	$(BIN)/workbench demo $(ARGS)
 
+# the default suite over 2 worker processes (pytest-xdist; one file per worker at a time, one torch thread each)
 test: setup
-	$(BIN)/python -m pytest -q $(ARGS)
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile $(ARGS)
 
 # everything CI runs: the default selection, slow tests, browser tests (need `apt-get install chromium`)
 test-all: setup
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 	$(BIN)/python -m pytest -q -m slow
 	$(BIN)/pip install -q -e '.[evo]'
 	$(BIN)/python -m pytest -q tests/test_export.py

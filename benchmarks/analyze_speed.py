@@ -17,12 +17,18 @@ import os
 import shutil
 import subprocess
 import sys
+import sys as _sys
 import tempfile
 import time
 from pathlib import Path
+from pathlib import Path as _Path
 
 import h5py
 import numpy as np
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -69,7 +75,7 @@ def main(column: Path) -> dict:
         res = {"column": str(column), "models": len(runs), "walks": int(a.walks["walk"].nunique()),
                "windows": int(len(a.windows)), "in_process_best_s": min(times), "in_process_all_s": times,
                "command_s": cli, "goal_s": GOAL_S, "met": cli <= GOAL_S, "cpu_count": os.cpu_count()}
-    (HERE / "analyze_speed.json").write_text(json.dumps(res, indent=2) + "\n")
+    (HERE / "analyze_speed.json").write_text(json.dumps(stamp(res), indent=2) + "\n")
     print(f"analyze: {res['models']} models x {res['walks']} walks ({res['windows']:,} windows): in-process best "
           f"{res['in_process_best_s']:.2f} s, the command {cli:.2f} s (goal <= {GOAL_S:.0f} s: "
           f"{'met' if res['met'] else 'NOT met'})")

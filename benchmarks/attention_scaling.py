@@ -23,9 +23,15 @@ import argparse
 import json
 import subprocess
 import sys
+import sys as _sys
 from pathlib import Path
+from pathlib import Path as _Path
 
 import numpy as np
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 C = 64
 LENGTHS = [256, 512, 1024, 2048, 4096, 8192, 16384]
@@ -142,7 +148,7 @@ def main(device: str = "cpu", max_l: int = 16384) -> dict:
         ms = res['methods'][m]['memory_slope']
         print(f"log-log slope over L >= 1024, {m}: time {res['methods'][m]['time_slope']:.2f}, "
               f"memory {'-' if ms is None else f'{ms:.2f}'}")
-    Path(__file__).with_name("attention_scaling.json").write_text(json.dumps(res, indent=2))
+    Path(__file__).with_name("attention_scaling.json").write_text(json.dumps(stamp(res), indent=2))
     return res
 
 

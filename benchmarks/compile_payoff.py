@@ -15,14 +15,20 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import sys as _sys
 import time
 from pathlib import Path
+from pathlib import Path as _Path
 
 import torch
 
 from ckanio.engine.trainer import StepLoss
 from ckanio.models import create_model
 from ckanio.utils.torch_compile import compile_module
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 
 def _median(v: list[float]) -> float:
@@ -83,13 +89,7 @@ def train_flops(name: str, batch: int = 512) -> float:
 
 
 def matmul_peak(n: int = 2048) -> float:
-    a, b = torch.randn(n, n), torch.randn(n, n)
-    best = 0.0
-    for _ in range(6):
-        t0 = time.perf_counter()
-        a @ b
-        best = max(best, 2 * n**3 / (time.perf_counter() - t0))
-    return best
+    return _peak(None, n)  # benchmarks/machine.py
 
 
 def main(models: list[str], rounds: int, out: Path) -> dict:
@@ -125,7 +125,7 @@ def main(models: list[str], rounds: int, out: Path) -> dict:
             res[f"ckanio_vs_resnet_{kind}_at_best"] = best["ronin-resnet"] / best["ckanio"]
             print(f"{kind}, each at its best backend: CKANIO {res[f'ckanio_vs_resnet_{kind}_at_best']:.2f}x RoNIN ResNet's "
                   f"windows/s (goal {1.3 if kind == 'train' else 1.2})")
-    out.write_text(json.dumps(res, indent=2) + "\n")
+    out.write_text(json.dumps(stamp(res), indent=2) + "\n")
     return res
 
 

@@ -12,9 +12,11 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import sys as _sys
 import tempfile
 import time
 from pathlib import Path
+from pathlib import Path as _Path
 
 import torch
 
@@ -26,6 +28,10 @@ from ckanio import (
     write_dataset,
 )
 from ckanio.data.synthetic.generate import SynthConfig
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 VARIANTS: dict[str, dict] = {
     "default": {},
@@ -71,7 +77,7 @@ def main(epochs: int = 2, windows: int = 20_000, only: list[str] | None = None,
     finally:
         shutil.rmtree(work, ignore_errors=True)
     out = Path(__file__).with_name("design_choices.json")
-    out.write_text(json.dumps({"epochs": epochs, "windows_per_epoch": windows, "torch": torch.__version__,
+    out.write_text(json.dumps({"machine": stamp({})["machine"], "epochs": epochs, "windows_per_epoch": windows, "torch": torch.__version__,
                                "threads": torch.get_num_threads(), "results": results}, indent=2))
     return results
 

@@ -15,11 +15,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys as _sys
 from pathlib import Path
+from pathlib import Path as _Path
 
 import torch
 
 from ckanio.models.layers.eksa import eksa_map, exact_map, kernel_gap
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 
 def gaps(q: torch.Tensor, k: torch.Tensor) -> dict:
@@ -57,7 +63,7 @@ def main(run: Path | None = None) -> dict:
         for order, g in res.items():
             print(f"  order {order}: paper_map rel. error {g['paper_map']:8.2f}  taylor rel. error {g['taylor']:.2e}  "
                   f"attention gap to exp(rho^2) {g['attn_gap']:.2e}  gap to uniform {g['uniform_gap']:.2e}")
-    Path(__file__).with_name("eksa_gap.json").write_text(json.dumps(results, indent=2))
+    Path(__file__).with_name("eksa_gap.json").write_text(json.dumps(stamp(results), indent=2))
     return results
 
 

@@ -6,6 +6,8 @@
   ratios); each model is compared at its best backend;
 - streaming on ONE thread: StreamingOdometry fed sample by sample, the time of a push that
   completes a window (what a phone pays per new velocity), mean and 95th percentile;
+- each exact backend on the inference copy (BatchNorm folded, KAN T_0 as a bias) and, for torch and onnxruntime,
+  also on the plain model ("unfolded"), side by side; int8 (speed only here; its ATE change: benchmarks/int8_accuracy.py);
 - every figure, with the goals (1 h <= 15 s, CKANIO >= 1.2x ResNet at their best, streaming <= 2 ms),
   in benchmarks/inference.json.
 
@@ -17,8 +19,10 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import sys as _sys
 import time
 from pathlib import Path
+from pathlib import Path as _Path
 
 import numpy as np
 import torch
@@ -28,7 +32,13 @@ from ckanio.deploy.onnx_export import onnx_bytes
 from ckanio.deploy.streaming import StreamingOdometry
 from ckanio.models import create_model
 
-BACKENDS = ("torch", "compiled", "onnxruntime")
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
+
+BACKENDS = ("torch", "compiled", "onnxruntime", "onnxruntime-int8")
+UNFOLDED = ("torch", "onnxruntime")
+"""Also run without the inference copy (ckanio/deploy/fold.py), side by side: what folding buys."""
 
 
 def hours(runners: dict, windows: int, batch: int = 1024) -> dict:
@@ -78,13 +88,21 @@ def main(models: list[str], windows: int, out: Path) -> dict:
                  "windows": windows, "hour": {}, "streaming": {}}
     torch.set_num_threads(2)
     print(f"device cpu, dtype float32, torch {torch.__version__}, 2 threads (streaming: 1)")
-    built = {}
+    from ckanio.deploy.fold import inference_copy
+    from ckanio.deploy.quantize import int8_bytes
+    built, raw, int8 = {}, {}, {}
     for name in models:
         torch.manual_seed(0)
         model = create_model(name).eval()
-        built[name] = (model, onnx_bytes(model, 200, name))
-    runners = {(m, b): Backend(model, b, 1024, torch.device("cpu"), threads=2, onnx_model=onnx)
+        built[name] = (model, onnx_bytes(inference_copy(model), 200, name))
+        raw[name] = onnx_bytes(model, 200, name)
+        int8[name] = int8_bytes(built[name][1], torch.randn(512, 6, 200).numpy())  # speed only: random calibration
+    runners = {(m, b): Backend(model, b, 1024, torch.device("cpu"), threads=2,
+                               onnx_model=int8[m] if b == "onnxruntime-int8" else onnx)
                for m, (model, onnx) in built.items() for b in BACKENDS}
+    runners.update({(m, f"{b} (unfolded)"): Backend(model, b, 1024, torch.device("cpu"), threads=2, onnx_model=raw[m],
+                                                     fold=False)
+                    for m, (model, _) in built.items() for b in UNFOLDED})
     timed = hours(runners, windows)
     for (name, b), r in timed.items():
         res["hour"].setdefault(name, {})[b] = r
@@ -99,7 +117,9 @@ def main(models: list[str], windows: int, out: Path) -> dict:
                   f"(p95 {st['p95_ms']:.2f} ms)", flush=True)
     torch.set_num_threads(2)
     if {"ckanio", "ronin-resnet"} <= set(models):
-        best = {m: min(res["hour"][m].items(), key=lambda kv: kv[1]["seconds"]) for m in ("ckanio", "ronin-resnet")}
+        exact = lambda kv: "int8" not in kv[0]  # noqa: E731  (int8 is not exact: not a "best backend" by default)
+        best = {m: min(filter(exact, res["hour"][m].items()), key=lambda kv: kv[1]["seconds"])
+                for m in ("ckanio", "ronin-resnet")}
         ratio = best["ronin-resnet"][1]["seconds"] / best["ckanio"][1]["seconds"]
         stream = min(v["mean_ms"] for v in res["streaming"]["ckanio"].values())
         res["goals"] = {
@@ -111,7 +131,7 @@ def main(models: list[str], windows: int, out: Path) -> dict:
         }
         for k, g in res["goals"].items():
             print(f"goal {k}: {g['value']:.2f} (goal {g['goal']}) {'met' if g['met'] else 'NOT met'}")
-    out.write_text(json.dumps(res, indent=2) + "\n")
+    out.write_text(json.dumps(stamp(res), indent=2) + "\n")
     return res
 
 

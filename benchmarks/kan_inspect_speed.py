@@ -15,12 +15,18 @@ import argparse
 import csv
 import json
 import os
+import sys as _sys
 import tempfile
 import time
 from pathlib import Path
+from pathlib import Path as _Path
 
 import numpy as np
 import torch
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -88,7 +94,7 @@ if __name__ == "__main__":
     a = p.parse_args()
     torch.set_num_threads(2)
     res = {"inspect": inspect_cost(a.run), "snapshots": snapshot_share(), "cpu_count": os.cpu_count()}
-    (HERE / "kan_inspect_speed.json").write_text(json.dumps(res, indent=2) + "\n")
+    (HERE / "kan_inspect_speed.json").write_text(json.dumps(stamp(res), indent=2) + "\n")
     i, s = res["inspect"], res["snapshots"]
     print(f"importance of every layer {i['importance_s']:.2f} s + {i['symbolic_fits']} symbolic fits: {i['total_s']:.2f} s "
           f"(goal <= 10 s: {'met' if i['met'] else 'NOT met'}; {i['source']})")

@@ -20,9 +20,15 @@ import argparse
 import csv
 import json
 import math
+import sys as _sys
 import tempfile
 import time
 from pathlib import Path
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 HERE = Path(__file__).resolve().parent
 RULE = 0.05
@@ -78,7 +84,7 @@ def main(epochs: int, windows: int, data_root: Path) -> dict:
                   f"{res['models'][model]['levelled_off_epoch']} ({res['models'][model]['seconds']:.0f} s)", flush=True)
     ends = [m["levelled_off_epoch"] for m in res["models"].values()]
     res["standard_epochs"] = None if None in ends else max(ends)
-    (HERE / "learning_curves.json").write_text(json.dumps(res, indent=2) + "\n")
+    (HERE / "learning_curves.json").write_text(json.dumps(stamp(res), indent=2) + "\n")
     figure(res)
     return res
 

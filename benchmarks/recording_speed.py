@@ -14,13 +14,19 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys as _sys
 import tempfile
 import time
 from pathlib import Path
+from pathlib import Path as _Path
 
 import numpy as np
 import torch
 from fake_runs import make_run
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 
 def poses_only(run: Path, out: Path) -> dict:
@@ -62,7 +68,7 @@ def main(minutes: float = 60.0) -> dict:
             out[label] = {"seconds": time.perf_counter() - t0, "megabytes": rrd.stat().st_size / 1e6}
             print(f"{label:15s} {n:,} poses (GT + prediction, with markers, error, PDE, velocity, IMU): "
                   f"{out[label]['seconds']:.2f} s, {out[label]['megabytes']:.1f} MB", flush=True)
-    Path(__file__).with_name("recording_speed.json").write_text(json.dumps(out, indent=2))
+    Path(__file__).with_name("recording_speed.json").write_text(json.dumps(stamp(out), indent=2))
     return out
 
 

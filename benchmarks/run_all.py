@@ -19,9 +19,15 @@ import os
 import platform
 import subprocess
 import sys
+import sys as _sys
 import tempfile
 import time
 from pathlib import Path
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -84,7 +90,7 @@ def main(device: str = "cpu", skip_demo: bool = False, only: list[str] | None = 
             continue
         results[name] = run_one(name, device)
     results["total_seconds" if not only else "last_partial_seconds"] = time.perf_counter() - t0
-    (HERE / "results.json").write_text(json.dumps(results, indent=2, default=str))
+    (HERE / "results.json").write_text(json.dumps(stamp(results), indent=2, default=str))
     print(f"all benchmarks: {results['total_seconds']:.0f} s -> {HERE / 'results.json'}")
     return results
 

@@ -21,10 +21,16 @@ import argparse
 import json
 import subprocess
 import sys
+import sys as _sys
 import time
 from pathlib import Path
+from pathlib import Path as _Path
 
 import numpy as np
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
@@ -145,7 +151,7 @@ def main() -> int:
     out = {"date": time.strftime("%Y-%m-%d"), "matmul_peak_gflops": round(peak, 1),
            "matmul_peak_gflops_after": round(matmul_peak_gflops(), 1), "seconds": round(time.monotonic() - t0),
            "real_walks": f"oxiod:{REAL.relative_to(ROOT.parent)}", "methods": results}
-    a.out.write_text(json.dumps(out, indent=1))
+    a.out.write_text(json.dumps(stamp(out), indent=1))
     print(table(out))
     return 0
 

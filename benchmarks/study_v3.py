@@ -18,8 +18,14 @@ import argparse
 import json
 import subprocess
 import sys
+import sys as _sys
 import time
 from pathlib import Path
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -28,7 +34,7 @@ sys.path.insert(0, str(HERE))
 
 METHODS = ["ckanio", "ckanio-noeksa", "ronin-resnet", "pdr"]
 GRID = ["3e-4", "1e-3", "3e-3"]
-BUDGET = ["--preset", "standard", "--epochs", "6", "--tune-epochs", "2"]
+BUDGET = ["--preset", "standard", "--epochs", "4", "--windows-per-epoch", "6000", "--tune-epochs", "1"]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
 
 
@@ -86,7 +92,7 @@ def analyse(out: Path, seeds: list[int], wall_s: float | None) -> dict:
     res["matrix_wall_seconds"] = sum(t["wall_seconds"] for t in timing)
     if wall_s is not None:
         res["study_wall_seconds"] = wall_s
-    (HERE / "study_v3.json").write_text(json.dumps(res, indent=2) + "\n")
+    (HERE / "study_v3.json").write_text(json.dumps(stamp(res), indent=2) + "\n")
     (HERE / "study_v3.md").write_text(markdown(res))
     print(markdown(res))
     return res

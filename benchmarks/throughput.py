@@ -18,13 +18,19 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys as _sys
 import time
 from pathlib import Path
+from pathlib import Path as _Path
 
 import numpy as np
 import torch
 
 from ckanio.models import create_model, list_models
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 VARIANTS = {name: (name, {}) for name in list_models()}
 VARIANTS["ckanio (recurrence)"] = ("ckanio", {"chebyshev": "recurrence"})
@@ -39,15 +45,7 @@ def sync(dev: torch.device) -> None:
 
 
 def matmul_peak(dev: torch.device, n: int = 2048) -> float:
-    a, b = torch.randn(n, n, device=dev), torch.randn(n, n, device=dev)
-    best = 0.0
-    for _ in range(6):
-        sync(dev)
-        t0 = time.perf_counter()
-        a @ b
-        sync(dev)
-        best = max(best, 2 * n**3 / (time.perf_counter() - t0))
-    return best
+    return _peak(dev, n)  # benchmarks/machine.py
 
 
 def inputs(model: torch.nn.Module, dev: torch.device, batch: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -186,7 +184,7 @@ def main(device: str = "cpu", inference_windows: int = 72_000) -> dict:
     out["pipeline_vs_ckanio_training"] = out["pipeline_windows_per_s"] / out["models"]["ckanio"]["train_windows_per_s"]
     print(f"window pipeline: {out['pipeline_windows_per_s']:,.0f} windows/s = "
           f"{out['pipeline_vs_ckanio_training']:.0f}x what CKANIO training consumes")
-    Path(__file__).with_name("throughput.json").write_text(json.dumps(out, indent=2))
+    Path(__file__).with_name("throughput.json").write_text(json.dumps(stamp(out), indent=2))
     return out
 
 

@@ -10,12 +10,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys as _sys
 import tempfile
 import time
 from pathlib import Path
+from pathlib import Path as _Path
 
 import numpy as np
 from fake_runs import make_run
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import stamp
 
 
 def main(models: int = 7, sequences: int = 10, minutes: float = 2.0) -> dict:
@@ -50,7 +56,7 @@ def main(models: int = 7, sequences: int = 10, minutes: float = 2.0) -> dict:
     print(f"{models} models x {sequences} sequences of {minutes:g} min: load {t_load:.2f} s, ready page {t_open:.2f} s; "
           f"slider move mean {out['scrub_mean_ms']:.1f} ms, p95 {out['scrub_p95_ms']:.1f} ms, "
           f"max {out['scrub_max_ms']:.1f} ms; switch sequence {t_switch:.2f} s")
-    Path(__file__).with_name("viewer_speed.json").write_text(json.dumps(out, indent=2))
+    Path(__file__).with_name("viewer_speed.json").write_text(json.dumps(stamp(out), indent=2))
     return out
 
 

@@ -3,6 +3,7 @@ default test run stays well under 10 minutes on 2 cores."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -10,7 +11,9 @@ import torch
 
 from ckanio.data.synthetic.generate import SynthConfig, write_dataset
 
-torch.set_num_threads(2)
+# 2 torch threads for the whole run on 2 cores; under pytest-xdist (`make test` runs `-n 2`) the cores are shared
+# between the workers, one thread each
+torch.set_num_threads(max(1, 2 // int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))))
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 TINY_MODEL = {"channels": [8, 16, 16], "head_hidden": 32}

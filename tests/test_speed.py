@@ -206,3 +206,20 @@ def test_int8_backend_is_measured_by_its_ate_change(which, request, tmp_path):
     int8 = evaluate_run(run, quiet=True, backend="onnxruntime-int8")["mean"]["ate_m"]
     assert np.isfinite(int8) and abs(int8 / fp32 - 1) < 0.5, (fp32, int8)
     assert evaluate_run(run, quiet=True, backend="onnxruntime")["mean"]["ate_m"] == pytest.approx(fp32, rel=1e-4)
+
+
+def test_every_timing_benchmark_records_the_machine():
+    """benchmarks/machine.py: the fp32 matmul peak and the thread count are measured in the same run and
+    written beside every benchmark's figures (each timing script passes its result through ``stamp``)."""
+    import importlib.util
+    root = Path(__file__).resolve().parents[1] / "benchmarks"
+    spec = importlib.util.spec_from_file_location("machine", root / "machine.py")
+    machine = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(machine)
+    m = machine.stamp({"figure": 1.0}, threads=1)["machine"]
+    assert m["matmul_peak_gflops"] > 0.1 and m["threads"] == 1 and m["cpu_count"] >= 1 and len(m["date"]) == 16
+    timing = ["analyze_speed", "attention_scaling", "compile_payoff", "design_choices", "eksa_gap", "inference",
+              "int8_accuracy", "kan_inspect_speed", "learning_curves", "recording_speed", "run_all", "sim_to_real",
+              "study_v3", "throughput", "viewer_speed"]
+    for name in timing:
+        assert "stamp(" in (root / f"{name}.py").read_text(), name
