@@ -6,7 +6,7 @@
   ratios); each model is compared at its best backend;
 - streaming on ONE thread: StreamingOdometry fed sample by sample, the time of a push that
   completes a window (what a phone pays per new velocity), mean and 95th percentile;
-- each exact backend on the inference copy (BatchNorm folded, KAN T_0 as a bias) and, for torch and onnxruntime,
+- each exact backend on the inference copy (BatchNorm folded, KAN T_0 as a bias) and, for eager torch,
   also on the plain model ("unfolded"), side by side; int8 (speed only here; its ATE change: benchmarks/int8_accuracy.py);
 - every figure, with the goals (1 h <= 15 s, CKANIO >= 1.2x ResNet at their best, streaming <= 2 ms),
   in benchmarks/inference.json.
@@ -37,8 +37,8 @@ from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measu
 from machine import stamp
 
 BACKENDS = ("torch", "compiled", "onnxruntime", "onnxruntime-int8")
-UNFOLDED = ("torch", "onnxruntime")
-"""Also run without the inference copy (ckanio/deploy/fold.py), side by side: what folding buys."""
+UNFOLDED = ("torch",)
+"""Also run eager torch without the inference copy (ckanio/deploy/fold.py), side by side: what folding buys."""
 
 
 def hours(runners: dict, windows: int, batch: int = 1024) -> dict:
