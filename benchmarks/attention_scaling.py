@@ -30,8 +30,7 @@ from pathlib import Path as _Path
 import numpy as np
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
-from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
-from machine import stamp
+from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 
 C = 64
 LENGTHS = [256, 512, 1024, 2048, 4096, 8192, 16384]

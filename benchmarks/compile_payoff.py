@@ -27,7 +27,7 @@ from ckanio.models import create_model
 from ckanio.utils.torch_compile import compile_module
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
-from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import matmul_peak as _peak  # noqa: E402  (the machine, measured in the same run)
 from machine import stamp
 
 

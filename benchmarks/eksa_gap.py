@@ -24,8 +24,7 @@ import torch
 from ckanio.models.layers.eksa import eksa_map, exact_map, kernel_gap
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
-from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
-from machine import stamp
+from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 
 
 def gaps(q: torch.Tensor, k: torch.Tensor) -> dict:

@@ -33,8 +33,7 @@ from ckanio.deploy.streaming import StreamingOdometry
 from ckanio.models import create_model
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
-from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
-from machine import stamp
+from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 
 BACKENDS = ("torch", "compiled", "onnxruntime", "onnxruntime-int8")
 UNFOLDED = ("torch",)

@@ -27,8 +27,7 @@ from pathlib import Path
 from pathlib import Path as _Path
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
-from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
-from machine import stamp
+from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 
 HERE = Path(__file__).resolve().parent
 RULE = 0.05

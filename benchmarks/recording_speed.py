@@ -25,8 +25,7 @@ import torch
 from fake_runs import make_run
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
-from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
-from machine import stamp
+from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 
 
 def poses_only(run: Path, out: Path) -> dict:

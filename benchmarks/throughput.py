@@ -29,7 +29,7 @@ import torch
 from ckanio.models import create_model, list_models
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
-from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
+from machine import matmul_peak as _peak  # noqa: E402  (the machine, measured in the same run)
 from machine import stamp
 
 VARIANTS = {name: (name, {}) for name in list_models()}

@@ -20,8 +20,7 @@ import numpy as np
 from fake_runs import make_run
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
-from machine import matmul_peak as _peak  # noqa: E402,F401  (the machine, measured in the same run)
-from machine import stamp
+from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 
 
 def main(models: int = 7, sequences: int = 10, minutes: float = 2.0) -> dict:

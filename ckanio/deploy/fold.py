@@ -89,7 +89,7 @@ def _foldable(prev: nn.Module, bn: nn.Module) -> bool:
     if not isinstance(bn, nn.BatchNorm1d) or not bn.track_running_stats or bn.running_mean is None:
         return False
     if isinstance(prev, nn.Conv1d):
-        return prev.out_channels == bn.num_features and prev.groups >= 1
+        return prev.out_channels == bn.num_features
     return isinstance(prev, ChebyKANConv1d) and prev.out_channels == bn.num_features
 
 
