@@ -118,3 +118,21 @@ def test_realism_report_renders_every_figure(chromium, tmp_path):
         assert page.evaluate("document.querySelectorAll('.js-plotly-plot').length") == 7
         assert page.evaluate("document.querySelectorAll('#fig-cadence .scatterlayer .trace').length") == 4  # 2 x (points, line)
         _not_blank(page.screenshot(path=str(tmp_path / "realism.png")))
+
+
+def test_training_health_opens_in_the_browser(chromium, tiny_run, tmp_path):
+    from workbench.browser import browser_page
+    from workbench.viewer.app import ViewerApp
+
+    app = ViewerApp([tiny_run], port=0)
+    try:
+        with browser_page(1400, 1800) as page:
+            page.goto(app.url, wait_until="load", timeout=60_000)
+            page.get_by_text("whole test split").wait_for(timeout=30_000)
+            page.get_by_text("Training health", exact=True).click()     # open the folder
+            page.get_by_text("loss over training").first.wait_for(timeout=30_000)
+            page.get_by_text("update / weight per step").first.wait_for(timeout=30_000)
+            page.wait_for_timeout(2000)
+            _not_blank(page.screenshot(path=str(tmp_path / "health.png")))
+    finally:
+        app.stop()

@@ -148,6 +148,11 @@ def test_analysis_of_runs_and_the_cli(tiny_run, resnet_run, tmp_path):
                           "--out", str(out)], capture_output=True, text=True, cwd=ROOT)
     assert res.returncode == 0, res.stderr
     assert (out / "report.html").stat().st_size > 1e6 and "## Velocity error by segment" in (out / "summary.md").read_text()
+    from ckanio.explain.health import read_health, verdicts
+    summary, report = (out / "summary.md").read_text(), (out / "report.html").read_text()
+    first = verdicts(read_health(tiny_run))[0]
+    assert "## Training health" in summary and f"**ckanio**: {first}" in summary and "<h2>Training health</h2>" in report
+    assert first in res.stdout  # analyze prints the summary, verdicts included
 
 
 def test_analyze_refuses_bad_input_with_one_line(tiny_run, tmp_path):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from ckanio.config.experiment import ExperimentConfig, migrate
+from ckanio.config.experiment import FORMAT_VERSION, ExperimentConfig, migrate
 from ckanio.config.train import TrainConfig
 from ckanio.data.windows import WindowConfig
 from ckanio.models import create_model, list_models
@@ -56,7 +56,7 @@ def test_old_checkpoints_load_as_raw_input():
 
 def test_migration_keeps_old_runs_as_published():
     d = migrate({"format_version": 3, "model": {"name": "ronin-resnet"}, "train": {"lr": 1e-3}})
-    assert d["train"]["input_treatment"] == "as-published" and d["format_version"] == 4
+    assert d["train"]["input_treatment"] == "as-published" and d["format_version"] == FORMAT_VERSION
     assert ExperimentConfig.from_dict(d).train.input_treatment == "as-published"
     assert TrainConfig().input_treatment == "standardised"
 

@@ -46,6 +46,14 @@ def test_verify_and_entities(rrd, logged, tiny_run):
     assert "/model/ckanio/chebykan/basis" in logged
     epochs = logged["/model/ckanio/training/val_loss"]
     assert list(epochs["epoch"]) == [1, 2] and len(epochs["Scalars:scalars"]) == 2  # the epoch timeline
+    # the training-health record (ckanio/explain/health.py) on the step timeline, its heatmaps and verdicts
+    from ckanio.explain.health import read_health, verdicts
+    h = read_health(tiny_run)
+    series = logged["/model/ckanio/health/log10_update_ratio/stem_0"]
+    assert list(series["step"]) == list(h["step"])
+    assert np.allclose(series["Scalars:scalars"], np.log10(h["update_ratio"][:, 0]).reshape(-1, 1).tolist(), atol=1e-6)
+    assert "/model/ckanio/health/heatmap/saturation" in logged
+    assert verdicts(h)[0] in str(logged["/model/ckanio/health/verdicts"])
 
 
 def test_trajectory_equals_predictions(logged, tiny_run):

@@ -301,3 +301,32 @@ def test_a_run_still_training_is_shown_with_its_best_checkpoint(tiny_run, tmp_pa
     assert sorted(p.name for p in run.iterdir()) == sorted(p.name for p in tiny_run.iterdir()
                                                            if p.name not in ("predictions.h5", "metrics.csv",
                                                                              "metrics.json"))  # nothing written
+
+
+def test_training_health_panel_shows_verdicts_loss_and_a_heatmap_per_metric(app):
+    from ckanio.explain.health import read_health, verdicts
+    server, data, session = app
+    panel = session.health
+    h = read_health(data.runs[0].path)
+    assert panel.model_dd.value == data.labels[0] and verdicts(h)[0] in panel.md.content
+    loss = panel.loss_plot.figure
+    assert list(loss.data[0].x) == list(h["step"]) and loss.data[1].name == "validation loss (epoch end)"
+    heat = panel.heat_plot.figure.data[0]
+    assert heat.type == "heatmap" and list(heat.y) == h["layers"]                  # update/weight: every layer
+    panel.metric_dd.value = "saturation"                                            # a KAN-only metric
+    wait_for(lambda: list(panel.heat_plot.figure.data[0].y) == [n for n, k in zip(h["layers"], h["kinds"]) if k == "kan"])
+    assert np.allclose(np.asarray(panel.heat_plot.figure.data[0].z, float)[0], h["saturation"][:, 0])
+
+
+def test_training_health_panel_says_when_no_run_has_a_record(tiny_run, tmp_path):
+    import viser
+    old = tmp_path / "old"
+    shutil.copytree(tiny_run, old)
+    (old / "health.h5").unlink()                                                     # a run trained before the record
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        session = WorkbenchSession(ViewerData([old]), server.gui, server.scene)
+        assert session.health.model_dd is None and "No training-health record" in session.health.md.content
+        session.close()
+    finally:
+        server.stop()

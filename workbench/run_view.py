@@ -26,6 +26,7 @@ from ckanio.storage.run_folder import (
     load_checkpoint,
     load_model,
     read_config,
+    read_history,
     read_json,
     read_metrics,
     read_predictions,
@@ -50,6 +51,14 @@ class RunView:
     summary: dict = field(default_factory=dict)
     snapshots: dict | None = None
     """RUN/epochs.h5 (ckanio/explain/kan/snapshots.py) or None."""
+    health: dict | None = None
+    """RUN/health.h5 (ckanio/explain/health.py) or None."""
+    epochs: list[dict] = field(default_factory=list)
+    """RUN/history.csv rows (one per epoch: losses, LR, seconds), [] where absent."""
+
+    @property
+    def steps_per_epoch(self) -> int:
+        return int(self.health.get("steps_per_epoch", 0)) if self.health else 0
 
     @staticmethod
     def load(path: str | Path, name: str | None = None) -> "RunView":
@@ -67,9 +76,10 @@ class RunView:
             if missing:
                 raise RunError(path / "metrics.csv", f"no row for sequence(s) {', '.join(missing)}")
             summary = read_json(path / "metrics.json")
+        from ckanio.explain.health import read_health
         from ckanio.explain.kan.snapshots import read_snapshots
         return RunView(path, name or config["model"]["name"], config, model, init, predictions, metrics, summary,
-                       read_snapshots(path))
+                       read_snapshots(path), read_health(path), read_history(path))
 
     @property
     def training(self) -> bool:

@@ -15,7 +15,10 @@ Migration (``migrate``): format 1 (runs before 2026-12-14) had no ``format_versi
 ``data.synthetic`` block (what to generate when the data was absent: generation is now an explicit
 step, so the block is dropped). Format 2 (before 2026-12-16) had no ``windows.rate_hz``: those runs windowed
 each dataset at its native rate, so the migration sets it to None. Format 3 (before 2026-12-17) had no
-``train.input_treatment``: its baselines read raw input, so the migration sets "as-published". Reading any format: keys this version does not know are warned
+``train.input_treatment``: its baselines read raw input, so the migration sets "as-published". Format 4 (before
+2026-12-17, second session) had none of the working forms of "CKANIO that learns": the migration sets what those
+runs did (no warmup, no clipping, per-channel x/y statistics, no health record, and for CKANIO models
+residual_init "standard" and no base branch), so a resumed or compared old run keeps its own protocol. Reading any format: keys this version does not know are warned
 about and ignored; keys that are missing take the dataclass defaults documented on each field.
 """
 
@@ -29,8 +32,13 @@ from ckanio.config.train import TrainConfig
 from ckanio.data.windows import WindowConfig
 from ckanio.utils.errors import RunError, warn
 
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 """config.json format written now; see ``migrate`` for the older ones."""
+FORMAT_4_TRAIN = {"warmup_steps": 0, "grad_clip": 0.0, "xy_stats": "per-channel", "schedule_epochs": None,
+                  "health_every": 0}
+"""What every run of format <= 4 trained with, in the fields format 5 added."""
+FORMAT_4_CKANIO_ARGS = {"residual_init": "standard", "base_branch": False}
+"""What every CKANIO-family run of format <= 4 was built with."""
 
 
 @dataclass
@@ -97,5 +105,10 @@ def migrate(d: dict, path: str = "config.json") -> dict:
     if version == 3:  # -> 4: train.input_treatment; older baselines read raw input (CKANIO standardised itself)
         d["train"] = {"input_treatment": "as-published", **d.get("train", {})}
         version = 4
+    if version == 4:  # -> 5: the working forms (README, "CKANIO that learns"); older runs had none of them
+        d["train"] = {**FORMAT_4_TRAIN, **d.get("train", {})}
+        if str(d["model"]["name"]).startswith("ckanio"):
+            d["model"] = {**d["model"], "args": {**FORMAT_4_CKANIO_ARGS, **d["model"].get("args", {})}}
+        version = 5
     d["format_version"] = version
     return d

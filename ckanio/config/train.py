@@ -27,6 +27,13 @@ class TrainConfig:
     lr_schedule: Literal["plateau", "cosine"] = "plateau"
     """"plateau": halve on a validation plateau (lr_patience, lr_factor); "cosine": decay every optimiser step from lr
     to lr/100 over all epochs (a fixed budget that ends at a low LR, so the last epochs settle)."""
+    schedule_epochs: int | None = None
+    """With lr_schedule "cosine": the epochs the decay spans (None: ``epochs``). A run of fewer epochs than this is a
+    true prefix of the longer run (the tuning runs of a matrix, ckanio/study/tuning.py)."""
+    warmup_steps: int = 0
+    """Linear LR warmup over this many optimiser steps, from lr/warmup_steps up to the schedule's LR (0: none)."""
+    grad_clip: float = 0.0
+    """Clip the global gradient norm to this value before each step (0: no clipping)."""
     augment_yaw: bool = True
     """Random rotation about world z of each training window (RoNIN's augmentation)."""
     windows_per_epoch: int | None = None
@@ -52,6 +59,12 @@ class TrainConfig:
     CKANIO standardises (the paper) and the baselines read raw world-frame gyro and acc (gravity on z). PDR is
     closed-form physics on raw input under both. With per-channel standardisation a constant g on acc z is removed
     by the mean, so a "w/o gravity" column only shows a difference "as-published" (README, gravity ablation)."""
+    xy_stats: Literal["per-channel", "pooled"] = "per-channel"
+    """Standardisation statistics of each world vector's x and y: "per-channel" (each its own mean and std) or
+    "pooled" (mean 0 and one std from x^2 + y^2), the only form that commutes with the yaw augmentation."""
+    health_every: int = 25
+    """Record training health (ckanio/explain/health.py: per-layer gradient norm, update/weight ratio, activation
+    statistics, tanh saturation, Chebyshev order energy) every this many optimiser steps into RUN/health.h5 (0: off)."""
     seed: int = 0
     """Training seed: initial weights, window order, augmentation (the split has its own seed)."""
     device: str = "auto"

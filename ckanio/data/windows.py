@@ -102,9 +102,19 @@ class WindowSet:
         """Start frames (within the sequence) of sequence ``seq_id``'s windows."""
         return self.starts[self.seq_ids == seq_id] - self.offsets[seq_id]
 
-    def channel_stats(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per-channel mean and std (6,) over every sample the windows cover."""
-        return self.features.mean(axis=0), self.features.std(axis=0) + 1e-6
+    def channel_stats(self, xy: str = "per-channel") -> tuple[np.ndarray, np.ndarray]:
+        """Per-channel mean and std (C,) over every sample the windows cover. ``xy="pooled"``: the x and y channel
+        of every world vector (channels 3j, 3j+1) get mean 0 and one std sqrt(mean(x^2 + y^2) / 2), so that
+        standardising commutes with a rotation about z (the yaw augmentation); z keeps its own."""
+        mean, std = self.features.mean(axis=0), self.features.std(axis=0)
+        if xy == "pooled":
+            for j in range(0, self.features.shape[1] - 1, 3):
+                pair = self.features[:, j:j + 2].astype(np.float64)
+                mean[j:j + 2] = 0.0
+                std[j:j + 2] = np.sqrt((pair ** 2).sum(axis=1).mean() / 2)
+        elif xy != "per-channel":
+            raise ValueError(f"xy statistics must be 'per-channel' or 'pooled', got {xy!r}")
+        return mean, std + 1e-6
 
     def gather(self, idx: np.ndarray, yaw: np.ndarray | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """Windows ``idx`` as x (B, 6, H W) and y (B, D) tensors (H = cfg.history), optionally

@@ -41,6 +41,7 @@ class FoldedChebyKANConv1d(nn.Module):
         self.register_buffer("weight", w[:, :, 1:].reshape(c_out, c_in * layer.degree, k).contiguous())
         self.register_buffer("weight0", w[:, :, 0].sum(1, keepdim=True).transpose(0, 1).contiguous())  # (1, C_out, k)
         self.register_buffer("bias", torch.zeros(c_out) if bias is None else bias.detach().clone())
+        self.base_weight = None if layer.base_weight is None else layer.base_weight.detach().clone()  # (C_out, C_in, k)
         self._t0: dict[int, torch.Tensor] = {}
 
     def t0_share(self, length: int, like: torch.Tensor) -> torch.Tensor:
@@ -58,6 +59,8 @@ class FoldedChebyKANConv1d(nn.Module):
         b, c, length = x.shape
         basis = chebyshev_terms(torch.tanh(x), self.degree)[:, :, 1:].flatten(1, 2)      # (B, C_in*n, L)
         y = F.conv1d(basis, self.weight, stride=self.stride, padding=self.kernel_size // 2)
+        if self.base_weight is not None:  # the base branch's silu convolution (a working form, not the paper's)
+            y = y + F.conv1d(F.silu(x), self.base_weight, stride=self.stride, padding=self.kernel_size // 2)
         return y + (self.t0_share(length, y) + self.bias[:, None])
 
 
@@ -82,6 +85,8 @@ def _fold_kan(layer: ChebyKANConv1d, bn: nn.BatchNorm1d | None) -> FoldedChebyKA
     s, shift = _scale_shift(bn)
     scaled = copy.deepcopy(layer)
     scaled.weight = nn.Parameter(layer.weight.detach() * s.view(-1, 1, 1), requires_grad=False)
+    if layer.base_weight is not None:
+        scaled.base_weight = nn.Parameter(layer.base_weight.detach() * s.view(-1, 1, 1), requires_grad=False)
     return FoldedChebyKANConv1d(scaled, shift)
 
 

@@ -80,6 +80,12 @@ def check_train(t: TrainConfig, info: ModelInfo) -> None:
         raise UsageError("--weight-decay, --lr-patience and --nll-warmup-epochs must not be negative")
     if not 0 < t.lr_factor < 1:
         raise UsageError(f"--lr-factor must lie in (0, 1), got {t.lr_factor!r}")
+    if t.warmup_steps < 0 or t.grad_clip < 0 or t.health_every < 0:
+        raise UsageError("--warmup-steps, --grad-clip and --health-every must not be negative")
+    if t.schedule_epochs is not None and (not isinstance(t.schedule_epochs, int) or t.schedule_epochs < t.epochs):
+        raise UsageError(f"--schedule-epochs must be at least --epochs ({t.epochs}), got {t.schedule_epochs!r}")
+    if t.xy_stats not in ("per-channel", "pooled"):
+        raise UsageError(f"--xy-stats must be per-channel or pooled, got {t.xy_stats!r}")
     if t.lr_schedule not in ("plateau", "cosine"):
         raise UsageError(f"--lr-schedule must be plateau or cosine, got {t.lr_schedule!r}")
     if t.loss not in info.losses:
@@ -129,6 +135,8 @@ def build_model(cfg: ExperimentConfig) -> tuple[torch.nn.Module, dict]:
     except (KeyError, TypeError, ValueError, RuntimeError) as e:
         raise UsageError(f"model {cfg.model} does not accept --model-args {cfg.model_args}: "
                          f"{str(e).splitlines()[0] if str(e) else e.__class__.__name__}") from None
+    for key, value in getattr(model, "recorded_args", dict)().items():  # working-form choices, always recorded
+        args.setdefault(key, value)
     if cfg.train.protocol == "sequence":  # trained per frame: a window's velocity is its frames' mean
         args["readout"] = model.readout = "mean"
     if cfg.init_from:
@@ -242,9 +250,9 @@ def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
         norm = getattr(model, "input_norm", None)
         if isinstance(norm, InputStandardization):  # the baselines: standardised or raw, as the protocol says
             if cfg.train.input_treatment == "standardised":
-                norm.set(*train_set.channel_stats())
+                norm.set(*train_set.channel_stats(cfg.train.xy_stats))
         elif hasattr(model, "set_input_stats"):  # CKANIO standardises under both (the paper's own input treatment)
-            model.set_input_stats(*train_set.channel_stats())
+            model.set_input_stats(*train_set.channel_stats(cfg.train.xy_stats))
     if hasattr(model, "calibrate") and not cfg.init_from:  # a closed-form fit on the training split (pdr)
         model.calibrate(train_set)
     return RunPlan(cfg, run_dir, resume, model, args, info, sequences, split, parts, train_set, val_set,

@@ -77,11 +77,29 @@ class StepLoss(nn.Module):
         return (0.5 * (y - mean) ** 2 * torch.exp(-2 * log_sigma) + log_sigma).mean()
 
 
-def _step(step_fn, opt, x, y, nll) -> torch.Tensor:
+def _step(step_fn, opt, x, y, nll, clip: float = 0.0, lr_scale: float = 1.0, health=None) -> torch.Tensor:
+    """One optimiser step. ``clip`` > 0 clips the global gradient norm; ``lr_scale`` < 1 (warmup) scales every
+    group's LR for this step only, so the schedulers keep their own LR; ``health`` (a HealthRecorder armed for this
+    step) reads the gradients before the step and the weights after it."""
     loss = step_fn(x, y, nll)
     opt.zero_grad(set_to_none=True)
     loss.backward()
-    opt.step()
+    params = [p for g in opt.param_groups for p in g["params"]]
+    if health is not None:
+        health.after_backward()
+    if clip > 0:
+        torch.nn.utils.clip_grad_norm_(params, clip)
+    if lr_scale != 1.0:
+        saved = [g["lr"] for g in opt.param_groups]
+        for g in opt.param_groups:
+            g["lr"] *= lr_scale
+        opt.step()
+        for g, lr in zip(opt.param_groups, saved):
+            g["lr"] = lr
+    else:
+        opt.step()
+    if health is not None:
+        health.after_step(loss, opt.param_groups[0]["lr"] * lr_scale)
     return loss
 
 
@@ -117,7 +135,8 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
     n_train = min(len(train_set), cfg.windows_per_epoch or len(train_set))
     steps_per_epoch = -(-n_train // cfg.batch_size)
     if cfg.lr_schedule == "cosine":  # stepped per optimiser step, not per epoch
-        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, cfg.epochs * steps_per_epoch),
+        horizon = cfg.schedule_epochs or cfg.epochs  # a shorter run is a true prefix of the longer one
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, horizon * steps_per_epoch),
                                                            eta_min=cfg.lr / 100)
     else:
         sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=cfg.lr_factor, patience=cfg.lr_patience)
@@ -142,6 +161,11 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
         use_compile, why = False, "eager: compiling a DistributedDataParallel step is not supported here"
     step_fn = compile_module(step_loss) if use_compile else step_loss
     log(f"training step: {why}", quiet)
+    health = None
+    if cfg.health_every > 0 and main:
+        from ckanio.explain.health import HealthRecorder
+        health = HealthRecorder(model, cfg.health_every, run_dir, steps_per_epoch)
+        health.resume((start_epoch - 1) * steps_per_epoch + 1)
     autocast = (torch.autocast(device.type, dtype=torch.bfloat16) if cfg.precision == "bf16"
                 else contextlib.nullcontext())
     for epoch in range(start_epoch, cfg.epochs + 1):
@@ -152,12 +176,22 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
         t0, seen, loss_sum = time.monotonic(), 0, 0.0
         timer = Timer()
         bar = Progress(f"epoch {epoch}/{cfg.epochs}", n_train, "win", quiet)
-        for x, y in train_set.batches(cfg.batch_size, rng, cfg.augment_yaw, limit=n_train):
+        for b, (x, y) in enumerate(train_set.batches(cfg.batch_size, rng, cfg.augment_yaw, limit=n_train)):
             n = len(y)
+            step = (epoch - 1) * steps_per_epoch + b + 1  # 1-based over the whole run
             x, y = x[rank::world], y[rank::world]  # this rank's slice of the global batch
             x, y = x.to(device, non_blocking=True), y.to(device, non_blocking=True)
+            scale = min(1.0, step / cfg.warmup_steps) if cfg.warmup_steps else 1.0
+            armed = health is not None and health.due(step)
             with autocast:
-                loss = timer(_step, step_fn, opt, x, y, nll)
+                if armed:  # an eager step: a compiled one does not call the recorder's module hooks
+                    health.arm(step)
+                    try:
+                        loss = _step(step_loss, opt, x, y, nll, cfg.grad_clip, scale, health)
+                    finally:
+                        health.disarm()
+                else:
+                    loss = timer(_step, step_fn, opt, x, y, nll, cfg.grad_clip, scale)
             if cfg.lr_schedule == "cosine":
                 sched.step()
             seen += n
@@ -184,6 +218,8 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
                         numpy_rng=rng.bit_generator.state, history=history, best_val=best, stale=stale)
             atomic_torch_save(run_dir / CHECKPOINT_LAST, last)
             atomic_write_csv(run_dir / HISTORY, history)
+            if health is not None:
+                health.write()
         log(f"epoch {epoch}: train {row['train_loss']:.4f}  val {val:.4f}{'  *best' if improved else ''}  "
             f"lr {row['lr']:.1e}  {row['seconds']:.0f}s", quiet)
         if on_epoch is not None and main:

@@ -44,6 +44,7 @@ class Analysis:
     walks: pd.DataFrame                     # one row per (model, walk)
     worst: pd.DataFrame                     # WORST_K rows per model
     notes: list[str] = field(default_factory=list)
+    health: dict[str, list[str]] = field(default_factory=dict)  # model label -> training-health verdicts
 
 
 def _is_run(p: Path) -> bool:
@@ -91,7 +92,8 @@ def analyze(runs: list[Path], stationary_m_s: float = STATIONARY_M_S) -> Analysi
             raise UsageError(f"{run} was scored on other test walks than {first[0]} (data or split differ); "
                              "analyze compares models on the same walks only")
         loaded.append((run, config, preds, {r["sequence"]: r for r in read_metrics(run)}))
-    windows, walks, worst, notes = [], [], [], []
+    from ckanio.explain.health import read_health, verdicts
+    windows, walks, worst, notes, health = [], [], [], [], {}
     info_cache: dict[str, dict | None] = {}
     models = []
     missing_data = []
@@ -103,6 +105,7 @@ def analyze(runs: list[Path], stationary_m_s: float = STATIONARY_M_S) -> Analysi
             missing_data.append(str(e))
         label = _label(run, config, seen)
         models.append(label)
+        health[label] = verdicts(read_health(run))
         model_windows = []
         for walk, p in preds.items():
             if walk not in info_cache:
@@ -132,7 +135,7 @@ def analyze(runs: list[Path], stationary_m_s: float = STATIONARY_M_S) -> Analysi
     elif "placement" not in table:
         notes.append("no placement or segment labels: not synthetic walks, or generated before they were stored "
                      "(context from the ground truth only)")
-    return Analysis(models, table, pd.DataFrame(walks), worst_df, notes)
+    return Analysis(models, table, pd.DataFrame(walks), worst_df, notes, health)
 
 
 def binned(table: pd.DataFrame, column: str, bins: list[float]) -> pd.DataFrame:
@@ -180,5 +183,8 @@ def summary_markdown(a: Analysis) -> str:
               "| model | walk | from (s) | to (s) | error (m/s) |", "|---|---|---|---|---|"]
     for r in a.worst.itertuples():
         lines.append(f"| {r.model} | {r.walk} | {r.start_s:.1f} | {r.end_s:.1f} | {r.error_m_s:.3f} |")
+    lines += ["", "## Training health (RUN/health.h5; ckanio/explain/health.py)", ""]
+    for m in a.models:
+        lines += [f"- **{m}**: {v}" for v in a.health.get(m, ["no record"])]
     lines += [""] + [f"Note: {n}" for n in a.notes]
     return "\n".join(lines) + "\n"

@@ -12,6 +12,13 @@ Choices the paper leaves open (each a config field; the measurements are in the 
   layer's tanh input near unit scale.
 - Depth and widths: three stages (32, 64, 128) of one block each; degree 4 (the paper's n = 4).
 - Head: flatten + Linear 256 + GELU + dropout 0.2 + Linear, like RoNIN's flattening head.
+
+Working forms beside the faithful one (the paper is silent on initialisation and has no base branch; README,
+"CKANIO that learns", measures each; ``recorded_args`` writes both into every run's model args):
+- ``residual_init="zero"``: the last BatchNorm of every ResCKAN block starts at gamma = 0, so each block starts as
+  its shortcut (Goyal et al. 2017; torchvision's ``zero_init_residual``). "standard" (gamma = 1) starts every block
+  as the sum of two unit-variance outputs, which feeds the next layer's tanh at sqrt(2) the scale per block.
+- ``base_branch=True``: a silu base convolution beside the Chebyshev terms in every KAN layer (pykan, efficient-kan).
 """
 
 from __future__ import annotations
@@ -32,12 +39,16 @@ class ResCKANBlock(nn.Module):
     The Chebyshev expansion replaces "convolution + fixed activation": no ReLU anywhere."""
 
     def __init__(self, in_ch: int, out_ch: int, stride: int, degree: int, kernel_size: int = 3,
-                 method: str = "trig") -> None:
+                 method: str = "trig", residual_init: str = "standard", base: bool = False) -> None:
         super().__init__()
-        self.kan1 = ChebyKANConv1d(in_ch, out_ch, kernel_size, stride, degree, method)
+        self.kan1 = ChebyKANConv1d(in_ch, out_ch, kernel_size, stride, degree, method, base)
         self.bn1 = nn.BatchNorm1d(out_ch)
-        self.kan2 = ChebyKANConv1d(out_ch, out_ch, kernel_size, 1, degree, method)
+        self.kan2 = ChebyKANConv1d(out_ch, out_ch, kernel_size, 1, degree, method, base)
         self.bn2 = nn.BatchNorm1d(out_ch)
+        if residual_init == "zero":  # the block starts as its shortcut
+            nn.init.zeros_(self.bn2.weight)
+        elif residual_init != "standard":
+            raise ValueError(f"residual_init must be 'standard' or 'zero', got {residual_init!r}")
         self.shortcut = nn.Identity()
         if stride != 1 or in_ch != out_ch:
             self.shortcut = nn.Sequential(nn.Conv1d(in_ch, out_ch, 1, stride, bias=False), nn.BatchNorm1d(out_ch))
@@ -77,6 +88,11 @@ class CKANIOConfig:
     dropout: float = 0.2
     input_norm: bool = True
     """Standardise inputs with the stored training-set mean/std (False only for the ablation)."""
+    residual_init: str = "standard"
+    """"standard" (every BatchNorm at gamma = 1: the faithful reading, the paper says nothing) or "zero" (the last
+    BatchNorm of each ResCKAN block at gamma = 0: every block starts as its shortcut)."""
+    base_branch: bool = False
+    """A silu base convolution beside the Chebyshev terms in every KAN layer (not in the paper's eq. 4)."""
 
 
 class CKANIO(nn.Module):
@@ -89,12 +105,14 @@ class CKANIO(nn.Module):
         self.register_buffer("input_std", torch.ones(cfg.in_channels))
         c0 = cfg.channels[0]
         self.stem = nn.Sequential(
-            ChebyKANConv1d(cfg.in_channels, c0, cfg.stem_kernel, 2, cfg.degree, cfg.chebyshev), nn.BatchNorm1d(c0))
+            ChebyKANConv1d(cfg.in_channels, c0, cfg.stem_kernel, 2, cfg.degree, cfg.chebyshev, cfg.base_branch),
+            nn.BatchNorm1d(c0))
         layers, c_in = [], c0
         for stage, (c_out, n_blocks) in enumerate(zip(cfg.channels, cfg.blocks)):
             for b in range(n_blocks):
                 stride = 2 if (stage > 0 and b == 0) else 1
-                layers.append(ResCKANBlock(c_in, c_out, stride, cfg.degree, cfg.kernel_size, cfg.chebyshev))
+                layers.append(ResCKANBlock(c_in, c_out, stride, cfg.degree, cfg.kernel_size, cfg.chebyshev,
+                                           cfg.residual_init, cfg.base_branch))
                 c_in = c_out
         self.resckan = nn.Sequential(*layers)
         self.length_r = self._length_after_backbone()
@@ -110,6 +128,11 @@ class CKANIO(nn.Module):
             s, k = block.kan1.stride, block.kan1.kernel_size
             length = (length + 2 * (k // 2) - k) // s + 1
         return length
+
+    def recorded_args(self) -> dict:
+        """The working-form arguments every run records in its model args (so that ``compare`` names them and an
+        old run, which had neither, migrates to the faithful values; ckanio/config/experiment.py)."""
+        return {"residual_init": self.cfg.residual_init, "base_branch": self.cfg.base_branch}
 
     def set_input_stats(self, mean, std) -> None:
         """Per-channel standardisation from the training set, (in_channels,) each."""

@@ -16,6 +16,8 @@
                          [gyro_world rad/s, acc_world m/s^2] of the whole sequence;
                          imu_device (N, 6) float32, the raw calibrated [gyro, acc] in the device frame
 - ``checkpoint_init.pt`` the model before training (to show how activations moved)
+- ``health.h5``        training health every ``health_every`` steps: per-layer gradient norm, update/weight ratio,
+                       activation statistics, tanh saturation, Chebyshev order energy (ckanio/explain/health.py)
 - ``metrics.csv``      one row per test sequence: sequence, ate_m, rte_m, pde, ate_euclid_m, rte_euclid_m, ...
 - ``metrics.json``     summary: means over sequences, the conventions, trivial baselines
 
@@ -156,3 +158,15 @@ def read_metrics(run: Path) -> list[dict]:
     if not rows or "sequence" not in rows[0]:
         raise RunError(path, "no 'sequence' column")
     return [{k: (v if k == "sequence" else float(v)) for k, v in r.items()} for r in rows]
+
+
+def read_history(run: Path) -> list[dict]:
+    """RUN/history.csv as one dict per epoch (numbers as floats; empty cells as NaN), [] where the file is absent."""
+    path = Path(run) / HISTORY
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if rows and not {"epoch", "val_loss"} <= set(rows[0]):
+        raise RunError(path, "no 'epoch' and 'val_loss' columns")
+    return [{k: float(v) if v not in ("", None) else float("nan") for k, v in r.items()} for r in rows]

@@ -36,7 +36,7 @@ from ckanio.storage.atomic import atomic_write_json
 from ckanio.storage.ownership import check_output_dir, claim_dir, is_owned
 from ckanio.storage.run_folder import CONFIG, METRICS_JSON, read_json
 from ckanio.study.pool import run_tasks
-from ckanio.study.tuning import choose, tune_dir, tune_tasks, tuned_from
+from ckanio.study.tuning import TUNE_TIE, choose, tune_dir, tune_tasks, tuned_from
 from ckanio.utils.errors import CkanioError, RunError
 from ckanio.utils.progress import log
 
@@ -148,6 +148,9 @@ class MatrixConfig:
     """Epochs of each tuning run (None: the cells' own)."""
     tune_from: str | None = None
     """Another matrix folder whose tuned LRs every cell uses (the same columns and grid; e.g. seed 0's)."""
+    tune_tie: float = TUNE_TIE
+    """Relative tolerance within which two LRs' validation losses are tied (ckanio/study/tuning.py); ties go to the
+    smaller LR."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -158,7 +161,8 @@ class MatrixConfig:
                             train=TrainConfig(**d["train"]), windows=WindowConfig(**d["windows"]),
                             split_seed=d["split_seed"], synthetic=[SyntheticDataset(**s) for s in d["synthetic"]],
                             method_train=d.get("method_train", {}), tune_lr=[float(x) for x in d.get("tune_lr", [])],
-                            tune_epochs=d.get("tune_epochs"), tune_from=d.get("tune_from"))
+                            tune_epochs=d.get("tune_epochs"), tune_from=d.get("tune_from"),
+                            tune_tie=float(d.get("tune_tie", 0.0)))
 
 
 def synthetic_columns(out: Path, datasets: list[SyntheticDataset] = SYNTHETIC_BENCHMARK,
@@ -210,8 +214,8 @@ def _experiment(cfg: MatrixConfig, column: Column, method: str, lr: float | None
     train = replace(cfg.train, **cfg.method_train.get(method, {}))
     if lr is not None:
         train = replace(train, lr=lr)
-    if tune and cfg.tune_epochs:
-        train = replace(train, epochs=cfg.tune_epochs)
+    if tune and cfg.tune_epochs and cfg.tune_epochs < train.epochs:  # a true prefix of the cell (tuning.py)
+        train = replace(train, epochs=cfg.tune_epochs, schedule_epochs=train.schedule_epochs or train.epochs)
     return ExperimentConfig(data=column.data, model=method, windows=replace(cfg.windows, remove_gravity=column.remove_gravity),
                             train=train, split_seed=cfg.split_seed)
 

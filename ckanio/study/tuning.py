@@ -1,17 +1,27 @@
 """Tuned alike: one learning-rate rule for every method of a matrix.
 
     MatrixConfig.tune_lr = [3e-4, 1e-3, 3e-3]  ->  per (column, method), a run per LR on the training split,
-    scored on the validation split only (the best epoch's validation loss); the LR with the lowest one is
+    scored on the validation split only (the best epoch's validation loss); the LR chosen by the rule below is
     recorded in DIR/matrix.json ("tuned_lr": {column: {method: lr}}, "tuning": {column: {method: {lr: loss}}})
     and every cell of that column and method trains with it.
 
-The rule is the same for every method: the same grid, the same budget (``tune_epochs`` epochs, default the
-cells' own, with the method's own protocol overrides), the same validation windows, the same seed as the
-matrix's training seed. A w/o-gravity column uses its base column's LR (the ablation changes only the
-gravity). A diverged LR (NaN validation loss) loses. The test split is never read: the tuning runs are
-validation-only run folders under DIR/_tune/<column>/<method>/lr_<lr>/ (validation.json, no metrics.json),
-resumable like cells. ``tune_from`` (another matrix folder of the same columns and grid, e.g. seed 0's)
-reuses its choice instead of tuning again, so every seed of a study trains with one LR per cell.
+The rule is the same for every method: the same grid, the same validation windows, the same seed as the matrix's
+training seed, and each tuning run is the seed's cell itself or a true prefix of it: ``tune_epochs`` (default the
+cells' own) epochs of the cell's own schedule (``TrainConfig.schedule_epochs`` keeps the cosine decay spanning the
+cell's epochs, so a 1-epoch tuning run is the cell's first epoch, not a whole decay squeezed into it). Ranking:
+
+- a diverged LR (a NaN or infinite validation loss) always loses; if every LR of a cell diverged the matrix stops
+  with one line naming the cell (no LR is chosen by default);
+- an LR whose loss is within ``tune_tie`` (relative) of the best is tied with it: ``tune_tie`` is the seed-to-seed
+  spread of the best validation loss at the study's budget (benchmarks/learning_fixes.py: half the range over 3
+  seeds, relative to the mean, the largest over the methods measured);
+- ties go to the smallest tied LR (the stated rule: the smaller step, the one least likely to diverge on another
+  seed).
+
+A w/o-gravity column uses its base column's LR (the ablation changes only the gravity). The test split is never
+read: the tuning runs are validation-only run folders under DIR/_tune/<column>/<method>/lr_<lr>/ (validation.json,
+no metrics.json), resumable like cells. ``tune_from`` (another matrix folder of the same columns and grid, e.g.
+seed 0's) reuses its choice instead of tuning again, so every seed of a study trains with one LR per cell.
 """
 
 from __future__ import annotations
@@ -23,6 +33,8 @@ from ckanio.storage.run_folder import read_json
 from ckanio.utils.errors import RunError
 
 TUNE_DIR = "_tune"
+TUNE_TIE = 0.05
+"""The default tie tolerance: the seed-to-seed spread measured by benchmarks/learning_fixes.py (module doc)."""
 
 
 def lr_name(lr: float) -> str:
@@ -39,6 +51,17 @@ def tune_dir(out: Path, cell: Path, lr: float) -> Path:
     return Path(out) / TUNE_DIR / cell.parent.name / cell.name / lr_name(lr)
 
 
+def rank(row: dict[float, float], tie: float, where: str = "") -> float:
+    """The LR the rule picks from {lr: best validation loss} (module doc): diverged ones lose, ties within ``tie``
+    (relative) of the best go to the smallest LR. Raises RunError when every LR diverged."""
+    finite = {lr: loss for lr, loss in row.items() if math.isfinite(loss)}
+    if not finite:
+        raise RunError(where or "tuning", "every learning rate of the grid diverged (NaN or infinite validation "
+                                          f"loss at {', '.join(f'{lr:g}' for lr in row)}); choose a lower --tune-lr grid")
+    best = min(finite.values())
+    return min(lr for lr, loss in finite.items() if loss <= best * (1 + tie))
+
+
 def choose(cfg, cells: list, losses: dict[tuple[str, str, float], float]) -> tuple[dict, dict]:
     """(tuned_lr {column: {method: lr}}, tuning {column: {method: {lr: loss}}}) from the validation losses."""
     tuned: dict[str, dict[str, float]] = {}
@@ -47,8 +70,7 @@ def choose(cfg, cells: list, losses: dict[tuple[str, str, float], float]) -> tup
         if c.remove_gravity:
             continue
         row = {lr: losses[(c.name, m, lr)] for lr in cfg.tune_lr}
-        best = min(row, key=lambda lr: row[lr] if math.isfinite(row[lr]) else math.inf)
-        tuned.setdefault(c.name, {})[m] = best
+        tuned.setdefault(c.name, {})[m] = rank(row, cfg.tune_tie, f"{c.name} / {m}")
         table.setdefault(c.name, {})[m] = {f"{lr:g}": row[lr] for lr in cfg.tune_lr}
     for c, m in cells:  # the ablation column: its base column's LR
         if c.remove_gravity and c.base in tuned and m in tuned[c.base]:

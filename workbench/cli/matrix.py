@@ -18,6 +18,7 @@ import tyro
 from ckanio.config.train import TrainConfig
 from ckanio.data.windows import WindowConfig
 from ckanio.study.launch import LaunchConfig
+from ckanio.study.tuning import TUNE_TIE
 from ckanio.utils.errors import UsageError
 from workbench.cli.common import Preset
 
@@ -89,12 +90,16 @@ class ReproduceArgs:
     with their Gaussian NLL; off, every method trains under the uniform protocol."""
     tune_lr: tuple[float, ...] = ()
     """Learning rates to choose from (e.g. 3e-4 1e-3 3e-3): per column and method, a run per LR on the training split,
-    the one with the lowest validation loss recorded in DIR/matrix.json and used by the cell (ckanio/study/tuning.py).
+    the one the tuning rule picks (lowest validation loss, ties to the smaller LR) recorded in DIR/matrix.json and
+    used by the cell (ckanio/study/tuning.py).
     None given: every cell trains at --lr."""
     tune_epochs: int | None = None
     """Epochs of each tuning run (None: the cells' own --epochs)."""
     tune_from: Path | None = None
     """Use the LRs another matrix folder tuned (same columns and --tune-lr), e.g. seed 0's for every other seed."""
+    tune_tie: float = TUNE_TIE
+    """LRs whose validation losses lie within this fraction of the best are tied; ties go to the smallest LR; a
+    diverged LR always loses (ckanio/study/tuning.py)."""
     train: Annotated[TrainConfig, Flat] = field(default_factory=TrainConfig)
     windows: Annotated[WindowConfig, Flat] = field(default_factory=WindowConfig)
     split_seed: int = 0
@@ -141,7 +146,9 @@ class ReproduceArgs:
                            split_seed=self.split_seed, synthetic=synthetic,
                            method_train=original_protocols(methods) if self.original_protocols else {},
                            tune_lr=sorted(float(x) for x in self.tune_lr), tune_epochs=self.tune_epochs,
-                           tune_from=str(self.tune_from.resolve()) if self.tune_from else None)
+                           tune_tie=self.tune_tie, tune_from=str(self.tune_from.resolve()) if self.tune_from else None)
+        if not 0 <= self.tune_tie < 1:
+            raise UsageError(f"--tune-tie must lie in [0, 1), got {self.tune_tie!r}")
         if any(x <= 0 for x in cfg.tune_lr) or (self.tune_epochs is not None and self.tune_epochs < 1):
             raise UsageError("--tune-lr takes positive learning rates and --tune-epochs a positive count")
         if self.tune_from and not self.tune_lr:

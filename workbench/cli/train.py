@@ -62,8 +62,15 @@ class TrainArgs:
         if not distributed.is_main():  # under torchrun rank 0 reports
             return 0
         print(format_run(run))
+        print(health_lines(run))
         print(f"\nrun folder: {run}")
         return 0
+
+
+def health_lines(run: Path) -> str:
+    """The run's training-health verdicts (RUN/health.h5), one line each, under a heading."""
+    from ckanio.explain.health import read_health, verdicts
+    return "\ntraining health (RUN/health.h5):\n" + "\n".join(f"  {v}" for v in verdicts(read_health(run)))
 
 
 REAL_DATA = f"oxiod:{Path(__file__).resolve().parents[2].parent / 'shared' / 'data' / 'oxiod_handheld'}"
@@ -149,6 +156,7 @@ class DemoArgs:
         write_dataset(spec.path, s.n_sequences, s.seed, synth, lambda i, n: bar.update(i))
         run_experiment(cfg, run, resume=self.resume, quiet=self.quiet)
         print(format_run(run))
+        print(health_lines(run))
         print(real_walk_line(run, self.real_data, self.real_walk))
         print(f"\nrun folder: {run}   wall time: {time.monotonic() - t0:.0f} s")
         if self.view:

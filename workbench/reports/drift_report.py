@@ -135,7 +135,14 @@ def report_html(a: Analysis) -> str:
             f"<h1>Why it drifts</h1><p>{html.escape(', '.join(a.models))} on {a.walks['walk'].nunique()} test walks. "
             "Heading vs scale: ckanio/explain/drift.py (the velocity error split into the predicted speed with the true "
             "direction and the predicted direction with the true speed, each integrated alone).</p>"
-            f"{notes}{''.join(parts)}{_worst_table(a)}</body></html>")
+            f"{notes}{_health_html(a)}{''.join(parts)}{_worst_table(a)}</body></html>")
+
+
+def _health_html(a: Analysis) -> str:
+    """The training-health verdicts of every model (ckanio/explain/health.py)."""
+    items = "".join(f"<li><b>{html.escape(m)}</b>: {html.escape(v)}</li>" for m in a.models
+                    for v in a.health.get(m, ["no record"]))
+    return f"<h2>Training health</h2><ul class='health'>{items}</ul>"
 
 
 def write_report(a: Analysis, out: Path) -> dict[str, Path]:

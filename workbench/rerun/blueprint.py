@@ -1,6 +1,6 @@
 """The layout embedded in every recording: one tab per test sequence (3-D scene, top-down view,
 error and PDE plots, velocity, IMU, metrics), then one tab per model (Chebyshev activation
-shapes, EKSA maps), all models side by side in the same views."""
+shapes, EKSA maps, training health), all models side by side in the same views."""
 
 from __future__ import annotations
 
@@ -29,7 +29,12 @@ def _sequence_tab(rrb, seq: str):
 def _model_tab(rrb, label: str, run, seqs: list[str]):
     from workbench import run_view
 
+    from workbench.rerun.health import health_views
+
     layers = [name for name, _ in chebykan_layers(run.model)]
+    health = [health_views(rrb, label)] if run.health is not None else []
+    if not layers:  # a baseline: its training health alone
+        return rrb.Horizontal(*health, name=f"model: {label}")
     curves = [rrb.Spatial2DView(origin=f"/model/{label}/chebykan/{name}", name=f"phi(x) {name or 'layer'}")
               for name in layers]
     curves.append(rrb.Spatial2DView(origin=f"/model/{label}/chebykan/basis", name="basis T_0..T_n(tanh x)"))
@@ -48,12 +53,13 @@ def _model_tab(rrb, label: str, run, seqs: list[str]):
         parts.append(rrb.Vertical(
             rrb.TensorView(origin=f"/model/{label}/eksa/{seqs[0]}/w{k:05d}/approx", name=f"EKSA f_Q f_K^T ({seqs[0]} w{k})"),
             rrb.TensorView(origin=f"/model/{label}/eksa/{seqs[0]}/w{k:05d}/exact", name="exact exp(rho^2)")))
-    return rrb.Horizontal(*parts, name=f"model: {label}")
+    return rrb.Horizontal(*parts, *health, name=f"model: {label}")
 
 
 def build_blueprint(seqs: list[str], labels: list[str], runs):
     import rerun.blueprint as rrb
 
     tabs = [_sequence_tab(rrb, s) for s in seqs[:MAX_SEQUENCE_TABS]]
-    tabs += [_model_tab(rrb, label, run, seqs) for label, run in zip(labels, runs) if chebykan_layers(run.model)]
+    tabs += [_model_tab(rrb, label, run, seqs) for label, run in zip(labels, runs)
+             if chebykan_layers(run.model) or getattr(run, "health", None) is not None]
     return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(state="expanded"), collapse_panels=False)

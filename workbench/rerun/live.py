@@ -3,7 +3,8 @@
 Per epoch (timeline ``epoch``): /training/{train_loss,val_loss,lr} scalars, every ChebyKAN layer's
 mean activation curves (/model/chebykan/<layer>/learned, as in the recordings) and one validation
 walk's predicted trajectory beside its ground truth (/validation/<walk>/{gt,pred}, top-down, and
-its ATE). Targets: the bundled web viewer served on 127.0.0.1 (its URL printed; stopped with the
+its ATE); the training-health rows recorded during the epoch (/health/..., timeline ``step``;
+workbench/rerun/health.py). Targets: the bundled web viewer served on 127.0.0.1 (its URL printed; stopped with the
 command), ``--connect URL`` (a running viewer's gRPC address, e.g. rerun+http://127.0.0.1:9876/proxy),
 or ``save=PATH`` (a file sink, for tests). The blueprint is the recordings' style: one view each.
 """
@@ -27,7 +28,10 @@ def _blueprint(walk: str, layers: list[str]):
         rrb.Vertical(rrb.TimeSeriesView(origin="/training/loss", name="training and validation loss"),
                      rrb.TimeSeriesView(origin="/training/lr", name="learning rate")),
         rrb.Spatial2DView(origin=f"/validation/{walk}", name=f"validation walk {walk} (top-down, north up)"),
-        *([rrb.Vertical(*curves, name="activations")] if curves else [])),
+        *([rrb.Vertical(*curves, name="activations")] if curves else []),
+        rrb.Vertical(rrb.TimeSeriesView(origin="/health/log10_update_ratio", name="log10 update/weight per layer"),
+                     rrb.TimeSeriesView(origin="/health/saturation", name="tanh saturation per KAN layer"),
+                     rrb.TextDocumentView(origin="/health/verdicts", name="training health"), name="health")),
         rrb.TimePanel(state="expanded"), collapse_panels=False)
 
 
@@ -42,9 +46,12 @@ class LiveStream:
         self.viewer = None
         self.url: str | None = None
         self.epochs_logged: list[int] = []
+        self.health_steps = 0
+        self.run_dir: Path | None = None
 
     def start(self, plan) -> None:
         from ckanio.data.windows import WindowSet
+        self.run_dir = Path(plan.run_dir)
         self.walk = plan.parts["val"][0]
         self.windows = WindowSet([self.walk], plan.cfg.windows)
         layers = [n for n, _ in chebykan_layers(plan.model)]
@@ -88,8 +95,23 @@ class LiveStream:
             learned = run_view.activation_curves(layer, x)["mean"]
             self.rec.log(f"/model/chebykan/{name}/learned",
                          rr.LineStrips2D([np.stack([x, -c], 1).astype(np.float32) for c in learned], radii=[0.02]))
+        self._log_health()
         self.rec.flush()
         self.epochs_logged.append(int(epoch))
+
+    def _log_health(self) -> None:
+        """The health rows the trainer wrote since the last epoch (RUN/health.h5 is written before ``epoch``)."""
+        from ckanio.explain.health import read_health, verdicts
+        from workbench.rerun.health import log_health_rows
+        h = read_health(self.run_dir) if self.run_dir is not None else None
+        if h is None:
+            return
+        new = np.flatnonzero(h["step"] > self.health_steps)
+        if len(new):
+            log_health_rows(self.rec, self.rr, h, "/health", slice(int(new[0]), None))
+            self.health_steps = int(h["step"][-1])
+            self.rec.log("/health/verdicts", self.rr.TextDocument("\n".join(f"- {v}" for v in verdicts(h)),
+                                                                  media_type="text/markdown"))
 
     def close(self) -> None:
         try:

@@ -18,6 +18,7 @@ z = 0 plane; positions m, world frame z up; Spatial2D views show -y, since their
     /model/M/chebykan/basis                   LineStrips2D, static: T_0..T_n(tanh x)
     /model/M/eksa/S/w<k>/{approx,exact}       Tensor (L_R x L_R), static: the run's kernel, exp(rho^2)
     /model/M/eksa/S/w<k>/diagnostic           TextDocument, static: kernel and "uniform: this attention averages" or not
+    /model/M/health/...                       the training health record on the ``step`` timeline (health.py)
 
 Timelines: ``time`` (duration, s) and ``frame`` (sequence, frame index in the sequence).
 """
@@ -40,6 +41,7 @@ from ckanio.utils.progress import Progress
 from workbench import run_view
 from workbench.figures.colors import GT_COLOR, model_color
 from workbench.rerun.blueprint import build_blueprint
+from workbench.rerun.health import log_health
 
 APP_ID = "ckanio-workbench"
 PDE_MIN_DISTANCE_M = 5.0
@@ -149,6 +151,7 @@ def _log_sequence(s, seq: str, runs: list[run_view.RunView], labels: list[str]) 
 
 
 def _log_model(s, run: run_view.RunView, label: str, seqs: list[str]) -> None:
+    log_health(s, run.health, label)
     x = run_view.x_grid()
     for name, layer in chebykan_layers(run.model):
         learned = run_view.activation_curves(layer, x)["mean"]

@@ -23,6 +23,7 @@ from workbench.figures import plots
 from workbench.figures.colors import GT_COLOR, hex_color
 from workbench.viewer.data import SequenceData, ViewerData
 from workbench.viewer.panels.drift import AttributionPanel, DriftPanel
+from workbench.viewer.panels.health import HealthPanel
 from workbench.viewer.panels.kan import KanGraphPanel
 
 SORT_KEYS = ("name", "ate_m", "rte_m", "pde")
@@ -105,6 +106,7 @@ class WorkbenchSession:
             else:
                 self.eksa_md.content = "*None of these models has Chebyshev-KAN layers or EKSA to look inside.*"
         self.kan_graph = KanGraphPanel(self)  # computed when first opened (a layer or model picked)
+        self.health = HealthPanel(self)
 
         self.sort_dd.on_update(lambda _: self._resort())
         self.sequence_dd.on_update(lambda _: self.select(self.sequence_dd.value))

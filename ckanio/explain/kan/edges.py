@@ -3,7 +3,9 @@
 An edge is an (output o, input c) pair of one ChebyKANConv1d layer; its activation is the
 tap-summed curve the workbench draws, phi_{o,c}(x) = sum_i (sum_k W[o, c, i, k]) T_i(tanh x)
 (ckanio/models/layers/chebykan.py: each of the k taps has its own curve; the edge sums them, which is
-what a constant input x on channel c sends to output o).
+what a constant input x on channel c sends to output o). A layer with the base branch (a working form, not the
+paper's) has one more term, b_{o,c} silu(x): it is the last "basis function" of ``basis_values`` and the last
+coefficient of ``edge_coefficients``, so every measure below covers it exactly.
 
 - ``importance``: std over the layer's real inputs x_c (hooked on windows) of phi_{o,c}(x_c),
   pykan's measure of an edge (the spread of its output). With T the (n+1) basis values of the
@@ -68,13 +70,21 @@ def layer_inputs(model: torch.nn.Module, x: torch.Tensor, per_channel: int = 400
 
 
 def edge_coefficients(layer: ChebyKANConv1d) -> np.ndarray:
-    """(C_out, C_in, n+1): the Chebyshev coefficients of phi_{o,c}, summed over taps."""
-    return layer.coefficients().detach().sum(-1).double().numpy()
+    """(C_out, C_in, n+1): the Chebyshev coefficients of phi_{o,c}, summed over taps (n+2 with a base branch: its
+    tap-summed weight last)."""
+    a = layer.coefficients().detach().sum(-1).double()
+    if layer.base_weight is not None:
+        a = torch.cat([a, layer.base_weight.detach().sum(-1).double()[:, :, None]], dim=-1)
+    return a.numpy()
 
 
 def basis_values(layer: ChebyKANConv1d, x: np.ndarray) -> np.ndarray:
-    """x (..., S) -> (..., n+1, S): T_i(tanh x) as the layer computes them."""
-    return chebyshev_basis(torch.as_tensor(x, dtype=torch.float64), layer.degree, layer.method).numpy()
+    """x (..., S) -> (..., n+1, S): T_i(tanh x) as the layer computes them (then silu(x), with a base branch)."""
+    xt = torch.as_tensor(x, dtype=torch.float64)
+    t = chebyshev_basis(xt, layer.degree, layer.method)
+    if layer.base_weight is not None:
+        t = torch.cat([t, torch.nn.functional.silu(xt).unsqueeze(-2)], dim=-2)
+    return t.numpy()
 
 
 def importance(layer: ChebyKANConv1d, inputs: np.ndarray) -> np.ndarray:
@@ -166,14 +176,19 @@ def pruned(model: torch.nn.Module, scores: dict[str, np.ndarray], threshold: flo
                 layer = layers[name]
                 mask = torch.as_tensor(s < threshold)
                 total, cut = total + mask.numel(), cut + int(mask.sum())
-                saved[name] = layer.weight.detach().clone()
+                saved[name] = (layer.weight.detach().clone(),
+                               None if layer.base_weight is None else layer.base_weight.detach().clone())
                 w = layer.weight.view(layer.out_channels, layer.in_channels, layer.degree + 1, layer.kernel_size)
                 w[mask] = 0.0
+                if layer.base_weight is not None:
+                    layer.base_weight[mask] = 0.0
         yield cut / max(total, 1)
     finally:
         with torch.no_grad():
-            for name, w in saved.items():
+            for name, (w, base) in saved.items():
                 layers[name].weight.copy_(w)
+                if base is not None:
+                    layers[name].base_weight.copy_(base)
 
 
 def threshold_for(scores: dict[str, np.ndarray], fraction: float) -> float:

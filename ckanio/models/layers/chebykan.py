@@ -10,6 +10,11 @@
 learnable activation phi(x) = sum_i w_i T_i(tanh x). Implemented as one Conv1d over the
 (C_in * (n+1))-channel stack of basis functions; channel c*(n+1)+i holds T_i of input c.
 
+Working form (not in the paper): ``base=True`` adds the base branch that pykan, efficient-kan and
+torch-conv-kan all have beside the spline or polynomial terms, Y += W_b * silu(X), one (C_out, C_in, k)
+kernel, so every activation is phi(x) = w_b silu(x) + sum_i w_i T_i(tanh x). Off by default (eq. 4 has none);
+README "CKANIO that learns" measures it.
+
 Numerical safety: tanh(X) is clipped to [-1 + 1e-6, 1 - 1e-6] before arccos, where
 d arccos/dx = -1/sqrt(1 - x^2) is finite (<= 708); outside the clip the gradient is 0, not NaN.
 """
@@ -79,13 +84,17 @@ class ChebyKANConv1d(nn.Module):
     """(B, C_in, L) -> (B, C_out, L_out): eq. (4) with W_i as 1-D convolution kernels."""
 
     def __init__(self, in_channels: int, out_channels: int, kernel_size: int = 3, stride: int = 1,
-                 degree: int = 4, method: str = "trig") -> None:
+                 degree: int = 4, method: str = "trig", base: bool = False) -> None:
         super().__init__()
         self.in_channels, self.out_channels = in_channels, out_channels
         self.kernel_size, self.stride, self.degree, self.method = kernel_size, stride, degree, method
         # (C_out, C_in*(n+1), k); ChebyKAN's initialisation: std 1 / sqrt(fan_in of the basis stack)
         self.weight = nn.Parameter(torch.empty(out_channels, in_channels * (degree + 1), kernel_size))
         nn.init.normal_(self.weight, std=1.0 / math.sqrt(in_channels * (degree + 1) * kernel_size))
+        self.base_weight = None
+        if base:  # torch-conv-kan's base convolution: kaiming-uniform, as nn.Conv1d's own default
+            self.base_weight = nn.Parameter(torch.empty(out_channels, in_channels, kernel_size))
+            nn.init.kaiming_uniform_(self.base_weight, a=math.sqrt(5))
 
     def basis(self, x: torch.Tensor) -> torch.Tensor:
         """(B, C_in, L) -> (B, C_in*(n+1), L), channel c*(n+1)+i = T_i(tanh x_c)."""
@@ -93,7 +102,10 @@ class ChebyKANConv1d(nn.Module):
         return b.flatten(1, 2)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return F.conv1d(self.basis(x), self.weight, stride=self.stride, padding=self.kernel_size // 2)
+        y = F.conv1d(self.basis(x), self.weight, stride=self.stride, padding=self.kernel_size // 2)
+        if self.base_weight is not None:
+            y = y + F.conv1d(F.silu(x), self.base_weight, stride=self.stride, padding=self.kernel_size // 2)
+        return y
 
     def coefficients(self) -> torch.Tensor:
         """(C_out, C_in, n+1, k) Chebyshev coefficients of every (output, input, tap) activation."""
@@ -103,12 +115,17 @@ class ChebyKANConv1d(nn.Module):
     def activation_curves(self, x: torch.Tensor) -> torch.Tensor:
         """phi_{o,c}(x) = sum_i (sum_k W[o, c, i, k]) T_i(tanh x): the response of output o to a
         constant input x on channel c alone. x: (G,) -> (C_out, C_in, G)."""
-        basis = chebyshev_basis(x.to(self.weight), self.degree, self.method)  # (n+1, G)
-        return torch.einsum("oci,ig->ocg", self.coefficients().sum(-1), basis)
+        x = x.to(self.weight)
+        basis = chebyshev_basis(x, self.degree, self.method)  # (n+1, G)
+        curves = torch.einsum("oci,ig->ocg", self.coefficients().sum(-1), basis)
+        if self.base_weight is not None:
+            curves = curves + self.base_weight.sum(-1)[:, :, None] * F.silu(x)
+        return curves
 
     def extra_repr(self) -> str:
         return (f"{self.in_channels}, {self.out_channels}, kernel_size={self.kernel_size}, "
-                f"stride={self.stride}, degree={self.degree}, method={self.method!r}")
+                f"stride={self.stride}, degree={self.degree}, method={self.method!r}"
+                + (", base=True" if self.base_weight is not None else ""))
 
 
 def chebykan_layers(model: nn.Module) -> list[tuple[str, "ChebyKANConv1d"]]:
