@@ -40,7 +40,7 @@ def measure(name: str, rounds: int, batch: int) -> dict:
         t0 = time.perf_counter()
         _step(step, opt, x, y, False)
         t1 = time.perf_counter()
-        rec.arm(r + 1)
+        rec.arm(r + 1, model, y)
         _step(step, opt, x, y, False, health=rec)
         rec.disarm()
         t2 = time.perf_counter()

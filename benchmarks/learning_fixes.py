@@ -12,8 +12,9 @@ for 2 cores (about 5 min a run while anything else runs):
 1. every single working form, the faithful form and RoNIN ResNet at the first seed, both columns;
 2. their combination at the first seed: every single form whose val@192 (mean of the columns) is below the faithful
    form's;
-3. the other seeds for the faithful form, zero-gamma, the combination and RoNIN ResNet (and, where the combination
-   changes training settings, RoNIN ResNet trained with them: the protocol is every method's).
+3. the other seeds for the faithful form, zero-gamma and RoNIN ResNet, and for the combination (with RoNIN ResNet
+   trained under its training settings, the protocol being every method's) only where its val@192 at the first
+   seed is below zero-gamma's.
 Per column: "val@192" is the validation loss after the last step, "steps to ResNet" the first validation step whose
 loss is below RoNIN ResNet's val@192 (its mean over the seeds). The default is the CKANIO variant of phase 3 with the
 lowest mean val@192 over every seed and both columns. Resumable: runs with a validation.json are read, not trained
@@ -179,6 +180,11 @@ def main() -> None:
             finalists.append("ronin-resnet-combo-training")
             phase2.update({k: variants[k] for k in ("ronin-resnet-combo-training",)})
         results += run_all(tasks_for(phase2, cols, first, out), jobs)
+        first_mean = {v: mean([r["val"][-1] for r in results if r["variant"] == v]) for v in ("combination", "zero-gamma")}
+        if first_mean["combination"] >= first_mean["zero-gamma"]:  # not better than one form alone: no more seeds
+            finalists = [v for v in finalists if v not in phase2]
+            res["combination"] += (f" (val@192 {first_mean['combination']:.3f} at the first seed, against zero-gamma's "
+                                   f"{first_mean['zero-gamma']:.3f}: not run on more seeds)")
     results += run_all(tasks_for({v: variants[v] for v in finalists}, cols, rest, out), jobs)
     per = {v: mean([r["val"][-1] for r in results if r["variant"] == v]) for v in finalists}
     res["chosen"] = min([v for v in finalists if not v.startswith("ronin-resnet")], key=per.get)

@@ -41,7 +41,7 @@ def test_every_figure_against_a_hand_computation():
     assert [n for n, _ in rec.layers] == ["kan", "bn", "head"] and rec.kinds == ["kan", "batchnorm", "linear"]
     opt = torch.optim.SGD(model.parameters(), lr=0.1)
     w_before = {n: p.detach().clone() for n, p in model.named_parameters()}
-    rec.arm(1)
+    rec.arm(1, model, y)
     out = model(x)
     loss = ((out - y) ** 2).mean()
     opt.zero_grad()
@@ -78,6 +78,7 @@ def test_every_figure_against_a_hand_computation():
         assert row["grad_norm"][i] == pytest.approx(g, rel=1e-5)
         assert row["update_ratio"][i] == pytest.approx(0.1 * g / wn, rel=1e-4)
     assert row["loss"] == pytest.approx(loss.item()) and row["lr"] == 0.1
+    assert row["out_std"] == pytest.approx(out.detach().std().item()) and row["target_std"] == pytest.approx(y.std().item())
     assert not any(m._forward_hooks for _, m in rec.layers)          # hooks removed after the step
 
 
@@ -96,7 +97,8 @@ def _planted(**over) -> dict:
          "grad_norm": np.ones((s, n)), "update_ratio": np.full((s, n), 1e-3), "act_mean": np.zeros((s, n)),
          "act_std": np.ones((s, n)), "saturation": np.array([[0.02, np.nan, np.nan]] * s),
          "clipped": np.array([[0.0, np.nan, np.nan]] * s),
-         "order_energy": np.array([[[0.3, 0.7], [np.nan, np.nan], [np.nan, np.nan]]] * s)}
+         "order_energy": np.array([[[0.3, 0.7], [np.nan, np.nan], [np.nan, np.nan]]] * s),
+         "out_std": np.full(s, 0.8), "target_std": np.ones(s)}
     h.update(over)
     return h
 
@@ -110,6 +112,8 @@ def test_verdicts_name_the_layer_the_figure_and_the_step():
     ur = np.full((4, 3), 1e-3)
     ur[:, 2] = 3e-6
     assert verdicts(_planted(update_ratio=ur)) == ["head.1: weights barely move (update/weight 3.0e-06, rule of thumb ~1e-3)"]
+    ur[:, 2], ur[:, 1] = 1e-3, 0.5                    # a BatchNorm scale moving by half itself: no verdict
+    assert verdicts(_planted(update_ratio=ur)) == verdicts(_planted())
     oe = _planted()["order_energy"].copy()
     oe[-1, 0] = [0.95, 0.05]
     assert "stem.0: 95% of its output energy in T_0" in verdicts(_planted(order_energy=oe))[0]
@@ -117,6 +121,9 @@ def test_verdicts_name_the_layer_the_figure_and_the_step():
     g[-1, 0] = 1e-6
     assert verdicts(_planted(grad_norm=g))[0].startswith("gradient norms span 1e+06 at step 100 (stem.0 1.0e-06")
     assert verdicts(None)[0].startswith("training health: no record")
+    shrunk = verdicts(_planted(out_std=np.array([0.8, 0.5, 0.2, 0.12])))
+    assert shrunk == ["output: its spread is 12% of the targets' at step 100 (std 0.12 against 1.00): the model still "
+                      "predicts close to the mean (a starting plateau)"]
 
 
 def test_a_run_records_health_every_n_steps_and_resumes(tiny_dataset, tmp_path):

@@ -352,3 +352,34 @@ def test_a_run_finds_its_data_from_another_directory(tmp_path, monkeypatch):
         run_data(run)
     notes = analyze([run]).notes
     assert any("data was not found" in n and "sessions/_data/walks" in n for n in notes), notes
+
+
+def test_a_100_hz_stream_into_a_200_hz_model_follows_the_rate_rule(tiny_run, tiny_dataset, tmp_path):
+    """The stream is brought to the run's rate as to_rate brings a recording (linear, slerp): the same estimates as
+    streaming the walk that to_rate resampled; a faster stream is refused with one line, nothing written."""
+    from dataclasses import replace
+
+    from ckanio.data.dataset import load_dataset
+    from ckanio.data.resample import to_rate
+    from ckanio.deploy.infer import infer_stream
+    from ckanio.utils.errors import DataError
+    seq = load_dataset(f"ronin:{tiny_dataset}")[0]
+    slow = replace(seq, t=seq.t[::2], gyro=seq.gyro[::2], acc=seq.acc[::2], q_world_device=seq.q_world_device[::2],
+                   p_world=seq.p_world[::2], v_world=None)
+    assert abs(slow.rate_hz - 100) < 1
+
+    def stream(s):
+        got = []
+        infer_stream(tiny_run, zip(s.t, s.gyro, s.acc, s.q_world_device), None, "torch", quiet=True,
+                     on_estimate=got.append)
+        return got
+
+    resampled, direct = stream(to_rate(slow, 200.0)), stream(slow)
+    assert len(direct) == len(resampled) > 50
+    assert np.allclose([e.v for e in direct], [e.v for e in resampled], atol=1e-4)
+    fast = replace(seq, t=seq.t / 2)                                          # the same samples at 400 Hz
+    out = tmp_path / "traj.csv"
+    with pytest.raises(DataError, match="400 Hz, above the model's 200 Hz"):
+        infer_stream(tiny_run, zip(fast.t, fast.gyro, fast.acc, fast.q_world_device), out, "torch", quiet=True,
+                     where="imu.csv")
+    assert list(tmp_path.iterdir()) == []

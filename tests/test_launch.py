@@ -211,3 +211,50 @@ def test_a_launcher_that_cannot_start_is_refused_before_anything_is_written(tmp_
         check_launch(LaunchConfig(slurm_arg=("account",)))
     r = workbench("reproduce", tmp_path / "nothing", "--status")
     assert r.returncode == 2 and "is not a matrix folder" in r.stderr
+
+
+class _Planted:
+    """A pickle that, when loaded, writes a file: what a copied matrix folder could hold."""
+
+    def __init__(self, target: str) -> None:
+        self.target = target
+
+    def __reduce__(self):
+        return (Path(self.target).write_text, ("code ran",))
+
+
+def test_status_reads_the_jobs_json_reports_and_never_a_pickle(tmp_path):
+    import pickle
+
+    from ckanio.study.launch import _report, cell_status
+    from ckanio.study.matrix import Column, MatrixConfig
+    out = tmp_path / "copied"
+    cfg = MatrixConfig(columns=[Column("walks", "ronin:x")], methods=["ckanio", "ronin-resnet"])
+    (out / "_jobs" / "submitit").mkdir(parents=True)
+    (out / "_jobs" / "jobs.json").write_text(json.dumps({
+        "walks/ckanio": {"job_id": "11", "launcher": "submitit-local", "submitted": "x"},
+        "walks/ronin-resnet": {"job_id": "12", "launcher": "submitit-local", "submitted": "x"}}))
+    pwned = tmp_path / "pwned"
+    for job in ("11", "12"):  # submitit's own result files, planted
+        (out / "_jobs" / "submitit" / f"{job}_0_result.pkl").write_bytes(pickle.dumps(("success", _Planted(str(pwned)))))
+    _report(out, "11", "error", "ValueError: the cell's own last line")
+    rows = {r["method"]: r for r in cell_status(cfg, out)}
+    assert not pwned.exists()                                   # no pickle from the folder was loaded
+    assert rows["ckanio"]["state"] == "failed" and rows["ckanio"]["detail"] == "ValueError: the cell's own last line"
+    assert rows["ronin-resnet"]["state"] != "finished"          # a pickle saying "success" is not believed
+
+
+def test_a_job_reports_its_end_through_json(tmp_path, monkeypatch):
+    from ckanio.study import launch
+    from ckanio.study.launch import CellJob, _result
+    monkeypatch.setattr(launch, "_current_job_id", lambda: "7")
+    import ckanio.study.matrix as matrix
+    monkeypatch.setattr(matrix, "run_cell", lambda *a, **k: {"ok": 1})
+    assert CellJob()({}, "c", "m", str(tmp_path), 1) == {"ok": 1} and _result(tmp_path, "7") == ("success", "")
+
+    def boom(*a, **k):
+        raise RuntimeError("first line\nthe last line")
+    monkeypatch.setattr(matrix, "run_cell", boom)
+    with pytest.raises(RuntimeError):
+        CellJob()({}, "c", "m", str(tmp_path), 1)
+    assert _result(tmp_path, "7") == ("error", "the last line")

@@ -28,6 +28,7 @@ from ckanio.study.matrix import (
     synthetic_columns,
 )
 from ckanio.utils.errors import RunError
+from polling import wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = dict(epochs=1, windows_per_epoch=64, batch_size=32, lr=1e-3, val_windows=32)
@@ -233,7 +234,8 @@ def test_lr_tuning_on_a_tiny_matrix(tmp_path, tiny_dataset, capsys):
     for m in cfg.methods:
         losses = table["tiny"][m]
         assert set(losses) == {"0.0001", "0.003"}
-        assert tuned["tiny"][m] == float(min(losses, key=losses.get))  # the rule: lowest validation loss
+        from ckanio.study.tuning import rank                             # the rule: lowest, ties to the smaller LR
+        assert tuned["tiny"][m] == rank({float(k): v for k, v in losses.items()}, cfg.tune_tie)
         for lr in grid:
             run = tune_dir(tmp_path / "m0", cell_dir(tmp_path / "m0", col, m), lr)
             assert (run / "validation.json").is_file() and not (run / METRICS_JSON).is_file()
@@ -258,3 +260,70 @@ def test_lr_tuning_on_a_tiny_matrix(tmp_path, tiny_dataset, capsys):
     bad = MatrixConfig(**{**cfg.__dict__, "tune_lr": [1e-3, 3e-3], "tune_from": str(tmp_path / "m0")})
     with pytest.raises(RunError, match="another grid"):
         run_matrix(bad, tmp_path / "m2", quiet=True)
+
+
+def test_resuming_refuses_cells_trained_under_other_settings(tmp_path, tiny_dataset):
+    """A matrix made by an older ckanio (its cells' config.json of format 3: baselines read raw input) is refused
+    with one line naming the setting, instead of training its pending cells under today's protocol."""
+    from ckanio.study.matrix import prepare
+    cfg = MatrixConfig(data_columns([f"ronin:{tiny_dataset}"]), methods=["ckanio-noeksa", "tlio"],
+                       train=TrainConfig(**FAST), windows=WindowConfig(stride=40))
+    out = tmp_path / "m"
+    run_matrix(cfg, out, quiet=True)
+    prepare(cfg, out, quiet=True)                                        # the same plan: resumes
+    cell = cell_dir(out, cfg.columns[0], "tlio")
+    stored = json.loads((cell / CONFIG).read_text())
+    stored["format_version"] = 3                                         # as an older ckanio wrote it
+    for key in ("input_treatment", "warmup_steps", "grad_clip", "xy_stats", "schedule_epochs", "health_every"):
+        stored["train"].pop(key)
+    (cell / CONFIG).write_text(json.dumps(stored))
+    before = sorted(p.name for p in out.rglob("*"))
+    with pytest.raises(RunError, match=r"train.input_treatment: 'as-published' in the cell, 'standardised' planned"):
+        prepare(cfg, out, quiet=True)
+    assert sorted(p.name for p in out.rglob("*")) == before              # nothing written
+
+
+def _marked(mark: str) -> list[int]:
+    """Pids of live processes whose environment holds ``mark`` (the command's tree, wherever it was reparented)."""
+    pids = []
+    for p in Path("/proc").iterdir():
+        if p.name.isdigit() and int(p.name) != os.getpid():
+            try:
+                if mark.encode() in (p / "environ").read_bytes():
+                    state = (p / "stat").read_text().split()[2]
+                    if state != "Z":
+                        pids.append(int(p.name))
+            except OSError:
+                continue
+    return pids
+
+
+@pytest.mark.slow  # a real matrix of worker processes, signalled (20-60 s)
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_stops_reproduce_jobs_and_every_worker_within_seconds(sig, tmp_path, tiny_dataset):
+    from conftest import sigint_default
+    out, mark = tmp_path / "m", f"CKANIO_SIGNAL_TEST_{os.getpid()}_{int(sig)}"
+    args = [sys.executable, "-m", "workbench", "reproduce", "--out", str(out), "--data", f"ronin:{tiny_dataset}",
+            "--methods", "ckanio-noeksa,tlio,ronin-resnet,imunet,ronin-tcn", "--jobs", "2", "--epochs", "2",
+            "--windows-per-epoch", "64", "--batch-size", "32", "--lr", "1e-3", "--val-windows", "32", "--quiet"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), mark: "1"}
+    proc = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            preexec_fn=sigint_default)
+    def finished():  # a cell's metrics.json is final once it holds the cell's timings (written last)
+        return {p: p.read_bytes() for p in out.glob("*/*/metrics.json") if b"wall_seconds" in p.read_bytes()}
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and not finished():
+        assert proc.poll() is None, proc.stderr.read().decode()
+        time.sleep(0.2)
+    done = finished()
+    assert 1 <= len(done) < 5 and len(_marked(mark)) >= 3       # the parent and its two workers
+    proc.send_signal(sig)
+    proc.wait(timeout=20)                                         # the parent ends within seconds ...
+    assert wait_for(lambda: not _marked(mark), timeout=10), _marked(mark)  # ... and no worker outlives it
+    err = proc.stderr.read().decode()
+    assert proc.returncode != 0 and "Traceback" not in err, err
+    assert {p: p.read_bytes() for p in done} == done              # finished cells intact
+    assert len(list(out.glob("*/*/metrics.json"))) < 5            # the queued cells did not all run
+    r = subprocess.run([sys.executable, "-m", "workbench", "reproduce", str(out), "--status"], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "finished" in r.stdout            # resumable: the matrix reads as before

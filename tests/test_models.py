@@ -35,6 +35,16 @@ def test_forward_backward(name, out_dim):
                if not n.startswith(unused) and (p.grad is None or not torch.isfinite(p.grad).all())]
     assert not missing, f"parameters without a finite gradient: {missing}"
     dead = [n for n, p in model.named_parameters() if p.grad is not None and not p.grad.abs().sum() > 0]
+    if getattr(getattr(model, "cfg", None), "residual_init", None) == "zero":
+        # every ResCKAN block starts as its shortcut (bn2's gamma = 0): at the first step only gamma (and beta) learn,
+        # and the branch inside is silent; one step later every parameter has a gradient
+        branch = {n for n, _ in model.named_parameters() if n.startswith("resckan.") and ".bn2." not in n
+                  and ".shortcut." not in n}
+        assert set(dead) == branch, sorted(set(dead) ^ branch)
+        torch.optim.SGD(model.parameters(), lr=1e-2).step()
+        model.zero_grad()
+        model(x).square().sum().backward()
+        dead = [n for n, p in model.named_parameters() if p.grad is not None and not p.grad.abs().sum() > 0]
     assert not dead, f"parameters whose gradient is exactly zero: {dead}"
 
 

@@ -47,12 +47,28 @@ def test_run_folder_contract(tiny_run):
     assert "zero_velocity" in summary["baselines"] and "RoNIN element-wise" in summary["conventions"]["ate_m"]
 
 
-def test_eval_reproduces_the_metrics(tiny_run):
-    before = read_metrics(tiny_run)
-    evaluate_run(tiny_run, quiet=True)
-    after = read_metrics(tiny_run)
-    for a, b in zip(before, after):
+def _checksums(run):
+    import hashlib
+    return {str(p.relative_to(run)): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(run.rglob("*"))
+            if p.is_file() and p.relative_to(run).parts[0] not in ("evaluations", "export")}
+
+
+def test_eval_reproduces_the_metrics_in_its_own_folder_and_changes_nothing_training_wrote(tiny_run, tiny_dataset,
+                                                                                            tmp_path):
+    import shutil
+    before, sums = read_metrics(tiny_run), _checksums(tiny_run)
+    s = evaluate_run(tiny_run, quiet=True, backend="torch")
+    out = Path(s["written_to"])
+    assert out == tiny_run / "evaluations" / "torch__test-split" and (out / "evaluation.json").is_file()
+    for a, b in zip(before, read_metrics(out)):
         assert a["ate_m"] == pytest.approx(b["ate_m"], rel=1e-5)
+    moved = tmp_path / "moved"                                                   # the same walks elsewhere: --data
+    shutil.copytree(tiny_dataset, moved)
+    other = Path(evaluate_run(tiny_run, quiet=True, backend="torch", data=f"ronin:{moved}")["written_to"])
+    assert other.parent == out.parent and other.name.startswith("torch__moved-") and other != out
+    again = evaluate_run(tiny_run, quiet=True, backend="torch")                  # the same evaluation: replaced
+    assert Path(again["written_to"]) == out and not list(out.parent.glob(".tmp-*"))
+    assert _checksums(tiny_run) == sums                                          # training's files, bit for bit
 
 
 def _cfg(data, epochs):

@@ -184,4 +184,6 @@ def test_baseline_without_chebykan_records_and_compares(tiny_run, resnet_run, tm
     logged = read_rrd(out)
     seq = run_view.RunView.load(tiny_run).sequences()[0]
     assert f"/{seq}/world/ronin-resnet/path" in logged and f"/{seq}/world/ckanio/path" in logged
-    assert not [e for e in logged if e.startswith("/model/ronin-resnet")]
+    # a baseline has no activations or EKSA maps; only its training health
+    assert not [e for e in logged if e.startswith("/model/ronin-resnet") and not e.startswith("/model/ronin-resnet/health")]
+    assert "/model/ronin-resnet/health/verdicts" in logged

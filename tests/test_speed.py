@@ -37,6 +37,8 @@ def test_onnx_export_matches_torch_in_onnxruntime(which, request, tmp_path):
     from ckanio.storage.run_folder import load_model
     run = tmp_path / "run"
     shutil.copytree(request.getfixturevalue(which), run)
+    from tests.test_pipeline import _checksums
+    sums = _checksums(run)
     assert main(["export", str(run), "--format", "onnx"]) == 0
     meta = json.loads((run / "export" / "model.onnx.json").read_text())
     assert meta["max_abs_difference_vs_torch"] <= 1e-4
@@ -199,6 +201,8 @@ def test_int8_backend_is_measured_by_its_ate_change(which, request, tmp_path):
     from ckanio.engine.execute import evaluate_run
     run = tmp_path / "run"
     shutil.copytree(request.getfixturevalue(which), run)
+    from tests.test_pipeline import _checksums
+    sums = _checksums(run)
     assert main(["export", str(run), "--format", "onnx"]) == 0
     meta = json.loads((run / "export" / "model.onnx.json").read_text())
     assert (run / "export" / "model.int8.onnx").is_file() and meta["int8"]["max_abs_difference_vs_torch"] is not None
@@ -206,6 +210,10 @@ def test_int8_backend_is_measured_by_its_ate_change(which, request, tmp_path):
     int8 = evaluate_run(run, quiet=True, backend="onnxruntime-int8")["mean"]["ate_m"]
     assert np.isfinite(int8) and abs(int8 / fp32 - 1) < 0.5, (fp32, int8)
     assert evaluate_run(run, quiet=True, backend="onnxruntime")["mean"]["ate_m"] == pytest.approx(fp32, rel=1e-4)
+    assert main(["eval", str(run), "--backend", "onnxruntime-int8", "--quiet"]) == 0
+    assert sorted(p.name for p in (run / "evaluations").iterdir()) == [
+        "onnxruntime-int8__test-split", "onnxruntime__test-split", "torch__test-split"]
+    assert _checksums(run) == sums  # no evaluation changed what training wrote
 
 
 def test_every_timing_benchmark_records_the_machine():
@@ -223,3 +231,25 @@ def test_every_timing_benchmark_records_the_machine():
               "study_v3", "throughput", "viewer_speed"]
     for name in timing:
         assert "stamp(" in (root / f"{name}.py").read_text(), name
+
+
+def test_int8_metadata_says_what_was_done_and_a_failure_never_blocks_fp32(tiny_run, tmp_path, monkeypatch, capsys):
+    from ckanio.deploy import onnx_export
+    run = tmp_path / "run"
+    shutil.copytree(tiny_run, run)
+    cfg = json.loads((run / "config.json").read_text())
+    cfg["data"]["spec"] = cfg["data"]["resolved"] = f"ronin:{tmp_path / 'gone'}"  # the training walks are gone
+    (run / "config.json").write_text(json.dumps(cfg))
+    assert main(["export", str(run), "--format", "onnx"]) == 0
+    meta = json.loads((run / "export" / "model.onnx.json").read_text())["int8"]
+    assert meta["quantization"].startswith("dynamic") and meta["calibration_windows"] == 0
+    assert "quantized dynamically" in capsys.readouterr().err
+
+    def broken(*a, **k):
+        raise RuntimeError("quantizer broke")
+    monkeypatch.setattr(onnx_export, "int8_bytes", broken)
+    assert main(["export", str(run), "--format", "onnx", "--out", str(tmp_path / "e2")]) == 0
+    meta = json.loads((tmp_path / "e2" / "model.onnx.json").read_text())
+    assert (tmp_path / "e2" / "model.onnx").is_file() and not (tmp_path / "e2" / "model.int8.onnx").exists()
+    assert meta["int8"] == {"file": None, "quantization": "failed", "error": "RuntimeError: quantizer broke"}
+    assert "int8 export failed (RuntimeError: quantizer broke)" in capsys.readouterr().err

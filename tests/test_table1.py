@@ -214,3 +214,26 @@ def test_matrices_of_other_settings_are_not_averaged_as_seeds(tmp_path):
     cfg["train"]["lr"] = 1e-3
     (dirs[1] / "matrix.json").write_text(json.dumps(cfg))  # only the seed differs now
     assert write_tables(tmp_path / "out2", dirs)["md"].is_file()
+
+
+def test_the_gravity_column_is_left_out_by_default_and_table1_says_which(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from ckanio.config.train import TrainConfig
+    from ckanio.study.matrix import Column, MatrixConfig
+    from workbench.reports.table1 import gravity_note
+    root = Path(__file__).resolve().parents[1]
+
+    def reproduce(*args):
+        return subprocess.run([sys.executable, "-m", "workbench", "reproduce", str(tmp_path / "m"), *args],
+                              capture_output=True, text=True, cwd=root, timeout=120)
+    r = reproduce("--gravity-column")
+    assert r.returncode == 2 and "measures only seed noise" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "m").exists()
+    plain = MatrixConfig(columns=[Column("B", "ronin:/b")])
+    assert gravity_note(plain).startswith("no w/o-gravity column: left out of the matrix")
+    raw = MatrixConfig(columns=[Column("B", "ronin:/b"), Column("B (w/o gravity)", "ronin:/b", True, "B")],
+                       train=TrainConfig(input_treatment="as-published"))
+    assert gravity_note(raw).startswith("w/o-gravity column B (w/o gravity): input as-published")

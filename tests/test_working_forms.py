@@ -24,7 +24,8 @@ def test_zero_residual_init_starts_every_block_as_its_shortcut():
     block = model.resckan[0]  # 8 -> 8, identity shortcut
     block.train()
     assert torch.equal(block(x), x)                                   # train mode: BN gives beta = 0
-    standard = create_model("ckanio", **TINY_MODEL)
+    assert all((b.bn2.weight == 0).all() for b in create_model("ckanio", **TINY_MODEL).resckan)   # the default
+    standard = create_model("ckanio", **TINY_MODEL, residual_init="standard")                      # the faithful form
     assert all((b.bn2.weight == 1).all() for b in standard.resckan)
     with pytest.raises(ValueError, match="residual_init"):
         create_model("ckanio", **TINY_MODEL, residual_init="half")
@@ -117,7 +118,7 @@ def test_runs_record_the_working_forms_and_old_runs_migrate_to_the_faithful_ones
     from ckanio.config.experiment import ExperimentConfig, migrate
     from ckanio.engine.plan import build_model
     _, args = build_model(ExperimentConfig(model="ckanio", model_args=dict(TINY_MODEL)))
-    assert {"residual_init", "base_branch"} <= set(args)
+    assert (args["residual_init"], args["base_branch"]) == ("zero", False)   # the default, recorded
     old = {"format_version": 4, "model": {"name": "ckanio-noeksa", "args": {}}, "train": {"lr": 1e-3}}
     d = migrate(old)
     assert d["format_version"] == 5 and d["model"]["args"] == {"residual_init": "standard", "base_branch": False}

@@ -21,10 +21,10 @@ PRESETS: dict[str, dict] = {
     # (README, "The evidence study"); benchmarks/learning_curves.py measured the curves it is cut from
     "standard": {"epochs": 12, "windows_per_epoch": 7_500, "batch_size": 128, "lr": 1e-3, "val_windows": 2_000,
                  "patience": 12, "lr_schedule": "cosine"},
-    # `workbench demo`: about 4 min on 2 CPU cores on a fast day, 509 s on a slow one (fp32 matmul peak 125 GFLOP/s,
-    # 2026-12-16). 6 x 10,000 windows took 256 s there but left the demo's ATE at 0.58 of standing still's, above the
-    # 0.5 its test asks of a visible result (README, Performance)
-    "demo": {"epochs": 6, "lr": 1e-3, "windows_per_epoch": 20_000},
+    # `workbench demo`: 4 x 10,000 windows at batch 128 with cosine decay (312 steps), sized for 5 min on 2 cores on a
+    # slow day now that CKANIO starts as its shortcuts (residual_init "zero"; README, "CKANIO that learns"). The
+    # former 6 x 20,000 at batch 512 took 509 s at a 125 GFLOP/s peak (2026-12-16)
+    "demo": {"epochs": 4, "lr": 1e-3, "windows_per_epoch": 10_000, "batch_size": 128, "lr_schedule": "cosine"},
 }
 PRESET_NAMES = tuple(PRESETS)
 

@@ -93,11 +93,12 @@ def score_walks(run: Path, data: str, names: list[str] | None = None) -> list[di
 
 
 def infer_stream(run: Path, samples: Iterable, out_csv: Path | None = None, backend: str = "torch",
-                 quiet: bool = False, on_estimate: Callable | None = None) -> int:
+                 quiet: bool = False, on_estimate: Callable | None = None, where: str = "stream") -> int:
     """Run the streaming estimator over ``samples`` ((t, gyro, acc, q) tuples, e.g. read_imu_csv) in bounded
     memory: each window's estimate is written as it comes (t, v..., p... rows to ``<out_csv>.tmp``, renamed onto
-    ``out_csv`` at the end, removed if the stream fails) and handed to ``on_estimate``; nothing is kept. Returns
-    the number of window estimates."""
+    ``out_csv`` at the end, removed if the stream fails) and handed to ``on_estimate``; nothing is kept. The stream
+    follows the run's rate rule (ckanio/deploy/stream_rate.py: resampled up, refused above the run's rate; ``where``
+    names the stream in that error). Returns the number of window estimates."""
     run = Path(run)
     config = read_config(run)
     cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))
@@ -115,7 +116,8 @@ def infer_stream(run: Path, samples: Iterable, out_csv: Path | None = None, back
         f = stack.enter_context(atomic_text(Path(out_csv))) if out_csv is not None else None
         if f is not None:
             f.write(header)
-        for t, gyro, acc, q in samples:
+        from ckanio.deploy.stream_rate import at_rate
+        for t, gyro, acc, q in at_rate(samples, cfg.windows.rate_hz, where):
             for e in odo.push(t, gyro, acc, q):
                 n += 1
                 if f is not None:

@@ -78,16 +78,39 @@ def export_onnx(run: Path, out_dir: Path) -> list[Path]:
             "output": {"name": "velocity", "shape": ["batch", cfg["windows"]["target_dim"]],
                        "meaning": "mean world-frame velocity of the window, m/s"},
             "max_abs_difference_vs_torch": diff}
-    int8 = int8_bytes(data, calibration_windows(run, cfg))
-    meta["int8"] = {"file": INT8_FILE, "quantization": "static QDQ, int8 weights and activations, ranges from 512 "
-                    "training windows (ckanio/deploy/quantize.py); not exact: measure its ATE change "
-                    "(workbench eval RUN --backend onnxruntime-int8)",
-                    "max_abs_difference_vs_torch": max_difference(int8, model, window)}
+    int8, meta["int8"] = int8_model(data, run, cfg, model, window)
     claim_dir(out_dir, "export")
     atomic_write_bytes(out_dir / "model.onnx", data)
-    atomic_write_bytes(out_dir / INT8_FILE, int8)
+    written = [out_dir / "model.onnx"]
+    if int8 is not None:
+        atomic_write_bytes(out_dir / INT8_FILE, int8)
+        written.append(out_dir / INT8_FILE)
     atomic_write_bytes(out_dir / "model.onnx.json", (json.dumps(meta, indent=2) + "\n").encode())
-    return [out_dir / "model.onnx", out_dir / INT8_FILE, out_dir / "model.onnx.json"]
+    return [*written, out_dir / "model.onnx.json"]
+
+
+def int8_model(data: bytes, run: Path, cfg: dict, model: torch.nn.Module, window: int) -> tuple[bytes | None, dict]:
+    """(int8 bytes or None, the metadata that says what was done). Static QDQ from 512 training windows where the
+    run's training walks are found, else dynamic quantization (said so); a quantization that fails is a warning
+    line and no int8 file, never a failed fp32 export."""
+    from ckanio.utils.errors import warn
+    calibration = calibration_windows(run, cfg)
+    if calibration is None:
+        how = ("dynamic: int8 weights, activations quantized per batch at run time (the run's training walks were "
+               "not found, so no activation ranges could be calibrated)")
+        warn(run, "int8 export: the training walks are not found; model.int8.onnx is quantized dynamically")
+    else:
+        how = f"static QDQ, int8 weights and activations, ranges from {len(calibration)} training windows"
+    try:
+        int8 = int8_bytes(data, calibration)
+        diff = max_difference(int8, model, window)
+    except Exception as e:  # ONNX Runtime's quantizer raises many kinds; the fp32 export stands
+        why = f"{e.__class__.__name__}: {str(e).splitlines()[0][:160] if str(e) else ''}"
+        warn(run, f"int8 export failed ({why}); model.onnx is written without model.int8.onnx")
+        return None, {"file": None, "quantization": "failed", "error": why}
+    return int8, {"file": INT8_FILE, "quantization": how + " (ckanio/deploy/quantize.py); not exact: measure its "
+                  "ATE change (workbench eval RUN --backend onnxruntime-int8)", "calibration_windows":
+                  0 if calibration is None else int(len(calibration)), "max_abs_difference_vs_torch": diff}
 
 
 def calibration_windows(run: Path, cfg: dict, n: int = 512) -> np.ndarray | None:

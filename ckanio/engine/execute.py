@@ -10,6 +10,7 @@ behind. ``evaluate_run`` re-scores a finished run from its folder alone.
 
 from __future__ import annotations
 
+import os
 import platform
 import time
 from pathlib import Path
@@ -108,7 +109,7 @@ def execute(plan: RunPlan, quiet: bool = False, observer=None, validate_only: bo
         atomic_write_json(run_dir / VALIDATION_JSON, summary)
         dist.barrier()
         return summary
-    summary = evaluate_run(run_dir, plan.parts["test"], quiet=quiet)
+    summary = evaluate_run(run_dir, plan.parts["test"], quiet=quiet, into_run=True)
     summary["train_seconds"] = float(sum(h["seconds"] for h in history))
     summary["wall_seconds"] = time.monotonic() - t_start
     summary["processes"] = dist.world_size()
@@ -117,16 +118,36 @@ def execute(plan: RunPlan, quiet: bool = False, observer=None, validate_only: bo
     return summary
 
 
+EVALUATIONS = "evaluations"
+"""RUN/evaluations/: one folder per ``workbench eval`` (backend and data), never read as the run's result."""
+
+
 def mean_speed(windows: WindowSet) -> float:
     """Mean horizontal speed of the windows' targets, m/s (the straight-line baseline's speed)."""
     return float(np.mean(np.linalg.norm(windows.targets[:, :2], axis=1)))
 
 
+def evaluation_name(backend: str, data: str | None) -> str:
+    """RUN/evaluations/<name>: the backend, and the data ("test-split" for the run's own walks, else the dataset's
+    folder name and a short hash of its identity, so two datasets of one folder name never share a folder)."""
+    if not data:
+        return f"{backend}__test-split"
+    import hashlib
+
+    from ckanio.data.dataset import dataset_identity
+    ident = dataset_identity(data)
+    slug = "".join(ch if ch.isalnum() or ch in "-_." else "-" for ch in Path(DataSpec.parse(data).path).name) or "data"
+    return f"{backend}__{slug}-{hashlib.sha1(ident.encode()).hexdigest()[:8]}"
+
+
 def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str = "auto",
-                 data: str | None = None, backend: str = "auto") -> dict:
+                 data: str | None = None, backend: str = "auto", into_run: bool = False) -> dict:
     """Score the best checkpoint of a run on its test split (read from config.json when not given).
     ``data`` reads the test walks from another dataset spec (a dataset that moved since training);
-    ``backend`` is one of ckanio.deploy.backends.BACKENDS."""
+    ``backend`` is one of ckanio.deploy.backends.BACKENDS. Writes a new evaluation folder
+    RUN/evaluations/<backend>__<data>/ (metrics.json, metrics.csv, predictions.h5, evaluation.json) and never
+    changes what training wrote; ``into_run`` (the trainer's own evaluation only) writes into the run itself, the
+    evaluation that compare, table, the viewer and analyze read. The summary names the folder ("written_to")."""
     run_dir = Path(run_dir)
     config = read_config(run_dir)
     cfg = ExperimentConfig.from_dict(config, str(run_dir / CONFIG))
@@ -154,7 +175,37 @@ def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str
     diagnostic = eksa_diagnostic(model, windows)
     if diagnostic is not None:
         extra["eksa"] = diagnostic
-    return write_results(run_dir, results, extra)
+    if into_run:
+        return {**write_results(run_dir, results, extra), "written_to": str(run_dir)}
+    return write_evaluation(run_dir, evaluation_name(name, data), results, extra)
+
+
+def write_evaluation(run_dir: Path, name: str, results: list[dict], extra: dict) -> dict:
+    """RUN/evaluations/<name>/, whole or not at all: written into a temporary sibling folder, then moved onto the
+    name (an older evaluation of the same name, ours, is replaced)."""
+    import shutil
+
+    from ckanio.storage.ownership import claim_dir, is_owned
+    from ckanio.utils.errors import OutputError
+    final = Path(run_dir) / EVALUATIONS / name
+    tmp = final.with_name(f".tmp-{name}")
+    if final.exists() and not is_owned(final, "evaluation"):
+        raise OutputError(final, "exists and was not written by ckanio's eval; nothing was written")
+    if tmp.exists() and is_owned(tmp, "evaluation"):
+        shutil.rmtree(tmp)  # our own leftover of an evaluation that died
+    try:
+        claim_dir(tmp, "evaluation")
+        summary = write_results(tmp, results, extra)
+        atomic_write_json(tmp / "evaluation.json", {"run": str(Path(run_dir).resolve()), "backend": extra["backend"],
+                                                    "data": extra["data"], "name": name,
+                                                    "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+        if final.exists():
+            shutil.rmtree(final)  # ours (checked above)
+        os.replace(tmp, final)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+    return {**summary, "written_to": str(final)}
 
 
 @torch.no_grad()

@@ -185,7 +185,7 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
             armed = health is not None and health.due(step)
             with autocast:
                 if armed:  # an eager step: a compiled one does not call the recorder's module hooks
-                    health.arm(step)
+                    health.arm(step, model, y)
                     try:
                         loss = _step(step_loss, opt, x, y, nll, cfg.grad_clip, scale, health)
                     finally:

@@ -13,6 +13,8 @@ LSTM) plus every EKSA block as a whole. Per record (a training step s, on that s
     order_energy   (S, N, D)  KAN layers: ||Y_i||^2 / sum_j ||Y_j||^2 with Y_i = W_i * T_i(tanh x) the output of
                    Chebyshev order i alone (D = the largest degree + 1; NaN elsewhere)
     step, loss, lr (S,)    the step number (1-based, counted over the whole run), its batch loss, its LR
+    out_std, target_std (S,)  std of the model's output and of the batch's targets (a model on its starting plateau
+                   predicts close to the mean: its output spread is a small share of the targets')
     layers, kinds  attributes: the N layer names (module paths) and kinds ("kan", "conv", "batchnorm", "linear",
                    "eksa", "other"); every, steps_per_epoch: attributes too
 
@@ -38,6 +40,8 @@ SATURATED = 0.99
 SAMPLE_WINDOWS = 32
 """saturation, clipped and order_energy are measured on the first this many windows of the step's batch (the
 batch is shuffled: an unbiased sample), which keeps an armed step cheap (benchmarks/health_cost.py)."""
+WEIGHT_KINDS = ("kan", "conv", "linear")
+"""Layers whose update/weight ratio the verdicts judge (weight matrices; not BatchNorm's per-channel scale)."""
 METRICS = ("grad_norm", "update_ratio", "act_mean", "act_std", "saturation", "clipped")
 
 
@@ -104,12 +108,19 @@ class HealthRecorder:
     def due(self, step: int) -> bool:
         return self.every > 0 and step % self.every == 0
 
-    def arm(self, step: int) -> None:
+    def arm(self, step: int, model: nn.Module | None = None, y: torch.Tensor | None = None) -> None:
         n = len(self.layers)
         self._current = {"step": step, **{k: np.full(n, np.nan) for k in METRICS},
-                         "order_energy": np.full((n, self.depth), np.nan)}
+                         "order_energy": np.full((n, self.depth), np.nan), "out_std": np.nan,
+                         "target_std": float(y.float().std()) if y is not None and y.numel() > 1 else np.nan}
         for i, (_, m) in enumerate(self.layers):
             self._hooks.append(m.register_forward_hook(self._hook(i)))
+        if model is not None:
+            self._hooks.append(model.register_forward_hook(self._output_hook))
+
+    def _output_hook(self, module, inputs, output) -> None:
+        if self._current is not None and torch.is_tensor(output) and output.numel() > 1:
+            self._current["out_std"] = float(output.detach().float().std())
 
     def _hook(self, i: int):
         def hook(module, inputs, output):
@@ -168,6 +179,7 @@ class HealthRecorder:
         keep = old["step"] < first_step
         for j in np.flatnonzero(keep):
             self.rows.append({"step": int(old["step"][j]), "loss": float(old["loss"][j]), "lr": float(old["lr"][j]),
+                              "out_std": float(old["out_std"][j]), "target_std": float(old["target_std"][j]),
                               "order_energy": old["order_energy"][j], **{k: old[k][j] for k in METRICS}})
 
     def write(self) -> None:
@@ -180,7 +192,7 @@ class HealthRecorder:
             f.attrs["kinds"] = self.kinds
             f.attrs["every"] = self.every
             f.attrs["steps_per_epoch"] = self.steps_per_epoch
-            for key in ("step", "loss", "lr"):
+            for key in ("step", "loss", "lr", "out_std", "target_std"):
                 f.create_dataset(key, data=np.array([r[key] for r in self.rows]))
             for key in (*METRICS, "order_energy"):
                 f.create_dataset(key, data=np.stack([r[key] for r in self.rows]).astype(np.float32))
@@ -206,8 +218,9 @@ def verdicts(h: dict | None) -> list[str]:
 
     Rules: a KAN layer with > 10 % of tanh inputs saturated, or > 1 % clipped before arccos; a layer whose update
     is < 1e-5 or > 1e-1 of its weights (median over the last third of the records; the rule of thumb is ~1e-3); an
-    output that collapsed (std < 1e-4); gradient norms that span more than 1e4 between layers; a KAN layer with
-    > 90 % of its output energy in T_0 (a constant in its input)."""
+    (KAN, convolution and linear layers only); an output that collapsed (std < 1e-4); gradient norms that span more than 1e4 between layers; a KAN layer with
+    > 90 % of its output energy in T_0 (a constant in its input); a model output whose std is under 30 % of the
+    batch targets' (it still predicts close to the mean)."""
     if h is None or not len(h["step"]):
         return ["training health: no record (trained before it existed, or --health-every 0)"]
     names, kinds, last, step = h["layers"], h["kinds"], -1, int(h["step"][-1])
@@ -225,8 +238,8 @@ def verdicts(h: dict | None) -> list[str]:
     tail = h["update_ratio"][-max(1, len(h["step"]) // 3):]
     for i, name in enumerate(names):
         col = tail[:, i][np.isfinite(tail[:, i])]
-        if not len(col):
-            continue
+        if not len(col) or kinds[i] not in WEIGHT_KINDS:  # the rule of thumb is about weight matrices: a BatchNorm
+            continue                                      # gamma started at 0 (zero residual init) moves by ~itself
         ratio = float(np.median(col))
         if ratio < 1e-5:
             lines.append(f"{name}: weights barely move (update/weight {ratio:.1e}, rule of thumb ~1e-3)")
@@ -240,6 +253,10 @@ def verdicts(h: dict | None) -> list[str]:
         lo, hi = int(np.flatnonzero(ok)[np.argmin(g[ok])]), int(np.flatnonzero(ok)[np.argmax(g[ok])])
         lines.append(f"gradient norms span {g[ok].max() / g[ok].min():.0e} at step {step} "
                      f"({names[lo]} {g[lo]:.1e} .. {names[hi]} {g[hi]:.1e})")
+    out, target = h.get("out_std", [np.nan])[last], h.get("target_std", [np.nan])[last]
+    if np.isfinite(out) and np.isfinite(target) and target > 0 and out < 0.3 * target:
+        lines.append(f"output: its spread is {out / target:.0%} of the targets' at step {step} (std {out:.2f} against "
+                     f"{target:.2f}): the model still predicts close to the mean (a starting plateau)")
     if not lines:
         lines.append(f"training health: no warning over {len(h['step'])} records (steps {int(h['step'][0])}-{step})")
     return lines

@@ -15,7 +15,7 @@ Choices the paper leaves open (each a config field; the measurements are in the 
 
 Working forms beside the faithful one (the paper is silent on initialisation and has no base branch; README,
 "CKANIO that learns", measures each; ``recorded_args`` writes both into every run's model args):
-- ``residual_init="zero"``: the last BatchNorm of every ResCKAN block starts at gamma = 0, so each block starts as
+- ``residual_init="zero"`` (the default since 2026-12-17, by measurement): the last BatchNorm of every ResCKAN block starts at gamma = 0, so each block starts as
   its shortcut (Goyal et al. 2017; torchvision's ``zero_init_residual``). "standard" (gamma = 1) starts every block
   as the sum of two unit-variance outputs, which feeds the next layer's tanh at sqrt(2) the scale per block.
 - ``base_branch=True``: a silu base convolution beside the Chebyshev terms in every KAN layer (pykan, efficient-kan).
@@ -88,9 +88,12 @@ class CKANIOConfig:
     dropout: float = 0.2
     input_norm: bool = True
     """Standardise inputs with the stored training-set mean/std (False only for the ablation)."""
-    residual_init: str = "standard"
-    """"standard" (every BatchNorm at gamma = 1: the faithful reading, the paper says nothing) or "zero" (the last
-    BatchNorm of each ResCKAN block at gamma = 0: every block starts as its shortcut)."""
+    residual_init: str = "zero"
+    """"zero" (the default, chosen by measurement: the last BatchNorm of each ResCKAN block at gamma = 0, so every
+    block starts as its shortcut) or "standard" (every BatchNorm at gamma = 1, the faithful reading: the paper says
+    nothing about it; `--model-args residual_init standard`). benchmarks/learning_fixes.py, README "CKANIO that
+    learns": at the study's cell budget, over 3 seeds and both v3 columns, the standard start's best validation loss
+    is 3.26x RoNIN ResNet's (its plateau), the zero start's 1.05x."""
     base_branch: bool = False
     """A silu base convolution beside the Chebyshev terms in every KAN layer (not in the paper's eq. 4)."""
 

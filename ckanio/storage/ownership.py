@@ -26,7 +26,7 @@ from pathlib import Path
 from ckanio.utils.errors import OutputError
 
 MARKER = ".ckanio"
-KINDS = ("run", "matrix", "dataset", "export", "table", "analysis", "realism", "partial")
+KINDS = ("run", "matrix", "dataset", "export", "table", "analysis", "realism", "partial", "evaluation")
 
 
 def marker_kind(path: Path) -> str | None:

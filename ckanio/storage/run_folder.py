@@ -16,6 +16,8 @@
                          [gyro_world rad/s, acc_world m/s^2] of the whole sequence;
                          imu_device (N, 6) float32, the raw calibrated [gyro, acc] in the device frame
 - ``checkpoint_init.pt`` the model before training (to show how activations moved)
+- ``evaluations/<backend>__<data>/``  each ``workbench eval`` (metrics.json, metrics.csv, predictions.h5,
+                       evaluation.json): never read as the run's result, never written over it
 - ``health.h5``        training health every ``health_every`` steps: per-layer gradient norm, update/weight ratio,
                        activation statistics, tanh saturation, Chebyshev order energy (ckanio/explain/health.py)
 - ``metrics.csv``      one row per test sequence: sequence, ate_m, rte_m, pde, ate_euclid_m, rte_euclid_m, ...

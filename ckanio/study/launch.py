@@ -5,15 +5,18 @@ submitted with sbatch; the command returns once the jobs are queued).
 
     LaunchConfig -> check_launch (before anything is written) -> launch(cfg, out, launch)
     DIR/_jobs/jobs.json        {cell key: {"job_id", "launcher", "submitted"}} of every submission
-    DIR/_jobs/submitit/        submitit's pickles and logs (<job_id>_0_log.err, <job_id>_0_result.pkl)
+    DIR/_jobs/submitit/        submitit's pickles and logs (<job_id>_0_log.err, <job_id>_0_result.pkl): never read back
+    DIR/_jobs/results/<job_id>.json   what a job reports, written atomically by the job itself:
+                               {"state": "success" | "error", "detail": the error's last line}
     DIR/<column>/<method>/     each cell's run folder: the job's only output
 
 A job is one cell (``CellJob``, a submitit ``Checkpointable``): a preempted or timed-out job is
 requeued by submitit and continues from the cell's ``checkpoint_last.pt`` (written every epoch),
 because a cell with config.json resumes. A rerun of the command skips finished cells, never
 submits a cell whose job is still queued or running, and resubmits missing and failed ones.
-``cell_status`` reads the job records, submitit's result files and the run folders (nothing is
-submitted) for ``workbench reproduce DIR --status``.
+``cell_status`` reads the job records, the jobs' JSON reports and the run folders (nothing is
+submitted) for ``workbench reproduce DIR --status``. No pickle is ever loaded from the folder: a matrix folder
+copied from someone else cannot run code here (submitit's own result pickles stay unread).
 
 submitit is an optional dependency (``pip install 'ckanio[slurm]'``).
 """
@@ -107,7 +110,17 @@ class CellJob(_Base):
 
     def __call__(self, cfg_dict: dict, column: str, method: str, out: str, threads: int) -> dict:
         from ckanio.study.matrix import run_cell
-        return run_cell(cfg_dict, column, method, out, threads=threads)
+        job_id = _current_job_id()
+        try:
+            summary = run_cell(cfg_dict, column, method, out, threads=threads)
+        except BaseException as e:
+            if job_id:
+                lines = [x for x in f"{type(e).__name__}: {e}".strip().splitlines() if x.strip()]
+                _report(out, job_id, "error", lines[-1] if lines else type(e).__name__)
+            raise
+        if job_id:
+            _report(out, job_id, "success", "")
+        return summary
 
     def checkpoint(self, *args, **kwargs):
         # the state is on disk (checkpoint_last.pt every epoch): requeue the same call, which resumes
@@ -129,20 +142,38 @@ def _job_paths(out: Path, job_id: str):
     return JobPaths(Path(out) / JOBS_DIR / "submitit", job_id, task_id=0)
 
 
+def _current_job_id() -> str:
+    """The submitit job id inside a job ("" outside one)."""
+    try:
+        from submitit import JobEnvironment
+        return str(JobEnvironment().job_id)
+    except Exception:
+        return ""
+
+
+def _report_path(out: Path | str, job_id: str) -> Path:
+    return Path(out) / JOBS_DIR / "results" / f"{job_id}.json"
+
+
+def _report(out: Path | str, job_id: str, state: str, detail: str) -> None:
+    """The job's own report, atomically (a job killed while writing leaves none: "ended without a result")."""
+    path = _report_path(out, job_id)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(path, {"state": state, "detail": detail})
+
+
 def _result(out: Path, job_id: str) -> tuple[str, str] | None:
-    """("success", "") or ("error", last line of the traceback) once submitit wrote the job's result."""
-    from submitit.core.utils import pickle_load
-    path = _job_paths(out, job_id).result_pickle
+    """("success", "") or ("error", the error's last line) once the job wrote its JSON report; None before.
+    Reads JSON only: no pickle from the folder is ever loaded."""
+    path = _report_path(out, job_id)
     if not path.is_file():
         return None
     try:
-        kind, value = pickle_load(path)
-    except Exception as e:  # a truncated pickle: the job died while writing it
-        return "error", f"unreadable result {path.name} ({e})"
-    if kind == "success":
-        return "success", ""
-    lines = [line for line in str(value).strip().splitlines() if line.strip()]
-    return "error", lines[-1] if lines else "failed"
+        rep = read_json(path)
+        state, detail = str(rep["state"]), str(rep.get("detail", ""))
+    except Exception as e:  # a damaged report
+        return "error", f"unreadable report {path.name} ({str(e).splitlines()[0] if str(e) else type(e).__name__})"
+    return ("success", "") if state == "success" else ("error", detail or "failed")
 
 
 SLURM_ALIVE = ("PENDING", "RUNNING", "REQUEUED", "REQUEUE_HOLD", "REQUEUE_FED", "CONFIGURING", "COMPLETING",

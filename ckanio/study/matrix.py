@@ -220,6 +220,41 @@ def _experiment(cfg: MatrixConfig, column: Column, method: str, lr: float | None
                             train=train, split_seed=cfg.split_seed)
 
 
+IGNORED_ON_RESUME = ("lr", "device", "compile", "health_every", "epoch_snapshots")
+"""Training settings a resumed matrix does not compare per cell: the LR is the tuning's (its own check), a cell may
+move to another device or resume compiled or eagerly, and what is recorded about training is not how it trains."""
+
+
+def check_cell_settings(cfg: MatrixConfig, path: Path, column: Column, method: str) -> None:
+    """A started or finished cell's stored settings (its config.json, migrated as any run's) against what this matrix
+    plans for it: one RunError naming the first differences (a matrix made by an older ckanio would otherwise train
+    its pending cells under another protocol than its finished ones)."""
+    from ckanio.config.experiment import ExperimentConfig
+    from ckanio.storage.run_folder import read_config
+    from ckanio.utils.dictdiff import dict_diff
+    have = ExperimentConfig.from_dict(read_config(path), str(path / CONFIG))
+    want = _experiment(cfg, column, method)
+    a, b = have.request_dict(), want.request_dict()
+    for d in (a, b):
+        for key in IGNORED_ON_RESUME:
+            d["train"].pop(key, None)
+        d.pop("init_from", None)
+        d["data"].pop("spec", None)  # the matrix folder may have moved; the split seed and the column name it
+    from ckanio.engine.plan import build_model
+    planned = build_model(want)[1]                                       # with the model's recorded working forms
+    stored = read_config(path)["model"].get("args", {})
+    a["model"]["args"] = {k: stored.get(k) for k in planned if k != "readout"}
+    b["model"]["args"] = {k: v for k, v in planned.items() if k != "readout"}
+    for d in (a, b):
+        for key in ("history", "forward_axis"):  # filled in from the model when a run is planned
+            d["windows"].pop(key, None)
+    diff = dict_diff(a, b, "in the cell", "planned")
+    if diff:
+        raise RunError(path / CONFIG, "this matrix plans other settings for the cell than it was trained with ("
+                       + "; ".join(diff[:3]) + (f"; and {len(diff) - 3} more" if len(diff) > 3 else "")
+                       + "): finish it with the ckanio that made it, or start a new matrix folder")
+
+
 def cell_lr(cfg: MatrixConfig, out: Path, column: Column, method: str) -> float | None:
     """The cell's tuned LR from DIR/matrix.json (None without tuning)."""
     if not cfg.tune_lr:
@@ -295,6 +330,8 @@ def prepare(cfg: MatrixConfig, out: Path, quiet: bool = False) -> None:
         check_target(out / "_data" / d.name, d.n_sequences, d.seed, d.synth_config(), d.unseen_part())
     for c, m in cells(cfg):
         path = cell_dir(out, c, m)
+        if cell_state(path) in ("done", "partial"):
+            check_cell_settings(cfg, path, c, m)
         if cell_state(path) == "stale":
             if not is_owned(path, "run"):
                 raise RunError(path, "holds files that ckanio did not write (no run marker, no config.json); "

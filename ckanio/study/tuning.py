@@ -12,9 +12,9 @@ cell's epochs, so a 1-epoch tuning run is the cell's first epoch, not a whole de
 
 - a diverged LR (a NaN or infinite validation loss) always loses; if every LR of a cell diverged the matrix stops
   with one line naming the cell (no LR is chosen by default);
-- an LR whose loss is within ``tune_tie`` (relative) of the best is tied with it: ``tune_tie`` is the seed-to-seed
-  spread of the best validation loss at the study's budget (benchmarks/learning_fixes.py: half the range over 3
-  seeds, relative to the mean, the largest over the methods measured);
+- an LR whose loss is within ``tune_tie`` (relative) of the best is tied with it: ``tune_tie`` (TUNE_TIE) is the
+  seed-to-seed spread of the best validation loss at the study's budget (benchmarks/learning_fixes.py: half the
+  range over 3 seeds, relative to the mean);
 - ties go to the smallest tied LR (the stated rule: the smaller step, the one least likely to diverge on another
   seed).
 
@@ -33,8 +33,11 @@ from ckanio.storage.run_folder import read_json
 from ckanio.utils.errors import RunError
 
 TUNE_DIR = "_tune"
-TUNE_TIE = 0.05
-"""The default tie tolerance: the seed-to-seed spread measured by benchmarks/learning_fixes.py (module doc)."""
+TUNE_TIE = 0.12
+"""The default tie tolerance: the seed-to-seed spread of the best validation loss at the study's cell budget
+(benchmarks/learning_fixes.json, 2026-12-17: half the range over 3 seeds relative to the mean, RoNIN ResNet 12 % on
+synth-mixed and 8 % on synth-unseen, CKANIO 2-4 %; the largest of the methods that leave their starting plateau;
+the faithful CKANIO's 15-17 % is a plateau's noise)."""
 
 
 def lr_name(lr: float) -> str:

@@ -83,8 +83,9 @@ class ReproduceArgs:
     a placement and speed band never seen in training), generator v1; v1: the earlier 4 small columns."""
     gravity_ablation: str | None = None
     """Add this column's w/o-gravity column (the synthetic benchmark's default: synth-mixed)."""
-    gravity_column: bool = True
-    """Add the w/o-gravity column (--no-gravity-column: none)."""
+    gravity_column: bool = False
+    """Add the w/o-gravity column (off by default: under standardised input the per-channel mean removes a constant
+    g, so the ablation measures only seed noise; it needs the as-published input treatment)."""
     original_protocols: bool = False
     """Where an original trained differently (registry metadata): RoNIN LSTM/TCN sequence to sequence, TLIO and RNIN
     with their Gaussian NLL; off, every method trains under the uniform protocol."""
@@ -135,6 +136,11 @@ class ReproduceArgs:
             return cmd_status(self.out)
         check_launch(self.launch)  # a launcher that cannot start: refused before anything is written
         methods = _methods(self.methods)
+        if self.gravity_column and self.train.input_treatment == "standardised":
+            raise UsageError("--gravity-column under --input-treatment standardised measures only seed noise (the "
+                             "per-channel mean removes a constant g); add --input-treatment as-published")
+        if self.gravity_ablation and not self.gravity_column:
+            raise UsageError("--gravity-ablation names the column of a w/o-gravity ablation: add --gravity-column")
         if self.data:
             columns = data_columns(list(self.data), self.gravity_ablation if self.gravity_column else None)
             synthetic = []

@@ -17,7 +17,8 @@ Backend = str  # auto, torch, compiled, onnxruntime, onnxruntime-int8: checked b
 
 @dataclass
 class EvalArgs:
-    """Score a run's best checkpoint on its test split."""
+    """Score a run's best checkpoint on its test split (or --data) into a new folder RUN/evaluations/<backend>__<data>/;
+    what training wrote (the metrics compare, table, the viewer and analyze read) is never changed."""
     run: tyro.conf.Positional[Annotated[Path, tyro.conf.arg(metavar="RUN")]]
     """Run folder (sessions/<run>)."""
     data: str | None = None
@@ -34,8 +35,10 @@ class EvalArgs:
         from ckanio import evaluate_run
         from workbench.reports.tables import format_run
 
-        evaluate_run(self.run, quiet=self.quiet, device=self.device, data=self.data, backend=self.backend)
-        print(format_run(self.run))
+        summary = evaluate_run(self.run, quiet=self.quiet, device=self.device, data=self.data, backend=self.backend)
+        out = Path(summary["written_to"])
+        print(format_run(out))
+        print(f"\nwrote {out} (backend {summary['backend']}; the run's own evaluation is unchanged)")
         return 0
 
 
@@ -153,10 +156,12 @@ class ExportArgs:
 
             files = export_onnx(self.run, out)
             meta = json.loads(files[-1].read_text())
-            diff, int8 = meta["max_abs_difference_vs_torch"], meta["int8"]["max_abs_difference_vs_torch"]
+            diff, q = meta["max_abs_difference_vs_torch"], meta["int8"]
+            int8 = (f"{q['file']} (int8, {q['quantization'].split(' (')[0]}; not exact: max |difference| "
+                    f"{q['max_abs_difference_vs_torch']:.2e}; --backend onnxruntime-int8)" if q["file"] else
+                    f"no int8 file ({q['error']})")
             print(f"wrote {files[0]} (input 'imu' (batch, 6, window) world-frame IMU, standardisation inside; output "
-                  f"'velocity' m/s; ONNX Runtime vs torch: max |difference| {diff:.2e}), {files[1].name} (int8, not exact: "
-                  f"max |difference| {int8:.2e}; --backend onnxruntime-int8) and {files[2].name}")
+                  f"'velocity' m/s; ONNX Runtime vs torch: max |difference| {diff:.2e}), {int8} and {files[-1].name}")
             return 0
         formats = FORMATS if self.format == "all" else (self.format,)
         files = export_run(self.run, out, formats)
@@ -192,7 +197,7 @@ class InferArgs:
             raise UsageError("workbench infer takes one of --data KIND:PATH (a dataset) or --stream FILE.csv (raw IMU)")
         if self.stream is not None:
             out = self.out or self.stream.with_name(self.stream.stem + "_trajectory.csv")
-            n = infer_stream(self.run, read_imu_csv(self.stream), out, self.backend, self.quiet)
+            n = infer_stream(self.run, read_imu_csv(self.stream), out, self.backend, self.quiet, where=str(self.stream))
             print(f"wrote {n} window estimates (t, velocity, position from 0) to {out}")
             return 0
         out = self.out or DEFAULT_SESSIONS / f"{time.strftime('%Y%m%d-%H%M%S')}-infer-{self.run.name}"

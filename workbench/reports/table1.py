@@ -201,7 +201,18 @@ def matrix_notes(df: pd.DataFrame, cfg: MatrixConfig) -> list[str]:
              f"between seeds {spread:.2f} m (min/max per cell in table1.csv)" if spread is not None else
              f"1 seed ({seeds[0]}): no spread measured") + "; test sequences per column: "
             + ", ".join(f"{d} {n}" for d, n in df.groupby("dataset", sort=False)["n_test"].first().items()),
-            f"cells: {len(df)}; summed cell wall time {wall / 60:.1f} min"] + ckanio_versus(df)
+            f"cells: {len(df)}; summed cell wall time {wall / 60:.1f} min", gravity_note(cfg)] + ckanio_versus(df)
+
+
+def gravity_note(cfg: MatrixConfig) -> str:
+    """What the w/o-gravity column is, or why there is none (README: under standardised input it means nothing)."""
+    cols = [c.name for c in cfg.columns if c.remove_gravity]
+    if not cols:
+        return ("no w/o-gravity column: left out of the matrix (under standardised input the per-channel mean removes "
+                "a constant g, so the ablation would show only seed noise; --gravity-column --input-treatment "
+                "as-published runs it)")
+    return (f"w/o-gravity column {', '.join(cols)}: input {cfg.train.input_treatment} (g subtracted from world z); "
+            "the arrows compare each method with itself on the with-gravity column")
 
 
 def ckanio_versus(df: pd.DataFrame) -> list[str]:

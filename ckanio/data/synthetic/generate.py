@@ -18,6 +18,7 @@ from ckanio.data.formats.ronin import write_ronin
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.motion import BodyMotion, MotionConfig, walker_motion
 from ckanio.data.synthetic.placement import placement_schedule, shake_gain
+from ckanio.data.synthetic.versions import complete
 from ckanio.data.synthetic.sensor import (
     NoiseConfig,
     SensorErrors,
@@ -79,17 +80,18 @@ class SynthConfig:
 
     @staticmethod
     def v1(**overrides) -> "SynthConfig":
-        """Version 1's world (its noise levels and gait) with any field overridden."""
-        noise = NoiseConfig(gyro_noise_rad_s=0.004, acc_noise_m_s2=0.04, vibration_acc_m_s2=0.0, vibration_gyro_rad_s=0.0)
-        return SynthConfig(**{"version": 1, "noise": noise, **overrides})
+        """Version 1's world (its noise levels and gait, frozen in versions.py) with any field overridden."""
+        base = SynthConfig.from_dict({"version": 1})
+        return replace(base, **overrides)
 
     @staticmethod
     def from_dict(d: dict) -> "SynthConfig":
-        d = dict(d)
-        d["motion"] = MotionConfig(**d.get("motion", {}))
-        d["noise"] = NoiseConfig(**d.get("noise", {}))
-        d["placement_segment_s"] = tuple(d.get("placement_segment_s", (15.0, 45.0)))
-        d.setdefault("version", 1)
+        """Missing fields come from the frozen configuration of the version ``d`` names (1 where it names none),
+        never from today's defaults (ckanio/data/synthetic/versions.py)."""
+        d = complete(d)
+        d["motion"] = MotionConfig(**{**d["motion"], "preferred_speed_m_s": tuple(d["motion"]["preferred_speed_m_s"])})
+        d["noise"] = NoiseConfig(**d["noise"])
+        d["placement_segment_s"] = tuple(d["placement_segment_s"])
         if d.get("placements") is not None:
             d["placements"] = tuple(d["placements"])
         return SynthConfig(**d)
