@@ -214,3 +214,26 @@ def test_eksa_kernel_variants_are_registered_models():
         assert m(x).shape == (2, 2)
     with pytest.raises(ValueError, match="ckanio-essa has eksa_kernel 'essa'"):
         create_model("ckanio-essa", eksa_kernel="paper")
+
+
+def test_compare_reads_a_named_evaluation_and_refuses_to_mix_int8_with_exact_backends(tiny_run, tmp_path):
+    import shutil
+
+    from ckanio.study.comparison import compare
+    from ckanio.utils.errors import RunError, UsageError
+    a, b = tmp_path / "a", tmp_path / "b"
+    shutil.copytree(tiny_run, a)
+    shutil.copytree(tiny_run, b)
+    cfg = json.loads((b / "config.json").read_text())
+    cfg["seed"] = cfg["train"]["seed"] = 9                          # another seed of the same configuration
+    (b / "config.json").write_text(json.dumps(cfg))
+    evaluate_run(a, quiet=True, backend="torch")
+    name = "torch__test-split"
+    with pytest.raises(RunError, match=f"has no evaluation '{name}' \\(it has: none"):
+        compare([a, b], evaluation=name)
+    evaluate_run(b, quiet=True, backend="torch")
+    assert all(r["n_seeds_method"] == 2 for r in compare([a, b], evaluation=name))
+    summary = json.loads((b / "metrics.json").read_text())          # a run whose metrics an int8 eval overwrote
+    (b / "metrics.json").write_text(json.dumps({**summary, "backend": "onnxruntime-int8"}))
+    with pytest.raises(UsageError, match="onnxruntime-int8 \\(not exact\\).*refusing to mix backends"):
+        compare([a, b])

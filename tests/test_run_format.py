@@ -65,7 +65,8 @@ def test_eval_record_view_export_open_a_format_1_run(old_run, capsys):
     run, data = old_run
     before = json.loads((run / "metrics.json").read_text())["mean"]["ate_m"]
     assert main(["eval", str(run), "--data", f"ronin:{data}", "--quiet"]) == 0
-    after = json.loads((run / "metrics.json").read_text())["mean"]["ate_m"]
+    (evaluation,) = (run / "evaluations").iterdir()                 # eval's own folder, named by backend and data
+    after = json.loads((evaluation / "metrics.json").read_text())["mean"]["ate_m"]
     assert after == pytest.approx(before, rel=1e-5)  # the same walks, the same checkpoint, the same score
     assert main(["record", str(run), "--quiet"]) == 0
     assert (run / "recording.rrd").read_bytes()[:3] == b"RRF"

@@ -171,10 +171,12 @@ def test_compiled_model_predicts_like_the_eager_one(tiny_run, tiny_dataset, tmp_
     assert (got - want).abs().max() <= 1e-4
     run = tmp_path / "run"
     shutil.copytree(tiny_run, run)
-    before = json.loads((run / "metrics.json").read_text())["mean"]["ate_m"]
+    own = (run / "metrics.json").read_bytes()
+    before = json.loads(own)["mean"]["ate_m"]
     assert main(["eval", str(run), "--backend", "compiled", "--quiet"]) == 0
-    after = json.loads((run / "metrics.json").read_text())
+    after = json.loads((run / "evaluations" / "compiled__test-split" / "metrics.json").read_text())
     assert after["backend"] == "compiled" and after["mean"]["ate_m"] == pytest.approx(before, abs=1e-3)
+    assert (run / "metrics.json").read_bytes() == own  # the run's own evaluation is untouched
 
 
 @pytest.mark.slow

@@ -54,16 +54,46 @@ class Scores:
         return seeds, np.array([[self.by_seed[s][w][metric] for w in self.walks] for s in seeds])
 
 
-def _run_scores(run: Path) -> tuple[dict, str, str, list[str], int, dict]:
-    """(config, column, data identity, test walks, seed, walk -> metrics) of one run folder."""
+INEXACT_BACKENDS = ("onnxruntime-int8",)
+"""Backends whose numbers are not the model's (int8): never compared with the exact ones."""
+
+
+def _run_scores(run: Path, evaluation: str | None = None) -> tuple[dict, str, str, list[str], int, dict, str]:
+    """(config, column, data identity, test walks, seed, walk -> metrics, backend) of one run folder: its own
+    evaluation (the one training wrote), or RUN/evaluations/<evaluation>/ (``workbench eval``)."""
     if not (run / CONFIG).is_file() or not (run / METRICS_CSV).is_file():
         raise RunError(run, "is not a finished run folder (needs config.json and metrics.csv)")
     config = read_config(run)
-    rows = {r["sequence"]: r for r in read_metrics(run)}
+    source = run
+    if evaluation:
+        source = run / "evaluations" / evaluation
+        if not (source / METRICS_CSV).is_file():
+            have = sorted(p.name for p in (run / "evaluations").iterdir()) if (run / "evaluations").is_dir() else []
+            raise RunError(run, f"has no evaluation {evaluation!r} (it has: {', '.join(have) or 'none'}; "
+                                "`workbench eval RUN --backend B [--data D]` writes one)")
+    rows = {r["sequence"]: r for r in read_metrics(source)}
     walks = sorted(rows)
+    summary = read_json(source / "metrics.json") if (source / "metrics.json").is_file() else {}
+    data = run_data_identity(run, config)
+    if evaluation and summary.get("data") and summary["data"] != config["data"]["spec"]:  # --data: another dataset
+        from ckanio.data.dataset import dataset_identity
+        try:
+            data = dataset_identity(summary["data"])
+        except Exception:
+            data = str(summary["data"])
     spec = config["data"]["spec"]
-    return (config, Path(DataSpec.parse(spec).path).name, run_data_identity(run, config), walks,
-            int(config.get("seed", 0)), rows)
+    return (config, Path(DataSpec.parse(spec).path).name, data, walks, int(config.get("seed", 0)), rows,
+            str(summary.get("backend") or "torch"))
+
+
+def _check_backends(backends: dict[Path, str]) -> None:
+    """One line when a comparison would mix an inexact backend's numbers (int8) with the exact ones'."""
+    inexact = {p: b for p, b in backends.items() if b in INEXACT_BACKENDS}
+    if inexact and len(inexact) < len(backends):
+        a = next(iter(inexact.items()))
+        b = next((p, x) for p, x in backends.items() if x not in INEXACT_BACKENDS)
+        raise UsageError(f"{a[0]} was scored with {a[1]} (not exact) and {b[0]} with {b[1]}; refusing to mix backends "
+                         "in one comparison (compare evaluations of one backend: --evaluation NAME)")
 
 
 def _add(table: dict, method: str, column: str, data: str, walks: list[str], seed: int, rows: dict, where: Path) -> None:
@@ -100,7 +130,8 @@ def parse_labels(items: list[str] | tuple[str, ...]) -> dict[Path, str]:
     return out
 
 
-def collect(paths: list[Path], labels: dict[Path, str] | None = None) -> dict[tuple[str, str], Scores]:
+def collect(paths: list[Path], labels: dict[Path, str] | None = None,
+            evaluation: str | None = None) -> dict[tuple[str, str], Scores]:
     """Scores per (method, column) from run folders or matrix folders (not a mix). A method is a
     configuration (ckanio/study/identity.py), named by its model and what differs from the same model's
     other configurations, or by ``labels`` ({folder: NAME}, from --label)."""
@@ -120,10 +151,11 @@ def collect(paths: list[Path], labels: dict[Path, str] | None = None) -> dict[tu
         raise UsageError("give run folders or matrix folders, not both")
     table: dict[tuple[str, str], Scores] = {}
     if kinds == {"run"}:
-        scored = [(p, _run_scores(p)) for p in paths]
+        scored = [(p, _run_scores(p, evaluation)) for p in paths]
+        _check_backends({p: sc[6] for p, sc in scored})
         settings = {p: method_settings(sc[0]) for p, sc in scored}
         auto = method_labels({settings_key(s): s for s in settings.values()})
-        for p, (config, column, data, walks, seed, rows) in scored:
+        for p, (config, column, data, walks, seed, rows, _) in scored:
             method = labels.get(p.resolve()) or auto[settings_key(settings[p])]
             _add(table, method, column, data, walks, seed, rows, p)
         return table
@@ -139,17 +171,19 @@ def collect(paths: list[Path], labels: dict[Path, str] | None = None) -> dict[tu
         found.append((d, cfg, matrix_settings(manifest)))
     configs = {(m, settings_key(ms)): {"model": m, **ms} for _, cfg, ms in found for m in cfg.methods}
     auto = method_labels(configs)
+    backends: dict[Path, str] = {}
     for d, cfg, ms in found:
         for col in cfg.columns:
             for m in cfg.methods:
                 cell = cell_dir(d, col, m)
                 if (cell / METRICS_CSV).is_file() and (cell / CONFIG).is_file():
-                    _, _, data, walks, seed, rows = _run_scores(cell)
+                    _, _, data, walks, seed, rows, backends[cell] = _run_scores(cell, evaluation)
                     name = labels.get(d.resolve())
                     _add(table, f"{m} ({name})" if name else auto[(m, settings_key(ms))], col.name, data, walks,
                          seed, rows, cell)
     if not table:
         raise RunError(paths[0], "holds no finished cells")
+    _check_backends(backends)
     return table
 
 
@@ -170,12 +204,13 @@ def resolve_baseline(baseline: str | None, methods: list[str]) -> str:
 
 def compare(paths: list[Path], baseline: str | None = None, metrics: tuple[str, ...] = ("ate_m", "rte_m"),
             n_boot: int = N_BOOT, seed: int = 0, labels: dict[Path, str] | None = None,
-            interval: str = "t") -> list[dict]:
-    """Every method against ``baseline`` (default: the first method found) on every column and metric."""
+            interval: str = "t", evaluation: str | None = None) -> list[dict]:
+    """Every method against ``baseline`` (default: the first method found) on every column and metric, from each
+    run's own evaluation or, with ``evaluation``, from RUN/evaluations/<evaluation>/ of every run."""
     for m in metrics:
         if m not in METRICS:
             raise UsageError(f"unknown metric {m!r}; choose from {', '.join(METRICS)}")
-    table = collect(paths, labels)
+    table = collect(paths, labels, evaluation)
     methods = list(dict.fromkeys(m for m, _ in table))
     baseline = resolve_baseline(baseline, methods)
     out = []

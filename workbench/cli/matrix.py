@@ -222,6 +222,9 @@ class CompareArgs:
     """Run folders, or matrix folders."""
     baseline: str | None = None
     """The baseline: a method as printed, or a model name with one configuration (default: the first found)."""
+    evaluation: str | None = None
+    """Compare every run's RUN/evaluations/NAME/ (`workbench eval`: e.g. onnxruntime-int8__test-split) instead of the
+    evaluation training wrote. Mixing int8 with exact backends is refused."""
     label: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
     """RUN=NAME: name the method of this run (or matrix) folder; runs given one NAME are seeds of one method."""
     interval: Literal["t", "bootstrap"] = "t"
@@ -243,6 +246,6 @@ class CompareArgs:
         )
 
         results = compare(list(self.paths), self.baseline, tuple(self.metric or ("ate_m", "rte_m")), n_boot=self.boot,
-                          labels=parse_labels(self.label), interval=self.interval)
+                          labels=parse_labels(self.label), interval=self.interval, evaluation=self.evaluation)
         print(to_json(results) if self.json else format_results(results))
         return 0
