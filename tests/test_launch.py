@@ -135,12 +135,17 @@ def test_status_reports_a_failing_cells_error(tmp_path, small_dataset):
             "--launcher", "submitit-local", "--cpus-per-cell", "1", *FAST]
     assert workbench(*args).returncode == 0  # a finished cell, then damaged into a started one
     (cell / "metrics.json").unlink()
-    (cell / "config.json").write_text("{ not json")  # a started run whose settings file is damaged
+    good = (cell / "config.json").read_text()
+    (cell / "config.json").write_text("{ not json")  # its settings file damaged: refused before any job starts
+    r = workbench(*args)
+    assert r.returncode == 2 and "config.json: corrupt JSON" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    (cell / "config.json").write_text(good)
+    (cell / "checkpoint_last.pt").write_bytes(b"not a checkpoint")  # the job itself fails when it resumes
     r = workbench(*args)
     assert r.returncode == 1 and "walks/ckanio-noeksa" in r.stdout, r.stdout + r.stderr
     s = workbench("reproduce", out, "--status")
     line = next(ln for ln in s.stdout.splitlines() if ln.startswith("walks / ckanio-noeksa"))
-    assert "failed" in line and "config.json" in line, s.stdout
+    assert "failed" in line and "checkpoint_last.pt" in line, s.stdout
 
 
 FAKE_SBATCH = """#!/bin/sh
