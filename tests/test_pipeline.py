@@ -222,8 +222,8 @@ def test_compare_reads_a_named_evaluation_and_refuses_to_mix_int8_with_exact_bac
     from ckanio.study.comparison import compare
     from ckanio.utils.errors import RunError, UsageError
     a, b = tmp_path / "a", tmp_path / "b"
-    shutil.copytree(tiny_run, a)
-    shutil.copytree(tiny_run, b)
+    for copy in (a, b):  # without the evaluations other tests wrote into the shared run
+        shutil.copytree(tiny_run, copy, ignore=shutil.ignore_patterns("evaluations"))
     cfg = json.loads((b / "config.json").read_text())
     cfg["seed"] = cfg["train"]["seed"] = 9                          # another seed of the same configuration
     (b / "config.json").write_text(json.dumps(cfg))

@@ -36,7 +36,7 @@ def test_onnx_export_matches_torch_in_onnxruntime(which, request, tmp_path):
 
     from ckanio.storage.run_folder import load_model
     run = tmp_path / "run"
-    shutil.copytree(request.getfixturevalue(which), run)
+    shutil.copytree(request.getfixturevalue(which), run, ignore=shutil.ignore_patterns("evaluations"))
     from tests.test_pipeline import _checksums
     sums = _checksums(run)
     assert main(["export", str(run), "--format", "onnx"]) == 0
@@ -202,7 +202,7 @@ def test_int8_backend_is_measured_by_its_ate_change(which, request, tmp_path):
     walks is what the user reads (here it must stay a sane fraction; the demo's figure is in the README)."""
     from ckanio.engine.execute import evaluate_run
     run = tmp_path / "run"
-    shutil.copytree(request.getfixturevalue(which), run)
+    shutil.copytree(request.getfixturevalue(which), run, ignore=shutil.ignore_patterns("evaluations"))
     from tests.test_pipeline import _checksums
     sums = _checksums(run)
     assert main(["export", str(run), "--format", "onnx"]) == 0
