@@ -1,6 +1,7 @@
 """In a real browser: Debian's headless Chromium driven by playwright (never a downloaded
 browser). Marked `browser`; CI installs chromium and runs them."""
 
+import contextlib
 import shutil
 
 import numpy as np
@@ -17,6 +18,21 @@ def _not_blank(png: bytes) -> None:
     img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
     assert img.std() > 10, "screenshot is (nearly) one colour"
     assert len(np.unique(img.reshape(-1, 3)[::97], axis=0)) > 50, "screenshot has too few colours to be a rendered page"
+
+
+@contextlib.contextmanager
+def viewer_page(runs):
+    """The browser workbench on ``runs`` in headless Chromium, loaded: yields (app, page); stops the server after."""
+    from workbench.browser import browser_page
+    from workbench.viewer.app import ViewerApp
+    app = ViewerApp(runs, port=0)
+    try:
+        with browser_page(1400, 1800) as page:
+            page.goto(app.url, wait_until="load", timeout=60_000)
+            page.get_by_text("whole test split").wait_for(timeout=30_000)
+            yield app, page
+    finally:
+        app.stop()
 
 
 @pytest.fixture(scope="module")
@@ -77,30 +93,21 @@ def test_rerun_web_viewer_renders_the_recording(chromium, tiny_run, tmp_path):
 
 
 def test_kan_graph_opens_and_an_edge_is_picked_in_the_browser(chromium, tiny_run, tmp_path):
-    from workbench.browser import browser_page
-    from workbench.viewer.app import ViewerApp
-
-    app = ViewerApp([tiny_run], port=0)
-    try:
-        with browser_page(1400, 1800) as page:
-            page.goto(app.url, wait_until="load", timeout=60_000)
-            page.get_by_text("whole test split").wait_for(timeout=30_000)
-            assert wait_for(lambda: len(app.sessions) == 1, timeout=20)
-            session = next(iter(app.sessions.values()))
-            page.get_by_text("KAN graph", exact=True).click()           # open the folder
-            page.get_by_text("opacity: importance").first.wait_for(timeout=30_000)
-            panel = session.kan_graph
-            target = panel.edge_dd.options[2]
-            page.get_by_label("edge (most important)").click()
-            page.get_by_role("option", name=target, exact=True).click()  # pick the third most important edge
-            want = target.split()[0]
-            assert wait_for(lambda: panel.edge_dd.value == target and
-                            f"edge {want}" in panel.edge_plot.figure.layout.title.text, timeout=20)
-            page.get_by_text(f"edge {want}:", exact=False).first.wait_for(timeout=30_000)
-            page.wait_for_timeout(2000)
-            _not_blank(page.screenshot(path=str(tmp_path / "kan.png")))
-    finally:
-        app.stop()
+    with viewer_page([tiny_run]) as (app, page):
+        assert wait_for(lambda: len(app.sessions) == 1, timeout=20)
+        session = next(iter(app.sessions.values()))
+        page.get_by_text("KAN graph", exact=True).click()           # open the folder
+        page.get_by_text("opacity: importance").first.wait_for(timeout=30_000)
+        panel = session.kan_graph
+        target = panel.edge_dd.options[2]
+        page.get_by_label("edge (most important)").click()
+        page.get_by_role("option", name=target, exact=True).click()  # pick the third most important edge
+        want = target.split()[0]
+        assert wait_for(lambda: panel.edge_dd.value == target and
+                        f"edge {want}" in panel.edge_plot.figure.layout.title.text, timeout=20)
+        page.get_by_text(f"edge {want}:", exact=False).first.wait_for(timeout=30_000)
+        page.wait_for_timeout(2000)
+        _not_blank(page.screenshot(path=str(tmp_path / "kan.png")))
 
 
 def test_realism_report_renders_every_figure(chromium, tmp_path):
@@ -121,18 +128,9 @@ def test_realism_report_renders_every_figure(chromium, tmp_path):
 
 
 def test_training_health_opens_in_the_browser(chromium, tiny_run, tmp_path):
-    from workbench.browser import browser_page
-    from workbench.viewer.app import ViewerApp
-
-    app = ViewerApp([tiny_run], port=0)
-    try:
-        with browser_page(1400, 1800) as page:
-            page.goto(app.url, wait_until="load", timeout=60_000)
-            page.get_by_text("whole test split").wait_for(timeout=30_000)
-            page.get_by_text("Training health", exact=True).click()     # open the folder
-            page.get_by_text("loss over training").first.wait_for(timeout=30_000)
-            page.get_by_text("update / weight per step").first.wait_for(timeout=30_000)
-            page.wait_for_timeout(2000)
-            _not_blank(page.screenshot(path=str(tmp_path / "health.png")))
-    finally:
-        app.stop()
+    with viewer_page([tiny_run]) as (app, page):
+        page.get_by_text("Training health", exact=True).click()     # open the folder
+        page.get_by_text("loss over training").first.wait_for(timeout=30_000)
+        page.get_by_text("update / weight per step").first.wait_for(timeout=30_000)
+        page.wait_for_timeout(2000)
+        _not_blank(page.screenshot(path=str(tmp_path / "health.png")))

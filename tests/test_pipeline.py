@@ -237,3 +237,17 @@ def test_compare_reads_a_named_evaluation_and_refuses_to_mix_int8_with_exact_bac
     (b / "metrics.json").write_text(json.dumps({**summary, "backend": "onnxruntime-int8"}))
     with pytest.raises(UsageError, match="onnxruntime-int8 \\(not exact\\).*refusing to mix backends"):
         compare([a, b])
+
+
+def test_eval_never_deletes_a_folder_it_did_not_write(tiny_run, tmp_path):
+    import shutil
+
+    from ckanio.utils.errors import OutputError
+    run = tmp_path / "run"
+    shutil.copytree(tiny_run, run, ignore=shutil.ignore_patterns("evaluations"))
+    foreign = run / "evaluations" / ".tmp-torch__test-split"          # a user's folder where eval's temporary goes
+    foreign.mkdir(parents=True)
+    (foreign / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match="carries no ckanio evaluation marker; nothing was deleted"):
+        evaluate_run(run, quiet=True, backend="torch")
+    assert (foreign / "notes.txt").read_text() == "mine" and not (run / "evaluations" / "torch__test-split").exists()

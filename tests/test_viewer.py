@@ -1,6 +1,7 @@
 """The Viser workbench in-process: GUI handles driven from Python fire their callbacks and the
 scene and plots follow. (tests/test_browser.py drives it from a real browser.)"""
 
+import contextlib
 import shutil
 import socket
 import subprocess
@@ -262,15 +263,22 @@ def test_kan_graph_panel_shows_the_stem_graph_and_an_edge(app):
     wait_for(lambda: panel.graph.figure.data and panel.graph.figure.data[0].type == "heatmap")
 
 
-def test_kan_graph_says_no_learnable_activations_for_baselines(resnet_run):
+@contextlib.contextmanager
+def lone_session(runs):
+    """One in-process workbench session over ``runs`` (its server stopped afterwards)."""
     import viser
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
-        session = WorkbenchSession(ViewerData([resnet_run]), server.gui, server.scene)
-        assert session.kan_graph.model_dd is None and "No learnable activations" in session.kan_graph.md.content
+        session = WorkbenchSession(ViewerData(runs), server.gui, server.scene)
+        yield session
         session.close()
     finally:
         server.stop()
+
+
+def test_kan_graph_says_no_learnable_activations_for_baselines(resnet_run):
+    with lone_session([resnet_run]) as session:
+        assert session.kan_graph.model_dd is None and "No learnable activations" in session.kan_graph.md.content
 
 
 def test_epoch_slider_shows_the_activation_after_each_epoch(app):
@@ -319,14 +327,8 @@ def test_training_health_panel_shows_verdicts_loss_and_a_heatmap_per_metric(app)
 
 
 def test_training_health_panel_says_when_no_run_has_a_record(tiny_run, tmp_path):
-    import viser
     old = tmp_path / "old"
     shutil.copytree(tiny_run, old)
     (old / "health.h5").unlink()                                                     # a run trained before the record
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        session = WorkbenchSession(ViewerData([old]), server.gui, server.scene)
+    with lone_session([old]) as session:
         assert session.health.model_dd is None and "No training-health record" in session.health.md.content
-        session.close()
-    finally:
-        server.stop()

@@ -41,7 +41,8 @@ class FoldedChebyKANConv1d(nn.Module):
         self.register_buffer("weight", w[:, :, 1:].reshape(c_out, c_in * layer.degree, k).contiguous())
         self.register_buffer("weight0", w[:, :, 0].sum(1, keepdim=True).transpose(0, 1).contiguous())  # (1, C_out, k)
         self.register_buffer("bias", torch.zeros(c_out) if bias is None else bias.detach().clone())
-        self.base_weight = None if layer.base_weight is None else layer.base_weight.detach().clone()  # (C_out, C_in, k)
+        self.register_buffer("base_weight", None if layer.base_weight is None  # (C_out, C_in, k)
+                             else layer.base_weight.detach().clone())
         self._t0: dict[int, torch.Tensor] = {}
 
     def t0_share(self, length: int, like: torch.Tensor) -> torch.Tensor:

@@ -183,28 +183,24 @@ def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str
 def write_evaluation(run_dir: Path, name: str, results: list[dict], extra: dict) -> dict:
     """RUN/evaluations/<name>/, whole or not at all: written into a temporary sibling folder, then moved onto the
     name (an older evaluation of the same name, ours, is replaced)."""
-    import shutil
-
-    from ckanio.storage.ownership import claim_dir, is_owned
+    from ckanio.storage.ownership import claim_dir, is_owned, remove_owned
     from ckanio.utils.errors import OutputError
     final = Path(run_dir) / EVALUATIONS / name
     tmp = final.with_name(f".tmp-{name}")
     if final.exists() and not is_owned(final, "evaluation"):
         raise OutputError(final, "exists and was not written by ckanio's eval; nothing was written")
-    if tmp.exists() and is_owned(tmp, "evaluation"):
-        shutil.rmtree(tmp)  # our own leftover of an evaluation that died
+    remove_owned(tmp, "evaluation")  # our own leftover of an evaluation that died (anything else: refused)
     try:
         claim_dir(tmp, "evaluation")
         summary = write_results(tmp, results, extra)
         atomic_write_json(tmp / "evaluation.json", {"run": str(Path(run_dir).resolve()), "backend": extra["backend"],
                                                     "data": extra["data"], "name": name,
                                                     "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
-        if final.exists():
-            shutil.rmtree(final)  # ours (checked above)
+        remove_owned(final, "evaluation")
         os.replace(tmp, final)
     finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
+        if is_owned(tmp, "evaluation"):
+            remove_owned(tmp, "evaluation")
     return {**summary, "written_to": str(final)}
 
 

@@ -84,11 +84,10 @@ def _step(step_fn, opt, x, y, nll, clip: float = 0.0, lr_scale: float = 1.0, hea
     loss = step_fn(x, y, nll)
     opt.zero_grad(set_to_none=True)
     loss.backward()
-    params = [p for g in opt.param_groups for p in g["params"]]
     if health is not None:
         health.after_backward()
     if clip > 0:
-        torch.nn.utils.clip_grad_norm_(params, clip)
+        torch.nn.utils.clip_grad_norm_([p for g in opt.param_groups for p in g["params"]], clip)
     if lr_scale != 1.0:
         saved = [g["lr"] for g in opt.param_groups]
         for g in opt.param_groups:

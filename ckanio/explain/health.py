@@ -213,6 +213,17 @@ def read_health(run_dir: Path) -> dict | None:
     return out
 
 
+def metric(h: dict, key: str, rows=slice(None)) -> np.ndarray:
+    """(S, N) values of ``key`` for the records ``rows``: a stored metric, or "t0_energy", order 0's share of
+    ``order_energy`` (what the views draw)."""
+    return h["order_energy"][rows, :, 0] if key == "t0_energy" else h[key][rows]
+
+
+def verdicts_markdown(h: dict | None) -> str:
+    """The verdicts as a Markdown list (the recording's and the live stream's text view)."""
+    return "\n".join(f"- {v}" for v in verdicts(h))
+
+
 def verdicts(h: dict | None) -> list[str]:
     """One line per problem the record shows (at its last step unless said), or one line that there is none.
 

@@ -232,7 +232,8 @@ def check_cell_settings(cfg: MatrixConfig, path: Path, column: Column, method: s
     from ckanio.config.experiment import ExperimentConfig
     from ckanio.storage.run_folder import read_config
     from ckanio.utils.dictdiff import dict_diff
-    have = ExperimentConfig.from_dict(read_config(path), str(path / CONFIG))
+    recorded = read_config(path)
+    have = ExperimentConfig.from_dict(recorded, str(path / CONFIG))
     want = _experiment(cfg, column, method)
     a, b = have.request_dict(), want.request_dict()
     for d in (a, b):
@@ -242,7 +243,7 @@ def check_cell_settings(cfg: MatrixConfig, path: Path, column: Column, method: s
         d["data"].pop("spec", None)  # the matrix folder may have moved; the split seed and the column name it
     from ckanio.engine.plan import build_model
     planned = build_model(want)[1]                                       # with the model's recorded working forms
-    stored = read_config(path)["model"].get("args", {})
+    stored = recorded["model"].get("args", {})
     a["model"]["args"] = {k: stored.get(k) for k in planned if k != "readout"}
     b["model"]["args"] = {k: v for k, v in planned.items() if k != "readout"}
     for d in (a, b):

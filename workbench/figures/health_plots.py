@@ -12,6 +12,7 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
+from ckanio.explain.health import metric
 from workbench.figures.plots import LAYOUT
 
 METRICS = {
@@ -26,14 +27,9 @@ METRICS = {
 """metric key -> (title, drawn as log10)."""
 
 
-def metric_values(h: dict, key: str) -> np.ndarray:
-    """(S, N) values of ``key`` (``t0_energy``: order 0's share of ``order_energy``)."""
-    return h["order_energy"][:, :, 0] if key == "t0_energy" else h[key]
-
-
 def heatmap_figure(h: dict, key: str, title: str = "") -> go.Figure:
     label, log = METRICS[key]
-    v = metric_values(h, key).astype(np.float64)
+    v = metric(h, key).astype(np.float64)
     keep = np.isfinite(v).any(axis=0)                 # layers the metric applies to (KAN-only metrics)
     layers = [n for n, k in zip(h["layers"], keep) if k]
     z = v[:, keep].T                                  # (layers, steps)

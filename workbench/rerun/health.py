@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ckanio.explain.health import verdicts
+from ckanio.explain.health import metric, verdicts_markdown
 
 SERIES = {"log10_update_ratio": ("update_ratio", True), "log10_grad_norm": ("grad_norm", True),
           "saturation": ("saturation", False), "clipped": ("clipped", False), "act_std": ("act_std", False),
@@ -23,8 +23,13 @@ SERIES = {"log10_update_ratio": ("update_ratio", True), "log10_grad_norm": ("gra
 
 
 def _values(h: dict, key: str, log: bool, rows=slice(None)) -> np.ndarray:
-    v = (h["order_energy"][rows, :, 0] if key == "t0_energy" else h[key][rows]).astype(np.float64)
+    v = metric(h, key, rows).astype(np.float64)
     return np.log10(np.where(v > 0, v, np.nan)) if log else v
+
+
+def verdict_document(rr, h: dict):
+    """The verdicts as the TextDocument both the recording and the live stream log."""
+    return rr.TextDocument(verdicts_markdown(h), media_type="text/markdown")
 
 
 def _safe(name: str) -> str:
@@ -51,8 +56,7 @@ def log_health(s, h: dict | None, label: str) -> None:
     if h is None or not len(h["step"]):
         return
     base = f"/model/{label}/health"
-    s.rec.log(f"{base}/verdicts", s.rr.TextDocument("\n".join(f"- {v}" for v in verdicts(h)),
-                                                     media_type="text/markdown"), static=True)
+    s.rec.log(f"{base}/verdicts", verdict_document(s.rr, h), static=True)
     log_health_rows(s.rec, s.rr, h, base)
     for entity, (key, log) in SERIES.items():
         v = _values(h, key, log)

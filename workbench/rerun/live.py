@@ -101,8 +101,8 @@ class LiveStream:
 
     def _log_health(self) -> None:
         """The health rows the trainer wrote since the last epoch (RUN/health.h5 is written before ``epoch``)."""
-        from ckanio.explain.health import read_health, verdicts
-        from workbench.rerun.health import log_health_rows
+        from ckanio.explain.health import read_health
+        from workbench.rerun.health import log_health_rows, verdict_document
         h = read_health(self.run_dir) if self.run_dir is not None else None
         if h is None:
             return
@@ -110,8 +110,7 @@ class LiveStream:
         if len(new):
             log_health_rows(self.rec, self.rr, h, "/health", slice(int(new[0]), None))
             self.health_steps = int(h["step"][-1])
-            self.rec.log("/health/verdicts", self.rr.TextDocument("\n".join(f"- {v}" for v in verdicts(h)),
-                                                                  media_type="text/markdown"))
+            self.rec.log("/health/verdicts", verdict_document(self.rr, h))
 
     def close(self) -> None:
         try:
