@@ -30,22 +30,7 @@ _sys.path.insert(0, str(_Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 
 HERE = Path(__file__).resolve().parent
-RULE = 0.05
-
-
-def quarter_gain(val: list[float], e: int) -> float:
-    """Relative improvement of the best validation loss over the last quarter of a run of e epochs."""
-    start, end = min(val[:math.ceil(3 * e / 4)]), min(val[:e])
-    return (start - end) / start
-
-
-def levelled_off(val: list[float], rule: float = RULE) -> int | None:
-    """The first run length e >= 4 (epochs) from which on every longer run (up to len(val)) improved by
-    less than ``rule`` over its last quarter: levelled off and staying so. None if there is none."""
-    for e in range(4, len(val) + 1):
-        if all(quarter_gain(val, f) < rule for f in range(e, len(val) + 1)):
-            return e
-    return None
+from ckanio.engine.learning_curve import RULE, levelled_off, quarter_gain  # noqa: E402,F401  (the rule, stated once)
 
 
 def main(epochs: int, windows: int, data_root: Path) -> dict:

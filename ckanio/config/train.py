@@ -20,6 +20,12 @@ class TrainConfig:
     """Adam weight decay."""
     patience: int = 10
     """Stop after this many epochs without a better validation loss."""
+    stop_levelled: float = 0.0
+    """Stop once the run has levelled off: its best validation loss improved by less than this fraction over the
+    run's last quarter of epochs (ckanio/engine/learning_curve.py, e.g. 0.05), checked from ``stop_min_epochs`` on;
+    ``epochs`` is then the cap (0: off; ``patience`` applies either way)."""
+    stop_min_epochs: int = 8
+    """With ``stop_levelled``: the fewest epochs before the rule may stop a run (at 8 the last quarter is 2 epochs)."""
     lr_patience: int = 3
     """ReduceLROnPlateau: halve the LR after this many epochs without improvement."""
     lr_factor: float = 0.5

@@ -84,6 +84,9 @@ def check_train(t: TrainConfig, info: ModelInfo) -> None:
         raise UsageError("--warmup-steps, --grad-clip and --health-every must not be negative")
     if t.schedule_epochs is not None and (not isinstance(t.schedule_epochs, int) or t.schedule_epochs < t.epochs):
         raise UsageError(f"--schedule-epochs must be at least --epochs ({t.epochs}), got {t.schedule_epochs!r}")
+    if not 0 <= t.stop_levelled < 1 or t.stop_min_epochs < 4:
+        raise UsageError(f"--stop-levelled must lie in [0, 1) and --stop-min-epochs be at least 4, got "
+                         f"{t.stop_levelled!r} and {t.stop_min_epochs!r}")
     if t.xy_stats not in ("per-channel", "pooled"):
         raise UsageError(f"--xy-stats must be per-channel or pooled, got {t.xy_stats!r}")
     if t.lr_schedule not in ("plateau", "cosine"):

@@ -22,6 +22,7 @@ import torch.nn as nn
 from ckanio.config.train import TrainConfig
 from ckanio.data.windows import WindowSet
 from ckanio.engine import distributed as dist
+from ckanio.engine.learning_curve import has_levelled
 from ckanio.storage.atomic import atomic_torch_save, atomic_write_csv
 from ckanio.storage.run_folder import (
     CHECKPOINT,
@@ -169,6 +170,10 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
                 else contextlib.nullcontext())
     for epoch in range(start_epoch, cfg.epochs + 1):
         if stale >= cfg.patience:
+            break
+        if cfg.stop_levelled and has_levelled([r["val_loss"] for r in history], cfg.stop_levelled, cfg.stop_min_epochs):
+            log(f"levelled off after epoch {epoch - 1}: the best validation loss improved by less than "
+                f"{cfg.stop_levelled:.0%} over the last quarter", quiet)
             break
         model.train()
         nll = cfg.loss == "nll" and epoch > cfg.nll_warmup_epochs

@@ -1,15 +1,21 @@
-"""The study rerun on the calibrated world: benchmark v3 (generator v2; synth-mixed and synth-unseen, 50 test walks
-each), every method fed alike (input standardised from the training split, ``--input-treatment standardised``) and
-tuned alike (``--tune-lr``: per column and method the LR with the lowest validation loss, chosen on seed 0 and used
-by every seed through ``--tune-from``), then every synth-mixed model scored on the four real OxIOD handheld walks.
+"""The study to convergence (issue 29): benchmark v3 (generator v2; synth-mixed and synth-unseen, 50 test walks each)
+with CKANIO, CKANIO w/o EKSA, RoNIN ResNet, TLIO, IMUNet and PDR's closed form, every method fed alike (input
+standardised from the training split) and tuned alike (``--tune-lr``: per column and method on seed 0, ranked by
+ckanio/study/tuning.py: tuning runs are true prefixes of the cell, LRs within --tune-tie of the best tie and go to
+the smaller one, a diverged LR loses; every seed uses seed 0's LRs through ``--tune-from``); every cell trains until
+the learning-curve rule (ckanio/engine/learning_curve.py: the best validation loss improved by < 5 % over the run's
+last quarter) says it has levelled off, from 8 epochs on, with a cap of 12 epochs of 3,000 windows (281 steps of 128;
+2-core budget: at most 3 h). The LR halves after 2 epochs without a better validation loss (RoNIN's plateau
+schedule). Then every synth-mixed model is scored on the four real OxIOD handheld walks (first in the tables).
 
-    python benchmarks/study_v3.py [--out sessions/_study_v3] [--seeds 0 1 2] [--jobs 2]
-    python benchmarks/study_v3.py --analyse-only
+    python benchmarks/study_converged.py [--out sessions/_study_converged] [--seeds 0 1 2] [--jobs 2]
+    python benchmarks/study_converged.py --analyse-only
 
 Resumable: the same command continues every matrix and skips the real-walk scores already written. Writes
-benchmarks/study_v3.json (settings, tuned LRs, every comparison, per-cell learning-curve rule, wall time) and
-benchmarks/study_v3.md (the README's tables: real walks first). Intervals: ckanio/study/stats.py's t interval of
-the crossed design; a verdict needs 3 seeds; a difference inside its interval is a tie.
+benchmarks/study_converged.json (settings, tuned LRs, every comparison, per cell its curve, where it stopped and
+whether the rule says it levelled off, wall time, the machine) and benchmarks/study_converged.md (the README's
+tables: real walks first). Intervals: ckanio/study/stats.py's t interval of the crossed design (walks x seeds); a
+difference inside its interval is a tie.
 """
 
 from __future__ import annotations
@@ -31,9 +37,12 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(HERE))
 
-METHODS = ["ckanio", "ckanio-noeksa", "ronin-resnet", "pdr"]
+METHODS = ["ckanio", "ckanio-noeksa", "ronin-resnet", "tlio", "imunet", "pdr"]
 GRID = ["3e-4", "1e-3", "3e-3"]
-BUDGET = ["--preset", "standard", "--epochs", "4", "--windows-per-epoch", "6000", "--tune-epochs", "1"]
+CAP_EPOCHS, WINDOWS, MIN_EPOCHS = 12, 3000, 8
+BUDGET = ["--preset", "standard", "--epochs", str(CAP_EPOCHS), "--windows-per-epoch", str(WINDOWS), "--batch-size", "128",
+          "--lr-schedule", "plateau", "--lr-patience", "2", "--patience", "4", "--stop-levelled", "0.05",
+          "--stop-min-epochs", str(MIN_EPOCHS), "--tune-epochs", "3"]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
 
 
@@ -63,8 +72,30 @@ def score_real(out: Path, seeds: list[int]) -> None:
 
 
 def learning_curves(out: Path, seeds: list[int]) -> dict:
-    from evidence_study import curves
-    return curves(out, seeds)
+    """Per column and method, every seed's validation curve, the epoch it stopped at, and the rule's verdict."""
+    import csv
+
+    from ckanio.engine.learning_curve import RULE, levelled_off, quarter_gain
+    res: dict = {}
+    for s in seeds:
+        for metrics in sorted((out / f"seed{s}").glob("*/*/metrics.json")):
+            cell = metrics.parent
+            rows = list(csv.DictReader((cell / "history.csv").open()))
+            val = [float(r["val_loss"]) for r in rows]
+            entry = res.setdefault(cell.parent.name, {}).setdefault(cell.name, {"seeds": {}})
+            entry["seeds"][str(s)] = {
+                "val_loss": val, "lr": [float(r["lr"]) for r in rows], "epochs": len(val),
+                "train_seconds": sum(float(r["seconds"]) for r in rows), "best_val": min(val),
+                "last_quarter_gain": quarter_gain(val, len(val)) if val else None,
+                "levelled": bool(val) and len(val) >= 4 and quarter_gain(val, len(val)) < RULE,
+                "levelled_off_epoch": levelled_off(val), "ate_m": json.loads(metrics.read_text())["mean"]["ate_m"]}
+    for column in res.values():
+        for entry in column.values():
+            v = entry["seeds"].values()
+            entry["levelled"] = sum(1 for x in v if x["levelled"])
+            entry["n_seeds"] = len(entry["seeds"])
+            entry["mean_best_val"] = sum(x["best_val"] for x in v) / len(entry["seeds"])
+    return res
 
 
 def analyse(out: Path, seeds: list[int], wall_s: float | None) -> dict:
@@ -91,8 +122,8 @@ def analyse(out: Path, seeds: list[int], wall_s: float | None) -> dict:
     res["matrix_wall_seconds"] = sum(t["wall_seconds"] for t in timing)
     if wall_s is not None:
         res["study_wall_seconds"] = wall_s
-    (HERE / "study_v3.json").write_text(json.dumps(stamp(res), indent=2) + "\n")
-    (HERE / "study_v3.md").write_text(markdown(res))
+    (HERE / "study_converged.json").write_text(json.dumps(stamp(res), indent=2) + "\n")
+    (HERE / "study_converged.md").write_text(markdown(res))
     print(markdown(res))
     return res
 
@@ -111,15 +142,31 @@ def markdown(res: dict) -> str:
             lines += [f"**{title}, against {base}** (ratio of mean error; < 1: lower error than {base})", "", head]
             lines += [_row(r) for r in rows if r["method"] != base]
             lines.append("")
+    curves = res.get("curves") or {}
+    if curves and "error" not in curves:
+        lines += ["**Learning curves** (each cell stopped when the rule said it levelled off, or at the cap of "
+                  f"{CAP_EPOCHS} epochs of {WINDOWS:,} windows)", "",
+                  "| column | method | best val loss, seeds | / RoNIN ResNet's | epochs trained | levelled off | "
+                  "train s per seed |", "| --- | --- | --- | ---: | --- | --- | ---: |"]
+        for col, by in curves.items():
+            ref = by.get("ronin-resnet", {}).get("mean_best_val")
+            for m, e in by.items():
+                sd = [e["seeds"][k] for k in sorted(e["seeds"])]
+                ratio = f"{e['mean_best_val'] / ref:.2f}x" if ref else "-"
+                best = " / ".join(f"{x['best_val']:.3f}" for x in sd)
+                lines.append(f"| {col} | {m} | {best} | {ratio} | "
+                             f"{' / '.join(str(x['epochs']) for x in sd)} | {e['levelled']} of {e['n_seeds']} | "
+                             f"{sum(x['train_seconds'] for x in sd) / len(sd):.0f} |")
+        lines.append("")
     if res.get("tuned_lr"):
-        lines.append("Tuned learning rates (lowest validation loss over " + ", ".join(res["grid"]) + "): " + "; ".join(
+        lines.append("Tuned learning rates (seed 0, ranked by ckanio/study/tuning.py over " + ", ".join(res["grid"]) + "): " + "; ".join(
             f"{col}: " + ", ".join(f"{m} {lr:g}" for m, lr in by.items()) for col, by in res["tuned_lr"].items()))
     return "\n".join(lines) + "\n"
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", type=Path, default=ROOT / "sessions" / "_study_v3")
+    p.add_argument("--out", type=Path, default=ROOT / "sessions" / "_study_converged")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--analyse-only", action="store_true")
