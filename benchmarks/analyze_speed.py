@@ -37,7 +37,7 @@ GOAL_S = 10.0
 def column_of_seven(src: Path, dst: Path) -> list[Path]:
     runs = sorted(p for p in src.iterdir() if (p / "predictions.h5").is_file())[:7]
     if not runs:
-        raise SystemExit(f"{src} holds no runs (run benchmarks/evidence_study.py first, or pass --column)")
+        raise SystemExit(f"{src} holds no runs (pass --column: a matrix column of finished runs, e.g. one of benchmarks/study_converged.py)")
     out = [Path(shutil.copytree(r, dst / r.name)) for r in runs]
     for i in range(7 - len(out)):
         copy = Path(shutil.copytree(runs[0], dst / f"{runs[0].name}-perturbed{i}"))

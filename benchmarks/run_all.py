@@ -1,14 +1,16 @@
-"""Every benchmark in one go (about 20 minutes on 2 cores), into benchmarks/results.json.
+"""Every benchmark in one go (about 20 minutes on 2 cores), merged into benchmarks/results.json.
 
-    python benchmarks/run_all.py [--device cpu|cuda] [--skip-demo] [--only NAME ...]
+    python benchmarks/run_all.py [--device cpu|cuda] [--skip-demo] [--only NAME ...] [--with NAME ...]
 
-Runs: attention_scaling (EKSA, compiled EKSA, softmax, exact Pearson kernel), throughput
+Runs (NAMES): attention_scaling (EKSA, compiled EKSA, softmax, exact Pearson kernel), throughput
 (training, inference, latency, FLOP/s vs matmul peak, profile, window pipeline), compile_payoff
 (eager vs torch.compile, training and inference, compile time, share of the matmul peak),
 inference (1 h of IMU per backend, streaming latency, the speed goals), eksa_gap (the finite map
 vs exp(rho^2)), recording_speed (1 h into a .rrd), viewer_speed (7 models x 10 walks) and the
-end-to-end `workbench demo --no-view` wall time. ``--only`` runs some of them and merges their
-figures into the existing results.json. design_choices.py (12 minutes of training) is separate.
+end-to-end `workbench demo --no-view` wall time. The other benchmark scripts are studies or need a study's runs;
+SEPARATE says why each is not run by default, the run prints that list, and ``--with NAME`` runs one as its own
+script (its own JSON beside it; results.json records that it ran, when and how long). ``--only`` runs some of NAMES.
+Every run merges into the existing results.json: entries not rerun (hand-kept dated figures included) are kept.
 """
 
 from __future__ import annotations
@@ -47,6 +49,30 @@ def demo_wall_time() -> dict:
 
 NAMES = ("attention_scaling", "throughput", "compile_payoff", "inference", "eksa_gap", "recording_speed",
          "viewer_speed", "demo")
+SEPARATE = {
+    "analyze_speed": "needs a matrix column of finished runs (--column); about 10 s once they exist",
+    "design_choices": "12 minutes of training: the design-choice variants",
+    "health_cost": "about 5 minutes: the training-health record's cost",
+    "int8_accuracy": "needs trained runs (a study's) to score through int8",
+    "interval_coverage": "about 10 minutes of planted studies (statistics, not speed)",
+    "kan_inspect_speed": "needs the demo run (sessions/)",
+    "learning_curves": "13 minutes of training: how long to train",
+    "learning_fixes": "about 2 hours: the working forms beside the faithful one (issue 29)",
+    "sim_to_real": "about 2 hours: models trained on synthetic walks scored on real phone walks",
+    "study_converged": "about 3 hours: the study to convergence",
+}
+"""Benchmark scripts run_all.py does not run by default, and why (``--with NAME`` runs one). Every script in
+benchmarks/ is in NAMES or here (tests/test_speed.py)."""
+HELPERS = ("machine", "fake_runs", "run_all")
+"""Modules in benchmarks/ that are not benchmarks."""
+
+
+def run_separate(name: str, device: str) -> dict:
+    """A separate benchmark as its own script (it writes its own JSON); what results.json keeps of it."""
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, str(HERE / f"{name}.py")], cwd=HERE.parent)
+    return {"ran": time.strftime("%Y-%m-%d %H:%M"), "seconds": time.perf_counter() - t0, "returncode": r.returncode,
+            "json": f"benchmarks/{name}.json"}
 
 
 def run_one(name: str, device: str):
@@ -76,21 +102,29 @@ def run_one(name: str, device: str):
     return demo_wall_time()
 
 
-def main(device: str = "cpu", skip_demo: bool = False, only: list[str] | None = None) -> dict:
+def main(device: str = "cpu", skip_demo: bool = False, only: list[str] | None = None,
+         extra: list[str] | None = None, path: Path = HERE / "results.json") -> dict:
     import torch
 
     t0 = time.perf_counter()
-    path = HERE / "results.json"
-    results = json.loads(path.read_text()) if only and path.is_file() else {}
+    results = json.loads(path.read_text()) if path.is_file() else {}  # merged into: nothing not rerun is dropped
     results["machine"] = {"platform": platform.platform(), "cpus": os.cpu_count(), "device": device,
                           "torch": torch.__version__, "python": platform.python_version()}
-    for name in only or NAMES:
-        if name == "demo" and skip_demo:
-            continue
+    names = [n for n in (only or NAMES) if not (n == "demo" and skip_demo)]
+    skipped = {n: why for n, why in SEPARATE.items() if n not in (extra or [])}
+    for name, why in skipped.items():
+        print(f"not run: {name} ({why}; --with {name} runs it)", flush=True)
+    for name in names:
         results[name] = run_one(name, device)
-    results["total_seconds" if not only else "last_partial_seconds"] = time.perf_counter() - t0
-    (HERE / "results.json").write_text(json.dumps(stamp(results), indent=2, default=str))
-    print(f"all benchmarks: {results['total_seconds']:.0f} s -> {HERE / 'results.json'}")
+    for name in extra or []:
+        results.setdefault("separate", {})[name] = run_separate(name, device)
+    key = "total_seconds" if not only and not skip_demo else "last_partial_seconds"
+    results[key] = time.perf_counter() - t0
+    results["last_run"] = {"ran": names + list(extra or []), "not_run": sorted(set(NAMES) - set(names)) + sorted(skipped)}
+    atomic = path.with_name(path.name + ".tmp")
+    atomic.write_text(json.dumps(stamp(results), indent=2, default=str) + "\n")
+    atomic.replace(path)
+    print(f"benchmarks: {results[key]:.0f} s -> {path}")
     return results
 
 
@@ -98,6 +132,8 @@ if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--device", default="cpu")
     p.add_argument("--skip-demo", action="store_true")
-    p.add_argument("--only", nargs="+", choices=NAMES, help="run these and merge them into results.json")
+    p.add_argument("--only", nargs="+", choices=NAMES, help="run only these of the default set")
+    p.add_argument("--with", dest="extra", nargs="+", choices=sorted(SEPARATE), default=[],
+                   help="also run these separate benchmarks (studies; see SEPARATE)")
     a = p.parse_args()
-    main(a.device, a.skip_demo, a.only)
+    main(a.device, a.skip_demo, a.only, a.extra)

@@ -42,7 +42,10 @@ GRID = ["3e-4", "1e-3", "3e-3"]
 CAP_EPOCHS, WINDOWS, MIN_EPOCHS = 12, 3000, 8
 BUDGET = ["--preset", "standard", "--epochs", str(CAP_EPOCHS), "--windows-per-epoch", str(WINDOWS), "--batch-size", "128",
           "--lr-schedule", "plateau", "--lr-patience", "2", "--patience", "4", "--stop-levelled", "0.05",
-          "--stop-min-epochs", str(MIN_EPOCHS), "--tune-epochs", "3"]
+          "--stop-min-epochs", str(MIN_EPOCHS), "--tune-epochs", "3", "--original-protocols"]
+"""``--original-protocols``: TLIO trains with its own Gaussian NLL (after MSE warm-up epochs, as the original); under
+MSE it is RoNIN ResNet's network with RoNIN ResNet's loss, the same configuration (identical numbers). No other
+method of the study has an original protocol of its own."""
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
 
 

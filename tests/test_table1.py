@@ -237,3 +237,34 @@ def test_the_gravity_column_is_left_out_by_default_and_table1_says_which(tmp_pat
     raw = MatrixConfig(columns=[Column("B", "ronin:/b"), Column("B (w/o gravity)", "ronin:/b", True, "B")],
                        train=TrainConfig(input_treatment="as-published"))
     assert gravity_note(raw).startswith("w/o-gravity column B (w/o gravity): input as-published")
+
+
+def test_table_of_a_named_evaluation(matrix, capsys):
+    """--evaluation NAME tabulates every cell's RUN/evaluations/NAME/ (planted: ten times the ATE); a finished cell
+    without it, or int8 beside exact backends, is refused with one line (exit 2) and nothing is written."""
+    from workbench.cli import main
+    name = "onnxruntime__test-split"
+    cols = MatrixConfig.from_dict(json.loads((matrix / "matrix.json").read_text())).columns
+
+    def plant(backend_of=lambda col, method: "onnxruntime"):
+        for (col, method), (ate, rte) in VALUES.items():
+            d = cell_dir(matrix, next(c for c in cols if c.name == col), method) / "evaluations" / name
+            d.mkdir(parents=True, exist_ok=True)
+            (d / "metrics.json").write_text(json.dumps({"mean": {"ate_m": 10 * ate, "rte_m": rte, "pde": 0.05},
+                                                        "n_sequences": 2, "backend": backend_of(col, method)}))
+            (d / "metrics.csv").write_text("sequence,ate_m,rte_m,pde\nw1,1,1,0.1\n")
+
+    with pytest.raises(RunError, match=f"has no evaluation '{name}'"):
+        collect(matrix, name)
+    plant()
+    df, _ = collect(matrix, name)
+    got = {(r.dataset, r.model): r.ate_m for r in df.itertuples()}
+    assert got == {k: 10 * v[0] for k, v in VALUES.items()}
+    assert {(r.dataset, r.model): r.ate_m for r in collect(matrix)[0].itertuples()} == {k: v[0] for k, v in VALUES.items()}
+    assert main(["table", str(matrix), "--evaluation", name]) == 0
+    md = (matrix / f"table__{name}" / "table1.md").read_text()
+    assert "| CKANIO | **30.000** |" in md and f"evaluations/{name}/" in md and not (matrix / "table").exists()
+    plant(lambda col, method: "onnxruntime-int8" if method == "tlio" else "onnxruntime")
+    capsys.readouterr()
+    assert main(["table", str(matrix), "--evaluation", name, "--out", str(matrix / "t2")]) == 2
+    assert "refusing to mix backends" in capsys.readouterr().err and not (matrix / "t2").exists()

@@ -23,6 +23,7 @@ from ckanio.models.layers.chebykan import ChebyKANConv1d, chebyshev_basis
 from ckanio.storage.run_folder import (
     CHECKPOINT,
     CHECKPOINT_INIT,
+    evaluation_dir,
     load_checkpoint,
     load_model,
     read_config,
@@ -55,31 +56,36 @@ class RunView:
     """RUN/health.h5 (ckanio/explain/health.py) or None."""
     epochs: list[dict] = field(default_factory=list)
     """RUN/history.csv rows (one per epoch: losses, LR, seconds), [] where absent."""
+    evaluation: str | None = None
+    """The RUN/evaluations/<name>/ the predictions and metrics come from (None: the evaluation training wrote)."""
 
     @property
     def steps_per_epoch(self) -> int:
         return int(self.health.get("steps_per_epoch", 0)) if self.health else 0
 
     @staticmethod
-    def load(path: str | Path, name: str | None = None) -> "RunView":
+    def load(path: str | Path, name: str | None = None, evaluation: str | None = None) -> "RunView":
+        """A run folder, its scores from the evaluation training wrote or, with ``evaluation``, from
+        RUN/evaluations/<evaluation>/ (``workbench eval``)."""
         path = Path(path)
         config = read_config(path)
+        source = evaluation_dir(path, evaluation)
         model = load_model(path, CHECKPOINT)
         init = load_model(path, CHECKPOINT_INIT) if (path / CHECKPOINT_INIT).is_file() else None
         from ckanio.storage.run_folder import METRICS_CSV, PREDICTIONS
-        if not (path / PREDICTIONS).is_file() and not (path / METRICS_CSV).is_file():
+        if not (source / PREDICTIONS).is_file() and not (source / METRICS_CSV).is_file():
             predictions, metrics, summary = _evaluate_in_memory(path, config, model)  # still training
         else:
-            predictions = read_predictions(path)
-            metrics = {r["sequence"]: r for r in read_metrics(path)}
+            predictions = read_predictions(source)
+            metrics = {r["sequence"]: r for r in read_metrics(source)}
             missing = sorted(set(predictions) - set(metrics))
             if missing:
-                raise RunError(path / "metrics.csv", f"no row for sequence(s) {', '.join(missing)}")
-            summary = read_json(path / "metrics.json")
+                raise RunError(source / "metrics.csv", f"no row for sequence(s) {', '.join(missing)}")
+            summary = read_json(source / "metrics.json")
         from ckanio.explain.health import read_health
         from ckanio.explain.kan.snapshots import read_snapshots
         return RunView(path, name or config["model"]["name"], config, model, init, predictions, metrics, summary,
-                       read_snapshots(path), read_health(path), read_history(path))
+                       read_snapshots(path), read_health(path), read_history(path), evaluation)
 
     @property
     def training(self) -> bool:

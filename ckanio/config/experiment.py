@@ -105,7 +105,7 @@ def migrate(d: dict, path: str = "config.json") -> dict:
     if version == 3:  # -> 4: train.input_treatment; older baselines read raw input (CKANIO standardised itself)
         d["train"] = {"input_treatment": "as-published", **d.get("train", {})}
         version = 4
-    if version == 4:  # -> 5: the working forms (README, "CKANIO that learns"); older runs had none of them
+    if version == 4:  # -> 5: the working forms (docs/results.md, "CKANIO that learns"); older runs had none of them
         d["train"] = {**FORMAT_4_TRAIN, **d.get("train", {})}
         if str(d["model"]["name"]).startswith("ckanio"):
             d["model"] = {**d["model"], "args": {**FORMAT_4_CKANIO_ARGS, **d["model"].get("args", {})}}

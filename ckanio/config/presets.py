@@ -16,13 +16,13 @@ PRESETS: dict[str, dict] = {
     # the synthetic Table 1 matrix in about 40 min on 2 CPU cores (the paper's lr 1e-4 barely moves in 70 steps)
     "reduced": {"epochs": 6, "windows_per_epoch": 1500, "batch_size": 128, "lr": 1e-3, "val_windows": 600,
                 "patience": 6},
-    # the evidence study (benchmark v2, 3 seeds): 12 epochs x 7,500 windows, cosine decay to lr/100, no early stop;
-    # sized so CKANIO, its EKSA variants and RoNIN ResNet on 2 columns x 3 seeds run in about 1.5 h on 2 cores
-    # (README, "The evidence study"); benchmarks/learning_curves.py measured the curves it is cut from
+    # 12 epochs x 7,500 windows, cosine decay to lr/100, no early stop: cut from the curves benchmarks/learning_curves.py
+    # measured (docs/results.md, "How long to train"); the studies start from it and state their own budget on top
+    # (benchmarks/study_converged.py: to the learning-curve rule, capped)
     "standard": {"epochs": 12, "windows_per_epoch": 7_500, "batch_size": 128, "lr": 1e-3, "val_windows": 2_000,
                  "patience": 12, "lr_schedule": "cosine"},
     # `workbench demo`: 4 x 10,000 windows at batch 128 with cosine decay (312 steps), sized for 5 min on 2 cores on a
-    # slow day now that CKANIO starts as its shortcuts (residual_init "zero"; README, "CKANIO that learns"). The
+    # slow day now that CKANIO starts as its shortcuts (residual_init "zero"; docs/results.md, "CKANIO that learns"). The
     # former 6 x 20,000 at batch 512 took 509 s at a 125 GFLOP/s peak (2026-12-16)
     "demo": {"epochs": 4, "lr": 1e-3, "windows_per_epoch": 10_000, "batch_size": 128, "lr_schedule": "cosine"},
 }

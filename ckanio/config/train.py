@@ -64,7 +64,7 @@ class TrainConfig:
     split's mean and std, stored in the model (checkpoint, ONNX graph); "as-published": as each original, i.e.
     CKANIO standardises (the paper) and the baselines read raw world-frame gyro and acc (gravity on z). PDR is
     closed-form physics on raw input under both. With per-channel standardisation a constant g on acc z is removed
-    by the mean, so a "w/o gravity" column only shows a difference "as-published" (README, gravity ablation)."""
+    by the mean, so a "w/o gravity" column only shows a difference "as-published" (docs/results.md, "Fed alike, tuned alike")."""
     xy_stats: Literal["per-channel", "pooled"] = "per-channel"
     """Standardisation statistics of each world vector's x and y: "per-channel" (each its own mean and std) or
     "pooled" (mean 0 and one std from x^2 + y^2), the only form that commutes with the yaw augmentation."""

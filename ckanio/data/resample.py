@@ -9,7 +9,7 @@ Going down in rate, gyro and acc are first low-passed (windowed sinc, cutoff 0.4
 lies above the new Nyquist frequency does not fold back. Going up adds samples but no information:
 a 100 Hz walk at 200 Hz holds what it held at 100 Hz, with straight lines between the old samples; a model
 trained at 200 Hz sees smoother signals than its training data had (said in the sequence's meta, and the
-sim-to-real study measures both ways: README, "Real phone walks").
+sim-to-real study measures both ways: docs/real-walks.md).
 A sequence already within 1 % of the rate is returned unchanged; ``rate_hz = None`` keeps native rates.
 """
 

@@ -37,6 +37,7 @@ from ckanio.storage.ownership import claim_dir
 from ckanio.storage.run_folder import (
     CHECKPOINT,
     CONFIG,
+    EVALUATIONS,
     load_model,
     read_config,
     run_data,
@@ -118,8 +119,6 @@ def execute(plan: RunPlan, quiet: bool = False, observer=None, validate_only: bo
     return summary
 
 
-EVALUATIONS = "evaluations"
-"""RUN/evaluations/: one folder per ``workbench eval`` (backend and data), never read as the run's result."""
 
 
 def mean_speed(windows: WindowSet) -> float:

@@ -24,11 +24,13 @@ from ckanio.storage.run_folder import (
     CONFIG,
     METRICS_CSV,
     PREDICTIONS,
+    evaluation_dir,
     read_config,
+    read_json,
     read_metrics,
     read_predictions,
     run_data,
-    run_data_identity,
+    scored_data_identity,
 )
 from ckanio.utils.errors import DataError, RunError, UsageError
 
@@ -77,23 +79,33 @@ def _label(run: Path, config: dict, seen: set[str]) -> str:
     return label
 
 
-def analyze(runs: list[Path], stationary_m_s: float = STATIONARY_M_S) -> Analysis:
+def analyze(runs: list[Path], stationary_m_s: float = STATIONARY_M_S, evaluation: str | None = None) -> Analysis:
+    """The drift analysis of runs scored on the same walks: each run's own evaluation (the one training wrote) or,
+    with ``evaluation``, every run's RUN/evaluations/<evaluation>/ (``workbench eval``)."""
     runs = [Path(r) for r in runs]
-    loaded, seen, first = [], set(), None
+    loaded, seen, first, backends = [], set(), None, {}
     for run in runs:
         config = read_config(run)
-        preds = read_predictions(run)
-        if not (run / METRICS_CSV).is_file():
+        source = evaluation_dir(run, evaluation)
+        preds = read_predictions(source)
+        if not (source / METRICS_CSV).is_file():
             raise RunError(run, "has no metrics.csv (not evaluated)")
-        key = (run_data_identity(run, config), sorted(preds))  # the dataset identity `compare` uses
+        if evaluation:
+            backends[run] = str(read_json(source / "metrics.json").get("backend", "torch"))
+        key = (scored_data_identity(run, config, source), sorted(preds))  # the dataset identity `compare` uses
         if first is None:
             first = (run, key)
         elif key != first[1]:
             raise UsageError(f"{run} was scored on other test walks than {first[0]} (data or split differ); "
                              "analyze compares models on the same walks only")
-        loaded.append((run, config, preds, {r["sequence"]: r for r in read_metrics(run)}))
+        loaded.append((run, config, preds, {r["sequence"]: r for r in read_metrics(source)}))
     from ckanio.explain.health import read_health, verdicts
+    from ckanio.study.comparison import check_backends
+    check_backends(backends)  # int8 beside exact backends: one line
     windows, walks, worst, notes, health = [], [], [], [], {}
+    if evaluation:
+        notes.append(f"scores from each run's evaluations/{evaluation}/ (`workbench eval`; backend "
+                     f"{', '.join(sorted(set(backends.values())))}), not the evaluation training wrote")
     info_cache: dict[str, dict | None] = {}
     models = []
     missing_data = []

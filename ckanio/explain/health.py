@@ -20,7 +20,7 @@ LSTM) plus every EKSA block as a whole. Per record (a training step s, on that s
 
 The armed step runs eagerly (a compiled step does not call module hooks), so the cost is that of one eager step
 plus one extra convolution per Chebyshev order of each KAN layer, every ``health_every`` steps (measured in the
-README). Resumed runs keep the rows of the steps before the resumed epoch.
+docs/results.md). Resumed runs keep the rows of the steps before the resumed epoch.
 """
 
 from __future__ import annotations

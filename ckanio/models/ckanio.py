@@ -5,7 +5,7 @@ Shapes for the defaults (window W = 200, 6 channels, 2-D velocity):
     -> ResCKAN stage 1 (B, 32, 100) -> stage 2 s2 (B, 64, 50) -> stage 3 s2 (B, 128, 25) = X_R
     -> transpose (B, 25, 128) -> EKSA (B, 25, 128) -> flatten (B, 3200) -> MLP 256 -> (B, 2)
 
-Choices the paper leaves open (each a config field; the measurements are in the README):
+Choices the paper leaves open (each a config field; the measurements are in docs/design.md):
 - Input normalisation: per-channel standardisation with training-set mean/std, stored as buffers.
   Without it tanh saturates on world-frame acc z (gravity, 9.8 m/s^2 -> tanh = 1.0 in float32).
 - Normalisation inside blocks: BatchNorm after every ChebyKAN layer, which keeps the next
@@ -13,7 +13,7 @@ Choices the paper leaves open (each a config field; the measurements are in the 
 - Depth and widths: three stages (32, 64, 128) of one block each; degree 4 (the paper's n = 4).
 - Head: flatten + Linear 256 + GELU + dropout 0.2 + Linear, like RoNIN's flattening head.
 
-Working forms beside the faithful one (the paper is silent on initialisation and has no base branch; README,
+Working forms beside the faithful one (the paper is silent on initialisation and has no base branch; docs/results.md,
 "CKANIO that learns", measures each; ``recorded_args`` writes both into every run's model args):
 - ``residual_init="zero"`` (the default since 2026-12-17, by measurement): the last BatchNorm of every ResCKAN block starts at gamma = 0, so each block starts as
   its shortcut (Goyal et al. 2017; torchvision's ``zero_init_residual``). "standard" (gamma = 1) starts every block
@@ -91,7 +91,7 @@ class CKANIOConfig:
     residual_init: str = "zero"
     """"zero" (the default, chosen by measurement: the last BatchNorm of each ResCKAN block at gamma = 0, so every
     block starts as its shortcut) or "standard" (every BatchNorm at gamma = 1, the faithful reading: the paper says
-    nothing about it; `--model-args residual_init standard`). benchmarks/learning_fixes.py, README "CKANIO that
+    nothing about it; `--model-args residual_init standard`). benchmarks/learning_fixes.py, docs/results.md "CKANIO that
     learns": at the study's cell budget, over 3 seeds and both v3 columns, the standard start's best validation loss
     is 3.26x RoNIN ResNet's (its plateau), the zero start's 1.05x."""
     base_branch: bool = False

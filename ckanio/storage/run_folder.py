@@ -95,6 +95,39 @@ def run_data_identity(run: Path, config: dict) -> str:
         return config["data"].get("resolved") or resolved_spec(config["data"]["spec"])
 
 
+EVALUATIONS = "evaluations"
+"""RUN/evaluations/: one folder per ``workbench eval`` (backend and data), never read as the run's result."""
+
+
+def evaluation_dir(run: Path, evaluation: str | None = None) -> Path:
+    """The folder holding a run's scores (metrics.json, metrics.csv, predictions.h5): the run itself (the evaluation
+    training wrote) or, with ``evaluation``, RUN/evaluations/<evaluation>/ (``workbench eval``); a RunError listing
+    the run's evaluations when it has no such one."""
+    run = Path(run)
+    if not evaluation:
+        return run
+    source = run / EVALUATIONS / evaluation
+    if not (source / METRICS_CSV).is_file():
+        have = sorted(p.name for p in (run / EVALUATIONS).iterdir() if p.is_dir()) if (run / EVALUATIONS).is_dir() else []
+        raise RunError(run, f"has no evaluation {evaluation!r} (it has: {', '.join(have) or 'none'}; "
+                            "`workbench eval RUN --backend B [--data D]` writes one)")
+    return source
+
+
+def scored_data_identity(run: Path, config: dict, source: Path) -> str:
+    """The identity of the data a run's scores in ``source`` (evaluation_dir) were made on: the run's own data, or
+    the dataset ``workbench eval --data`` scored (recorded in that evaluation's metrics.json)."""
+    run, source = Path(run), Path(source)
+    summary = read_json(source / METRICS_JSON) if source != run and (source / METRICS_JSON).is_file() else {}
+    if summary.get("data") and summary["data"] != config["data"]["spec"]:
+        from ckanio.data.dataset import dataset_identity
+        try:
+            return dataset_identity(summary["data"])
+        except Exception:  # noqa: BLE001 - the dataset is gone: its spec as recorded still names it
+            return str(summary["data"])
+    return run_data_identity(run, config)
+
+
 def load_checkpoint(path: Path) -> dict:
     try:
         return torch.load(_require(path), map_location="cpu", weights_only=True)

@@ -23,10 +23,11 @@ from ckanio.data.dataset import DataSpec
 from ckanio.storage.run_folder import (
     CONFIG,
     METRICS_CSV,
+    evaluation_dir,
     read_config,
     read_json,
     read_metrics,
-    run_data_identity,
+    scored_data_identity,
 )
 from ckanio.study.identity import (
     matrix_settings,
@@ -64,29 +65,17 @@ def _run_scores(run: Path, evaluation: str | None = None) -> tuple[dict, str, st
     if not (run / CONFIG).is_file() or not (run / METRICS_CSV).is_file():
         raise RunError(run, "is not a finished run folder (needs config.json and metrics.csv)")
     config = read_config(run)
-    source = run
-    if evaluation:
-        source = run / "evaluations" / evaluation
-        if not (source / METRICS_CSV).is_file():
-            have = sorted(p.name for p in (run / "evaluations").iterdir()) if (run / "evaluations").is_dir() else []
-            raise RunError(run, f"has no evaluation {evaluation!r} (it has: {', '.join(have) or 'none'}; "
-                                "`workbench eval RUN --backend B [--data D]` writes one)")
+    source = evaluation_dir(run, evaluation)
     rows = {r["sequence"]: r for r in read_metrics(source)}
     walks = sorted(rows)
     summary = read_json(source / "metrics.json") if (source / "metrics.json").is_file() else {}
-    data = run_data_identity(run, config)
-    if evaluation and summary.get("data") and summary["data"] != config["data"]["spec"]:  # --data: another dataset
-        from ckanio.data.dataset import dataset_identity
-        try:
-            data = dataset_identity(summary["data"])
-        except Exception:
-            data = str(summary["data"])
+    data = scored_data_identity(run, config, source)
     spec = config["data"]["spec"]
     return (config, Path(DataSpec.parse(spec).path).name, data, walks, int(config.get("seed", 0)), rows,
             str(summary.get("backend") or "torch"))
 
 
-def _check_backends(backends: dict[Path, str]) -> None:
+def check_backends(backends: dict[Path, str]) -> None:
     """One line when a comparison would mix an inexact backend's numbers (int8) with the exact ones'."""
     inexact = {p: b for p, b in backends.items() if b in INEXACT_BACKENDS}
     if inexact and len(inexact) < len(backends):
@@ -152,7 +141,7 @@ def collect(paths: list[Path], labels: dict[Path, str] | None = None,
     table: dict[tuple[str, str], Scores] = {}
     if kinds == {"run"}:
         scored = [(p, _run_scores(p, evaluation)) for p in paths]
-        _check_backends({p: sc[6] for p, sc in scored})
+        check_backends({p: sc[6] for p, sc in scored})
         settings = {p: method_settings(sc[0]) for p, sc in scored}
         auto = method_labels({settings_key(s): s for s in settings.values()})
         for p, (config, column, data, walks, seed, rows, _) in scored:
@@ -183,7 +172,7 @@ def collect(paths: list[Path], labels: dict[Path, str] | None = None,
                          seed, rows, cell)
     if not table:
         raise RunError(paths[0], "holds no finished cells")
-    _check_backends(backends)
+    check_backends(backends)
     return table
 
 

@@ -21,6 +21,9 @@ class AnalyzeArgs:
     """Run folders, or a matrix column folder (DIR/<column>)."""
     out: Path | None = None
     """Output folder (default: RUN/analysis, or <parent>/analysis for several)."""
+    evaluation: str | None = None
+    """Analyse every run's RUN/evaluations/NAME/ (`workbench eval`, e.g. onnxruntime__test-split) instead of the
+    evaluation training wrote (default output then RUN/analysis__NAME)."""
     quiet: bool = False
     """No progress output."""
 
@@ -31,9 +34,10 @@ class AnalyzeArgs:
 
         t0 = time.monotonic()
         runs = runs_of(list(self.runs))
-        out = self.out or (self.runs[0] / "analysis" if len(self.runs) == 1 else self.runs[0].parent / "analysis")
+        name = f"analysis__{self.evaluation}" if self.evaluation else "analysis"
+        out = self.out or (self.runs[0] / name if len(self.runs) == 1 else self.runs[0].parent / name)
         check_output_dir(out, "analysis")  # before any work: a user's folder is never written into
-        a = analyze(runs)
+        a = analyze(runs, evaluation=self.evaluation)
         claim_dir(out, "analysis")
         paths = write_report(a, out)
         print(paths["md"].read_text())

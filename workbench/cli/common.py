@@ -18,12 +18,12 @@ def run_dir(out: Path | None, model: str) -> Path:
     return out or DEFAULT_SESSIONS / f"{time.strftime('%Y%m%d-%H%M%S')}-{model}"
 
 
-def serve_viser(runs: list[Path], host: str, port: int) -> int:
+def serve_viser(runs: list[Path], host: str, port: int, evaluation: str | None = None) -> int:
     """The browser workbench; blocks until Ctrl-C, SIGTERM or SIGHUP, then frees the port (exit 0)."""
     from workbench.shutdown import Shutdown
     from workbench.viewer.app import ViewerApp
 
-    app = ViewerApp(runs, host=host, port=port)
+    app = ViewerApp(runs, host=host, port=port, evaluation=evaluation)
     try:
         print(f"workbench for {', '.join(map(str, runs))}: {app.url}  "
               f"({len(app.data.labels)} model(s), {len(app.data.sequences)} sequences, loaded in {app.load_seconds:.1f} s; "

@@ -196,14 +196,18 @@ class TableArgs:
     """Output folder (default: DIR/table)."""
     ci: bool = False
     """Print each cell as mean ± half-width of its 95 % interval."""
+    evaluation: str | None = None
+    """Tabulate every cell's RUN/evaluations/NAME/ (`workbench eval`, e.g. onnxruntime__test-split) instead of the
+    evaluation training wrote (default output then DIR/table__NAME). Mixing int8 with exact backends is refused."""
 
     def __call__(self) -> int:
         from ckanio.storage.ownership import check_output_dir
         from workbench.reports.table1 import write_tables
 
-        out = self.out or self.dirs[0] / "table"
+        out = self.out or self.dirs[0] / (f"table__{self.evaluation}" if self.evaluation else "table")
         check_output_dir(out, "table")
-        paths = write_tables(out, list(self.dirs), self.paper_csv if self.paper else None, show_ci=self.ci)
+        paths = write_tables(out, list(self.dirs), self.paper_csv if self.paper else None, show_ci=self.ci,
+                             evaluation=self.evaluation)
         print(paths["md"].read_text())
         print("wrote " + ", ".join(str(p) for p in paths.values()))
         return 0

@@ -106,6 +106,9 @@ class ViewArgs:
     """Bind address."""
     port: int = 0
     """Web port (0: a free port)."""
+    evaluation: str | None = None
+    """Show every run's RUN/evaluations/NAME/ (`workbench eval`, e.g. onnxruntime__test-split) instead of the
+    evaluation training wrote. Mixing int8 with exact backends is refused."""
     quiet: bool = False
     """No progress output."""
 
@@ -116,7 +119,10 @@ class ViewArgs:
         from workbench.shutdown import Shutdown
 
         if not (self.rerun or self.native):
-            return serve_viser(list(self.runs), self.host, self.port)
+            return serve_viser(list(self.runs), self.host, self.port, self.evaluation)
+        if self.evaluation:
+            raise UsageError("--evaluation is shown by the browser workbench; --rerun/--native show the run's own "
+                             "recording (of the evaluation training wrote)")
         if len(self.runs) != 1:
             raise UsageError("--rerun/--native take one run or .rrd (record several into one file first)")
         rrd = recording_for(self.runs[0], self.quiet)

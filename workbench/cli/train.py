@@ -86,7 +86,7 @@ def real_walk_line(run: Path, data: str, walk: str) -> str:
     from ckanio.utils.errors import CkanioError
 
     if not Path(DataSpec.parse(data).path).exists():
-        return f"\nreal phone walk: {DataSpec.parse(data).path} is absent, so the demo cannot try one (see README, Real phone walks)"
+        return f"\nreal phone walk: {DataSpec.parse(data).path} is absent, so the demo cannot try one (see docs/real-walks.md)"
     try:
         r = score_walks(run, data, [walk] if walk else None)[0]
     except CkanioError as e:

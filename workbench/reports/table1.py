@@ -19,14 +19,15 @@ from pathlib import Path
 import pandas as pd
 
 from ckanio.models.registry import display_name
-from ckanio.storage.run_folder import METRICS_JSON, read_json
+from ckanio.storage.run_folder import METRICS_JSON, evaluation_dir, read_json
 from ckanio.study.matrix import MatrixConfig, cell_dir, is_ablation
 from ckanio.utils.errors import RunError
 from workbench.reports.table_layout import CONVENTION, METRICS, Table, build  # noqa: F401  (re-exported)
 
 
-def collect(out: Path) -> tuple[pd.DataFrame, MatrixConfig]:
-    """One row per finished cell: method (display name), model, dataset, ate_m, rte_m, pde, seconds."""
+def collect(out: Path, evaluation: str | None = None) -> tuple[pd.DataFrame, MatrixConfig]:
+    """One row per finished cell: method (display name), model, dataset, ate_m, rte_m, pde, seconds. The scores are
+    the evaluation training wrote or, with ``evaluation``, every finished cell's RUN/evaluations/<evaluation>/."""
     out = Path(out)
     cfg = MatrixConfig.from_dict(read_json(out / "matrix.json"))
     rows = []
@@ -35,25 +36,26 @@ def collect(out: Path) -> tuple[pd.DataFrame, MatrixConfig]:
             path = cell_dir(out, col, method) / METRICS_JSON
             if not path.is_file():
                 continue
-            s = read_json(path)
+            s = read_json(evaluation_dir(path.parent, evaluation) / METRICS_JSON)
             config = read_json(path.parent / "config.json")
             rows.append({"method": display_name(method), "model": method, "dataset": col.name,
                          "base": col.base, "ate_m": s["mean"]["ate_m"], "rte_m": s["mean"]["rte_m"],
                          "pde": s["mean"]["pde"], "n_test": s["n_sequences"], "loss": config["train"].get("loss", "mse"),
                          "protocol": config["train"].get("protocol", "window"),
-                         "seed": config["seed"], "wall_seconds": s.get("wall_seconds", float("nan")),
+                         "seed": config["seed"], "backend": s.get("backend", "torch"),
+                         "wall_seconds": read_json(path).get("wall_seconds", float("nan")),
                          "block": "ablation" if is_ablation(method) else "comparison"})
     if not rows:
         raise RunError(out, "holds no finished cells (run `workbench reproduce --out DIR` first)")
     return pd.DataFrame(rows), cfg
 
 
-def collect_many(dirs: list[Path]) -> tuple[pd.DataFrame, MatrixConfig]:
+def collect_many(dirs: list[Path], evaluation: str | None = None) -> tuple[pd.DataFrame, MatrixConfig]:
     """Several matrices of the same settings but the training seed (``reproduce --seed``), stacked. Matrices
     that differ in any other setting hold other methods (a method is a configuration,
     ckanio/study/identity.py): refused here, compared with `workbench compare`."""
     from ckanio.study.identity import differing, matrix_settings
-    frames, cfgs = zip(*(collect(d) for d in dirs))
+    frames, cfgs = zip(*(collect(d, evaluation) for d in dirs))
     first = cfgs[0]
     first_settings = matrix_settings(read_json(Path(dirs[0]) / "matrix.json"))
     for d, cfg in zip(dirs[1:], cfgs[1:]):
@@ -67,12 +69,12 @@ def collect_many(dirs: list[Path]) -> tuple[pd.DataFrame, MatrixConfig]:
     return pd.concat(frames, ignore_index=True), first
 
 
-def per_walk_scores(dirs: list[Path]) -> dict | None:
+def per_walk_scores(dirs: list[Path], evaluation: str | None = None) -> dict | None:
     """ckanio.study.comparison.collect of the matrices, or None when it cannot be read (no per-walk scores)."""
     from ckanio.study.comparison import collect as collect_scores
     from ckanio.utils.errors import CkanioError
     try:
-        return collect_scores(dirs)
+        return collect_scores(dirs, evaluation=evaluation)
     except CkanioError:
         return None
 
@@ -205,7 +207,7 @@ def matrix_notes(df: pd.DataFrame, cfg: MatrixConfig) -> list[str]:
 
 
 def gravity_note(cfg: MatrixConfig) -> str:
-    """What the w/o-gravity column is, or why there is none (README: under standardised input it means nothing)."""
+    """What the w/o-gravity column is, or why there is none (docs/results.md: under standardised input it means nothing)."""
     cols = [c.name for c in cfg.columns if c.remove_gravity]
     if not cols:
         return ("no w/o-gravity column: left out of the matrix (under standardised input the per-channel mean removes "
@@ -233,16 +235,22 @@ def ckanio_versus(df: pd.DataFrame) -> list[str]:
 
 
 def write_tables(out_dir: Path, matrix_dirs: Path | list[Path], paper: Path | None = None,
-                 show_ci: bool = False) -> dict[str, Path]:
+                 show_ci: bool = False, evaluation: str | None = None) -> dict[str, Path]:
     """Render the matrix, or the seed mean of several (and the paper's table), into
     out_dir/table1.{md,csv,tex,html}. Where every cell has per-walk scores (metrics.csv) the marks
     follow the intervals (workbench/reports/table_intervals.py); ``show_ci`` prints mean ± half-width."""
     dirs = [Path(matrix_dirs)] if isinstance(matrix_dirs, (str, Path)) else [Path(d) for d in matrix_dirs]
-    df, cfg = collect_many(dirs)
+    df, cfg = collect_many(dirs, evaluation)
     matrix_dir = ", ".join(d.name for d in dirs)
-    ours = build(df, f"Ours: {matrix_dir}", matrix_notes(df, cfg))
+    notes = matrix_notes(df, cfg)
+    if evaluation:
+        from ckanio.study.comparison import check_backends
+        check_backends({Path(f"{d}/{m}"): b for d, m, b in zip(df["dataset"], df["model"], df["backend"])})
+        notes.append(f"scores from every cell's evaluations/{evaluation}/ (`workbench eval`; backend "
+                     f"{', '.join(sorted(set(df['backend'])))}), not the evaluation training wrote")
+    ours = build(df, f"Ours: {matrix_dir}", notes)
     ours.show_ci = show_ci
-    scores = per_walk_scores(dirs)
+    scores = per_walk_scores(dirs, evaluation)
     if scores is not None and len(scores) == len(df.groupby(["model", "dataset"])):
         from workbench.reports.table_intervals import apply_intervals
         apply_intervals(ours, df, scores)

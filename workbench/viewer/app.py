@@ -12,11 +12,12 @@ from workbench.viewer.session import WorkbenchSession
 
 
 class ViewerApp:
-    def __init__(self, run_paths: list[Path], host: str = "127.0.0.1", port: int = 0) -> None:
+    def __init__(self, run_paths: list[Path], host: str = "127.0.0.1", port: int = 0,
+                 evaluation: str | None = None) -> None:
         import viser
 
         t0 = time.monotonic()
-        self.data = ViewerData(run_paths)
+        self.data = ViewerData(run_paths, evaluation)
         self.load_seconds = time.monotonic() - t0
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.sessions: dict[int, WorkbenchSession] = {}

@@ -76,8 +76,13 @@ def expand_runs(paths: list[Path]) -> list[Path]:
 class ViewerData:
     """Every run, loaded and preprocessed once."""
 
-    def __init__(self, run_paths: list[Path]) -> None:
-        self.runs = [run_view.RunView.load(p) for p in expand_runs(run_paths)]
+    def __init__(self, run_paths: list[Path], evaluation: str | None = None) -> None:
+        self.evaluation = evaluation
+        """Every run's RUN/evaluations/<evaluation>/ is shown (None: the evaluation training wrote)."""
+        self.runs = [run_view.RunView.load(p, evaluation=evaluation) for p in expand_runs(run_paths)]
+        if evaluation:
+            from ckanio.study.comparison import check_backends
+            check_backends({r.path: str(r.summary.get("backend", "torch")) for r in self.runs})
         self.labels = labels_for(self.runs)
         self.colors = [model_color(k) for k in range(len(self.runs))]
         names = sorted(set.intersection(*[set(r.sequences()) for r in self.runs]))

@@ -211,6 +211,10 @@ class WorkbenchSession:
         training = [f"{label} is still training: shown with its best checkpoint so far (epoch "
                     f"{run.summary.get('best_epoch')}), scored here in memory" for label, run in
                     zip(self.data.labels, self.data.runs) if run.training]
+        if self.data.evaluation:
+            backends = sorted({str(r.summary.get("backend", "torch")) for r in self.data.runs})
+            training.insert(0, f"scores from each run's evaluations/{self.data.evaluation}/ (workbench eval, backend "
+                               f"{', '.join(backends)}), not the evaluation training wrote")
         self.metrics_md.content = ("".join(f"*{t}*\n\n" for t in training) +
                                    f"**{seq.name}**\n\n{head}{this}\n\n**whole test split ({len(self.data.sequences)} "
                                    f"sequences, mean)**\n\n{head}{split}\n\nATE/RTE in m: RoNIN element-wise RMSE; "

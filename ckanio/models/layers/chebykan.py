@@ -13,7 +13,7 @@ learnable activation phi(x) = sum_i w_i T_i(tanh x). Implemented as one Conv1d o
 Working form (not in the paper): ``base=True`` adds the base branch that pykan, efficient-kan and
 torch-conv-kan all have beside the spline or polynomial terms, Y += W_b * silu(X), one (C_out, C_in, k)
 kernel, so every activation is phi(x) = w_b silu(x) + sum_i w_i T_i(tanh x). Off by default (eq. 4 has none);
-README "CKANIO that learns" measures it.
+docs/results.md "CKANIO that learns" measures it.
 
 Numerical safety: tanh(X) is clipped to [-1 + 1e-6, 1 - 1e-6] before arccos, where
 d arccos/dx = -1/sqrt(1 - x^2) is finite (<= 708); outside the clip the gradient is 0, not NaN.
