@@ -4,9 +4,10 @@ standardised from the training split) and tuned alike (``--tune-lr``: per column
 ckanio/study/tuning.py: tuning runs are true prefixes of the cell, LRs within --tune-tie of the best tie and go to
 the smaller one, a diverged LR loses; every seed uses seed 0's LRs through ``--tune-from``); every cell trains until
 the learning-curve rule (ckanio/engine/learning_curve.py: the best validation loss improved by < 5 % over the run's
-last quarter) says it has levelled off, from 8 epochs on, with a cap of 12 epochs of 3,000 windows (281 steps of 128;
-2-core budget: at most 3 h). The LR halves after 2 epochs without a better validation loss (RoNIN's plateau
-schedule). Then every synth-mixed model is scored on the four real OxIOD handheld walks (first in the tables).
+last quarter) says it has levelled off, from 8 epochs on, with a cap of 10 epochs of 3,000 windows (235 steps of
+128), validated on 1,000 fixed windows: sized to the 2-core budget of at most 3 h from the training speed measured
+first (about 75 windows/s per worker with 2 workers). The LR halves after 2 epochs without a better validation loss
+(RoNIN's plateau schedule). Then every synth-mixed model is scored on the four real OxIOD handheld walks (first in the tables).
 
     python benchmarks/study_converged.py [--out sessions/_study_converged] [--seeds 0 1 2] [--jobs 2]
     python benchmarks/study_converged.py --analyse-only
@@ -39,8 +40,9 @@ sys.path.insert(0, str(HERE))
 
 METHODS = ["ckanio", "ckanio-noeksa", "ronin-resnet", "tlio", "imunet", "pdr"]
 GRID = ["3e-4", "1e-3", "3e-3"]
-CAP_EPOCHS, WINDOWS, MIN_EPOCHS = 12, 3000, 8
+CAP_EPOCHS, WINDOWS, MIN_EPOCHS = 10, 3000, 8
 BUDGET = ["--preset", "standard", "--epochs", str(CAP_EPOCHS), "--windows-per-epoch", str(WINDOWS), "--batch-size", "128",
+          "--val-windows", "1000",
           "--lr-schedule", "plateau", "--lr-patience", "2", "--patience", "4", "--stop-levelled", "0.05",
           "--stop-min-epochs", str(MIN_EPOCHS), "--tune-epochs", "3", "--original-protocols"]
 """``--original-protocols``: TLIO trains with its own Gaussian NLL (after MSE warm-up epochs, as the original); under
