@@ -251,11 +251,14 @@ def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
                          f"stride {cfg.windows.stride}")
     if not cfg.init_from:  # fine-tuned weights keep their own standardisation
         norm = getattr(model, "input_norm", None)
+        # a model in the canonical frame standardises canonical-frame input: pooled x/y statistics, which the
+        # frame does not change (ckanio/models/canonical.py)
+        xy_stats = "pooled" if getattr(model, "canonical", False) else cfg.train.xy_stats
         if isinstance(norm, InputStandardization):  # the baselines: standardised or raw, as the protocol says
             if cfg.train.input_treatment == "standardised":
-                norm.set(*train_set.channel_stats(cfg.train.xy_stats))
+                norm.set(*train_set.channel_stats(xy_stats))
         elif hasattr(model, "set_input_stats"):  # CKANIO standardises under both (the paper's own input treatment)
-            model.set_input_stats(*train_set.channel_stats(cfg.train.xy_stats))
+            model.set_input_stats(*train_set.channel_stats(xy_stats))
     if hasattr(model, "calibrate") and not cfg.init_from:  # a closed-form fit on the training split (pdr)
         model.calibrate(train_set)
     return RunPlan(cfg, run_dir, resume, model, args, info, sequences, split, parts, train_set, val_set,

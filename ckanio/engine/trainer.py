@@ -74,6 +74,8 @@ class StepLoss(nn.Module):
             return ((torch.cumsum(pred[:, 1:], 1) - torch.cumsum(y[:, 1:], 1)) ** 2).mean()
         if not nll:
             return ((self.model(x) - y) ** 2).mean()
+        if hasattr(self.model, "nll_loss"):  # a model in the canonical frame: the NLL under its rotated covariance
+            return self.model.nll_loss(x, y)
         mean, log_sigma = self.model.forward_with_sigma(x)
         return (0.5 * (y - mean) ** 2 * torch.exp(-2 * log_sigma) + log_sigma).mean()
 

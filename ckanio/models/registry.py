@@ -93,7 +93,20 @@ def model_info(name: str) -> ModelInfo:
 
 
 def create_model(name: str, **kwargs) -> nn.Module:
-    return model_info(name).factory(**kwargs)
+    """The registered model ``name`` built from its arguments; ``frame="canonical"`` wraps it in EqNIO's canonical
+    yaw frame (ckanio/models/canonical.py), ``frame="world"`` (or none) is the model as published."""
+    info = model_info(name)
+    frame = kwargs.pop("frame", "world")
+    hidden = kwargs.pop("frame_hidden", None)
+    if frame not in ("world", "canonical"):
+        raise UsageError(f"model argument frame must be world or canonical, got {frame!r}")
+    if hidden is not None and (frame != "canonical" or not isinstance(hidden, int) or hidden < 1):
+        raise UsageError(f"model argument frame_hidden needs frame canonical and a positive integer, got {hidden!r}")
+    model = info.factory(**kwargs)
+    if frame == "canonical":
+        from ckanio.models.canonical import FRAME_HIDDEN, wrap
+        model = wrap(model, info.inputs, hidden or FRAME_HIDDEN)
+    return model
 
 
 def list_models(group: str | None = None) -> list[str]:

@@ -1,0 +1,112 @@
+"""Any registered model inside EqNIO's canonical yaw frame: ``--model-args frame canonical`` (recorded in config.json
+with the model's other arguments, so `compare` names it: "ckanio (frame=canonical)").
+
+    CanonicalFrameModel(inner, kinds)(x)   x (B, 3K, L) world frame -> (B, D) world-frame velocity
+
+The frame network (ckanio/models/layers/canonical_frame.py) reads the window's gyro and acceleration (its first six
+channels) and gives F (B, 2, 2); the whole input is expressed in F (gyro as a pseudo-vector, acceleration and any
+device axis as vectors), the inner model predicts there, and its horizontal output goes back by F^T. So for every
+rotation or mirror G about z: model(G x) = G model(x), exactly (to float rounding), whatever the inner model is
+and whatever its weights (tests/test_canonical_frame.py: every registered model, every exact backend).
+
+What the inner model has, the wrapper has:
+- ``forward_frames`` (RoNIN LSTM/TCN): a velocity per frame, all rotated back by the window's F;
+- ``forward_with_sigma`` (TLIO, RNIN): the mean rotated back, log sigma in the canonical frame (per canonical axis);
+  ``forward_with_cov`` gives the world-frame covariance F^T diag(sigma^2) F (R Sigma R^T), and ``nll_loss`` the
+  Gaussian NLL of the world-frame target under it (the trainer uses it), which is the canonical-frame NLL of F y;
+- every other attribute (``context_windows``, ``window``, ``set_input_stats``, ``calibrate``, ``cfg``, ...) is the
+  inner model's. Module names gain the prefix ``inner.`` (health records, KAN inspection) and ``frame_net.``.
+
+The inner model's input standardisation sees canonical-frame input: the run plan gives a wrapped model pooled x/y
+statistics (ckanio/engine/plan.py; mean 0 and one std for x and y, the only form the frame does not change).
+``frame(x)`` gives F alone (the viewer and analysis draw its heading); forward has no side effect (compiled and
+exported graphs trace it as is).
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn as nn
+
+from ckanio.models.layers.canonical_frame import FrameNet, from_frame, to_frame
+
+FRAMES = ("world", "canonical")
+"""``frame`` model argument: "world" (the model as published) or "canonical" (inside EqNIO's learned frame)."""
+KINDS = {"imu": ("pseudo", "vector"), "forward_axis": ("vector",)}
+"""How each input the registry names transforms about z: the gyro is a pseudo-vector, the rest vectors."""
+FRAME_HIDDEN = 64
+"""Vector and scalar channels of the frame network (``--model-args frame_hidden N``); 64 is EqNIO's
+``resnet18_eq_frame_o2``. At 64, with its kernel of 32 over a 200-sample window, the frame network's forward is about
+0.16 GFLOP per window, several times CKANIO's own."""
+_OPTIONAL = ("forward_frames", "forward_with_sigma", "forward_with_cov", "nll_loss")
+
+
+class CanonicalFrameModel(nn.Module):
+    canonical = True
+
+    def __init__(self, inner: nn.Module, kinds: tuple[str, ...] = KINDS["imu"], hidden: int = FRAME_HIDDEN) -> None:
+        super().__init__()
+        self.inner = inner
+        self.kinds = tuple(kinds)
+        self.hidden = hidden
+        self.frame_net = FrameNet(hidden, hidden)
+
+    def frame(self, x: torch.Tensor) -> torch.Tensor:
+        """The canonical frame of windows x (B, 3K, L): (B, 2, 2), rows the frame's axes in world coordinates."""
+        return self.frame_net(x[:, 0:3], x[:, 3:6])
+
+    def _canonical(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        f = self.frame(x)
+        return to_frame(x, f, self.kinds), f
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        xc, f = self._canonical(x)
+        return from_frame(self.inner(xc), f)
+
+    def _forward_frames(self, x: torch.Tensor) -> torch.Tensor:
+        xc, f = self._canonical(x)
+        return from_frame(self.inner.forward_frames(xc), f)
+
+    def _forward_with_sigma(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        xc, f = self._canonical(x)
+        mean, log_sigma = self.inner.forward_with_sigma(xc)
+        return from_frame(mean, f), log_sigma
+
+    def _forward_with_cov(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, D) world-frame mean and (B, 2, 2) world-frame covariance of its horizontal part, F^T diag(s^2) F."""
+        xc, f = self._canonical(x)
+        mean, log_sigma = self.inner.forward_with_sigma(xc)
+        var = torch.exp(2 * log_sigma[:, :2])
+        cov = torch.einsum("bji,bj,bjk->bik", f, var, f)
+        return from_frame(mean, f), cov
+
+    def _nll_loss(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """TLIO's Gaussian NLL of the world-frame target y (B, D) under the world-frame covariance: the residual is
+        taken in the canonical frame, where the covariance is the inner model's diagonal."""
+        xc, f = self._canonical(x)
+        mean, log_sigma = self.inner.forward_with_sigma(xc)
+        yc = torch.cat([torch.einsum("bij,bj->bi", f, y[:, :2]), y[:, 2:]], -1)
+        return (0.5 * (yc - mean) ** 2 * torch.exp(-2 * log_sigma) + log_sigma).mean()
+
+    def __getattr__(self, name: str):
+        if name.startswith("__") or "_modules" not in self.__dict__:  # copy/pickle probing a half-built object
+            raise AttributeError(name)
+        if name in _OPTIONAL:
+            needs = "forward_frames" if name == "forward_frames" else "forward_with_sigma"
+            if hasattr(self._modules["inner"], needs):
+                return getattr(self, "_" + name)
+            raise AttributeError(name)
+        try:
+            return super().__getattr__(name)
+        except AttributeError:
+            return getattr(self._modules["inner"], name)
+
+    def recorded_args(self) -> dict:
+        inner = getattr(self._modules["inner"], "recorded_args", dict)()
+        return {**inner, "frame": "canonical", "frame_hidden": self.hidden}
+
+
+def wrap(inner: nn.Module, inputs: tuple[str, ...], hidden: int = FRAME_HIDDEN) -> CanonicalFrameModel:
+    """``inner`` in the canonical frame; ``inputs`` as the registry's ModelInfo.inputs ("imu", "forward_axis")."""
+    kinds = tuple(k for name in inputs for k in KINDS.get(name, ()))
+    return CanonicalFrameModel(inner, kinds, hidden)
