@@ -198,3 +198,25 @@ def _evaluate_in_memory(path: Path, config: dict, model) -> tuple[dict, dict, di
     metrics = {r["name"]: {"sequence": r["name"], **r["metrics"]} for r in results}
     epoch = load_checkpoint(path / CHECKPOINT).get("epoch", "?")  # weights_only: a foreign run folder runs no code
     return predictions, metrics, {"in_progress": True, "best_epoch": epoch}
+
+
+FRAME_ARROWS = 40
+"""Heading arrows drawn along a walk: about this many, at every K/40-th window centre."""
+
+
+def walking_heading(v_gt: np.ndarray, stationary_m_s: float = 0.1) -> np.ndarray:
+    """(K, D) ground-truth window velocities -> (K,) walking direction, rad; NaN while standing."""
+    v = np.asarray(v_gt)[:, :2]
+    return np.where(np.linalg.norm(v, axis=1) >= stationary_m_s, np.arctan2(v[:, 1], v[:, 0]), np.nan)
+
+
+def window_arrows(t: np.ndarray, p: np.ndarray, t_window: np.ndarray, heading: np.ndarray,
+                  length_m: float = 1.0, n: int = FRAME_ARROWS) -> np.ndarray:
+    """(m, 2, 3) float32 segments: from the positions p (M, 3) at the times t (M,) of every len/n-th window centre
+    t_window (K,), ``length_m`` long along ``heading`` (K,) rad (NaN headings left out)."""
+    ks = np.arange(0, len(t_window), max(1, len(t_window) // n))
+    ks = ks[np.isfinite(np.asarray(heading)[ks])]
+    origins = np.asarray(p)[np.clip(np.searchsorted(t, t_window[ks]), 0, len(t) - 1)]
+    h = np.asarray(heading)[ks]
+    ends = origins + length_m * np.stack([np.cos(h), np.sin(h), np.zeros(len(ks))], 1)
+    return np.stack([origins, ends], 1).astype(np.float32)

@@ -20,3 +20,15 @@ def predict(model: nn.Module, windows: WindowSet, batch_size: int = 1024, device
     run = backend or (lambda x: model(x.to(device)).cpu())
     out = [run(x) for x, _ in windows.batches(batch_size)]
     return torch.cat(out).numpy() if out else np.zeros((0, windows.cfg.target_dim), np.float32)
+
+
+def predict_frames(model: nn.Module, windows: WindowSet, batch_size: int = 1024) -> np.ndarray | None:
+    """(M, 2, 2) canonical frame of every window (rows e1, e2 in world coordinates) for a model in the canonical
+    frame (ckanio/models/canonical.py), in window order; None for any other model."""
+    if not getattr(model, "canonical", False):
+        return None
+    device = next(model.parameters()).device
+    model.eval()
+    with torch.no_grad():
+        out = [model.frame(x.to(device)).cpu() for x, _ in windows.batches(max(1, batch_size // windows.cfg.history))]
+    return torch.cat(out).numpy() if out else np.zeros((0, 2, 2), np.float32)

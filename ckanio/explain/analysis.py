@@ -47,6 +47,7 @@ class Analysis:
     worst: pd.DataFrame                     # WORST_K rows per model
     notes: list[str] = field(default_factory=list)
     health: dict[str, list[str]] = field(default_factory=dict)  # model label -> training-health verdicts
+    frame: dict[str, dict] = field(default_factory=dict)  # model label -> canonical frame vs walking direction
 
 
 def _is_run(p: Path) -> bool:
@@ -102,7 +103,7 @@ def analyze(runs: list[Path], stationary_m_s: float = STATIONARY_M_S, evaluation
     from ckanio.explain.health import read_health, verdicts
     from ckanio.study.comparison import check_backends
     check_backends(backends)  # int8 beside exact backends: one line
-    windows, walks, worst, notes, health = [], [], [], [], {}
+    windows, walks, worst, notes, health, frame_vs_walk = [], [], [], [], {}, {}
     if evaluation:
         notes.append(f"scores from each run's evaluations/{evaluation}/ (`workbench eval`; backend "
                      f"{', '.join(sorted(set(backends.values())))}), not the evaluation training wrote")
@@ -118,6 +119,10 @@ def analyze(runs: list[Path], stationary_m_s: float = STATIONARY_M_S, evaluation
         label = _label(run, config, seen)
         models.append(label)
         health[label] = verdicts(read_health(run))
+        if all("frame_heading" in p for p in preds.values()):  # a model in the canonical frame
+            from ckanio.explain.frame_heading import heading_offsets, offset_summary
+            frame_vs_walk[label] = offset_summary(np.concatenate([heading_offsets(p["v_gt"], p["frame_heading"], stationary_m_s)
+                                                          for p in preds.values()]))
         model_windows = []
         for walk, p in preds.items():
             if walk not in info_cache:
@@ -147,7 +152,7 @@ def analyze(runs: list[Path], stationary_m_s: float = STATIONARY_M_S, evaluation
     elif "placement" not in table:
         notes.append("no placement or segment labels: not synthetic walks, or generated before they were stored "
                      "(context from the ground truth only)")
-    return Analysis(models, table, pd.DataFrame(walks), worst_df, notes, health)
+    return Analysis(models, table, pd.DataFrame(walks), worst_df, notes, health, frame_vs_walk)
 
 
 def binned(table: pd.DataFrame, column: str, bins: list[float]) -> pd.DataFrame:
@@ -198,5 +203,13 @@ def summary_markdown(a: Analysis) -> str:
     lines += ["", "## Training health (RUN/health.h5; ckanio/explain/health.py)", ""]
     for m in a.models:
         lines += [f"- **{m}**: {v}" for v in a.health.get(m, ["no record"])]
+    if a.frame:
+        lines += ["", "## The canonical frame against the walking direction (ckanio/explain/frame_heading.py)", "",
+                  "| model | mean offset (deg) | spread about it (deg) | resultant R | walking windows |",
+                  "|---|---|---|---|---|"]
+        lines += [f"| {m} | {f['mean_offset_deg']:+.1f} | {f['spread_deg']:.1f} | {f['resultant']:.3f} | {f['n']} |"
+                  for m, f in a.frame.items()]
+        lines += ["", "Offset: the frame's first axis minus the true walking direction, circular mean; spread: the "
+                      "angular deviation about it (0: the frame turns with the walk; about 81: unrelated)."]
     lines += [""] + [f"Note: {n}" for n in a.notes]
     return "\n".join(lines) + "\n"

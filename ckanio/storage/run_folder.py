@@ -14,7 +14,9 @@
                          window_start (K,) start frame of each window in ``features``;
                          t_features (N,) s and features (N, 6) float32, the model input
                          [gyro_world rad/s, acc_world m/s^2] of the whole sequence;
-                         imu_device (N, 6) float32, the raw calibrated [gyro, acc] in the device frame
+                         imu_device (N, 6) float32, the raw calibrated [gyro, acc] in the device frame;
+                         frame_heading, frame_det (K,) for a model in the canonical frame: the angle of
+                         its frame's first axis in the world (rad), +1 rotation / -1 mirror
 - ``checkpoint_init.pt`` the model before training (to show how activations moved)
 - ``evaluations/<backend>__<data>/``  each ``workbench eval`` (metrics.json, metrics.csv, predictions.h5,
                        evaluation.json): never read as the run's result, never written over it
@@ -153,7 +155,7 @@ def load_model(run: Path, which: str = CHECKPOINT) -> torch.nn.Module:
 
 
 PREDICTION_KEYS = ("t", "p_gt", "p_pred", "t_window", "v_gt", "v_pred")
-OPTIONAL_PREDICTION_KEYS = ("window_start", "t_features", "features", "imu_device")
+OPTIONAL_PREDICTION_KEYS = ("window_start", "t_features", "features", "imu_device", "frame_heading", "frame_det")
 
 
 def write_predictions(run: Path, results: list[dict]) -> None:

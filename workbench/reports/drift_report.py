@@ -135,7 +135,18 @@ def report_html(a: Analysis) -> str:
             f"<h1>Why it drifts</h1><p>{html.escape(', '.join(a.models))} on {a.walks['walk'].nunique()} test walks. "
             "Heading vs scale: ckanio/explain/drift.py (the velocity error split into the predicted speed with the true "
             "direction and the predicted direction with the true speed, each integrated alone).</p>"
-            f"{notes}{_health_html(a)}{''.join(parts)}{_worst_table(a)}</body></html>")
+            f"{notes}{_health_html(a)}{_frame_html(a)}{''.join(parts)}{_worst_table(a)}</body></html>")
+
+
+def _frame_html(a: Analysis) -> str:
+    """Models in the canonical frame: their frame's heading against the walking direction."""
+    if not a.frame:
+        return ""
+    rows = "".join(f"<tr><td>{html.escape(m)}</td><td>{f['mean_offset_deg']:+.1f}</td><td>{f['spread_deg']:.1f}</td>"
+                   f"<td>{f['resultant']:.3f}</td><td>{f['n']}</td></tr>" for m, f in a.frame.items())
+    return ("<h2>The canonical frame against the walking direction</h2><table><tr><th>model</th><th>mean offset "
+            "(deg)</th><th>spread about it (deg)</th><th>resultant R</th><th>walking windows</th></tr>"
+            f"{rows}</table><p>0 deg spread: the frame turns with the walk; about 81: unrelated.</p>")
 
 
 def _health_html(a: Analysis) -> str:

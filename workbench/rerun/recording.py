@@ -99,6 +99,21 @@ def _log_trajectory(s, base: str, key: str, t, frames, p3, color) -> None:
             s.rr.Arrows3D.from_fields(colors=[color]), static=True)
 
 
+def _log_frame(s, seq: str, label: str, pred: dict, fw: np.ndarray, color) -> None:
+    """/S/world/M/frame: the canonical frame's first axis as arrows along the model's walk, beside
+    /S/world/gt/direction (the walking direction along the truth); /S/frame_offset/M: frame heading minus walking
+    direction (deg) per window (ckanio/explain/frame_heading.py)."""
+    from ckanio.explain.frame_heading import heading_offsets
+    p3 = run_view.as_xyz(pred["p_pred"], np.float32)
+    for key, p, h in ((f"{label}/frame", p3, pred["frame_heading"]),
+                      ("gt/direction", run_view.as_xyz(pred["p_gt"], np.float32), run_view.walking_heading(pred["v_gt"]))):
+        seg = run_view.window_arrows(pred["t"], p, pred["t_window"], h)
+        s.rec.log(f"/{seq}/world/{key}", s.rr.Arrows3D(origins=seg[:, 0], vectors=seg[:, 1] - seg[:, 0],
+                                                       colors=[color if key.endswith("frame") else GT_COLOR]), static=True)
+    offset = np.degrees(heading_offsets(pred["v_gt"], pred["frame_heading"]))
+    _log_series(s, f"/{seq}/frame_offset/{label}", pred["t_window"], fw, offset, color, f"frame - walking {label}")
+
+
 def _pde_by_distance(s, distance: np.ndarray, pde: np.ndarray, color, n_bins: int = 100):
     """PDE (%) against distance travelled (m) as a bar chart on a distance abscissa."""
     ok = np.isfinite(pde)
@@ -133,6 +148,8 @@ def _log_sequence(s, seq: str, runs: list[run_view.RunView], labels: list[str]) 
         for a, axis in enumerate("xyz"[:d]):
             _log_series(s, f"/{seq}/velocity/{axis}/{label}", pred["t_window"], fw, pred["v_pred"][:, a],
                         color, f"v{axis} {label}")
+        if "frame_heading" in pred:  # a model in the canonical frame: its first axis along its walk, the offset
+            _log_frame(s, seq, label, pred, fw, color)
         m = run.metrics[seq]
         rows.append(f"| {label} | {m['ate_m']:.3f} | {m['rte_m']:.3f} | {m['pde']:.4f} | "
                     f"{m['ate_euclid_m']:.3f} | {m['rte_euclid_m']:.3f} |")

@@ -32,6 +32,7 @@ class ModelTrack:
     pde: np.ndarray          # (M,) drift so far / distance so far, m/m (NaN near the start)
     v: np.ndarray            # (K, D) window velocities, m/s
     metrics: dict[str, float]
+    frame_heading: np.ndarray | None = None  # (K,) rad, a model in the canonical frame: its first axis per window
 
 
 @dataclass
@@ -100,7 +101,7 @@ class ViewerData:
             distance = curves["distance_m"] if distance is None else distance  # along the shared GT
             pde = np.where(curves["distance_m"] >= 5.0, curves["pde"], np.nan)
             tracks.append(ModelTrack(label, color, run_view.as_xyz(pred["p_pred"]), curves["error_m"], pde, pred["v_pred"],
-                                     run.metrics[name]))
+                                     run.metrics[name], pred.get("frame_heading")))
         return SequenceData(
             name=name, t=first["t"], p_gt=run_view.as_xyz(first["p_gt"]),
             distance_m=distance, t_window=first["t_window"], v_gt=first["v_gt"],

@@ -162,6 +162,16 @@ class WorkbenchSession:
             for tr in seq.tracks:
                 self.lines[tr.label] = self.scene.add_line_segments(f"/traj/{tr.label}", _segments(tr.p[idx]), tr.color,
                                                                     thickness=0.08)
+            framed = [tr for tr in seq.tracks if tr.frame_heading is not None]
+            if framed:  # the canonical frame's first axis along each such model's walk, the walking direction along the truth
+                walking = run_view.walking_heading(seq.v_gt)
+                self.lines["gt frame"] = self.scene.add_line_segments(
+                    "/frame/gt", run_view.window_arrows(seq.t, seq.p_gt, seq.t_window, walking, length_m=1.5), (20, 20, 20),
+                    thickness=0.06)  # dark: the walking direction lies along the grey path
+                for tr in framed:
+                    self.lines[f"{tr.label} frame"] = self.scene.add_line_segments(
+                        f"/frame/{tr.label}", run_view.window_arrows(seq.t, tr.p, seq.t_window, tr.frame_heading),
+                        tr.color, thickness=0.05)
             for key, color in [("gt", GT_COLOR)] + [(tr.label, tr.color) for tr in seq.tracks]:
                 self.markers[key] = self.scene.add_frame(f"/now/{key}", axes_length=1.5, axes_radius=0.08,
                                                          origin_radius=0.5, origin_color=color)
@@ -183,9 +193,13 @@ class WorkbenchSession:
         with self.lock:
             seq, visible = self._seq(), self.visible_models()
             self.lines["gt"].visible = self.markers["gt"].visible = self.gt_cb.value
+            if "gt frame" in self.lines:
+                self.lines["gt frame"].visible = self.gt_cb.value
             for tr in seq.tracks:
                 on = tr.label in visible
                 self.lines[tr.label].visible = self.markers[tr.label].visible = on
+                if f"{tr.label} frame" in self.lines:
+                    self.lines[f"{tr.label} frame"].visible = on
                 if tr.label in self.windows:
                     self.windows[tr.label].visible = on
                 self.lines[tr.label].colors = (_error_colors(tr.error_m[seq.drawn]) if self.color_by_error.value
@@ -211,6 +225,13 @@ class WorkbenchSession:
         training = [f"{label} is still training: shown with its best checkpoint so far (epoch "
                     f"{run.summary.get('best_epoch')}), scored here in memory" for label, run in
                     zip(self.data.labels, self.data.runs) if run.training]
+        for tr in seq.tracks:
+            if tr.frame_heading is not None:
+                from ckanio.explain.frame_heading import heading_offsets, offset_summary
+                f = offset_summary(heading_offsets(seq.v_gt, tr.frame_heading))
+                training.append(f"{tr.label}: canonical frame (thin arrows along its walk; the truth's arrows: the "
+                                f"walking direction): its first axis {f['mean_offset_deg']:+.0f}° from the walking "
+                                f"direction on average, spread {f['spread_deg']:.0f}° about it on this walk")
         if self.data.evaluation:
             backends = sorted({str(r.summary.get("backend", "torch")) for r in self.data.runs})
             training.insert(0, f"scores from each run's evaluations/{self.data.evaluation}/ (workbench eval, backend "
