@@ -36,8 +36,8 @@ KINDS = {"imu": ("pseudo", "vector"), "forward_axis": ("vector",)}
 """How each input the registry names transforms about z: the gyro is a pseudo-vector, the rest vectors."""
 FRAME_HIDDEN = 64
 """Vector and scalar channels of the frame network (``--model-args frame_hidden N``); 64 is EqNIO's
-``resnet18_eq_frame_o2``. At 64, with its kernel of 32 over a 200-sample window, the frame network's forward is about
-0.16 GFLOP per window, several times CKANIO's own."""
+``resnet18_eq_frame_o2``. At 64, with its kernel of 32 over a 200-sample window, the frame network's forward is 0.33
+GFLOP per window (torch's FLOP counter): 8x CKANIO's 0.042, 4x RoNIN ResNet's 0.076. The cost falls with its square."""
 _OPTIONAL = ("forward_frames", "forward_with_sigma", "forward_with_cov", "nll_loss")
 
 
