@@ -45,9 +45,9 @@ BUDGET = ["--preset", "standard", "--epochs", str(CAP_EPOCHS), "--windows-per-ep
           "--val-windows", "1000",
           "--lr-schedule", "plateau", "--lr-patience", "2", "--patience", "4", "--stop-levelled", "0.05",
           "--stop-min-epochs", str(MIN_EPOCHS), "--tune-epochs", "3", "--original-protocols"]
-"""``--original-protocols``: TLIO trains with its own Gaussian NLL (after MSE warm-up epochs, as the original); under
-MSE it is RoNIN ResNet's network with RoNIN ResNet's loss, the same configuration (identical numbers). No other
-method of the study has an original protocol of its own."""
+"""``--original-protocols``: TLIO trains with its own Gaussian NLL (the registry's original protocol, from the first
+epoch: no MSE warm-up, ``nll_warmup_epochs`` 0); under MSE it is RoNIN ResNet's network with RoNIN ResNet's loss, the
+same configuration (identical numbers). No other method of the study has an original protocol of its own."""
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
 
 
