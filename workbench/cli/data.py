@@ -112,12 +112,15 @@ class RealismArgs:
     """Report folder (absent or empty; written only when every dataset was read)."""
     label: list[str] = field(default_factory=list)
     """One name per dataset, in order (default: the folder names)."""
+    reference: str | None = None
+    """The dataset (a label) every other is measured against (default: the first not given as synthetic:)."""
     quiet: bool = False
     """No progress output."""
 
     def __call__(self) -> int:
         from ckanio.data.dataset import DataSpec
         from ckanio.data.gait import dataset_gait
+        from ckanio.data.realism import reference_label
         from ckanio.storage.ownership import check_output_dir, claim_dir
         from ckanio.utils.errors import UsageError
         from ckanio.utils.progress import Progress
@@ -128,6 +131,9 @@ class RealismArgs:
         labels = self.label or [Path(DataSpec.parse(p).path).name or p for p in self.paths]
         if len(set(labels)) != len(labels):
             raise UsageError(f"two datasets have the same name ({', '.join(labels)}); name them with --label")
+        reference = self.reference or reference_label(dict(zip(labels, self.paths)))
+        if reference not in labels:
+            raise UsageError(f"--reference {reference!r} is not one of the datasets ({', '.join(labels)})")
         check_output_dir(self.out, "realism")  # before any work: a user's folder is never written into
         datasets = {}
         bar = Progress("gait statistics", len(self.paths), "dataset", self.quiet)
@@ -135,10 +141,12 @@ class RealismArgs:
             datasets[label] = dataset_gait(spec)
             bar.update(i + 1, label)
         claim_dir(self.out, "realism")
-        paths = write_realism(datasets, self.out)
+        paths = write_realism(datasets, self.out, reference)
         for label, (_, s) in datasets.items():
             print(f"{label}: {s['walks']} walks, {s['speed_median_m_s']:.2f} m/s, {s['step_hz_median']:.2f} Hz "
                   f"({s['cadence_line']['at_0.8_m_s_hz']:.2f} Hz at 0.8 m/s), |acc| std {s['acc_std_walking_m_s2']:.2f} m/s^2")
+        from workbench.reports.realism_report import distance_table, realism_distances
+        print("\n" + "\n".join(distance_table(realism_distances(datasets, reference), reference)))
         print(f"report: {paths['html']}")
         return 0
 

@@ -120,7 +120,47 @@ def _summary_table(d: Datasets) -> str:
     return f"<table class='summary'><tr><th></th>{head}</tr>{body}</table>"
 
 
-def report_html(d: Datasets) -> str:
+DISTANCE_NAMES = {
+    "lsd_acc_db": "‖acc‖ log-spectral distance, 0.5-5 Hz (dB)", "lsd_gyro_db": "‖gyro‖ log-spectral distance, 0.5-5 Hz (dB)",
+    "step_power_gyro_log2": "‖gyro‖ power 1.2-1.8 Hz, abs log2 ratio",
+    "step_power_acc_log2": "‖acc‖ power 1.2-1.8 Hz, abs log2 ratio",
+    "w1_turn_deg_s": "turn rate, Wasserstein-1 (deg/s)", "w1_speed_m_s": "walking speed, Wasserstein-1 (m/s)",
+    "w1_acc_std_m_s2": "‖acc‖ std walking, Wasserstein-1 (m/s²)"}
+"""Row names (‖x‖ for a vector's magnitude: a pipe would split a Markdown table's cell)."""
+
+
+def realism_distances(d: Datasets, reference: str) -> dict[str, dict[str, float]]:
+    """Every dataset's distances from ``reference`` (ckanio/data/realism.py), the reference itself included (0)."""
+    from ckanio.data.realism import distances
+    ref = d[reference][0]
+    return {label: distances(g, ref) for label, (g, _) in d.items()}
+
+
+def distance_table(dist: dict[str, dict[str, float]], reference: str) -> list[str]:
+    """Markdown lines: one row per figure, one column per dataset, the step-band power ratios below."""
+    labels = list(dist)
+    lines = [f"| distance from {reference} | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
+    from ckanio.data.realism import DISTANCES
+    for key in DISTANCES:
+        lines.append(f"| {DISTANCE_NAMES[key]} | " + " | ".join(f"{dist[k][key]:.3f}" for k in labels) + " |")
+    for name in ("gyro", "acc"):
+        lines.append(f"| ‖{name}‖ step-band power / {reference}'s | " +
+                     " | ".join(f"{dist[k][f'step_power_{name}_ratio']:.2f}x" for k in labels) + " |")
+    lines.append("| windows compared (placement) | " + " | ".join(dist[k]["placements"] for k in labels) + " |")
+    return lines
+
+
+def _distance_html(dist: dict[str, dict[str, float]], reference: str) -> str:
+    rows = distance_table(dist, reference)
+    head = [c.strip() for c in rows[0].strip("|").split("|")]
+    body = [[c.strip() for c in r.strip("|").split("|")] for r in rows[2:]]
+    th = "".join(f"<th>{html.escape(c)}</th>" for c in head)
+    tr = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in body)
+    return (f"<h2>Realism as numbers: distance from {html.escape(reference)}</h2><table class='summary'><tr>{th}</tr>"
+            f"{tr}</table><p>0: the same as the reference (ckanio/data/realism.py).</p>")
+
+
+def report_html(d: Datasets, reference: str | None = None) -> str:
     parts = [f"<div class='fig' id='fig-{name}'>" + fig.to_html(full_html=False, include_plotlyjs=(i == 0),
                                                                   div_id=f"plot-{name}") + "</div>"
              for i, (name, fig) in enumerate(figures(d))]
@@ -132,13 +172,19 @@ def report_html(d: Datasets) -> str:
             "</style></head><body><h1>Gait realism</h1><ul>" + specs + "</ul>"
             "<p>4-s windows every 2 s at each dataset's native rate; step frequency = the |acc| spectral peak in "
             "0.8-3.2 Hz; speed from the ground-truth positions (ckanio/data/gait.py).</p>"
-            f"{_summary_table(d)}{''.join(parts)}</body></html>")
+            f"{_summary_table(d)}{_distance_html(realism_distances(d, reference), reference) if reference else ''}"
+            f"{''.join(parts)}</body></html>")
 
 
-def write_realism(d: Datasets, out: Path) -> dict[str, Path]:
+def write_realism(d: Datasets, out: Path, reference: str | None = None) -> dict[str, Path]:
+    """The report; with ``reference`` (a label of ``d``) also every dataset's distances from it, in the HTML and in
+    summary.json ("distances": {"reference": label, label: {figure: value}})."""
     out = Path(out)
     paths = {"html": out / "realism.html", "figures": out / "figures.json", "summary": out / "summary.json"}
-    atomic_write_bytes(paths["html"], report_html(d).encode())
+    atomic_write_bytes(paths["html"], report_html(d, reference).encode())
     atomic_write_bytes(paths["figures"], json.dumps({name: json.loads(fig.to_json()) for name, fig in figures(d)}).encode())
-    atomic_write_json(paths["summary"], {label: s for label, (_, s) in d.items()})
+    summary = {label: s for label, (_, s) in d.items()}
+    if reference:
+        summary["distances"] = {"reference": reference, **realism_distances(d, reference)}
+    atomic_write_json(paths["summary"], summary)
     return paths
