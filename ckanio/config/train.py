@@ -55,8 +55,10 @@ class TrainConfig:
     """With protocol "sequence": frames per training window (RoNIN: 400)."""
     seq_stride: int = 100
     """With protocol "sequence": frames between training windows (RoNIN: 100)."""
-    loss: Literal["mse", "nll"] = "mse"
-    """"mse" (the uniform protocol) or "nll" (TLIO's Gaussian NLL; models with ``forward_with_sigma``)."""
+    loss: Literal["mse", "nll", "speed-heading"] = "mse"
+    """"mse" (the uniform protocol), "nll" (TLIO's Gaussian NLL; models with ``forward_with_sigma``) or
+    "speed-heading" (any model: speed and heading errors apart, so an uncertain heading does not shorten the speed;
+    ckanio/engine/trainer.py ``speed_heading_loss``). Validation is MSE under every loss."""
     nll_warmup_epochs: int = 0
     """With loss="nll": train this many epochs on MSE first."""
     input_treatment: Literal["standardised", "as-published"] = "standardised"

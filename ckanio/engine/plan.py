@@ -91,7 +91,9 @@ def check_train(t: TrainConfig, info: ModelInfo) -> None:
         raise UsageError(f"--xy-stats must be per-channel or pooled, got {t.xy_stats!r}")
     if t.lr_schedule not in ("plateau", "cosine"):
         raise UsageError(f"--lr-schedule must be plateau or cosine, got {t.lr_schedule!r}")
-    if t.loss not in info.losses:
+    if t.loss == "speed-heading" and t.protocol == "sequence":
+        raise UsageError("--loss speed-heading is a window loss; protocol 'sequence' trains on cumulative positions")
+    if t.loss not in info.losses and t.loss != "speed-heading":  # speed-heading needs only a velocity output
         raise UsageError(f"model {info.name} cannot train with loss {t.loss!r} (it supports: {', '.join(info.losses)})")
     if t.protocol not in info.protocols:
         raise UsageError(f"model {info.name} cannot train with protocol {t.protocol!r} "

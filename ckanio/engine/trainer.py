@@ -59,20 +59,38 @@ def _checkpoint(model: nn.Module, name: str, args: dict, epoch: int, val_loss: f
             "epoch": epoch, "val_loss": val_loss}
 
 
+def speed_heading_loss(pred: torch.Tensor, y: torch.Tensor, eps: float = 1e-6) -> torch.Tensor:
+    """Speed and heading apart (TrainConfig.loss "speed-heading"): mean of (|v^| - |v|)^2 + |v|^2 (1 - cos(dtheta)),
+    on the horizontal components (a vertical one, where there is one, by squared error). MSE regresses an uncertain
+    heading's velocity towards zero (the mean of vectors pointing apart is short); here the speed term learns the
+    speed whatever the heading's uncertainty, and the heading term weighs a direction error by the squared speed
+    (|v|^2 (1 - cos) = |v|^2 |u^ - u|^2 / 2 for the unit directions u)."""
+    s, s_hat = y[:, :2].norm(dim=1), pred[:, :2].norm(dim=1)
+    cos = (pred[:, :2] * y[:, :2]).sum(1) / (s * s_hat).clamp(min=eps)
+    loss = (s_hat - s) ** 2 + s ** 2 * (1 - cos)
+    if y.shape[1] > 2:
+        loss = loss + ((pred[:, 2:] - y[:, 2:]) ** 2).sum(1)
+    return loss.mean() / y.shape[1]  # per component, on MSE's scale
+
+
 class StepLoss(nn.Module):
     """The training loss as a module, so DistributedDataParallel wraps one forward.
     x (B, 6, L), y (B, D) -> scalar; ``nll`` switches MSE to TLIO's Gaussian NLL,
-    mean over components of (y - mu)^2 / (2 sigma^2) + log sigma."""
+    mean over components of (y - mu)^2 / (2 sigma^2) + log sigma; ``kind`` "speed-heading" replaces MSE with
+    ``speed_heading_loss``."""
 
-    def __init__(self, model: nn.Module) -> None:
+    def __init__(self, model: nn.Module, kind: str = "mse") -> None:
         super().__init__()
         self.model = model
+        self.kind = kind
 
     def forward(self, x: torch.Tensor, y: torch.Tensor, nll: bool = False) -> torch.Tensor:
         if y.ndim == 3:  # per-frame targets (B, W, D): RoNIN's loss on cumulative positions
             pred = self.model.forward_frames(x)
             return ((torch.cumsum(pred[:, 1:], 1) - torch.cumsum(y[:, 1:], 1)) ** 2).mean()
         if not nll:
+            if self.kind == "speed-heading":
+                return speed_heading_loss(self.model(x), y)
             return ((self.model(x) - y) ** 2).mean()
         if hasattr(self.model, "nll_loss"):  # a model in the canonical frame: the NLL under its rotated covariance
             return self.model.nll_loss(x, y)
@@ -115,8 +133,8 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
     dist.init_from_env(device)
     main, rank, world = dist.is_main(), dist.rank(), dist.world_size()
     quiet = quiet or not main
-    if cfg.loss not in ("mse", "nll"):
-        raise ValueError(f"unknown loss '{cfg.loss}' (mse or nll)")
+    if cfg.loss not in ("mse", "nll", "speed-heading"):
+        raise ValueError(f"unknown loss '{cfg.loss}' (mse, nll or speed-heading)")
     if cfg.protocol == "sequence" and not (hasattr(model, "forward_frames") and train_set.frame_v is not None):
         raise ValueError(f"protocol 'sequence' needs a per-frame model (ronin-lstm, ronin-tcn) and per-frame targets, "
                          f"not '{model_name}'")
@@ -125,7 +143,7 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     model.to(device)
-    step_loss: nn.Module = StepLoss(model)
+    step_loss: nn.Module = StepLoss(model, "speed-heading" if cfg.loss == "speed-heading" else "mse")
     if world > 1:
         step_loss = nn.parallel.DistributedDataParallel(
             step_loss, find_unused_parameters=hasattr(model, "forward_with_sigma"))
