@@ -69,7 +69,10 @@ def test_realism_compares_datasets_and_refuses_bad_input(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "world 1: 3 walks" in r.stdout and "Hz at 0.8 m/s" in r.stdout
     summary = json.loads((out / "summary.json").read_text())
-    assert list(summary) == ["world 1", "world 2"] and summary["world 2"]["walks"] == 3
+    assert list(summary) == ["world 1", "world 2", "distances"] and summary["world 2"]["walks"] == 3
+    assert summary["distances"]["reference"] == "world 1"             # both synthetic: the first is the reference
+    assert summary["distances"]["world 2"]["lsd_acc_db"] > 0 == summary["distances"]["world 1"]["lsd_acc_db"]
+    assert "| distance from world 1 | world 1 | world 2 |" in r.stdout
     assert summary["world 1"]["step_hz_median"] > summary["world 2"]["step_hz_median"]  # v1 stepped too fast
     figures = json.loads((out / "figures.json").read_text())
     assert set(figures) == {"cadence", "acc_spectrum", "gyro_spectrum", "placement", "turn", "speed", "standing"}
