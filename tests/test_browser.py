@@ -21,11 +21,11 @@ def _not_blank(png: bytes) -> None:
 
 
 @contextlib.contextmanager
-def viewer_page(runs):
+def viewer_page(runs, evaluation=None):
     """The browser workbench on ``runs`` in headless Chromium, loaded: yields (app, page); stops the server after."""
     from workbench.browser import browser_page
     from workbench.viewer.app import ViewerApp
-    app = ViewerApp(runs, port=0)
+    app = ViewerApp(runs, port=0, evaluation=evaluation)
     try:
         with browser_page(1400, 1800) as page:
             page.goto(app.url, wait_until="load", timeout=60_000)
@@ -134,3 +134,24 @@ def test_training_health_opens_in_the_browser(chromium, tiny_run, tmp_path):
         page.get_by_text("update / weight per step").first.wait_for(timeout=30_000)
         page.wait_for_timeout(2000)
         _not_blank(page.screenshot(path=str(tmp_path / "health.png")))
+
+
+def test_a_framed_run_s_evaluation_with_its_canonical_frame_in_the_browser(chromium, tiny_dataset, tmp_path):
+    """A run in the canonical frame, shown from a `workbench eval` folder: the page says which evaluation it shows
+    and how the frame sits against the walking direction, and draws (a rendered, not blank, page)."""
+    from conftest import TINY_MODEL
+
+    from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
+    from ckanio.engine.execute import evaluate_run
+    run = tmp_path / "framed"
+    run_experiment(ExperimentConfig(data=f"ronin:{tiny_dataset}", model="ckanio",
+                                    model_args={"frame": "canonical", "frame_hidden": 8, **TINY_MODEL},
+                                    windows=WindowConfig(stride=40),
+                                    train=TrainConfig(epochs=1, batch_size=64, lr=1e-3, epoch_snapshots=False)),
+                   run, quiet=True)
+    evaluate_run(run, quiet=True, backend="torch")
+    with viewer_page([run], evaluation="torch__test-split") as (app, page):
+        page.get_by_text("evaluations/torch__test-split/", exact=False).first.wait_for(timeout=30_000)
+        page.get_by_text("canonical frame (thin arrows along its walk", exact=False).first.wait_for(timeout=30_000)
+        page.wait_for_timeout(2000)
+        _not_blank(page.screenshot(path=str(tmp_path / "frame.png")))
