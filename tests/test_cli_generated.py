@@ -78,7 +78,7 @@ def test_all_train_settings_can_be_set():
               "seq_stride": 50, "loss": "nll", "nll_warmup_epochs": 2, "seed": 5, "device": "cpu",
               "compile": "on", "precision": "bf16", "lr_schedule": "cosine", "input_treatment": "as-published",
               "schedule_epochs": 9, "warmup_steps": 12, "grad_clip": 0.5, "xy_stats": "pooled", "health_every": 7,
-              "stop_levelled": 0.05, "stop_min_epochs": 6}
+              "stop_levelled": 0.05, "stop_min_epochs": 6, "displacement_windows": 4}
     assert set(values) | {"augment_yaw", "epoch_snapshots"} == names
     for k, v in values.items():
         argv += [f"--{k.replace('_', '-')}", str(v)]

@@ -55,10 +55,14 @@ class TrainConfig:
     """With protocol "sequence": frames per training window (RoNIN: 400)."""
     seq_stride: int = 100
     """With protocol "sequence": frames between training windows (RoNIN: 100)."""
-    loss: Literal["mse", "nll", "speed-heading"] = "mse"
+    loss: Literal["mse", "nll", "speed-heading", "displacement"] = "mse"
     """"mse" (the uniform protocol), "nll" (TLIO's Gaussian NLL; models with ``forward_with_sigma``) or
     "speed-heading" (any model: speed and heading errors apart, so an uncertain heading does not shorten the speed;
-    ckanio/engine/trainer.py ``speed_heading_loss``). Validation is MSE under every loss."""
+    ckanio/engine/trainer.py ``speed_heading_loss``) or "displacement" (any model: the error of the displacement
+    integrated over ``displacement_windows`` windows laid end to end, as RoNIN's and TLIO's losses integrate over
+    seconds; ``displacement_loss``). Validation is MSE under every loss."""
+    displacement_windows: int = 5
+    """With loss "displacement": windows per integrated stretch (5 one-second windows: 5 s)."""
     nll_warmup_epochs: int = 0
     """With loss="nll": train this many epochs on MSE first."""
     input_treatment: Literal["standardised", "as-published"] = "standardised"

@@ -144,6 +144,35 @@ class WindowSet:
             yield self.gather(idx, yaw)
 
 
+    def group_anchors(self, group: int) -> np.ndarray:
+        """Window indices i from which ``group`` windows laid end to end (starts i, i + window, ...) stay in one
+        sequence: the groups of the displacement loss (TrainConfig.loss "displacement"). Needs window % stride == 0."""
+        k = self.cfg.window // self.cfg.stride
+        last = np.arange(len(self)) + (group - 1) * k
+        ok = last < len(self)
+        i = np.flatnonzero(ok)
+        same = (self.seq_ids[last[ok]] == self.seq_ids[i]) & (self.starts[last[ok]] - self.starts[i] ==
+                                                              (group - 1) * self.cfg.window)
+        return i[same]
+
+    def group_batches(self, batch_size: int, group: int, rng: np.random.Generator, augment: bool = False,
+                      limit: int | None = None) -> Iterator[tuple[torch.Tensor, torch.Tensor]]:
+        """Shuffled batches of ``batch_size // group`` groups of ``group`` consecutive windows laid end to end:
+        x (G B, C, L) in group order, y (B, G, D); one yaw per group (the walk turned as a whole). ``limit`` caps the
+        windows per pass."""
+        k = self.cfg.window // self.cfg.stride
+        anchors = rng.permutation(self.group_anchors(group))
+        if limit is not None:
+            anchors = anchors[:max(1, limit // group)]
+        per = max(1, batch_size // group)
+        for i in range(0, len(anchors), per):
+            a = anchors[i:i + per]
+            idx = (a[:, None] + k * np.arange(group)[None]).reshape(-1)
+            yaw = np.repeat(rng.uniform(0, 2 * np.pi, len(a)), group) if augment else None
+            x, y = self.gather(idx, yaw)
+            yield x, y.reshape(len(a), group, -1)
+
+
 def rotate_yaw(x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rotate windows about world z. x: (B, W, 3K) world vectors [gyro_w, acc_w (, forward axis)]; y: (B, D)
     or (B, W, D), D >= 2; yaw: (B,)."""

@@ -91,9 +91,11 @@ def check_train(t: TrainConfig, info: ModelInfo) -> None:
         raise UsageError(f"--xy-stats must be per-channel or pooled, got {t.xy_stats!r}")
     if t.lr_schedule not in ("plateau", "cosine"):
         raise UsageError(f"--lr-schedule must be plateau or cosine, got {t.lr_schedule!r}")
-    if t.loss == "speed-heading" and t.protocol == "sequence":
-        raise UsageError("--loss speed-heading is a window loss; protocol 'sequence' trains on cumulative positions")
-    if t.loss not in info.losses and t.loss != "speed-heading":  # speed-heading needs only a velocity output
+    if t.loss in ("speed-heading", "displacement") and t.protocol == "sequence":
+        raise UsageError(f"--loss {t.loss} is a window loss; protocol 'sequence' trains on cumulative positions")
+    if t.loss == "displacement" and (not isinstance(t.displacement_windows, int) or t.displacement_windows < 1):
+        raise UsageError(f"--displacement-windows must be a positive integer, got {t.displacement_windows!r}")
+    if t.loss not in info.losses and t.loss not in ("speed-heading", "displacement"):  # need only a velocity
         raise UsageError(f"model {info.name} cannot train with loss {t.loss!r} (it supports: {', '.join(info.losses)})")
     if t.protocol not in info.protocols:
         raise UsageError(f"model {info.name} cannot train with protocol {t.protocol!r} "
@@ -247,6 +249,9 @@ def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
                                 frame_targets=True)
         for seq in parts["train"]:
             require_window(seq, train_windows.window)
+    if cfg.train.loss == "displacement" and cfg.windows.window % cfg.windows.stride:
+        raise UsageError(f"--loss displacement lays windows end to end: --window {cfg.windows.window} must be a "
+                         f"multiple of --stride {cfg.windows.stride}")
     train_set, val_set = WindowSet(parts["train"], train_windows), WindowSet(parts["val"], cfg.windows)
     if len(train_set) == 0 or len(val_set) == 0:
         raise UsageError(f"{spec.path}: no training or validation windows at window {cfg.windows.window}, "

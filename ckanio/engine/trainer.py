@@ -73,6 +73,16 @@ def speed_heading_loss(pred: torch.Tensor, y: torch.Tensor, eps: float = 1e-6) -
     return loss.mean() / y.shape[1]  # per component, on MSE's scale
 
 
+def displacement_loss(pred: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """Loss "displacement": pred (B G, D) window velocities of B groups of G windows laid end to end, y (B, G, D)
+    -> the squared error of each group's summed velocity (its displacement over G windows, in window-velocity
+    units), over G and D: independent window errors score as MSE does, errors that add up (a speed that is
+    consistently short) G times more."""
+    b, g, d = y.shape
+    e = (pred.reshape(b, g, d) - y).sum(1)
+    return (e ** 2).mean() / g
+
+
 class StepLoss(nn.Module):
     """The training loss as a module, so DistributedDataParallel wraps one forward.
     x (B, 6, L), y (B, D) -> scalar; ``nll`` switches MSE to TLIO's Gaussian NLL,
@@ -85,6 +95,8 @@ class StepLoss(nn.Module):
         self.kind = kind
 
     def forward(self, x: torch.Tensor, y: torch.Tensor, nll: bool = False) -> torch.Tensor:
+        if self.kind == "displacement":
+            return displacement_loss(self.model(x), y)
         if y.ndim == 3:  # per-frame targets (B, W, D): RoNIN's loss on cumulative positions
             pred = self.model.forward_frames(x)
             return ((torch.cumsum(pred[:, 1:], 1) - torch.cumsum(y[:, 1:], 1)) ** 2).mean()
@@ -133,8 +145,10 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
     dist.init_from_env(device)
     main, rank, world = dist.is_main(), dist.rank(), dist.world_size()
     quiet = quiet or not main
-    if cfg.loss not in ("mse", "nll", "speed-heading"):
-        raise ValueError(f"unknown loss '{cfg.loss}' (mse, nll or speed-heading)")
+    if cfg.loss not in ("mse", "nll", "speed-heading", "displacement"):
+        raise ValueError(f"unknown loss '{cfg.loss}' (mse, nll, speed-heading or displacement)")
+    if cfg.loss == "displacement" and dist.world_size() > 1:
+        raise ValueError("loss 'displacement' keeps groups of windows together; it does not run under torchrun")
     if cfg.protocol == "sequence" and not (hasattr(model, "forward_frames") and train_set.frame_v is not None):
         raise ValueError(f"protocol 'sequence' needs a per-frame model (ronin-lstm, ronin-tcn) and per-frame targets, "
                          f"not '{model_name}'")
@@ -143,7 +157,7 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     model.to(device)
-    step_loss: nn.Module = StepLoss(model, "speed-heading" if cfg.loss == "speed-heading" else "mse")
+    step_loss: nn.Module = StepLoss(model, cfg.loss if cfg.loss in ("speed-heading", "displacement") else "mse")
     if world > 1:
         step_loss = nn.parallel.DistributedDataParallel(
             step_loss, find_unused_parameters=hasattr(model, "forward_with_sigma"))
@@ -152,8 +166,16 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
     if cfg.epoch_snapshots and main and len(val_set):
         from ckanio.explain.kan.snapshots import N_WINDOWS, EpochSnapshots
         snapshots = EpochSnapshots(run_dir, model, val_set.gather(evenly_spaced(len(val_set), N_WINDOWS))[0])
-    n_train = min(len(train_set), cfg.windows_per_epoch or len(train_set))
-    steps_per_epoch = -(-n_train // cfg.batch_size)
+    grouped = cfg.loss == "displacement"  # batches of windows laid end to end (WindowSet.group_batches)
+    g = cfg.displacement_windows if grouped else 1
+    available = len(train_set.group_anchors(g)) * g if grouped else len(train_set)
+    n_train = min(available, cfg.windows_per_epoch or available)
+    if grouped:
+        if available == 0:
+            raise ValueError(f"loss 'displacement': no {g} windows laid end to end in any training walk")
+        steps_per_epoch = -(-max(1, n_train // g) // max(1, cfg.batch_size // g))
+    else:
+        steps_per_epoch = -(-n_train // cfg.batch_size)
     if cfg.lr_schedule == "cosine":  # stepped per optimiser step, not per epoch
         horizon = cfg.schedule_epochs or cfg.epochs  # a shorter run is a true prefix of the longer one
         sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, horizon * steps_per_epoch),
@@ -200,8 +222,10 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
         t0, seen, loss_sum = time.monotonic(), 0, 0.0
         timer = Timer()
         bar = Progress(f"epoch {epoch}/{cfg.epochs}", n_train, "win", quiet)
-        for b, (x, y) in enumerate(train_set.batches(cfg.batch_size, rng, cfg.augment_yaw, limit=n_train)):
-            n = len(y)
+        batches = (train_set.group_batches(cfg.batch_size, g, rng, cfg.augment_yaw, limit=n_train) if grouped
+                   else train_set.batches(cfg.batch_size, rng, cfg.augment_yaw, limit=n_train))
+        for b, (x, y) in enumerate(batches):
+            n = len(y) * g
             step = (epoch - 1) * steps_per_epoch + b + 1  # 1-based over the whole run
             x, y = x[rank::world], y[rank::world]  # this rank's slice of the global batch
             x, y = x.to(device, non_blocking=True), y.to(device, non_blocking=True)
@@ -209,7 +233,7 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
             armed = health is not None and health.due(step)
             with autocast:
                 if armed:  # an eager step: a compiled one does not call the recorder's module hooks
-                    health.arm(step, model, y)
+                    health.arm(step, model, y.reshape(-1, y.shape[-1]) if grouped else y)
                     try:
                         loss = _step(step_loss, opt, x, y, nll, cfg.grad_clip, scale, health)
                     finally:
