@@ -58,6 +58,7 @@ SEPARATE = {
     "kan_inspect_speed": "needs the demo run (sessions/)",
     "learning_curves": "13 minutes of training: how long to train",
     "learning_fixes": "about 2 hours: the working forms beside the faithful one (issue 29)",
+    "loss_comparison": "about 15 minutes of training per seed: the losses on real walks (issue 30)",
     "realism": "needs ../shared/data/oxiod_handheld; a minute: the generator versions against real walks",
     "sim_to_real": "about 2 hours: models trained on synthetic walks scored on real phone walks",
     "study_converged": "about 3 hours: the study to convergence",
