@@ -1,8 +1,8 @@
 """`workbench analyze` on a 7-model x 10-walk matrix column: goal <= 10 s on 2 cores.
 
-    python benchmarks/analyze_speed.py [--column sessions/evidence-v2/seed0/synth-mixed]
+    python benchmarks/analyze_speed.py [--column sessions/_study_converged/seed0/synth-mixed]
 
-The column's runs (real ones: the evidence study's) are copied into a temporary folder and, when
+The column's runs (real ones: a study's) are copied into a temporary folder and, when
 there are fewer than 7, completed with copies whose predictions are the first run's rotated by a
 few degrees and scaled (the same walks and shapes). Timed: reading, the analysis and the report,
 in-process (best of 3), and the whole command (`python -m workbench analyze`, once, imports
@@ -83,5 +83,5 @@ def main(column: Path) -> dict:
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--column", type=Path, default=ROOT / "sessions" / "evidence-v2" / "seed0" / "synth-mixed")
+    p.add_argument("--column", type=Path, default=ROOT / "sessions" / "_study_converged" / "seed0" / "synth-mixed")
     main(p.parse_args().column)

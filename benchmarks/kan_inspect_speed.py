@@ -2,7 +2,7 @@
 most important edges per layer for the demo model (default CKANIO), goal <= 10 s; (2) the epoch
 snapshot's share of a demo-preset epoch (20,000 windows), goal <= 2 %.
 
-    python benchmarks/kan_inspect_speed.py [--run sessions/evidence-v2/seed0/synth-mixed/ckanio]
+    python benchmarks/kan_inspect_speed.py [--run sessions/_study_converged/seed0/synth-mixed/ckanio]
 
 (1) uses the run's trained model and 512 of its test windows when --run exists, else an untrained
 default CKANIO on synthetic windows. (2) trains the default CKANIO for 2 demo-preset epochs on 60
@@ -89,7 +89,7 @@ def snapshot_share() -> dict:
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--run", type=Path, default=ROOT / "sessions" / "evidence-v2" / "seed0" / "synth-mixed" / "ckanio")
+    p.add_argument("--run", type=Path, default=ROOT / "sessions" / "_study_converged" / "seed0" / "synth-mixed" / "ckanio")
     a = p.parse_args()
     torch.set_num_threads(2)
     res = {"inspect": inspect_cost(a.run), "snapshots": snapshot_share(), "cpu_count": os.cpu_count()}
