@@ -80,7 +80,7 @@ def learning_curves(out: Path, seeds: list[int]) -> dict:
     """Per column and method, every seed's validation curve, the epoch it stopped at, and the rule's verdict."""
     import csv
 
-    from ckanio.engine.learning_curve import RULE, levelled_off, quarter_gain
+    from ckanio.engine.learning_curve import has_levelled, levelled_off, quarter_gain
     res: dict = {}
     for s in seeds:
         for metrics in sorted((out / f"seed{s}").glob("*/*/metrics.json")):
@@ -92,7 +92,7 @@ def learning_curves(out: Path, seeds: list[int]) -> dict:
                 "val_loss": val, "lr": [float(r["lr"]) for r in rows], "epochs": len(val),
                 "train_seconds": sum(float(r["seconds"]) for r in rows), "best_val": min(val),
                 "last_quarter_gain": quarter_gain(val, len(val)) if val else None,
-                "levelled": bool(val) and len(val) >= 4 and quarter_gain(val, len(val)) < RULE,
+                "levelled": has_levelled(val),
                 "levelled_off_epoch": levelled_off(val), "ate_m": json.loads(metrics.read_text())["mean"]["ate_m"]}
     for column in res.values():
         for entry in column.values():

@@ -204,12 +204,6 @@ FRAME_ARROWS = 40
 """Heading arrows drawn along a walk: about this many, at every K/40-th window centre."""
 
 
-def walking_heading(v_gt: np.ndarray, stationary_m_s: float = 0.1) -> np.ndarray:
-    """(K, D) ground-truth window velocities -> (K,) walking direction, rad; NaN while standing."""
-    v = np.asarray(v_gt)[:, :2]
-    return np.where(np.linalg.norm(v, axis=1) >= stationary_m_s, np.arctan2(v[:, 1], v[:, 0]), np.nan)
-
-
 def window_arrows(t: np.ndarray, p: np.ndarray, t_window: np.ndarray, heading: np.ndarray,
                   length_m: float = 1.0, n: int = FRAME_ARROWS) -> np.ndarray:
     """(m, 2, 3) float32 segments: from the positions p (M, 3) at the times t (M,) of every len/n-th window centre

@@ -8,6 +8,12 @@ from dataclasses import asdict, dataclass
 from typing import Literal
 
 
+LOSSES = ("mse", "nll", "speed-heading", "displacement")
+"""Every training loss (``TrainConfig.loss``)."""
+VELOCITY_LOSSES = ("speed-heading", "displacement")
+"""Losses any model with a velocity output can train with (the registry's ``losses`` name the others)."""
+
+
 @dataclass
 class TrainConfig:
     epochs: int = 100

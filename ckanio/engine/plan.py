@@ -19,7 +19,7 @@ from pathlib import Path
 import torch
 
 from ckanio.config.experiment import ExperimentConfig
-from ckanio.config.train import TrainConfig
+from ckanio.config.train import VELOCITY_LOSSES, TrainConfig
 from ckanio.data.dataset import DataSpec, fixed_test_split, load_dataset, resolved_spec
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.windows import WindowConfig, WindowSet, require_window, split_sequences
@@ -91,11 +91,11 @@ def check_train(t: TrainConfig, info: ModelInfo) -> None:
         raise UsageError(f"--xy-stats must be per-channel or pooled, got {t.xy_stats!r}")
     if t.lr_schedule not in ("plateau", "cosine"):
         raise UsageError(f"--lr-schedule must be plateau or cosine, got {t.lr_schedule!r}")
-    if t.loss in ("speed-heading", "displacement") and t.protocol == "sequence":
+    if t.loss in VELOCITY_LOSSES and t.protocol == "sequence":
         raise UsageError(f"--loss {t.loss} is a window loss; protocol 'sequence' trains on cumulative positions")
     if t.loss == "displacement" and (not isinstance(t.displacement_windows, int) or t.displacement_windows < 1):
         raise UsageError(f"--displacement-windows must be a positive integer, got {t.displacement_windows!r}")
-    if t.loss not in info.losses and t.loss not in ("speed-heading", "displacement"):  # need only a velocity
+    if t.loss not in info.losses and t.loss not in VELOCITY_LOSSES:
         raise UsageError(f"model {info.name} cannot train with loss {t.loss!r} (it supports: {', '.join(info.losses)})")
     if t.protocol not in info.protocols:
         raise UsageError(f"model {info.name} cannot train with protocol {t.protocol!r} "

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 import torch.nn as nn
 
-from ckanio.config.train import TrainConfig
+from ckanio.config.train import LOSSES, TrainConfig
 from ckanio.data.windows import WindowSet
 from ckanio.engine import distributed as dist
 from ckanio.engine.learning_curve import has_levelled
@@ -86,8 +86,8 @@ def displacement_loss(pred: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
 class StepLoss(nn.Module):
     """The training loss as a module, so DistributedDataParallel wraps one forward.
     x (B, 6, L), y (B, D) -> scalar; ``nll`` switches MSE to TLIO's Gaussian NLL,
-    mean over components of (y - mu)^2 / (2 sigma^2) + log sigma; ``kind`` "speed-heading" replaces MSE with
-    ``speed_heading_loss``."""
+    mean over components of (y - mu)^2 / (2 sigma^2) + log sigma; ``kind`` (TrainConfig.loss) "speed-heading"
+    replaces MSE with ``speed_heading_loss``, "displacement" scores groups of windows (``displacement_loss``)."""
 
     def __init__(self, model: nn.Module, kind: str = "mse") -> None:
         super().__init__()
@@ -145,9 +145,9 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
     dist.init_from_env(device)
     main, rank, world = dist.is_main(), dist.rank(), dist.world_size()
     quiet = quiet or not main
-    if cfg.loss not in ("mse", "nll", "speed-heading", "displacement"):
-        raise ValueError(f"unknown loss '{cfg.loss}' (mse, nll, speed-heading or displacement)")
-    if cfg.loss == "displacement" and dist.world_size() > 1:
+    if cfg.loss not in LOSSES:
+        raise ValueError(f"unknown loss '{cfg.loss}' ({', '.join(LOSSES)})")
+    if cfg.loss == "displacement" and world > 1:
         raise ValueError("loss 'displacement' keeps groups of windows together; it does not run under torchrun")
     if cfg.protocol == "sequence" and not (hasattr(model, "forward_frames") and train_set.frame_v is not None):
         raise ValueError(f"protocol 'sequence' needs a per-frame model (ronin-lstm, ronin-tcn) and per-frame targets, "
@@ -157,7 +157,7 @@ def train(model: nn.Module, model_name: str, model_args: dict, train_set: Window
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     model.to(device)
-    step_loss: nn.Module = StepLoss(model, cfg.loss if cfg.loss in ("speed-heading", "displacement") else "mse")
+    step_loss: nn.Module = StepLoss(model, cfg.loss)
     if world > 1:
         step_loss = nn.parallel.DistributedDataParallel(
             step_loss, find_unused_parameters=hasattr(model, "forward_with_sigma"))

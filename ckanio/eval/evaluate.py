@@ -18,7 +18,7 @@ from ckanio.data.sequence import ImuSequence
 from ckanio.data.windows import WindowConfig, WindowSet
 from ckanio.eval.integrate import integrate_velocity, window_centres
 from ckanio.eval.metrics import CONVENTIONS, trajectory_metrics
-from ckanio.eval.predict import predict, predict_frames
+from ckanio.eval.predict import predict_with_frames
 from ckanio.storage.atomic import atomic_write_csv, atomic_write_json
 from ckanio.storage.run_folder import METRICS_CSV, METRICS_JSON, write_predictions
 from ckanio.utils.device import pick_device
@@ -57,8 +57,8 @@ def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: Wind
     bar = Progress("evaluate", len(sequences), "seq", quiet)
     out = []
     for i, (seq, ws) in enumerate(zip(sequences, windows or per_sequence_windows(sequences, cfg))):
-        result = sequence_result(seq, ws, predict(model, ws, device=dev, backend=backend))
-        frames = predict_frames(model, ws)
+        v, frames = predict_with_frames(model, ws, device=dev, backend=backend)
+        result = sequence_result(seq, ws, v)
         if frames is not None:  # a model in the canonical frame: its heading per window (ckanio/explain/frame_heading.py)
             from ckanio.explain.frame_heading import frame_heading
             result["frame_heading"] = frame_heading(frames.astype(np.float64))

@@ -8,6 +8,7 @@ it tracks the walk is the *spread* of the difference (frame heading - walking di
 0 when e1 keeps a fixed angle to the direction of motion; with no relation, the mean resultant length R is near 0
 and the spread (the angular deviation sqrt(2 (1 - R)), in degrees) near its maximum of 81 degrees.
 
+    walking_direction(v_gt, stationary_m_s)               -> (K,) rad, NaN while standing
     heading_offsets(v_gt, frame_heading, stationary_m_s)  -> (K,) rad, NaN while standing
     offset_summary(offsets)                               -> {mean_offset_deg, spread_deg, resultant, n}
 """
@@ -18,8 +19,7 @@ import math
 
 import numpy as np
 
-STATIONARY_M_S = 0.1
-"""Windows slower than this have no walking direction (the drift analysis's threshold)."""
+from ckanio.explain.drift import STATIONARY_M_S  # windows slower than this have no walking direction
 
 
 def frame_heading(frames: np.ndarray) -> np.ndarray:
@@ -27,11 +27,15 @@ def frame_heading(frames: np.ndarray) -> np.ndarray:
     return np.arctan2(frames[:, 0, 1], frames[:, 0, 0])
 
 
+def walking_direction(v_gt: np.ndarray, stationary_m_s: float = STATIONARY_M_S) -> np.ndarray:
+    """(K, D) ground-truth window velocities -> (K,) walking direction, rad; NaN where the walker stands."""
+    v = np.asarray(v_gt)[:, :2]
+    return np.where(np.linalg.norm(v, axis=1) >= stationary_m_s, np.arctan2(v[:, 1], v[:, 0]), np.nan)
+
+
 def heading_offsets(v_gt: np.ndarray, heading: np.ndarray, stationary_m_s: float = STATIONARY_M_S) -> np.ndarray:
     """(K,) frame heading minus walking direction, wrapped to (-pi, pi]; NaN where the walker stands."""
-    v = np.asarray(v_gt)[:, :2]
-    d = np.angle(np.exp(1j * (np.asarray(heading) - np.arctan2(v[:, 1], v[:, 0]))))
-    return np.where(np.linalg.norm(v, axis=1) >= stationary_m_s, d, np.nan)
+    return np.angle(np.exp(1j * (np.asarray(heading) - walking_direction(v_gt, stationary_m_s))))
 
 
 def offset_summary(offsets: np.ndarray) -> dict[str, float]:

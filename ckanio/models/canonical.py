@@ -19,8 +19,8 @@ What the inner model has, the wrapper has:
 
 The inner model's input standardisation sees canonical-frame input: the run plan gives a wrapped model pooled x/y
 statistics (ckanio/engine/plan.py; mean 0 and one std for x and y, the only form the frame does not change).
-``frame(x)`` gives F alone (the viewer and analysis draw its heading); forward has no side effect (compiled and
-exported graphs trace it as is).
+``forward_with_frame(x)`` gives the velocity and F from one pass (evaluation keeps F for the viewer and analysis),
+``frame(x)`` F alone; forward has no side effect (compiled and exported graphs trace it as is).
 """
 
 from __future__ import annotations
@@ -59,9 +59,13 @@ class CanonicalFrameModel(nn.Module):
         f = self.frame(x)
         return to_frame(x, f, self.kinds), f
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward_with_frame(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, D) world-frame velocity and the (B, 2, 2) frame it was predicted in, from one pass."""
         xc, f = self._canonical(x)
-        return from_frame(self.inner(xc), f)
+        return from_frame(self.inner(xc), f), f
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.forward_with_frame(x)[0]
 
     def _forward_frames(self, x: torch.Tensor) -> torch.Tensor:
         xc, f = self._canonical(x)

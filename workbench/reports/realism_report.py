@@ -136,26 +136,28 @@ def realism_distances(d: Datasets, reference: str) -> dict[str, dict[str, float]
     return {label: distances(g, ref) for label, (g, _) in d.items()}
 
 
-def distance_table(dist: dict[str, dict[str, float]], reference: str) -> list[str]:
-    """Markdown lines: one row per figure, one column per dataset, the step-band power ratios below."""
-    labels = list(dist)
-    lines = [f"| distance from {reference} | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
+def distance_rows(dist: dict[str, dict[str, float]], reference: str) -> tuple[list[str], list[list[str]]]:
+    """The distance table's header and rows (one per figure, one column per dataset, the step-band power ratios and
+    the placements compared below), as text cells for Markdown and HTML alike."""
     from ckanio.data.realism import DISTANCES
-    for key in DISTANCES:
-        lines.append(f"| {DISTANCE_NAMES[key]} | " + " | ".join(f"{dist[k][key]:.3f}" for k in labels) + " |")
-    for name in ("gyro", "acc"):
-        lines.append(f"| ‖{name}‖ step-band power / {reference}'s | " +
-                     " | ".join(f"{dist[k][f'step_power_{name}_ratio']:.2f}x" for k in labels) + " |")
-    lines.append("| windows compared (placement) | " + " | ".join(dist[k]["placements"] for k in labels) + " |")
-    return lines
+    labels = list(dist)
+    rows = [[DISTANCE_NAMES[key], *(f"{dist[k][key]:.3f}" for k in labels)] for key in DISTANCES]
+    rows += [[f"‖{name}‖ step-band power / {reference}'s", *(f"{dist[k][f'step_power_{name}_ratio']:.2f}x" for k in labels)]
+             for name in ("gyro", "acc")]
+    rows.append(["windows compared (placement)", *(dist[k]["placements"] for k in labels)])
+    return [f"distance from {reference}", *labels], rows
+
+
+def distance_table(dist: dict[str, dict[str, float]], reference: str) -> list[str]:
+    """The distance table as Markdown lines."""
+    head, rows = distance_rows(dist, reference)
+    return ["| " + " | ".join(head) + " |", "|---" * len(head) + "|", *("| " + " | ".join(r) + " |" for r in rows)]
 
 
 def _distance_html(dist: dict[str, dict[str, float]], reference: str) -> str:
-    rows = distance_table(dist, reference)
-    head = [c.strip() for c in rows[0].strip("|").split("|")]
-    body = [[c.strip() for c in r.strip("|").split("|")] for r in rows[2:]]
+    head, rows = distance_rows(dist, reference)
     th = "".join(f"<th>{html.escape(c)}</th>" for c in head)
-    tr = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in body)
+    tr = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
     return (f"<h2>Realism as numbers: distance from {html.escape(reference)}</h2><table class='summary'><tr>{th}</tr>"
             f"{tr}</table><p>0: the same as the reference (ckanio/data/realism.py).</p>")
 

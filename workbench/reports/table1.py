@@ -36,14 +36,15 @@ def collect(out: Path, evaluation: str | None = None) -> tuple[pd.DataFrame, Mat
             path = cell_dir(out, col, method) / METRICS_JSON
             if not path.is_file():
                 continue
-            s = read_json(evaluation_dir(path.parent, evaluation) / METRICS_JSON)
+            own = read_json(path)
+            s = read_json(evaluation_dir(path.parent, evaluation) / METRICS_JSON) if evaluation else own
             config = read_json(path.parent / "config.json")
             rows.append({"method": display_name(method), "model": method, "dataset": col.name,
                          "base": col.base, "ate_m": s["mean"]["ate_m"], "rte_m": s["mean"]["rte_m"],
                          "pde": s["mean"]["pde"], "n_test": s["n_sequences"], "loss": config["train"].get("loss", "mse"),
                          "protocol": config["train"].get("protocol", "window"),
                          "seed": config["seed"], "backend": s.get("backend", "torch"),
-                         "wall_seconds": read_json(path).get("wall_seconds", float("nan")),
+                         "wall_seconds": own.get("wall_seconds", float("nan")),
                          "block": "ablation" if is_ablation(method) else "comparison"})
     if not rows:
         raise RunError(out, "holds no finished cells (run `workbench reproduce --out DIR` first)")

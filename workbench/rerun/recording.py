@@ -103,10 +103,10 @@ def _log_frame(s, seq: str, label: str, pred: dict, fw: np.ndarray, color) -> No
     """/S/world/M/frame: the canonical frame's first axis as arrows along the model's walk, beside
     /S/world/gt/direction (the walking direction along the truth); /S/frame_offset/M: frame heading minus walking
     direction (deg) per window (ckanio/explain/frame_heading.py)."""
-    from ckanio.explain.frame_heading import heading_offsets
+    from ckanio.explain.frame_heading import heading_offsets, walking_direction
     p3 = run_view.as_xyz(pred["p_pred"], np.float32)
     for key, p, h in ((f"{label}/frame", p3, pred["frame_heading"]),
-                      ("gt/direction", run_view.as_xyz(pred["p_gt"], np.float32), run_view.walking_heading(pred["v_gt"]))):
+                      ("gt/direction", run_view.as_xyz(pred["p_gt"], np.float32), walking_direction(pred["v_gt"]))):
         seg = run_view.window_arrows(pred["t"], p, pred["t_window"], h)
         s.rec.log(f"/{seq}/world/{key}", s.rr.Arrows3D(origins=seg[:, 0], vectors=seg[:, 1] - seg[:, 0],
                                                        colors=[color if key.endswith("frame") else GT_COLOR]), static=True)

@@ -164,7 +164,8 @@ class WorkbenchSession:
                                                                     thickness=0.08)
             framed = [tr for tr in seq.tracks if tr.frame_heading is not None]
             if framed:  # the canonical frame's first axis along each such model's walk, the walking direction along the truth
-                walking = run_view.walking_heading(seq.v_gt)
+                from ckanio.explain.frame_heading import walking_direction
+                walking = walking_direction(seq.v_gt)
                 self.lines["gt frame"] = self.scene.add_line_segments(
                     "/frame/gt", run_view.window_arrows(seq.t, seq.p_gt, seq.t_window, walking, length_m=1.5), (20, 20, 20),
                     thickness=0.06)  # dark: the walking direction lies along the grey path
