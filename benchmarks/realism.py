@@ -2,7 +2,7 @@
 realism` of the demo's world (30 walks of 120 s, seed 0) written by every generator version, beside the real walks,
 into benchmarks/realism.json (every distance of ckanio/data/realism.py, per version, and the summaries).
 
-    python benchmarks/realism.py [--versions 1 2]      # about a minute on 2 cores; needs ../shared/data/oxiod_handheld
+    python benchmarks/realism.py [--versions 1 2 3]      # about a minute on 2 cores; needs ../shared/data/oxiod_handheld
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def main(versions: list[int]) -> dict:
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--versions", type=int, nargs="+", default=[1, 2])
+    p.add_argument("--versions", type=int, nargs="+", default=[1, 2, 3])
     r = main(p.parse_args().versions)
     for label, d in r["distances"].items():
         if label != "reference":

@@ -18,7 +18,7 @@ REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "oxiod_h
 
 
 def _walks(tmp_path, n=8, **kw):
-    root = write_dataset(tmp_path / "v2", n, 3, SynthConfig(duration_s=90.0, **kw))
+    root = write_dataset(tmp_path / "v2", n, 3, SynthConfig.of(2, duration_s=90.0, **kw))
     return root, GaitWindows.concat([gait_windows(s) for s in load_dataset(f"synthetic:{root}")])
 
 
@@ -31,7 +31,7 @@ def test_step_length_law_gives_normal_adult_cadence():
 
 
 def test_measured_step_frequency_is_the_generators(tmp_path):
-    rec = synthesize(11, SynthConfig(duration_s=90.0, placements=("handheld",)))
+    rec = synthesize(11, SynthConfig.of(2, duration_s=90.0, placements=("handheld",)))
     true_hz = np.gradient(rec.body.step_phase, rec.t) / (2 * np.pi)
     g = gait_windows(rec.true_sequence())
     ok = g.walking & np.isfinite(g.step_hz)
@@ -47,7 +47,7 @@ def test_cadence_speed_line_and_placement_amplitudes(tmp_path):
     assert s["cadence_line"]["slope_hz_per_m_s"] > 0.3  # faster walking, faster steps
     by = {}
     for placement in ("handheld", "pocket", "swing"):
-        recs = [synthesize(40 + i, SynthConfig(duration_s=60.0, placements=(placement,))) for i in range(3)]
+        recs = [synthesize(40 + i, SynthConfig.of(2, duration_s=60.0, placements=(placement,))) for i in range(3)]
         # the sensor's shake is added after the ideal signals: measure what the phone logs
         logged = GaitWindows.concat([gait_windows(_logged(r)) for r in recs])
         assert logged.walking.sum() > 30
@@ -70,13 +70,13 @@ def test_version_1_is_written_as_before(tmp_path):
     assert m["config"]["noise"]["gyro_noise_rad_s"] == 0.004
     info = json.loads((root / "synth_000" / "info.json").read_text())
     assert info["synthetic"]["generator_version"] == 1
-    v2 = synthesize(0, SynthConfig(duration_s=10.0))
+    v2 = synthesize(0, SynthConfig.of(2, duration_s=10.0))
     v1 = synthesize(0, SynthConfig.v1(duration_s=10.0))
     assert not np.allclose(v1.acc_meas, v2.acc_meas)
 
 
 def test_100_hz_option_reads_back_at_100_hz(tmp_path):
-    root = write_dataset(tmp_path / "h", 2, 0, SynthConfig(duration_s=20.0, rate_hz=100.0))
+    root = write_dataset(tmp_path / "h", 2, 0, SynthConfig.of(2, duration_s=20.0, rate_hz=100.0))
     seqs = load_dataset(f"synthetic:{root}")
     assert all(abs(s.rate_hz - 100.0) < 1e-6 for s in seqs)
     assert all(abs(s.rate_hz - 200.0) < 1e-6 for s in load_dataset(f"synthetic:{root}", rate_hz=200.0))

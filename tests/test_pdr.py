@@ -41,7 +41,8 @@ def test_fitted_on_a_handheld_walk_walks_as_far_on_its_second_half():
     # one walker (Weinberg's K is personal: stature and how the hand passes the bounce on), fitted on the first
     # 90 s, scored on the next 90 s
     cfg = WindowConfig(window=200, stride=20, history=4, forward_axis=True)
-    whole = synthesize(1, SynthConfig(duration_s=180.0, placements=("handheld",))).true_sequence()
+    # generator v2's world, where K was calibrated (v3's cadence law and rocking hand are measured in docs/real-walks.md)
+    whole = synthesize(1, SynthConfig.of(2, duration_s=180.0, placements=("handheld",))).true_sequence()
     half = whole.n // 2
     walks = [_part(whole, slice(0, half)), _part(whole, slice(half, whole.n))]
     model = create_model("pdr", window=200, rate_hz=200.0).eval()

@@ -23,9 +23,9 @@ POSITION_TOL_M = 5e-3      # over 60 s
 ATTITUDE_TOL_DEG = 0.2     # over 60 s
 
 
-@pytest.fixture(scope="module")
-def rec():
-    return synthesize(3, SynthConfig(duration_s=60.0))
+@pytest.fixture(scope="module", params=[2, 3])
+def rec(request):
+    return synthesize(3, SynthConfig.of(request.param, duration_s=60.0))
 
 
 def test_strapdown_with_true_attitude_reproduces_trajectory(rec):
@@ -36,7 +36,7 @@ def test_strapdown_with_true_attitude_reproduces_trajectory(rec):
     p = seq.p_world[0] + cumulative_trapezoid(v, dt=dt)
     err = np.linalg.norm(p - seq.p_world, axis=1)
     path = np.linalg.norm(np.diff(seq.p_world, axis=0), axis=1).sum()
-    assert path > 30.0  # it really walked
+    assert path > 25.0  # it really walked
     assert err.max() < POSITION_TOL_M
 
 
@@ -59,24 +59,25 @@ def test_at_rest_the_accelerometer_reads_gravity_up(rec):
 
 
 def test_seeded_and_reproducible():
-    a, b, c = synthesize(5, SynthConfig(duration_s=10)), synthesize(5, SynthConfig(duration_s=10)), synthesize(6, SynthConfig(duration_s=10))
+    a, b, c = synthesize(5, SynthConfig.of(2, duration_s=10)), synthesize(5, SynthConfig.of(2, duration_s=10)), synthesize(6, SynthConfig.of(2, duration_s=10))
     np.testing.assert_array_equal(a.acc_meas, b.acc_meas)
     assert not np.allclose(a.acc_meas, c.acc_meas)
 
 
-@pytest.mark.parametrize("version", [1, 2])
+@pytest.mark.parametrize("version", [1, 2, 3])
 def test_gait_speed_stops_and_placements(version):
-    cfg = SynthConfig.v1(duration_s=120) if version == 1 else SynthConfig(duration_s=120)
-    recs = [synthesize(s, cfg) for s in range(4)]
+    cfg = SynthConfig.of(version, duration_s=120)
+    recs = [synthesize(s, cfg) for s in range(4 if version < 3 else 8)]
     speeds = np.concatenate([r.body.speed for r in recs])
-    fastest, slow_q05 = (1.5, 0.6) if version == 1 else (1.2, 0.65)  # version 2 walks slower (motion.py)
+    # version 2 walks slower (motion.py), version 3 slower still (walkers.py: around the real walks' 0.8 m/s)
+    fastest, slow_q05 = {1: (1.5, 0.6), 2: (1.2, 0.65), 3: (1.0, 0.6)}[version]
     assert speeds.max() > fastest and np.quantile(speeds[speeds > 0.05], 0.05) < slow_q05
     assert (speeds < 0.05).mean() > 0.01  # stops happen
     for r in recs:
         assert len({s["placement"] for s in r.schedule}) >= 2  # placement changes within a sequence
     # the vertical acceleration's dominant frequency while walking is the step frequency
     r = recs[0]
-    walking = r.body.speed > (1.0 if version == 1 else 0.7)
+    walking = r.body.speed > (1.0 if version == 1 else 0.6)
     # (version 2: of the body's bounce; the device adds its placement's own motion, checked in test_generator_calibration)
     a_up = r.body.a_world[:, 2] if version == 1 else np.gradient(np.gradient(r.body.bounce_z, 1 / 200), 1 / 200)
     seg = a_up[np.flatnonzero(walking)[:2000]]

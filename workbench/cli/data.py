@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, ClassVar, Union
 
@@ -23,7 +23,8 @@ class SynthArgs:
     seed: int = SyntheticSpec.seed
     """Generator seed."""
     version: int = GENERATOR_VERSION
-    """Gait model: 2 (calibrated against real phone walks) or 1 (the world before 2026-12-16, for comparison)."""
+    """Generator version: 3 (walkers, curving paths and a rocking hand, calibrated on the shared OxIOD walks), 2 (the gait
+    calibrated against real phone walks) or 1 (the world before 2026-12-16), for comparison."""
     rate_hz: float = 200.0
     """Sample rate of the IMU and ground truth (200, or 100 as OxIOD and RNIN)."""
     quiet: bool = False
@@ -35,14 +36,15 @@ class SynthArgs:
             check_target,
             write_dataset,
         )
+        from ckanio.data.synthetic.versions import VERSION_CONFIGS
         from ckanio.utils.errors import UsageError
         from ckanio.utils.progress import Progress
 
-        if self.version not in (1, 2):
-            raise UsageError(f"--version must be 1 or 2, got {self.version}")
+        if self.version not in VERSION_CONFIGS:
+            raise UsageError(f"--version must be one of {', '.join(map(str, VERSION_CONFIGS))}, got {self.version}")
         if not 20.0 <= self.rate_hz <= 1000.0:
             raise UsageError(f"--rate-hz must be between 20 and 1000, got {self.rate_hz:g}")
-        cfg = (SynthConfig.v1 if self.version == 1 else SynthConfig)(duration_s=self.duration, rate_hz=self.rate_hz)
+        cfg = replace(SynthConfig.from_dict({"version": self.version}), duration_s=self.duration, rate_hz=self.rate_hz)
         if check_target(self.out, self.n, self.seed, cfg):
             print(f"{self.out} already holds these {self.n} sequences of {self.duration:g} s (nothing written)")
             return 0

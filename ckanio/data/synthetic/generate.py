@@ -46,9 +46,10 @@ from ckanio.utils.geometry import (
     quat_rotate,
 )
 
-GENERATOR_VERSION = 2
-"""The newest gait model (motion.py, placement.py): version 2, calibrated against real phone walks, is the
-default; ``SynthConfig.v1()`` still writes version 1's world for comparison. A manifest records the version
+GENERATOR_VERSION = 3
+"""The newest world (motion.py, placement.py): version 3 (walkers.py, turning.py, hand.py: the walker population,
+curving paths and a rocking hand, calibrated on the shared OxIOD walks; benchmarks/realism.json) is the default;
+``SynthConfig.of(2)`` and ``SynthConfig.v1()`` still write the older worlds for comparison. A manifest records the version
 its walks were written with, so a cached dataset of another version is reported as differing, never
 silently replaced; datasets of either version read alike (the RoNIN layout)."""
 MANIFEST = "synthetic.json"
@@ -79,10 +80,14 @@ class SynthConfig:
         return d
 
     @staticmethod
+    def of(version: int, **overrides) -> "SynthConfig":
+        """Generator ``version``'s world (its noise levels and gait, frozen in versions.py) with any field overridden."""
+        return replace(SynthConfig.from_dict({"version": version}), **overrides)
+
+    @staticmethod
     def v1(**overrides) -> "SynthConfig":
-        """Version 1's world (its noise levels and gait, frozen in versions.py) with any field overridden."""
-        base = SynthConfig.from_dict({"version": 1})
-        return replace(base, **overrides)
+        """Version 1's world with any field overridden."""
+        return SynthConfig.of(1, **overrides)
 
     @staticmethod
     def from_dict(d: dict) -> "SynthConfig":
@@ -154,20 +159,20 @@ def _with_offset(body: BodyMotion, offset_walker: np.ndarray, dt: float) -> Body
 
 def synthesize(seed: int, cfg: SynthConfig | None = None, name: str | None = None) -> SyntheticRecording:
     cfg = cfg or SynthConfig()
-    if cfg.version not in (1, 2):
-        raise ValueError(f"unknown generator version {cfg.version} (1 or 2)")
+    if cfg.version not in (1, 2, 3):
+        raise ValueError(f"unknown generator version {cfg.version} (1, 2 or 3)")
     rng = np.random.default_rng(seed)
     dt = 1.0 / cfg.rate_hz
     body = walker_motion(cfg.duration_s, cfg.rate_hz, cfg.motion, rng, cfg.version)
     q_walker_device, offset, schedule = placement_schedule(
         body.step_phase, body.walking, cfg.rate_hz, rng, segment_s=cfg.placement_segment_s,
-        placements=cfg.placements, version=cfg.version, bounce=body.bounce_z)
-    device = _with_offset(body, offset, dt) if cfg.version == 2 else None
+        placements=cfg.placements, version=cfg.version, bounce=body.bounce_z, walker=body.walker)
+    device = _with_offset(body, offset, dt) if cfg.version >= 2 else None
     q_world_device = quat_mul(quat_from_yaw(body.heading), q_walker_device)
     gyro_true = ideal_gyro(q_world_device, dt)
     acc_true = ideal_acc(q_world_device, (device or body).a_world)
     gyro_m, acc_m, errors = corrupt(gyro_true, acc_true, dt, cfg.noise, rng)
-    if cfg.version == 2:
+    if cfg.version >= 2:
         shake_gyro, shake_acc = walking_vibration(body.walking * shake_gain(schedule, body.t), dt, cfg.noise, rng)
         gyro_m, acc_m = gyro_m + shake_gyro, acc_m + shake_acc
     q_game = game_rotation_vector(q_world_device, dt, cfg.noise, rng)

@@ -8,7 +8,12 @@ Everything is built at the velocity level and is smooth (Gaussian-filtered targe
 are mutually consistent; strapdown integration of the resulting IMU reproduces ``p_world``
 (tests/test_synthetic_physics.py states the tolerance).
 
-Two gait models (``SynthConfig.version``):
+Three worlds (``SynthConfig.version``):
+
+Version 3 (issue "Real phones, round two"): version 2's gait, walked by version 3's walker population
+(walkers.py: preferred speeds around the real walks' 0.8 m/s, the phone held flat or upright) along paths that
+curve continuously (turning.py: loops, wanders, corridors, sharp turns); the hand rocks with every step and stride
+(hand.py).
 
 Version 2 (the default since 2026-12-16), calibrated against real gait (tests/test_generator_calibration.py
 checks it against the four OxIOD handheld walks through ckanio/data/gait.py):
@@ -43,10 +48,12 @@ step-frequency acceleration carries the speed (as in real walking).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ckanio.data.synthetic.turning import path_targets
+from ckanio.data.synthetic.walkers import Walker, draw_walker
 from ckanio.utils.arrays import cumulative_trapezoid
 
 
@@ -70,6 +77,11 @@ L_REF_M = 0.61
 """Version 2: step length of a 1.70 m walker at 1 m/s (module doc)."""
 STEP_EXPONENT = 0.42
 """Version 2: L ~ v^0.42 (Grieve 1968; Kuo 2001)."""
+STEP_EXPONENT_V3 = 0.7
+"""Version 3: L ~ v^0.7, so cadence ~ v^0.3: the shared OxIOD walks' cadence line is 1.22 + 0.33 v Hz (v in m/s;
+``workbench data realism``), a local exponent of 0.18 at 0.8 m/s, where Grieve's law gives 0.58 and spread
+version 2's cadences over 1.1-1.9 Hz (real: 1.3-1.6). 0.7 sits between the two: the real walks' narrow band,
+and a cadence that still rises with speed as it does over a wider range of speeds than two walkers show."""
 
 
 @dataclass
@@ -84,6 +96,8 @@ class BodyMotion:
     walking: np.ndarray    # (N,) 0..1, gait intensity
     bounce_z: np.ndarray | None = None
     """(N,) the centre of mass's vertical oscillation about its mean, m (version 2; placements scale it)."""
+    walker: Walker | None = None
+    """Version 3: who walks (walkers.py): the handheld placement reads their posture and steadiness."""
     segments: list = field(default_factory=list)
     """[{"type": "stop" | "straight" | "smooth curve" | "sharp turn", "start_s", "end_s"}, ...]: what the walker
     was asked to do (the targets before smoothing), for the drift analysis; the signals do not depend on it."""
@@ -139,14 +153,19 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
     n = int(round(duration_s * rate_hz))
     dt = 1.0 / rate_hz
     t = np.arange(n) * dt
-    speed_draw = None
-    if version == 2:
+    speed_draw, walker = None, None
+    if version >= 3:  # the walker population and the paths of walkers.py and turning.py (module doc)
+        walker = draw_walker(rng)
+        stature = walker.stature_m
+        speed_target, turn_target, segs = path_targets(n, rate_hz, walker.preferred_speed_m_s, rng)
+    elif version == 2:
         stature = rng.uniform(1.55, 1.90)
         v_pref = rng.uniform(*cfg.preferred_speed_m_s)
 
         def speed_draw():
             return float(np.clip(v_pref * rng.uniform(0.7, 1.3), cfg.speed_min_m_s, cfg.speed_max_m_s))
-    speed_target, turn_target, segs = _segment_targets(n, rate_hz, cfg, rng, speed_draw)
+    if version < 3:
+        speed_target, turn_target, segs = _segment_targets(n, rate_hz, cfg, rng, speed_draw)
     start = int(2.0 * rate_hz)
     speed_target[:start] = 0.0  # every walk starts standing still (2 s target)
     segs = [("stop", 0, min(start, n))] + [(k, max(a, start), b) for k, a, b in segs if b > start]
@@ -157,8 +176,10 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
 
     walking = np.clip(speed / 0.3, 0.0, 1.0)
     walking = walking * walking * (3 - 2 * walking)  # smoothstep: gait fades out when stopping
-    if version == 2:
-        return _gait_v2(t, dt, speed, heading, walking, stature, rng, segments)
+    if version >= 2:
+        body = _gait_v2(t, dt, speed, heading, walking, stature, rng, segments,
+                        STEP_EXPONENT if version == 2 else STEP_EXPONENT_V3)
+        return replace(body, walker=walker)
     personal = rng.uniform(-0.1, 0.1)  # each walker has their own cadence
     step_freq = 1.5 + 0.8 * np.clip((speed - 0.3) / 1.7, 0.0, 1.0) + personal
     step_phase = 2 * np.pi * cumulative_trapezoid(step_freq, dt=dt) + rng.uniform(0, 2 * np.pi)
@@ -178,11 +199,11 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
                       speed=speed, step_phase=step_phase, walking=walking, segments=segments)
 
 
-def _gait_v2(t, dt, speed, heading, walking, stature, rng, segments) -> BodyMotion:
-    """Version 2's gait on top of the speed and heading profiles (module doc)."""
+def _gait_v2(t, dt, speed, heading, walking, stature, rng, segments, step_exponent=STEP_EXPONENT) -> BodyMotion:
+    """Version 2's gait on top of the speed and heading profiles (module doc); version 3 passes its step exponent."""
     personal = rng.normal(1.0, 0.04)
     v_gait = np.maximum(speed, 0.35)  # cadence while slowing to a stop: the last steps, not infinitely long ones
-    step_len = L_REF_M * (stature / 1.70) * v_gait ** STEP_EXPONENT * personal
+    step_len = L_REF_M * (stature / 1.70) * v_gait ** step_exponent * personal
     step_freq = v_gait / step_len
     step_phase = 2 * np.pi * cumulative_trapezoid(step_freq, dt=dt) + rng.uniform(0, 2 * np.pi)
     omega = 2 * np.pi * step_freq

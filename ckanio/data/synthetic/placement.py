@@ -24,6 +24,8 @@ feels it, the ground truth stays the body's (generate.py, ``SyntheticRecording.d
 - the broadband shake of walking (sensor.walking_vibration) reaches each placement with its own gain
   (``SHAKE_GAIN``): a thigh takes every heel strike (2.5), a swinging hand a little less (2.0), a hand held in
   front damps it (1.0, the OxIOD walks' level), a bag on its strap the most (0.8).
+Version 3 (hand.py) holds the handheld phone flat or upright, as its walker does (walkers.py), rocking at the step
+and the stride frequency; the other placements are version 2's.
 Only the handheld figures are checked against real phones here (the data at hand); the others follow
 the geometry.
 """
@@ -32,6 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ckanio.data.synthetic.hand import handheld_v3
+from ckanio.data.synthetic.walkers import Walker
 from ckanio.utils.geometry import (
     quat_conj,
     quat_from_rotvec,
@@ -71,22 +75,29 @@ def _lever(length: float, theta: np.ndarray) -> np.ndarray:
 
 
 def placement_attitude(kind: str, step_phase: np.ndarray, walking: np.ndarray, rng: np.random.Generator,
-                       version: int = 1, bounce: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                       version: int = 1, bounce: np.ndarray | None = None,
+                       walker: Walker | None = None) -> tuple[np.ndarray, np.ndarray]:
     """q_walker_device (N, 4) and the device's walker-frame offset from the body (N, 3), m, for one placement
-    over the whole time line (the offset is zero in version 1)."""
+    over the whole time line (the offset is zero in version 1; version 3's handheld phone is hand.py's and needs
+    the ``walker``)."""
     n = step_phase.shape[0]
     x, y, z = np.eye(3)
     offset = np.zeros((n, 3))
     bounce = np.zeros(n) if bounce is None else bounce
+    if kind == "handheld" and version >= 3:
+        if walker is None:
+            raise ValueError("version 3's handheld placement needs the walker (walkers.draw_walker)")
+        q, offset = handheld_v3(step_phase, walking, walker, rng, bounce)
+        return quat_normalize(q), offset
     if kind == "handheld":
         tilt = np.deg2rad(rng.uniform(20, 50))
         base = quat_mul(_axis_angle(z, np.full(1, rng.uniform(-0.2, 0.2))), _axis_angle(y, np.full(1, -tilt)))[0]
-        if version == 2:  # portrait, as phones are held: the top of the screen (device y) points forward
+        if version >= 2:  # portrait, as phones are held: the top of the screen (device y) points forward
             base = quat_mul(base, _axis_angle(z, np.full(1, -np.pi / 2)))[0]
         wobble_deg = 2.0 if version == 1 else rng.uniform(2.0, 8.0)
         wobble = np.deg2rad(wobble_deg) * walking * np.sin(step_phase)
         osc = quat_mul(_axis_angle(y, wobble), _axis_angle(x, 0.5 * wobble))
-        if version == 2:
+        if version >= 2:
             offset[:, 2] = (rng.uniform(0.9, 2.6) - 1.0) * bounce
             # the hand's own sway in a direction of its own, at the step frequency: 0.5-3 cm
             sway = rng.uniform(0.005, 0.03) * walking * np.sin(step_phase + rng.uniform(0, 2 * np.pi))
@@ -99,20 +110,20 @@ def placement_attitude(kind: str, step_phase: np.ndarray, walking: np.ndarray, r
         amp = np.deg2rad(rng.uniform(25, 35))
         theta = amp * walking * np.sin(step_phase / 2 + rng.uniform(0, 2 * np.pi))
         osc = _axis_angle(y, theta)
-        if version == 2:
+        if version >= 2:
             offset = _lever(THIGH_M, theta)
     elif kind == "bag":
         base = _random_quat(rng)
         wobble = np.deg2rad(3.0) * walking * np.sin(step_phase + 1.0)
         osc = _axis_angle(x, wobble)
-        if version == 2:
+        if version >= 2:
             offset[:, 2] = (rng.uniform(1.0, 1.4) - 1.0) * bounce
     elif kind == "swing":
         base = quat_mul(_axis_angle(y, np.full(1, np.pi / 2)), _axis_angle(z, np.full(1, rng.uniform(-0.5, 0.5))))[0]
         amp = np.deg2rad(rng.uniform(30, 50) if version == 1 else rng.uniform(15, 30))
         theta = amp * walking * np.sin(step_phase / 2 + rng.uniform(0, 2 * np.pi))
         osc = _axis_angle(y, theta)
-        if version == 2:
+        if version >= 2:
             offset = _lever(ARM_M, theta)
     else:
         raise ValueError(f"unknown placement {kind!r}; choose from {PLACEMENTS}")
@@ -126,10 +137,26 @@ def _blend(qa: np.ndarray, qb: np.ndarray, u: np.ndarray) -> np.ndarray:
     return quat_mul(qa, quat_from_rotvec(quat_to_rotvec(rel) * u[:, None]))
 
 
+def _blend_continuous(qa: np.ndarray, qb: np.ndarray, u: np.ndarray, mid: int) -> np.ndarray:
+    """Version 3's slerp: as ``_blend``, but the relative rotation qa^-1 qb keeps one hemisphere along the time line
+    (the shortest way at sample ``mid``, the transition's middle). ``_blend`` picks the shortest way per sample, so
+    a relative rotation that swings through 180 deg during the transition (a rocking hand into a pocket) switched
+    the way round between two samples: an attitude jump of up to 2.3 rad in 10 ms, a 200 rad/s gyro spike."""
+    rel = quat_mul(quat_conj(qa), qb)
+    flips = np.concatenate([[1.0], np.cumprod(np.where(np.sum(rel[1:] * rel[:-1], axis=1) < 0, -1.0, 1.0))])
+    rel = rel * flips[:, None]
+    rel = -rel if rel[mid, 0] < 0 else rel
+    s = np.linalg.norm(rel[:, 1:], axis=1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, rel[:, :1])  # in [0, 2 pi): no hemisphere folding
+    rotvec = rel[:, 1:] * np.where(s > 1e-8, angle / np.where(s > 1e-8, s, 1.0), 2.0)
+    return quat_mul(qa, quat_from_rotvec(rotvec * u[:, None]))
+
+
 def placement_schedule(step_phase: np.ndarray, walking: np.ndarray, rate_hz: float,
                        rng: np.random.Generator, segment_s: tuple[float, float] = (15.0, 45.0),
                        transition_s: float = 1.5, placements: tuple[str, ...] | None = None,
-                       version: int = 1, bounce: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+                       version: int = 1, bounce: np.ndarray | None = None,
+                       walker: Walker | None = None) -> tuple[np.ndarray, np.ndarray, list[dict]]:
     """Placements drawn from ``placements`` (default: all) that change within the sequence,
     blended smoothly over ``transition_s``; with one placement the device is re-seated in it.
 
@@ -147,14 +174,14 @@ def placement_schedule(step_phase: np.ndarray, walking: np.ndarray, rate_hz: flo
     kinds = [str(rng.choice(pool))]
     for _ in range(len(bounds) - 2):
         kinds.append(str(rng.choice([k for k in pool if k != kinds[-1]] or list(pool))))
-    q, offset = placement_attitude(kinds[0], step_phase, walking, rng, version, bounce)
+    q, offset = placement_attitude(kinds[0], step_phase, walking, rng, version, bounce, walker)
     half = int(transition_s * rate_hz / 2)
     idx = np.arange(n)
     for b, kind in zip(bounds[1:-1], kinds[1:]):
-        q_next, offset_next = placement_attitude(kind, step_phase, walking, rng, version, bounce)
+        q_next, offset_next = placement_attitude(kind, step_phase, walking, rng, version, bounce, walker)
         u = np.clip((idx - (b - half)) / max(2 * half, 1), 0.0, 1.0)
         u = u * u * (3 - 2 * u)  # smoothstep keeps angular velocity continuous
-        q = _blend(q, q_next, u)
+        q = _blend_continuous(q, q_next, u, min(b, n - 1)) if version >= 3 else _blend(q, q_next, u)
         offset = offset + u[:, None] * (offset_next - offset)
     schedule = [{"placement": k, "start_s": round(a / rate_hz, 3), "end_s": round(b / rate_hz, 3)}
                 for k, a, b in zip(kinds, bounds[:-1], bounds[1:])]

@@ -23,6 +23,12 @@ VERSION_CONFIGS: dict[int, dict] = {
         "motion": dict(_MOTION_COMMON),
         "noise": {**_NOISE_COMMON, "gyro_noise_rad_s": 0.0025, "acc_noise_m_s2": 0.035, "vibration_acc_m_s2": 1.0,
                   "vibration_gyro_rad_s": 0.18}},
+    3: {"duration_s": 120.0, "rate_hz": 200.0, "placement_segment_s": [15.0, 45.0], "placements": None,
+        "motion": dict(_MOTION_COMMON),  # version 3's paths and walkers are turning.py's and walkers.py's
+        # the gyro shake is 0.3: a phone that turns all the time shows the shake in |gyro| at first order (version 2's
+        # walker went straight, which folds it), and 0.3 puts version 3's 3.5-5 Hz |gyro| power at the real walks'
+        "noise": {**_NOISE_COMMON, "gyro_noise_rad_s": 0.0025, "acc_noise_m_s2": 0.035, "vibration_acc_m_s2": 1.0,
+                  "vibration_gyro_rad_s": 0.3}},
 }
 
 
