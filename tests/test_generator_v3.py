@@ -90,3 +90,9 @@ def test_v3_step_band_gyro_and_turn_rate_meet_the_issues_bounds(realism):
     hand, _ = matching_placements(g3, ref)
     p90, p90_real = np.percentile(hand.turn_deg_s, 90), np.percentile(ref.turn_deg_s, 90)
     assert abs(p90 / p90_real - 1) <= 0.25, (p90, p90_real)
+
+
+def test_the_default_data_is_the_folder_the_demo_generates():
+    from ckanio.config.experiment import ExperimentConfig
+    from ckanio.data.synthetic.generate import SyntheticSpec
+    assert ExperimentConfig.data == f"synthetic:sessions/_data/{SyntheticSpec().folder_name()}"
