@@ -33,10 +33,23 @@ def _value(v: Any) -> Any:
     return json.loads(json.dumps(v))  # tuples -> lists, so settings compare as JSON
 
 
+def _defaults(block: str) -> dict:
+    """Today's defaults of a train or windows block: a setting an older run or matrix did not record is the default,
+    as its run used it (a new setting enters with a default that keeps the old behaviour; format migrations,
+    ckanio/config/experiment.py, fill the ones that do not). Without this, a matrix written before a setting existed
+    and one written after were two methods (the study to convergence's seed 0 and seed 1, "displacement_windows")."""
+    import dataclasses
+
+    from ckanio.config.train import TrainConfig
+    from ckanio.data.windows import WindowConfig
+    cls = {"train": TrainConfig, "windows": WindowConfig}.get(block)
+    return _value(dataclasses.asdict(cls())) if cls else {}
+
+
 def _flat(blocks: dict[str, dict], out: dict | None = None) -> dict:
     out = {} if out is None else out
     for block, values in blocks.items():
-        for k, v in (values or {}).items():
+        for k, v in {**_defaults(block), **(values or {})}.items():
             if k in NOT_THE_METHOD.get(block, set()):
                 continue
             name = k if k not in out else f"{block}.{k}"
