@@ -62,6 +62,7 @@ SEPARATE = {
     "realism": "needs ../shared/data/oxiod_handheld; a minute: the generator versions against real walks",
     "sim_to_real": "about 2 hours: models trained on synthetic walks scored on real phone walks",
     "study_converged": "about 3 hours: the study to convergence",
+    "frame_study": "about 40 min per column on 2 cores, after the study to convergence (its cells are the baseline)",
 }
 """Benchmark scripts run_all.py does not run by default, and why (``--with NAME`` runs one). Every script in
 benchmarks/ is in NAMES or here (tests/test_speed.py)."""

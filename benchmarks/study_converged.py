@@ -113,9 +113,11 @@ def analyse(out: Path, seeds: list[int], wall_s: float | None) -> dict:
     res["tuned_lr"], res["tuning"] = m0.get("tuned_lr"), m0.get("tuning")
     for base in ("ronin-resnet", "ckanio"):
         if real_runs:
-            res["real"][base] = compare([p.parent for p in real_runs], baseline=base)
+            res["real"][base] = compare([p.parent for p in real_runs], baseline=base,
+                                        metrics=("ate_yaw_aligned_m", "ate_m"))
         if matrices:
             res["comparisons"][base] = compare(matrices, baseline=base)
+    res["real_walks"] = real_walk_table(real_runs)
     try:
         res["curves"] = learning_curves(out, seeds)
     except Exception as e:  # noqa: BLE001 - the curves are a report, not the study
@@ -133,6 +135,20 @@ def analyse(out: Path, seeds: list[int], wall_s: float | None) -> dict:
     return res
 
 
+def real_walk_table(real_runs: list[Path]) -> dict:
+    """Per method and real walk, the mean over seeds of the path ratio and the yaw-aligned ATE (m), and the seeds."""
+    import csv
+    acc: dict = {}
+    for f in real_runs:  # out/real/seed{s}/{method}/metrics.csv
+        method = f.parent.name
+        for row in csv.DictReader(f.open()):
+            e = acc.setdefault(method, {}).setdefault(row["sequence"], {"path_ratio": [], "ate_yaw_aligned_m": []})
+            for k in e:
+                e[k].append(float(row[k]))
+    return {m: {w: {k: sum(v) / len(v) for k, v in e.items()} | {"seeds": len(e["path_ratio"])} for w, e in walks.items()}
+            for m, walks in acc.items()}
+
+
 def _row(r: dict) -> str:
     return (f"| {r['method']} | {r['column']} | {r['metric']} | {r['ratio']:.3f} [{r['ci_low']:.3f}, {r['ci_high']:.3f}] "
             f"| {r['verdict']} | {r['n_walks']} x {r['n_seeds']} |")
@@ -147,6 +163,15 @@ def markdown(res: dict) -> str:
             lines += [f"**{title}, against {base}** (ratio of mean error; < 1: lower error than {base})", "", head]
             lines += [_row(r) for r in rows if r["method"] != base]
             lines.append("")
+    walks = sorted({w for by in res.get("real_walks", {}).values() for w in by})
+    if walks:
+        lines += ["**Real OxIOD walks, per walk** (path ratio / yaw-aligned ATE in m, mean over seeds)", "",
+                  "| method | " + " | ".join(walks) + " |", "| --- |" + " --- |" * len(walks)]
+        for m in METHODS:
+            by = res["real_walks"].get(m, {})
+            lines.append(f"| {m} | " + " | ".join(f"{by[w]['path_ratio']:.2f} / {by[w]['ate_yaw_aligned_m']:.1f}"
+                                                   if w in by else "-" for w in walks) + " |")
+        lines.append("")
     curves = res.get("curves") or {}
     if curves and "error" not in curves:
         lines += ["**Learning curves** (each cell stopped when the rule said it levelled off, or at the cap of "

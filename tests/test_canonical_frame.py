@@ -15,6 +15,7 @@ import torch
 from ckanio.models import create_model
 from ckanio.models.layers.canonical_frame import frame_det, o2_features, to_frame
 from ckanio.models.registry import list_models, model_info
+from ckanio.utils.errors import UsageError
 from tests.conftest import TINY_MODEL
 
 
@@ -63,6 +64,35 @@ def test_every_registered_model_wraps_and_is_exactly_equivariant(name):
             torch.testing.assert_close(m.forward_frames(act(x, g, m.kinds)), torch.einsum("ij,bwj->bwi", g, v),
                                        atol=1e-9, rtol=1e-9)
     assert create_model(name, **_args(name)).__class__.__name__ != "CanonicalFrameModel"   # world: as published
+
+
+@pytest.mark.parametrize("name", ["ckanio", "ronin-resnet"])
+def test_a_pooled_frame_is_exactly_equivariant_and_yaw_augmentation_is_then_a_no_op(name):
+    """frame_pool averages the window in time before the frame network (the same for x and y): still exact. And in the
+    canonical frame the MSE loss of a batch turned or mirrored about gravity is the loss of the batch itself, with
+    the same gradients: the yaw augmentation changes nothing a wrapped model learns (up to float rounding)."""
+    torch.manual_seed(0)
+    m = create_model(name, frame="canonical", frame_hidden=8, frame_pool=4, **_args(name)).double().eval()
+    assert m.recorded_args()["frame_pool"] == 4
+    x = torch.randn(4, 6, 200, dtype=torch.float64)
+    x[:, 5] += 9.81
+    y = torch.randn(4, 2, dtype=torch.float64)
+    with torch.no_grad():
+        v = m(x)
+        for theta, mirror in ((0.7, False), (2.2, True)):
+            g = group(theta, mirror, torch.float64)
+            torch.testing.assert_close(m(act(x, g, m.kinds)), v @ g.T, atol=1e-9, rtol=1e-9)
+    g = group(1.3, False, torch.float64)
+    grads = []
+    for xb, yb in ((x, y), (act(x, g, m.kinds), y @ g.T)):
+        m.zero_grad()
+        loss = ((m(xb) - yb) ** 2).mean()
+        loss.backward()
+        grads.append((loss.item(), torch.cat([p.grad.flatten() for p in m.parameters() if p.grad is not None])))
+    assert grads[0][0] == pytest.approx(grads[1][0], rel=1e-9)
+    torch.testing.assert_close(grads[0][1], grads[1][1], atol=1e-8, rtol=1e-7)
+    with pytest.raises(UsageError, match="frame_pool"):
+        create_model(name, frame_pool=4, **_args(name))
 
 
 def test_the_canonicalisation_is_eqnio_s_cross_product_reconstruction():

@@ -120,6 +120,24 @@ def test_nll_override_reaches_the_cell(tmp_path, tiny_dataset):
     assert config["train"]["loss"] == "nll" and s["n_sequences"] == 2
 
 
+def test_matrix_model_args_reach_every_cell_and_name_the_method(tmp_path, tiny_dataset):
+    """--model-args of a matrix (e.g. every model in the learned canonical frame) are every cell's model arguments,
+    survive the manifest, and name the method against a matrix without them."""
+    from ckanio.study.identity import differing, matrix_settings
+    from ckanio.study.matrix import prepare
+    cfg = MatrixConfig(data_columns([f"ronin:{tiny_dataset}"]), methods=["ronin-resnet"], train=TrainConfig(**FAST),
+                       windows=WindowConfig(stride=20), model_args={"frame": "canonical", "frame_hidden": 8})
+    d = json.loads(json.dumps(cfg.to_dict()))
+    assert MatrixConfig.from_dict(d).model_args == {"frame": "canonical", "frame_hidden": 8}
+    prepare(cfg, tmp_path, quiet=True)
+    run_cell(d, "tiny", "ronin-resnet", str(tmp_path))
+    config = json.loads((cell_dir(tmp_path, cfg.columns[0], "ronin-resnet") / CONFIG).read_text())
+    assert config["model"]["args"]["frame"] == "canonical" and config["model"]["args"]["frame_hidden"] == 8
+    plain = json.loads(json.dumps(MatrixConfig(cfg.columns, methods=["ronin-resnet"], train=cfg.train,
+                                               windows=cfg.windows).to_dict()))
+    assert differing([matrix_settings(plain), matrix_settings(d)]) == ["frame", "frame_hidden"]
+
+
 def test_killed_reproduce_resumes_from_the_cli(tmp_path, tiny_dataset, second_dataset):
     out = tmp_path / "m"
     args = [sys.executable, "-m", "workbench", "reproduce", "--out", str(out), "--data", f"ronin:{tiny_dataset}",

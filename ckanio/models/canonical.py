@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
 
 from ckanio.models.layers.canonical_frame import FrameNet, from_frame, to_frame
 
@@ -38,22 +39,32 @@ FRAME_HIDDEN = 64
 """Vector and scalar channels of the frame network (``--model-args frame_hidden N``); 64 is EqNIO's
 ``resnet18_eq_frame_o2``. At 64, with its kernel of 32 over a 200-sample window, the frame network's forward is 0.33
 GFLOP per window (torch's FLOP counter): 8x CKANIO's 0.042, 4x RoNIN ResNet's 0.076. The cost falls with its square."""
+FRAME_POOL = 1
+"""The frame network sees the window averaged over this many samples (``--model-args frame_pool N``; EqNIO: 1, every
+sample). Averaging in time is linear and the same for x and y, so it commutes with every G in O(2): the frame stays
+exactly equivariant. 4 makes the frame network about 4x cheaper on a CPU, where its full-rate elementwise work
+costs more than the network it wraps (2026-12-17, one thread, batch 128: CKANIO 1.8 s per training step, in the frame
+at hidden 16 4.0 s)."""
 _OPTIONAL = ("forward_frames", "forward_with_sigma", "forward_with_cov", "nll_loss")
 
 
 class CanonicalFrameModel(nn.Module):
     canonical = True
 
-    def __init__(self, inner: nn.Module, kinds: tuple[str, ...] = KINDS["imu"], hidden: int = FRAME_HIDDEN) -> None:
+    def __init__(self, inner: nn.Module, kinds: tuple[str, ...] = KINDS["imu"], hidden: int = FRAME_HIDDEN,
+                 pool: int = FRAME_POOL) -> None:
         super().__init__()
         self.inner = inner
         self.kinds = tuple(kinds)
-        self.hidden = hidden
+        self.hidden, self.pool = hidden, pool
         self.frame_net = FrameNet(hidden, hidden)
 
     def frame(self, x: torch.Tensor) -> torch.Tensor:
         """The canonical frame of windows x (B, 3K, L): (B, 2, 2), rows the frame's axes in world coordinates."""
-        return self.frame_net(x[:, 0:3], x[:, 3:6])
+        imu = x[:, 0:6]
+        if self.pool > 1:  # (B, 6, L) -> (B, 6, L // pool): a mean in time, the same for every component
+            imu = F.avg_pool1d(imu, self.pool, self.pool)
+        return self.frame_net(imu[:, 0:3], imu[:, 3:6])
 
     def _canonical(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         f = self.frame(x)
@@ -107,10 +118,11 @@ class CanonicalFrameModel(nn.Module):
 
     def recorded_args(self) -> dict:
         inner = getattr(self._modules["inner"], "recorded_args", dict)()
-        return {**inner, "frame": "canonical", "frame_hidden": self.hidden}
+        out = {**inner, "frame": "canonical", "frame_hidden": self.hidden}
+        return {**out, "frame_pool": self.pool} if self.pool != FRAME_POOL else out
 
 
-def wrap(inner: nn.Module, inputs: tuple[str, ...], hidden: int = FRAME_HIDDEN) -> CanonicalFrameModel:
+def wrap(inner: nn.Module, inputs: tuple[str, ...], hidden: int = FRAME_HIDDEN, pool: int = FRAME_POOL) -> CanonicalFrameModel:
     """``inner`` in the canonical frame; ``inputs`` as the registry's ModelInfo.inputs ("imu", "forward_axis")."""
     kinds = tuple(k for name in inputs for k in KINDS.get(name, ()))
-    return CanonicalFrameModel(inner, kinds, hidden)
+    return CanonicalFrameModel(inner, kinds, hidden, pool)

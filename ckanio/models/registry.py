@@ -98,14 +98,17 @@ def create_model(name: str, **kwargs) -> nn.Module:
     info = model_info(name)
     frame = kwargs.pop("frame", "world")
     hidden = kwargs.pop("frame_hidden", None)
+    pool = kwargs.pop("frame_pool", None)
     if frame not in ("world", "canonical"):
         raise UsageError(f"model argument frame must be world or canonical, got {frame!r}")
     if hidden is not None and (frame != "canonical" or not isinstance(hidden, int) or hidden < 1):
         raise UsageError(f"model argument frame_hidden needs frame canonical and a positive integer, got {hidden!r}")
+    if pool is not None and (frame != "canonical" or not isinstance(pool, int) or pool < 1):
+        raise UsageError(f"model argument frame_pool needs frame canonical and a positive integer, got {pool!r}")
     model = info.factory(**kwargs)
     if frame == "canonical":
         from ckanio.models.canonical import FRAME_HIDDEN, wrap
-        model = wrap(model, info.inputs, hidden or FRAME_HIDDEN)
+        model = wrap(model, info.inputs, hidden or FRAME_HIDDEN, pool or 1)
     return model
 
 

@@ -71,8 +71,9 @@ def method_settings(config: dict) -> dict:
 def matrix_settings(matrix: dict) -> dict:
     """The settings of a matrix (matrix.json) that are the same method for every cell: training, windows,
     per-method overrides, input treatment, LR tuning."""
-    rest = {k: v for k, v in matrix.items() if k not in NOT_THE_MATRIX and k not in ("train", "windows")}
-    out = _flat({"train": matrix.get("train", {}), "windows": matrix.get("windows", {})})
+    rest = {k: v for k, v in matrix.items() if k not in NOT_THE_MATRIX and k not in ("train", "windows", "model_args")}
+    out = _flat({"args": matrix.get("model_args", {}), "train": matrix.get("train", {}),
+                 "windows": matrix.get("windows", {})})
     for k, v in rest.items():
         out[k if k not in out else f"matrix.{k}"] = _value(v)
     return out

@@ -151,6 +151,8 @@ class MatrixConfig:
     tune_tie: float = TUNE_TIE
     """Relative tolerance within which two LRs' validation losses are tied (ckanio/study/tuning.py); ties go to the
     smaller LR."""
+    model_args: dict = field(default_factory=dict)
+    """Model arguments for every method, e.g. {"frame": "canonical"} (every model in the learned canonical frame)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -162,7 +164,7 @@ class MatrixConfig:
                             split_seed=d["split_seed"], synthetic=[SyntheticDataset(**s) for s in d["synthetic"]],
                             method_train=d.get("method_train", {}), tune_lr=[float(x) for x in d.get("tune_lr", [])],
                             tune_epochs=d.get("tune_epochs"), tune_from=d.get("tune_from"),
-                            tune_tie=float(d.get("tune_tie", 0.0)))
+                            tune_tie=float(d.get("tune_tie", 0.0)), model_args=dict(d.get("model_args", {})))
 
 
 def synthetic_columns(out: Path, datasets: list[SyntheticDataset] = SYNTHETIC_BENCHMARK,
@@ -217,7 +219,7 @@ def _experiment(cfg: MatrixConfig, column: Column, method: str, lr: float | None
     if tune and cfg.tune_epochs and cfg.tune_epochs < train.epochs:  # a true prefix of the cell (tuning.py)
         train = replace(train, epochs=cfg.tune_epochs, schedule_epochs=train.schedule_epochs or train.epochs)
     return ExperimentConfig(data=column.data, model=method, windows=replace(cfg.windows, remove_gravity=column.remove_gravity),
-                            train=train, split_seed=cfg.split_seed)
+                            train=train, split_seed=cfg.split_seed, model_args=dict(cfg.model_args))
 
 
 IGNORED_ON_RESUME = ("lr", "device", "compile", "health_every", "epoch_snapshots")

@@ -20,6 +20,7 @@ from ckanio.data.windows import WindowConfig
 from ckanio.study.launch import LaunchConfig
 from ckanio.study.tuning import TUNE_TIE
 from ckanio.utils.errors import UsageError
+from workbench.cli.parsing import json_values
 from workbench.cli.common import Preset
 
 Flat = tyro.conf.OmitArgPrefixes
@@ -103,6 +104,9 @@ class ReproduceArgs:
     diverged LR always loses (ckanio/study/tuning.py)."""
     train: Annotated[TrainConfig, Flat] = field(default_factory=TrainConfig)
     windows: Annotated[WindowConfig, Flat] = field(default_factory=WindowConfig)
+    model_args: dict[str, str] = field(default_factory=dict)
+    """Model arguments for every method, KEY VALUE pairs with JSON values (e.g. frame canonical frame_hidden 16: every
+    model in the learned canonical frame); the methods are then named by them in tables and comparisons."""
     split_seed: int = 0
     """Seed of every column's train/val/test split (keep it to compare training seeds)."""
     preset: Preset = "paper"
@@ -152,7 +156,8 @@ class ReproduceArgs:
                            split_seed=self.split_seed, synthetic=synthetic,
                            method_train=original_protocols(methods) if self.original_protocols else {},
                            tune_lr=sorted(float(x) for x in self.tune_lr), tune_epochs=self.tune_epochs,
-                           tune_tie=self.tune_tie, tune_from=str(self.tune_from.resolve()) if self.tune_from else None)
+                           tune_tie=self.tune_tie, tune_from=str(self.tune_from.resolve()) if self.tune_from else None,
+                           model_args=json_values(self.model_args))
         if not 0 <= self.tune_tie < 1:
             raise UsageError(f"--tune-tie must lie in [0, 1), got {self.tune_tie!r}")
         if any(x <= 0 for x in cfg.tune_lr) or (self.tune_epochs is not None and self.tune_epochs < 1):
