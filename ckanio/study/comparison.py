@@ -38,7 +38,9 @@ from ckanio.study.identity import (
 from ckanio.study.stats import N_BOOT, paired_ratio
 from ckanio.utils.errors import RunError, UsageError
 
-METRICS = ("ate_m", "rte_m", "pde", "ate_euclid_m", "rte_euclid_m")
+METRICS = ("ate_m", "rte_m", "pde", "ate_euclid_m", "rte_euclid_m", "ate_yaw_aligned_m")
+"""Errors a comparison can take (lower is better). ate_yaw_aligned_m: the ATE after the best yaw, for walks (OxIOD's
+Vicon room) whose frame a phone does not know."""
 
 
 @dataclass
