@@ -96,3 +96,10 @@ def test_the_default_data_is_the_folder_the_demo_generates():
     from ckanio.config.experiment import ExperimentConfig
     from ckanio.data.synthetic.generate import SyntheticSpec
     assert ExperimentConfig.data == f"synthetic:sessions/_data/{SyntheticSpec().folder_name()}"
+
+
+def test_the_demo_refuses_an_unknown_generator_version(tmp_path, capsys):
+    from workbench.cli import main
+    assert main(["demo", "--synthetic.version", "9", "--no-view", "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--synthetic.version" in err[0] and not (tmp_path / "run").exists()

@@ -19,8 +19,8 @@ STORED = {  # sha256 (first 16 hex digits) of json.dumps(manifest, sort_keys=Tru
     ("v3", "synth-unseen"): "d705215b8fc7a6af"}
 
 
-def test_todays_defaults_are_the_newest_versions_frozen_configuration():
-    assert GENERATOR_VERSION == max(VERSION_CONFIGS)
+def test_todays_defaults_are_the_default_versions_frozen_configuration():
+    assert GENERATOR_VERSION in VERSION_CONFIGS
     assert SynthConfig() == SynthConfig.from_dict({"version": GENERATOR_VERSION})
     assert json.loads(json.dumps(SynthConfig().to_dict())) == complete({"version": GENERATOR_VERSION})
 

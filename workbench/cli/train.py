@@ -148,7 +148,10 @@ class DemoArgs:
                              "(use workbench train for other data)")
         run = run_dir(self.out, cfg.model)
         s = self.synthetic
-        synth = SynthConfig(duration_s=s.duration_s)
+        from ckanio.data.synthetic.versions import VERSION_CONFIGS
+        if s.version not in VERSION_CONFIGS:
+            raise UsageError(f"--synthetic.version must be one of {', '.join(map(str, VERSION_CONFIGS))}, got {s.version}")
+        synth = SynthConfig.of(s.version, duration_s=s.duration_s)
         check_request(cfg, run, self.resume)  # settings, model, output folder: before the walks are written
         check_target(Path(spec.path), s.n_sequences, s.seed, synth)
         t0 = time.monotonic()
