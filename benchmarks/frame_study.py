@@ -32,6 +32,7 @@ from pathlib import Path as _Path
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
+from study_converged import real_walk_table, score_real  # noqa: E402  (the study whose cells are the baseline)
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -39,7 +40,6 @@ sys.path.insert(0, str(ROOT))
 
 MODELS = ["ckanio", "ronin-resnet"]
 FRAME_ARGS = {"frame": "canonical", "frame_hidden": 16, "frame_pool": 4}
-REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
 STUDY = ROOT / "sessions" / "_study_converged"
 OUT = ROOT / "sessions" / "_study_frame"
 
@@ -87,19 +87,6 @@ def run_all(todo: list[tuple[int, str, str]], jobs: int) -> None:
                 print(f"finished {t} after {time.monotonic() - t0:.0f} s", flush=True)
 
 
-def score_real(seeds: list[int]) -> None:
-    if not REAL.is_dir():
-        print(f"no real walks at {REAL}: the real-walk column is skipped", flush=True)
-        return
-    for s in seeds:
-        for m in MODELS:
-            run, dest = OUT / f"seed{s}" / "synth-mixed" / m, OUT / "real" / f"seed{s}" / m
-            if (dest / "metrics.csv").is_file() or not (run / "metrics.json").is_file():
-                continue
-            subprocess.run([sys.executable, "-m", "workbench", "infer", str(run), "--data", f"oxiod:{REAL}", "--out",
-                            str(dest), "--quiet"], cwd=ROOT, check=True)
-
-
 def _pairs(plain_root: Path, frame_root: Path, seeds: list[int], sub: str, model: str) -> tuple[list[Path], dict]:
     plain = [plain_root / f"seed{s}" / sub / model for s in seeds]
     frame = [frame_root / f"seed{s}" / sub / model for s in seeds]
@@ -110,8 +97,6 @@ def _pairs(plain_root: Path, frame_root: Path, seeds: list[int], sub: str, model
 
 def analyse(seeds: list[int], columns: list[str], wall_s: float | None) -> dict:
     from ckanio.study.comparison import compare
-    sys.path.insert(0, str(HERE))
-    from study_converged import real_walk_table
     res: dict = {"models": MODELS, "frame_args": FRAME_ARGS, "seeds": seeds, "columns": columns,
                  "date": time.strftime("%Y-%m-%d"), "synthetic": {}, "real": {}, "real_walks": {}}
     for m in MODELS:
@@ -170,7 +155,7 @@ def main() -> None:
     t0 = time.monotonic()
     if not args.analyse_only:
         run_all(cells(args.seeds, args.columns), args.jobs)
-        score_real(args.seeds)
+        score_real(OUT, args.seeds, MODELS)
     analyse(args.seeds, args.columns, None if args.analyse_only else time.monotonic() - t0)
 
 

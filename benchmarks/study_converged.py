@@ -61,13 +61,14 @@ def reproduce(out: Path, seed: int, jobs: int, tune_from: Path | None) -> None:
     subprocess.run(cmd, cwd=ROOT, check=True)
 
 
-def score_real(out: Path, seeds: list[int]) -> None:
-    """Every synth-mixed cell on the real walks (`workbench infer`: a run-like folder with metrics.csv)."""
+def score_real(out: Path, seeds: list[int], methods: list[str] = METHODS) -> None:
+    """Every synth-mixed cell on the real walks (`workbench infer`: a run-like folder with metrics.csv), into
+    out/real/seed{s}/{method}."""
     if not REAL.is_dir():
         print(f"no real walks at {REAL}: the real-walk column is skipped", flush=True)
         return
     for s in seeds:
-        for m in METHODS:
+        for m in methods:
             run, dest = out / f"seed{s}" / "synth-mixed" / m, out / "real" / f"seed{s}" / m
             if (dest / "metrics.csv").is_file() or not (run / "metrics.json").is_file():
                 continue

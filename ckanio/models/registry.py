@@ -101,10 +101,9 @@ def create_model(name: str, **kwargs) -> nn.Module:
     pool = kwargs.pop("frame_pool", None)
     if frame not in ("world", "canonical"):
         raise UsageError(f"model argument frame must be world or canonical, got {frame!r}")
-    if hidden is not None and (frame != "canonical" or not isinstance(hidden, int) or hidden < 1):
-        raise UsageError(f"model argument frame_hidden needs frame canonical and a positive integer, got {hidden!r}")
-    if pool is not None and (frame != "canonical" or not isinstance(pool, int) or pool < 1):
-        raise UsageError(f"model argument frame_pool needs frame canonical and a positive integer, got {pool!r}")
+    for key, value in (("frame_hidden", hidden), ("frame_pool", pool)):
+        if value is not None and (frame != "canonical" or not isinstance(value, int) or value < 1):
+            raise UsageError(f"model argument {key} needs frame canonical and a positive integer, got {value!r}")
     model = info.factory(**kwargs)
     if frame == "canonical":
         from ckanio.models.canonical import FRAME_HIDDEN, wrap

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, ClassVar, Union
 
@@ -44,7 +44,7 @@ class SynthArgs:
             raise UsageError(f"--version must be one of {', '.join(map(str, VERSION_CONFIGS))}, got {self.version}")
         if not 20.0 <= self.rate_hz <= 1000.0:
             raise UsageError(f"--rate-hz must be between 20 and 1000, got {self.rate_hz:g}")
-        cfg = replace(SynthConfig.from_dict({"version": self.version}), duration_s=self.duration, rate_hz=self.rate_hz)
+        cfg = SynthConfig.of(self.version, duration_s=self.duration, rate_hz=self.rate_hz)
         if check_target(self.out, self.n, self.seed, cfg):
             print(f"{self.out} already holds these {self.n} sequences of {self.duration:g} s (nothing written)")
             return 0

@@ -45,6 +45,14 @@ def _axis_angle(axis: int, angle: float) -> np.ndarray:
     return quat_from_rotvec(rv[None])[0]
 
 
+def hand_sway(step_phase: np.ndarray, walking: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """(N, 2) the hand's own walker-frame horizontal sway, m: 0.5-3 cm at the step frequency, in a direction of its own
+    (version 2's, which version 3 keeps); two then one draws from ``rng``."""
+    sway = rng.uniform(0.005, 0.03) * walking * np.sin(step_phase + rng.uniform(0, 2 * np.pi))
+    direction = rng.uniform(0, 2 * np.pi)
+    return np.stack([np.cos(direction) * sway, np.sin(direction) * sway], axis=1)
+
+
 def handheld_v3(step_phase: np.ndarray, walking: np.ndarray, walker: Walker, rng: np.random.Generator,
                 bounce: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """q_walker_device (N, 4) and the device's walker-frame offset (N, 3) m of a phone held in front (module doc)."""
@@ -59,7 +67,5 @@ def handheld_v3(step_phase: np.ndarray, walking: np.ndarray, walker: Walker, rng
     q_wd = quat_mul(quat_from_rotvec(rotvec), np.broadcast_to(base, (n, 4)))
     offset = np.zeros((n, 3))
     offset[:, 2] = (walker.bounce_gain - 1.0) * bounce
-    sway = rng.uniform(0.005, 0.03) * walking * np.sin(step_phase + rng.uniform(0, 2 * np.pi))
-    direction = rng.uniform(0, 2 * np.pi)
-    offset[:, 0], offset[:, 1] = np.cos(direction) * sway, np.sin(direction) * sway
+    offset[:, :2] = hand_sway(step_phase, walking, rng)
     return q_wd, offset

@@ -158,13 +158,13 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
         walker = draw_walker(rng)
         stature = walker.stature_m
         speed_target, turn_target, segs = path_targets(n, rate_hz, walker.preferred_speed_m_s, rng)
-    elif version == 2:
-        stature = rng.uniform(1.55, 1.90)
-        v_pref = rng.uniform(*cfg.preferred_speed_m_s)
+    else:
+        if version == 2:
+            stature = rng.uniform(1.55, 1.90)
+            v_pref = rng.uniform(*cfg.preferred_speed_m_s)
 
-        def speed_draw():
-            return float(np.clip(v_pref * rng.uniform(0.7, 1.3), cfg.speed_min_m_s, cfg.speed_max_m_s))
-    if version < 3:
+            def speed_draw():
+                return float(np.clip(v_pref * rng.uniform(0.7, 1.3), cfg.speed_min_m_s, cfg.speed_max_m_s))
         speed_target, turn_target, segs = _segment_targets(n, rate_hz, cfg, rng, speed_draw)
     start = int(2.0 * rate_hz)
     speed_target[:start] = 0.0  # every walk starts standing still (2 s target)

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ckanio.data.synthetic.hand import handheld_v3
+from ckanio.data.synthetic.hand import hand_sway, handheld_v3
 from ckanio.data.synthetic.walkers import Walker
 from ckanio.utils.geometry import (
     quat_conj,
@@ -99,10 +99,7 @@ def placement_attitude(kind: str, step_phase: np.ndarray, walking: np.ndarray, r
         osc = quat_mul(_axis_angle(y, wobble), _axis_angle(x, 0.5 * wobble))
         if version >= 2:
             offset[:, 2] = (rng.uniform(0.9, 2.6) - 1.0) * bounce
-            # the hand's own sway in a direction of its own, at the step frequency: 0.5-3 cm
-            sway = rng.uniform(0.005, 0.03) * walking * np.sin(step_phase + rng.uniform(0, 2 * np.pi))
-            direction = rng.uniform(0, 2 * np.pi)
-            offset[:, 0], offset[:, 1] = np.cos(direction) * sway, np.sin(direction) * sway
+            offset[:, :2] = hand_sway(step_phase, walking, rng)
     elif kind == "pocket":
         # screen facing forward or backward, top of the phone up or down the thigh
         base = quat_mul(_axis_angle(x, np.full(1, np.pi / 2 * rng.choice([-1, 1]))),
