@@ -14,7 +14,8 @@
    The copy convolves T_1..T_n only and adds that share as a bias over output positions, computed once per
    input length: 1/(n+1) fewer multiply-adds in every KAN layer (20 % at degree 4), the same result. The basis
    is computed by the three-term recurrence (no arccos/cos), which equals the paper's trig form to float
-   rounding.
+   rounding, written straight into the convolution's input layout (ckanio/models/layers/chebykan_layout.py: one
+   pass per term, no stack or copy; the terms' signs folded into the kernel).
 """
 
 from __future__ import annotations
@@ -25,21 +26,22 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from ckanio.models.layers.chebykan import ChebyKANConv1d, chebyshev_terms
+from ckanio.models.layers.chebykan import ChebyKANConv1d
+from ckanio.models.layers.chebykan_layout import layout_basis, layout_kernel, t0_kernel
 
 
 class FoldedChebyKANConv1d(nn.Module):
-    """ChebyKANConv1d for inference: T_1..T_n convolved, T_0's share added as a per-position bias, plus a bias
-    (from a folded BatchNorm). (B, C_in, L) -> (B, C_out, L_out)."""
+    """ChebyKANConv1d for inference: T_1..T_n convolved (sign-alternated, term-major: chebykan_layout.py), T_0's share
+    added as a per-position bias, plus a bias (from a folded BatchNorm). (B, C_in, L) -> (B, C_out, L_out)."""
 
     def __init__(self, layer: ChebyKANConv1d, bias: torch.Tensor | None = None) -> None:
         super().__init__()
-        c_out, c_in, n1, k = layer.out_channels, layer.in_channels, layer.degree + 1, layer.kernel_size
-        w = layer.weight.detach().view(c_out, c_in, n1, k)
+        c_out, c_in, k = layer.out_channels, layer.in_channels, layer.kernel_size
+        w = layer.weight.detach()
         self.in_channels, self.out_channels, self.degree = c_in, c_out, layer.degree
         self.kernel_size, self.stride = k, layer.stride
-        self.register_buffer("weight", w[:, :, 1:].reshape(c_out, c_in * layer.degree, k).contiguous())
-        self.register_buffer("weight0", w[:, :, 0].sum(1, keepdim=True).transpose(0, 1).contiguous())  # (1, C_out, k)
+        self.register_buffer("weight", layout_kernel(w, c_in, layer.degree).contiguous())            # (C_out, n*C_in, k)
+        self.register_buffer("weight0", t0_kernel(w, c_in, layer.degree).transpose(0, 1).contiguous())  # (1, C_out, k)
         self.register_buffer("bias", torch.zeros(c_out) if bias is None else bias.detach().clone())
         self.register_buffer("base_weight", None if layer.base_weight is None  # (C_out, C_in, k)
                              else layer.base_weight.detach().clone())
@@ -58,8 +60,7 @@ class FoldedChebyKANConv1d(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         b, c, length = x.shape
-        basis = chebyshev_terms(torch.tanh(x), self.degree)[:, :, 1:].flatten(1, 2)      # (B, C_in*n, L)
-        y = F.conv1d(basis, self.weight, stride=self.stride, padding=self.kernel_size // 2)
+        y = F.conv1d(layout_basis(x, self.degree), self.weight, stride=self.stride, padding=self.kernel_size // 2)
         if self.base_weight is not None:  # the base branch's silu convolution (a working form, not the paper's)
             y = y + F.conv1d(F.silu(x), self.base_weight, stride=self.stride, padding=self.kernel_size // 2)
         return y + (self.t0_share(length, y) + self.bias[:, None])

@@ -73,8 +73,13 @@ class CKANIOConfig:
     """Chebyshev degree n (the paper's n = 4)."""
     stem_kernel: int = 7
     kernel_size: int = 3
-    chebyshev: str = "trig"
-    """"trig" (the paper's cos(n arccos tanh x)) or "recurrence" (same values, no arccos)."""
+    chebyshev: str = "layout"
+    """How T_n(tanh x) is evaluated; every choice is the same function, to float rounding (tests/test_chebykan*.py):
+    "layout" (the default since 2026-12-17, by measurement: the recurrence written straight into the convolution's
+    input, T_0 as a bias, a hand-written backward; ckanio/models/layers/chebykan_layout.py; benchmarks/kan_layout.py
+    measures it against the rest), "trig" (the paper's eq. (3) literally, cos(n arccos tanh x)), "recurrence" (no
+    arccos, through autograd), "fused" (the recurrence with a hand-written backward). Not part of a method's
+    identity (ckanio/study/identity.py), like compile."""
     eksa: bool = True
     """False gives the paper's "w/o EKSA" ablation (ResCKAN straight into the head)."""
     eksa_order: int = 2

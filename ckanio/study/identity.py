@@ -19,11 +19,13 @@ import json
 from typing import Any
 
 NOT_THE_METHOD = {
+    "args": {"chebyshev"},  # how T_n(tanh x) is evaluated: the same polynomials each way (ckanio/models/ckanio.py)
     "train": {"seed", "device", "compile", "epoch_snapshots"},
     "windows": {"frame_targets", "forward_axis", "history"},  # set by the plan from the model and protocol
 }
 """Settings that do not make another method: the seed (runs of several seeds are one method's
-samples) and how a run was executed; and the window fields the plan derives from the model."""
+samples) and how a run was executed (CKANIO's ``chebyshev``: trig, recurrence, fused or layout evaluate the same
+polynomials); and the window fields the plan derives from the model."""
 NOT_THE_MATRIX = {"columns", "methods", "synthetic", "split_seed", "tuned_lr", "tuning", "tune_from"}
 """A matrix's settings without its cells (columns, methods; which walks: checked apart) and without what LR
 tuning chose or where it was taken from (the rule, ``tune_lr``, is the method; the LR it picked is its outcome)."""

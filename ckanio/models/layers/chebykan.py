@@ -27,7 +27,10 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from ckanio.models.layers.chebykan_layout import layout_basis, layout_kernel, t0_kernel, t0_share
+
 CLIP_EPS = 1e-6
+METHODS = ("trig", "recurrence", "fused", "layout")
 
 
 def chebyshev_terms(u: torch.Tensor, degree: int) -> torch.Tensor:
@@ -66,7 +69,8 @@ def chebyshev_basis(x: torch.Tensor, degree: int, method: str = "trig") -> torch
 
     ``method="trig"`` is the paper's form cos(n arccos(tanh x)); ``"recurrence"`` computes the
     same polynomials by T_{n+1} = 2 u T_n - T_{n-1} (u = tanh x) without arccos, through autograd;
-    ``"fused"`` does the same with a hand-written backward that keeps only u (fastest).
+    ``"fused"`` does the same with a hand-written backward that keeps only u; ``"layout"`` is the recurrence a layer
+    writes straight into its convolution's input (chebykan_layout.py); as a stack here it is the recurrence.
     """
     u = torch.tanh(x)
     if method == "trig":
@@ -75,7 +79,7 @@ def chebyshev_basis(x: torch.Tensor, degree: int, method: str = "trig") -> torch
         return torch.cos(theta.unsqueeze(-2) * n.view(-1, 1))      # eq. (3)
     if method == "fused":
         return _FusedChebyshev.apply(x, degree)
-    if method == "recurrence":
+    if method in ("recurrence", "layout"):
         return chebyshev_terms(u, degree)
     raise ValueError(f"unknown Chebyshev method {method!r}")
 
@@ -86,6 +90,10 @@ class ChebyKANConv1d(nn.Module):
     def __init__(self, in_channels: int, out_channels: int, kernel_size: int = 3, stride: int = 1,
                  degree: int = 4, method: str = "trig", base: bool = False) -> None:
         super().__init__()
+        if method not in METHODS:
+            raise ValueError(f"unknown Chebyshev method {method!r}; one of {', '.join(METHODS)}")
+        if method == "layout" and degree < 1:
+            raise ValueError("chebyshev 'layout' needs degree >= 1")
         self.in_channels, self.out_channels = in_channels, out_channels
         self.kernel_size, self.stride, self.degree, self.method = kernel_size, stride, degree, method
         # (C_out, C_in*(n+1), k); ChebyKAN's initialisation: std 1 / sqrt(fan_in of the basis stack)
@@ -102,9 +110,15 @@ class ChebyKANConv1d(nn.Module):
         return b.flatten(1, 2)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        y = F.conv1d(self.basis(x), self.weight, stride=self.stride, padding=self.kernel_size // 2)
+        pad = self.kernel_size // 2
+        if self.method == "layout":  # T_1..T_n written into the convolution's input, T_0 as a bias (chebykan_layout.py)
+            w = layout_kernel(self.weight, self.in_channels, self.degree)
+            y = F.conv1d(layout_basis(x, self.degree), w, stride=self.stride, padding=pad)
+            y = y + t0_share(t0_kernel(self.weight, self.in_channels, self.degree), x.shape[-1], self.stride, pad)
+        else:
+            y = F.conv1d(self.basis(x), self.weight, stride=self.stride, padding=pad)
         if self.base_weight is not None:
-            y = y + F.conv1d(F.silu(x), self.base_weight, stride=self.stride, padding=self.kernel_size // 2)
+            y = y + F.conv1d(F.silu(x), self.base_weight, stride=self.stride, padding=pad)
         return y
 
     def coefficients(self) -> torch.Tensor:
