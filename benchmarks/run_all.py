@@ -5,7 +5,8 @@
 Runs (NAMES): attention_scaling (EKSA, compiled EKSA, softmax, exact Pearson kernel), throughput
 (training, inference, latency, FLOP/s vs matmul peak, profile, window pipeline), compile_payoff
 (eager vs torch.compile, training and inference, compile time, share of the matmul peak),
-inference (1 h of IMU per backend, streaming latency, the speed goals), eksa_gap (the finite map
+inference (1 h of IMU per backend, streaming latency, the speed goals), kan_layout (the cheaper Chebyshev-KAN
+convolution, each step alone), infer_hour (1 h of IMU through `workbench infer` end to end), eksa_gap (the finite map
 vs exp(rho^2)), recording_speed (1 h into a .rrd), viewer_speed (7 models x 10 walks) and the
 end-to-end `workbench demo --no-view` wall time. The other benchmark scripts are studies or need a study's runs;
 SEPARATE says why each is not run by default, the run prints that list, and ``--with NAME`` runs one as its own
@@ -47,8 +48,8 @@ def demo_wall_time() -> dict:
             "baselines": summary.get("baselines")}
 
 
-NAMES = ("attention_scaling", "throughput", "compile_payoff", "inference", "eksa_gap", "recording_speed",
-         "viewer_speed", "demo")
+NAMES = ("attention_scaling", "throughput", "compile_payoff", "inference", "kan_layout", "infer_hour", "eksa_gap",
+         "recording_speed", "viewer_speed", "demo")
 SEPARATE = {
     "analyze_speed": "needs a matrix column of finished runs (--column); about 10 s once they exist",
     "design_choices": "12 minutes of training: the design-choice variants",
@@ -82,7 +83,9 @@ def run_one(name: str, device: str):
     import attention_scaling
     import compile_payoff
     import eksa_gap
+    import infer_hour
     import inference
+    import kan_layout
     import recording_speed
     import throughput
     import viewer_speed
@@ -95,6 +98,10 @@ def run_one(name: str, device: str):
         return compile_payoff.main(["ckanio", "ronin-resnet"], 12, HERE / "compile_payoff.json")
     if name == "inference":
         return inference.main(["ckanio", "ronin-resnet"], 72_000, HERE / "inference.json")
+    if name == "kan_layout":
+        return kan_layout.main([])
+    if name == "infer_hour":
+        return infer_hour.main([])
     if name == "eksa_gap":
         demo_runs = sorted((HERE.parent / "sessions").glob("*/checkpoint.pt"))
         return eksa_gap.main(demo_runs[-1].parent if demo_runs else None)

@@ -67,3 +67,9 @@ def test_traced_layout_layer_takes_the_functional_path_and_agrees():
 def test_unknown_method_is_refused_naming_the_choices():
     with pytest.raises(ValueError, match="trig, recurrence, fused, layout"):
         ChebyKANConv1d(2, 2, method="cosine")
+
+
+def test_the_writer_s_tanh_is_torch_tanh_to_float32_rounding():
+    """u = 2 sigmoid(2x) - 1 in the writer (cheaper than tanh): within 2.5e-7 of torch.tanh on |x| <= 20."""
+    x = torch.linspace(-20, 20, 100_001).view(1, 1, -1)
+    assert (_write(x, 1)[0, 0] - torch.tanh(x)).abs().max() <= 2.5e-7

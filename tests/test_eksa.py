@@ -29,9 +29,16 @@ def rand(*shape, seed=0):
 
 
 @pytest.mark.parametrize("normalize", ["row", "none"])
-def test_associativity_linear_equals_quadratic(normalize):
-    q, k, v = rand(2, 40, 16, seed=1), rand(2, 40, 16, seed=2), rand(2, 40, 16, seed=3)
-    torch.testing.assert_close(eksa_linear(q, k, v, 3, normalize), eksa_quadratic(q, k, v, 3, normalize))
+@pytest.mark.parametrize("length,dim", [(40, 16), (10, 32)])  # eksa_linear's two associations: L >= C and L < C
+def test_associativity_linear_equals_quadratic(normalize, length, dim):
+    q, k, v = rand(2, length, dim, seed=1), rand(2, length, dim, seed=2), rand(2, length, dim, seed=3)
+    got = eksa_linear(q, k, v, 3, normalize)
+    torch.testing.assert_close(got, eksa_quadratic(q, k, v, 3, normalize))
+    fq, fk = feature_map(q, 3), feature_map(k, 3)  # the linear form, written out
+    linear = fq @ (fk.transpose(-2, -1) @ v)
+    if normalize == "row":
+        linear = linear / (fq @ fk.sum(dim=-2).unsqueeze(-1))
+    torch.testing.assert_close(got, linear)
 
 
 def test_pearson_kernel_is_exp_of_squared_correlation_and_invariant():

@@ -152,6 +152,39 @@ def test_compile_policy(monkeypatch):
         check_train(TrainConfig(compile="on"), model_info("ckanio"))
 
 
+def test_auto_backend_says_which_and_why(monkeypatch):
+    from ckanio.deploy.backends import AUTO_MIN_BATCHES, auto_backend
+    assert auto_backend("torch", 10**6) == ("torch", "--backend torch")
+    name, why = auto_backend("auto", 70)  # one hour of IMU at batch 1024
+    assert name == "torch" and "70 batch(es) < " in why and "repay compiling" in why
+    import ckanio.utils.torch_compile as c
+    if not c.compiler_missing():
+        assert auto_backend("auto", AUTO_MIN_BATCHES)[0] == "compiled"
+    monkeypatch.setattr(c.shutil, "which", lambda name: None)
+    assert auto_backend("auto", 10**6) == ("torch", "auto: no C/C++ compiler to compile with")
+    with pytest.raises(UsageError, match="is not one of auto, torch"):
+        auto_backend("tpu", 1)
+
+
+def test_eager_backend_runs_a_big_batch_in_chunks_with_the_same_result(tiny_run):
+    """The torch backend splits a KAN network's batch into TORCH_CHUNK windows (fewer page faults): the same
+    velocities, and the module sees no call above the chunk. Other networks run whole batches."""
+    from ckanio.deploy.backends import TORCH_CHUNK, Backend, eager_chunk
+    from ckanio.models import create_model
+    from ckanio.storage.run_folder import load_model
+    assert eager_chunk(create_model("ronin-resnet")) is None and eager_chunk(create_model("ckanio")) == TORCH_CHUNK
+    model = load_model(tiny_run)
+    runner = Backend(model, "torch", batch_size=1024)
+    seen = []
+    runner.model.register_forward_pre_hook(lambda m, a: seen.append(len(a[0])))
+    x = torch.randn(TORCH_CHUNK * 2 + 17, 6, 200, generator=torch.Generator().manual_seed(0))
+    got = runner(x)
+    assert seen == [TORCH_CHUNK, TORCH_CHUNK, 17]
+    with torch.no_grad():
+        want = runner.model(x)
+    torch.testing.assert_close(got, want, atol=1e-5, rtol=1e-5)
+
+
 def test_history_records_the_compile_columns(tiny_run):
     import csv
     rows = list(csv.DictReader((tiny_run / "history.csv").open()))
@@ -229,7 +262,8 @@ def test_every_timing_benchmark_records_the_machine():
     m = machine.stamp({"figure": 1.0}, threads=1)["machine"]
     assert m["matmul_peak_gflops"] > 0.1 and m["threads"] == 1 and m["cpu_count"] >= 1 and len(m["date"]) == 16
     timing = ["analyze_speed", "attention_scaling", "compile_payoff", "design_choices", "eksa_gap", "inference",
-              "int8_accuracy", "kan_inspect_speed", "learning_curves", "recording_speed", "run_all", "sim_to_real",
+              "infer_hour", "int8_accuracy", "kan_layout",
+              "kan_inspect_speed", "learning_curves", "recording_speed", "run_all", "sim_to_real",
               "study_converged", "throughput", "viewer_speed"]
     for name in timing:
         assert "stamp(" in (root / f"{name}.py").read_text(), name

@@ -1,13 +1,23 @@
 """Inference backends: one callable (B, 6, H*W) float32 tensor -> (B, D) velocity tensor, CPU out.
 
-    torch        the eager module under no_grad
+    torch        the eager module under no_grad, a batch run in chunks of ``TORCH_CHUNK`` windows
     compiled     torch.compile (inductor) of it; batches padded to one size, so one graph serves all
     onnxruntime  the run's model exported to ONNX (ckanio/deploy/onnx_export.py) in ONNX Runtime
     onnxruntime-int8  the same graph quantized to int8 (ckanio/deploy/quantize.py; export writes model.int8.onnx,
                  static, calibrated on training windows); not exact: its ATE change is measured, never a default
-    auto         compiled when a C/C++ compiler is present and there are at least
-                 ``AUTO_MIN_BATCHES`` batches to run (benchmarks/compile_payoff.py: inference
-                 compiles in ~9 s and gains 5-17 %, so it pays off only on hours of IMU), else torch
+    auto         the fastest exact backend for the job's size, compile's warm-up counted (``auto_backend`` says
+                 which and why): compiled when a C/C++ compiler is present and there are at least
+                 ``AUTO_MIN_BATCHES`` batches of 1024 windows, else torch. benchmarks/compile_payoff.py, 2026-12-17:
+                 with the Chebyshev basis written into the convolution's input (chebykan_layout.py) eager CKANIO
+                 infers as fast as compiled to within noise (x1.0-1.2), ResNet x1.01, and compiling costs 4-35 s
+                 (warm or cold cache), so compiling repays itself only on many hours of IMU; ONNX Runtime is
+                 slower than eager torch for both (benchmarks/inference.py).
+
+``TORCH_CHUNK``: eager inference of a network with Chebyshev-KAN layers runs in chunks of 256 windows
+(``eager_chunk``). Larger batches allocate its basis buffers (n times the layer's input) above glibc's mmap
+threshold (32 MB at most), so every call maps fresh pages and faults them in: at batch 1024 that halved CKANIO's
+rate (1,000 against 1,700-2,100 windows/s at 128-256, 2026-12-17). Other networks run whole batches: RoNIN ResNet is
+5-10 % slower in chunks (benchmarks/kan_layout.py).
 
 Every backend runs the run's inference copy (``fold=True``, ckanio/deploy/fold.py): BatchNorm folded into the
 layer before it and the KAN layers' T_0 channel turned into a bias, exact up to float rounding.
@@ -31,11 +41,18 @@ from ckanio.utils.torch_compile import compile_module, compiler_missing
 
 BACKENDS = ("auto", "torch", "compiled", "onnxruntime", "onnxruntime-int8")
 AUTO_MIN_BATCHES = 400
+TORCH_CHUNK = 256
 PRECISIONS = ("fp32", "bf16")
 
 
 def resolve_backend(name: str, n_batches: int) -> str:
     """The concrete backend for ``name`` (auto decided by the work size); raises on a bad name."""
+    return auto_backend(name, n_batches)[0]
+
+
+def auto_backend(name: str, n_batches: int) -> tuple[str, str]:
+    """(concrete backend, why) for ``name`` and a job of ``n_batches`` batches of 1024 windows; raises on a bad
+    name or a backend that cannot run here."""
     if name not in BACKENDS:
         raise UsageError(f"--backend {name!r} is not one of {', '.join(BACKENDS)}")
     if name == "compiled" and compiler_missing():
@@ -46,8 +63,21 @@ def resolve_backend(name: str, n_batches: int) -> str:
         except ImportError:
             raise UsageError(f"--backend {name} needs onnxruntime: pip install -e '.[onnx]'") from None
     if name != "auto":
-        return name
-    return "compiled" if not compiler_missing() and n_batches >= AUTO_MIN_BATCHES else "torch"
+        return name, f"--backend {name}"
+    if compiler_missing():
+        return "torch", "auto: no C/C++ compiler to compile with"
+    if n_batches >= AUTO_MIN_BATCHES:
+        return "compiled", f"auto: {n_batches} batches >= {AUTO_MIN_BATCHES}, enough to repay compiling"
+    return "torch", (f"auto: {n_batches} batch(es) < {AUTO_MIN_BATCHES}, too few to repay compiling "
+                     "(eager is within noise of compiled per batch)")
+
+
+def eager_chunk(model: torch.nn.Module) -> int | None:
+    """TORCH_CHUNK for a network with Chebyshev-KAN layers (trained or folded), None (whole batches) for any other."""
+    from ckanio.deploy.fold import FoldedChebyKANConv1d
+    from ckanio.models.layers.chebykan import ChebyKANConv1d
+    kan = any(isinstance(m, (ChebyKANConv1d, FoldedChebyKANConv1d)) for m in model.modules())
+    return TORCH_CHUNK if kan else None
 
 
 class Backend:
@@ -63,6 +93,7 @@ class Backend:
         self.model = inference_copy(model) if fold else model.eval()
         self.device = device or next(model.parameters()).device
         self.fn = compile_module(self.model) if name == "compiled" else self.model
+        self.chunk = eager_chunk(self.model) if name == "torch" else None
         self.session = None
         if name.startswith("onnxruntime"):
             from ckanio.deploy.onnx_export import onnx_session
@@ -87,5 +118,8 @@ class Backend:
         if self.name == "compiled" and n < self.batch_size:  # one static shape: pad, then drop the padding
             x = torch.cat([x, x[-1:].expand(self.batch_size - n, *x.shape[1:])])
         with self._autocast():
-            out = self.fn(x.to(self.device))
+            if self.chunk and n > self.chunk:  # see TORCH_CHUNK: the same windows, fewer page faults
+                out = torch.cat([self.fn(x[i:i + self.chunk].to(self.device)) for i in range(0, n, self.chunk)])
+            else:
+                out = self.fn(x.to(self.device))
         return out[:n].float().cpu()

@@ -22,7 +22,7 @@ import numpy as np
 
 from ckanio.config.experiment import ExperimentConfig
 from ckanio.data.dataset import DataSpec, load_dataset
-from ckanio.deploy.backends import Backend, resolve_backend
+from ckanio.deploy.backends import Backend, auto_backend, resolve_backend
 from ckanio.deploy.streaming import StreamingOdometry
 from ckanio.eval.evaluate import (
     evaluate_model,
@@ -38,9 +38,9 @@ from ckanio.utils.errors import OutputError, RunError
 from ckanio.utils.progress import Progress, log
 
 
-def _backend(run: Path, model, name: str, n_batches: int, batch: int) -> Backend:
-    concrete = resolve_backend(name, n_batches)
-    return Backend(model, concrete, batch, onnx_path=Path(run) / "export" / "model.onnx")
+def _backend(run: Path, model, name: str, n_batches: int, batch: int) -> tuple[Backend, str]:
+    concrete, why = auto_backend(name, n_batches)
+    return Backend(model, concrete, batch, onnx_path=Path(run) / "export" / "model.onnx"), why
 
 
 def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet: bool = False) -> dict:
@@ -57,8 +57,8 @@ def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet:
     sequences = load_dataset(spec, rate_hz=cfg.windows.rate_hz)
     windows = per_sequence_windows(sequences, cfg.windows)
     batch = max(1, 1024 // cfg.windows.history)
-    runner = _backend(run, model, backend, sum(-(-len(w) // batch) for w in windows), batch)
-    log(f"infer {len(sequences)} sequence(s) with {cfg.model} ({runner.name})", quiet)
+    runner, why = _backend(run, model, backend, sum(-(-len(w) // batch) for w in windows), batch)
+    log(f"infer {len(sequences)} sequence(s) with {cfg.model}, backend {runner.name} ({why})", quiet)
     t0 = time.monotonic()
     results = evaluate_model(model, sequences, cfg.windows, device="cpu", quiet=quiet, windows=windows, backend=runner)
     seconds = time.monotonic() - t0

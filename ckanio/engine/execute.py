@@ -21,7 +21,7 @@ import torch
 from ckanio.config.experiment import FORMAT_VERSION, ExperimentConfig
 from ckanio.data.dataset import DataSpec, load_dataset
 from ckanio.data.windows import WindowSet
-from ckanio.deploy.backends import Backend, resolve_backend
+from ckanio.deploy.backends import Backend, auto_backend, resolve_backend
 from ckanio.engine import distributed as dist
 from ckanio.engine.plan import RunPlan, init_provenance, resolve
 from ckanio.engine.trainer import train
@@ -157,11 +157,11 @@ def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str
         spec = spec or DataSpec.parse(run_data(run_dir, config))
         sequences = load_dataset(spec, names=config["data"]["split"]["test"], rate_hz=cfg.windows.rate_hz)
     windows = per_sequence_windows(sequences, cfg.windows)
-    name = resolve_backend(backend, sum(-(-len(w) // 1024) for w in windows))
+    name, why = auto_backend(backend, sum(-(-len(w) // 1024) for w in windows))
     dev = pick_device(device)
     runner = Backend(model.to(dev), name, 1024 // cfg.windows.history, dev, run_dir / "export" / "model.onnx",
                      cfg.train.precision)  # the folded inference copy on every backend (ckanio/deploy/fold.py)
-    log(f"evaluate with backend {name}", quiet)
+    log(f"evaluate with backend {name} ({why})", quiet)
     results = evaluate_model(model, sequences, cfg.windows, device=device, quiet=quiet, windows=windows, backend=runner)
     extra = {"model": cfg.model, "data": str(data or cfg.data), "backend": name}
     speed = config["data"].get("train_mean_speed_m_s")

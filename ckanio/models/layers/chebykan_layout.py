@@ -14,6 +14,8 @@ over, and at inference batch sizes it is most of CKANIO's time, not the convolut
   the three-term recurrence T_i = 2u T_{i-1} - T_{i-2} becomes P_i = P_{i-2} + (2 s_i s_{i-1}) u P_{i-1}: one fused
   multiply-add (``torch.addcmul``) per term, written in place. The signs go into the kernel (W_i s_i), so the
   convolution's result is that of eq. (4).
+- u = tanh x is computed as 2 sigmoid(2x) - 1 (the same function; float32 results within 2e-7 of torch.tanh, and
+  sigmoid is ~3.5x cheaper than tanh on an AVX2 CPU, 2026-12-17).
 - Backward by hand (``_LayoutBasis``): dP_i/du = s_i i U_{i-1}(u) with the second-kind polynomials U, themselves
   sign-alternated the same way; du/dx = 1 - u^2. It keeps only the buffer (which the convolution keeps anyway).
 
@@ -52,7 +54,8 @@ def _write(x: torch.Tensor, degree: int) -> torch.Tensor:
     b, c, length = x.shape
     out = torch.empty(b, degree, c, length, dtype=x.dtype, device=x.device)
     s = signs(degree)
-    u = torch.tanh(x, out=out[:, 0])
+    u = out[:, 0]  # u = tanh x = 2 sigmoid(2x) - 1, in place: sigmoid is ~3.5x cheaper than tanh on this CPU
+    torch.sigmoid(torch.mul(x, 2.0, out=u), out=u).mul_(2.0).sub_(1.0)
     if degree >= 2:
         torch.addcmul(torch.ones((), dtype=x.dtype, device=x.device), u, u, value=-2.0, out=out[:, 1])
     for i in range(3, degree + 1):

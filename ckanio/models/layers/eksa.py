@@ -59,13 +59,21 @@ def feature_map(x: torch.Tensor, order: int) -> torch.Tensor:
 
 def eksa_linear(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, order: int = 2,
                 normalize: str = "row") -> torch.Tensor:
-    """f_Q (f_K^T V): (B, L, C) x3 -> (B, L, C), O(L C^2) time and O(L C + C^2) memory."""
+    """f_Q f_K^T V: (B, L, C) x3 -> (B, L, C), in O(L C min(L, C)) time.
+
+    The product is associated the cheaper way, which is the same number to float rounding: f_Q (f_K^T V), the
+    linear form (2 L C^2 multiply-adds, O(L C + C^2) memory), when L >= C; (f_Q f_K^T) V (2 L^2 C, O(L^2)) when
+    L < C, as in CKANIO's default (L = 25 tokens of C = 128 channels: 5x fewer multiply-adds)."""
+    if normalize not in ("row", "none"):
+        raise ValueError(f"unknown normalize {normalize!r}")
     fq, fk = feature_map(q, order), feature_map(k, order)
+    if q.shape[-2] < q.shape[-1]:
+        a = fq @ fk.transpose(-2, -1)                        # (B, L, L)
+        out = a @ v
+        return out / a.sum(dim=-1, keepdim=True) if normalize == "row" else out
     out = fq @ (fk.transpose(-2, -1) @ v)                    # (B, L, C) @ (B, C, C)
     if normalize == "row":
         out = out / (fq @ fk.sum(dim=-2).unsqueeze(-1))      # (B, L, C) @ (B, C, 1) -> (B, L, 1)
-    elif normalize != "none":
-        raise ValueError(f"unknown normalize {normalize!r}")
     return out
 
 
