@@ -8,7 +8,9 @@
    RoNIN ResNet, interleaved round by round (this machine's speed drifts 20-40 % within minutes);
 4. inference of the inference copy (ckanio/deploy/fold.py) at batch 1024: the former basis (a stack, sliced and
    flattened) against the layout, each called whole and in chunks of TORCH_CHUNK (ckanio/deploy/backends.py),
-   beside RoNIN ResNet's.
+   beside RoNIN ResNet's; the layout and ResNet both with every convolution channels-last (the default,
+   ckanio/deploy/channels_last.py) and in plain NCW (``channels_last.ncw()``); and the two backends ``auto`` chooses
+   between (ckanio/deploy/backends.py), torch and compiled, with the compile time and the batches that repay it.
 
 Every figure is a median over rounds, with the fp32 matmul peak measured in the same run (benchmarks/machine.py).
 Writes benchmarks/kan_layout.json.
@@ -19,6 +21,7 @@ Writes benchmarks/kan_layout.json.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import statistics
 import sys
@@ -35,6 +38,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ckanio.deploy.backends import TORCH_CHUNK  # noqa: E402
+from ckanio.deploy.channels_last import ncw  # noqa: E402
 from ckanio.deploy.fold import FoldedChebyKANConv1d, inference_copy  # noqa: E402
 from ckanio.models import create_model  # noqa: E402
 from ckanio.models.layers.chebykan import ChebyKANConv1d, chebyshev_basis, chebyshev_terms  # noqa: E402
@@ -142,15 +146,22 @@ def infer_fns(batch: int = 1024) -> tuple[dict, float]:
     with torch.no_grad():
         err = float((old(x[:64]) - ck(x[:64])).abs().max())
 
-    def whole(m):
-        return lambda: m(x)
+    def whole(m, layout=contextlib.nullcontext):
+        def f():
+            with layout():
+                return m(x)
+        return f
 
-    def chunked(m):
-        return lambda: [m(x[i:i + TORCH_CHUNK]) for i in range(0, batch, TORCH_CHUNK)]
-    return ({"ckanio, former basis, whole batch": whole(old), "ckanio, former basis, chunked": chunked(old),
+    def chunked(m, layout=contextlib.nullcontext):
+        def f():
+            with layout():
+                return [m(x[i:i + TORCH_CHUNK]) for i in range(0, batch, TORCH_CHUNK)]
+        return f
+    return ({"ckanio, former basis, whole batch": whole(old, ncw), "ckanio, former basis, chunked": chunked(old, ncw),
+             "ckanio, layout NCW, whole batch": whole(ck, ncw), "ckanio, layout NCW, chunked": chunked(ck, ncw),
              "ckanio, layout, whole batch": whole(ck), "ckanio, layout, chunked": chunked(ck),
+             "ronin-resnet NCW, whole batch": whole(resnet, ncw), "ronin-resnet NCW, chunked": chunked(resnet, ncw),
              "ronin-resnet, whole batch": whole(resnet), "ronin-resnet, chunked": chunked(resnet)}, err)
-    # the backend chunks KAN networks only (ckanio/deploy/backends.py, eager_chunk): ResNet's default is the whole batch
 
 
 def main(argv=None) -> dict:
@@ -177,14 +188,35 @@ def main(argv=None) -> dict:
     for k, v in result["train_win_s"].items():
         print(f"training step, batch 512, eager: {k} {v:.0f} windows/s ({v / base:.2f}x ResNet)", flush=True)
     fns, err = infer_fns()
+    result["compile_seconds"] = {}
+    for name in ("ckanio", "ronin-resnet"):  # what backend "auto" chooses between: torch and compiled, as Backends
+        from ckanio.deploy.backends import Backend
+        x = torch.randn(1024, 6, 200)
+        for kind in ("torch", "compiled"):
+            runner = Backend(create_model(name).eval(), kind, batch_size=1024)
+            first = timed(lambda runner=runner: runner(x))
+            if kind == "compiled":
+                result["compile_seconds"][name] = first
+            fns[f"{name}, backend {kind}"] = lambda runner=runner, x=x: runner(x)
     with torch.no_grad():
         infer = interleaved(fns, args.rounds)
     result["infer_win_s"] = {k: 1024 / v for k, v in infer.items()}
     result["former_vs_layout_max_abs_difference"] = err
     r = result["infer_win_s"]
     result["infer_ratios"] = {"layout chunked / former whole": r["ckanio, layout, chunked"] / r["ckanio, former basis, whole batch"],
+                              "ckanio channels-last / NCW, chunked": r["ckanio, layout, chunked"] / r["ckanio, layout NCW, chunked"],
+                              "resnet channels-last / NCW, whole": r["ronin-resnet, whole batch"] / r["ronin-resnet NCW, whole batch"],
                               "ckanio / ronin-resnet, each as the torch backend runs it":
-                                  r["ckanio, layout, chunked"] / r["ronin-resnet, whole batch"]}
+                                  r["ckanio, layout, chunked"] / r["ronin-resnet, chunked"]}
+    for name in ("ckanio", "ronin-resnet"):
+        c = result["compile_seconds"][name]
+        gain = r[f"{name}, backend compiled"] / r[f"{name}, backend torch"]
+        per_batch = 1024 / r[f"{name}, backend torch"]
+        repaid = c / (per_batch * (1 - 1 / gain)) if gain > 1 else float("inf")
+        result["infer_ratios"][f"{name} compiled / torch backend"] = gain
+        result.setdefault("compile_repaid_after_batches", {})[name] = repaid if repaid != float("inf") else None
+        print(f"backend compiled / torch for {name}: x{gain:.2f}, compile {c:.1f} s, repaid after "
+              f"{repaid:.0f} batches of 1024", flush=True)
     for k, v in r.items():
         print(f"inference copy, batch 1024 (chunks of {TORCH_CHUNK}): {k} {v:.0f} windows/s", flush=True)
     result["seconds"] = time.perf_counter() - t0

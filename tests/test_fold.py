@@ -8,6 +8,7 @@ import pytest
 import torch
 import torch.nn as nn
 
+from ckanio.deploy.channels_last import ncw
 from ckanio.deploy.fold import FoldedChebyKANConv1d, inference_copy
 from ckanio.models import create_model, list_models
 from ckanio.models.layers.chebykan import ChebyKANConv1d
@@ -40,6 +41,9 @@ def test_the_inference_copy_is_the_same_function(name):
         folded = inference_copy(model)
         out = folded(x)
     torch.testing.assert_close(out, ref, rtol=1e-5, atol=1e-5)
+    with torch.no_grad(), ncw():  # the plain NCW forms (what tracing, ONNX export and compile run) agree too
+        torch.testing.assert_close(folded(x), ref, rtol=1e-5, atol=1e-5)
+    assert not any(isinstance(m, nn.Conv1d) for m in folded.modules()), "a convolution was left NCW"
     assert not any(isinstance(m, nn.BatchNorm1d) for m in folded.modules()), "a BatchNorm was left unfolded"
     assert not any(isinstance(m, ChebyKANConv1d) for m in folded.modules())
     assert any(isinstance(m, nn.BatchNorm1d) for m in model.modules()) == (folded.folded_batchnorms > 0)
@@ -62,3 +66,22 @@ def test_the_folded_copy_exports_to_onnx():
     model, n = _model("ckanio")
     folded = inference_copy(model)
     assert max_difference(onnx_bytes(folded, n), model, n) < 1e-4
+
+
+def test_the_kan_layers_of_the_copy_hand_on_channels_last_memory():
+    """Each folded KAN layer's output lies in memory as (B, L, C), which the next layer reads without a copy; EKSA's
+    (B, L, C) input is then a view."""
+    model, n = _model("ckanio")
+    folded = inference_copy(model)
+    seen = []
+    for m in folded.modules():
+        if isinstance(m, FoldedChebyKANConv1d):
+            m.register_forward_hook(lambda mod, a, y: seen.append(y.transpose(1, 2).is_contiguous()))
+    with torch.no_grad():
+        folded(torch.randn(3, 6, n))
+        assert seen and all(seen)
+        seen.clear()
+        with ncw():
+            folded(torch.randn(3, 6, n))
+        assert seen and not any(seen)
+

@@ -167,12 +167,10 @@ def test_auto_backend_says_which_and_why(monkeypatch):
 
 
 def test_eager_backend_runs_a_big_batch_in_chunks_with_the_same_result(tiny_run):
-    """The torch backend splits a KAN network's batch into TORCH_CHUNK windows (fewer page faults): the same
-    velocities, and the module sees no call above the chunk. Other networks run whole batches."""
-    from ckanio.deploy.backends import TORCH_CHUNK, Backend, eager_chunk
-    from ckanio.models import create_model
+    """The torch backend splits a batch into TORCH_CHUNK windows (fewer page faults): the same velocities, and the
+    module sees no call above the chunk."""
+    from ckanio.deploy.backends import TORCH_CHUNK, Backend
     from ckanio.storage.run_folder import load_model
-    assert eager_chunk(create_model("ronin-resnet")) is None and eager_chunk(create_model("ckanio")) == TORCH_CHUNK
     model = load_model(tiny_run)
     runner = Backend(model, "torch", batch_size=1024)
     seen = []

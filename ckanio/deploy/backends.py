@@ -7,23 +7,16 @@
                  static, calibrated on training windows); not exact: its ATE change is measured, never a default
     auto         the fastest exact backend for the job's size, compile's warm-up counted (``auto_backend`` says
                  which and why): compiled when a C/C++ compiler is present and there are at least
-                 ``AUTO_MIN_BATCHES`` batches of 1024 windows, else torch. benchmarks/compile_payoff.py, 2026-12-17:
-                 with the Chebyshev basis written into the convolution's input (chebykan_layout.py) eager CKANIO
-                 infers as fast as compiled to within noise (x1.0-1.2), ResNet x1.01, and compiling costs 4-35 s
-                 (warm or cold cache), so compiling repays itself only on many hours of IMU; ONNX Runtime is
-                 slower than eager torch for both (benchmarks/inference.py).
+                 ``AUTO_MIN_BATCHES`` batches of 1024 windows, else torch. benchmarks/compile_payoff.py, 2026-12-17
+                 (the Chebyshev basis written into the convolution's input, chebykan_layout.py): compiled CKANIO
+                 infers x1.19 faster than eager and compiles in 23 s (cold cache), repaid after 240 batches, about
+                 3.4 h of 200 Hz IMU at stride 10; RoNIN ResNet x1.04, repaid after 272. 400 keeps a 1.7x margin.
 
-``TORCH_CHUNK``: eager inference of a network with Chebyshev-KAN layers runs in chunks of 256 windows
-(``eager_chunk``). Larger batches allocate its basis buffers (n times the layer's input) above glibc's mmap
-threshold (32 MB at most), so every call maps fresh pages and faults them in: at batch 1024 that halved CKANIO's
-rate (1,000 against 1,700-2,100 windows/s at 128-256, 2026-12-17). Other networks run whole batches: RoNIN ResNet is
-5-10 % slower in chunks (benchmarks/kan_layout.py).
-
-Every backend runs the run's inference copy (``fold=True``, ckanio/deploy/fold.py): BatchNorm folded into the
-layer before it and the KAN layers' T_0 channel turned into a bias, exact up to float rounding.
-
-``precision="bf16"`` runs the torch backends under bfloat16 autocast (meant for CUDA; on a CPU
-without bf16 matrix units it is slower); predictions come back as float32.
+``TORCH_CHUNK``: eager inference runs in chunks of 256 windows. Larger batches allocate CKANIO's basis buffers (n
+times a layer's input) above glibc's mmap threshold (32 MB at most), so every call maps fresh pages and faults them
+in: at batch 1024 that halved CKANIO's rate (1,000 against 1,700-2,100 windows/s at 128-256, 2026-12-17). With the
+channels-last convolutions of the inference copy (ckanio/deploy/channels_last.py) RoNIN ResNet is faster in chunks
+too (x1.13, benchmarks/kan_layout.py), so every network runs that way.
 """
 
 from __future__ import annotations
@@ -68,16 +61,7 @@ def auto_backend(name: str, n_batches: int) -> tuple[str, str]:
         return "torch", "auto: no C/C++ compiler to compile with"
     if n_batches >= AUTO_MIN_BATCHES:
         return "compiled", f"auto: {n_batches} batches >= {AUTO_MIN_BATCHES}, enough to repay compiling"
-    return "torch", (f"auto: {n_batches} batch(es) < {AUTO_MIN_BATCHES}, too few to repay compiling "
-                     "(eager is within noise of compiled per batch)")
-
-
-def eager_chunk(model: torch.nn.Module) -> int | None:
-    """TORCH_CHUNK for a network with Chebyshev-KAN layers (trained or folded), None (whole batches) for any other."""
-    from ckanio.deploy.fold import FoldedChebyKANConv1d
-    from ckanio.models.layers.chebykan import ChebyKANConv1d
-    kan = any(isinstance(m, (ChebyKANConv1d, FoldedChebyKANConv1d)) for m in model.modules())
-    return TORCH_CHUNK if kan else None
+    return "torch", f"auto: {n_batches} batch(es) < {AUTO_MIN_BATCHES}, too few to repay compiling"
 
 
 class Backend:
@@ -93,7 +77,7 @@ class Backend:
         self.model = inference_copy(model) if fold else model.eval()
         self.device = device or next(model.parameters()).device
         self.fn = compile_module(self.model) if name == "compiled" else self.model
-        self.chunk = eager_chunk(self.model) if name == "torch" else None
+        self.chunk = TORCH_CHUNK if name == "torch" else None
         self.session = None
         if name.startswith("onnxruntime"):
             from ckanio.deploy.onnx_export import onnx_session

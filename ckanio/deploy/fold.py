@@ -16,6 +16,8 @@
    is computed by the three-term recurrence (no arccos/cos), which equals the paper's trig form to float
    rounding, written straight into the convolution's input layout (ckanio/models/layers/chebykan_layout.py: one
    pass per term, no stack or copy; the terms' signs folded into the kernel).
+3. Every convolution (plain and KAN) run channels-last (ckanio/deploy/channels_last.py): the same numbers, a faster
+   oneDNN convolution on a CPU; under tracing, ONNX export and compile the plain NCW forms run.
 """
 
 from __future__ import annotations
@@ -26,8 +28,9 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from ckanio.deploy.channels_last import conv_nwc, eager, kernel4, to_channels_last
 from ckanio.models.layers.chebykan import ChebyKANConv1d
-from ckanio.models.layers.chebykan_layout import layout_basis, layout_kernel, t0_kernel
+from ckanio.models.layers.chebykan_layout import layout_basis, layout_kernel, nwc_basis, t0_kernel
 
 
 class FoldedChebyKANConv1d(nn.Module):
@@ -45,6 +48,7 @@ class FoldedChebyKANConv1d(nn.Module):
         self.register_buffer("bias", torch.zeros(c_out) if bias is None else bias.detach().clone())
         self.register_buffer("base_weight", None if layer.base_weight is None  # (C_out, C_in, k)
                              else layer.base_weight.detach().clone())
+        self.register_buffer("weight4", kernel4(self.weight), persistent=False)  # channels-last (ckanio/deploy/channels_last.py)
         self._t0: dict[int, torch.Tensor] = {}
 
     def t0_share(self, length: int, like: torch.Tensor) -> torch.Tensor:
@@ -60,7 +64,11 @@ class FoldedChebyKANConv1d(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         b, c, length = x.shape
-        y = F.conv1d(layout_basis(x, self.degree), self.weight, stride=self.stride, padding=self.kernel_size // 2)
+        pad = self.kernel_size // 2
+        if eager():  # channels-last: output memory (B, L_out, C_out), which the next layer reads as it is
+            y = conv_nwc(nwc_basis(x, self.degree), self.weight4.to(x.dtype), None, self.stride, pad)
+        else:
+            y = F.conv1d(layout_basis(x, self.degree), self.weight, stride=self.stride, padding=pad)
         if self.base_weight is not None:  # the base branch's silu convolution (a working form, not the paper's)
             y = y + F.conv1d(F.silu(x), self.base_weight, stride=self.stride, padding=self.kernel_size // 2)
         return y + (self.t0_share(length, y) + self.bias[:, None])
@@ -123,6 +131,7 @@ def inference_copy(model: nn.Module) -> nn.Module:
     out = copy.deepcopy(model).eval()
     for m in list(out.modules()):
         _fold_children(m)
+    out.channels_last_convolutions = to_channels_last(out)
     for p in out.parameters():
         p.requires_grad_(False)
     out.folded_batchnorms = sum(isinstance(m, nn.Identity) for m in out.modules())

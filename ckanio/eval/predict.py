@@ -7,7 +7,7 @@ import torch
 import torch.nn as nn
 
 from ckanio.data.windows import WindowSet
-from ckanio.deploy.backends import eager_chunk
+from ckanio.deploy.backends import TORCH_CHUNK
 
 
 @torch.no_grad()
@@ -23,13 +23,13 @@ def predict_with_frames(model: nn.Module, windows: WindowSet, batch_size: int = 
                         device: torch.device | None = None, backend=None) -> tuple[np.ndarray, np.ndarray | None]:
     """``predict``, and for a model in the canonical frame (ckanio/models/canonical.py) the (M, 2, 2) frame of every
     window (rows e1, e2 in world coordinates; None for any other model). In eager torch both come from one pass;
-    another backend's velocities get the frames from the torch model beside them. Without a backend a network with
-    Chebyshev-KAN layers runs in batches of at most ``TORCH_CHUNK`` windows (ckanio/deploy/backends.py says why)."""
+    another backend's velocities get the frames from the torch model beside them. Without a backend the model runs in
+    batches of at most ``TORCH_CHUNK`` windows (ckanio/deploy/backends.py says why)."""
     device = device or next(model.parameters()).device
     model.eval()
     canonical = getattr(model, "canonical", False)
-    if backend is None and eager_chunk(model):
-        batch_size = min(batch_size, eager_chunk(model))
+    if backend is None:
+        batch_size = min(batch_size, TORCH_CHUNK)
     batch_size = max(1, batch_size // windows.cfg.history)  # an RNIN input holds `history` windows
     v, frames = [], []
     for x, _ in windows.batches(batch_size):

@@ -9,7 +9,9 @@ compiler. ``TrainConfig.compile`` / ``--compile``:
 - ``"auto"`` (default) compile when a compiler is present and the run is long enough to repay the
   compile time: at least ``AUTO_MIN_STEPS`` optimiser steps; otherwise eager, and the run's log
   says why. Measured on 2 CPU cores: benchmarks/compile_payoff.py (the step alone, interleaved)
-  gives CKANIO x1.73 and a 39 s compile, repaid after 87 steps; inside the real training loop
+  gave CKANIO x1.73 and a 39 s compile, repaid after 87 steps (2026-12-14); since the Chebyshev basis is written
+  straight into the convolution's input (2026-12-17) eager CKANIO is 2.2x faster and compiling gains x1.22 for a
+  70 s compile, repaid after 320 steps (RoNIN ResNet x1.11, 258 steps); inside the real training loop
   (the demo with --compile on, cold cache) epochs ran x1.1-1.3 faster and compiling two graphs
   (the full batch and each epoch's shorter last batch) added ~70 s, repaid after ~300 steps. The
   threshold keeps a 3x margin on the latter: the paper's protocol compiles, the demo (235 steps,

@@ -63,6 +63,23 @@ def _write(x: torch.Tensor, degree: int) -> torch.Tensor:
     return out
 
 
+@torch.no_grad()
+def nwc_basis(x: torch.Tensor, degree: int) -> torch.Tensor:
+    """The writer's terms in channels-last memory, for the inference copy's channels-last convolution
+    (ckanio/deploy/channels_last.py): x (B, C, L), any memory layout -> (B, n*C, 1, L) whose memory is (B, L, n, C),
+    channel (i-1)*C + c as in ``layout_basis``."""
+    b, c, length = x.shape
+    out = torch.empty(b, length, degree, c, dtype=x.dtype, device=x.device)
+    s = signs(degree)
+    u = out[:, :, 0]
+    torch.sigmoid(torch.mul(x.transpose(1, 2), 2.0, out=u), out=u).mul_(2.0).sub_(1.0)
+    if degree >= 2:
+        torch.addcmul(torch.ones((), dtype=x.dtype, device=x.device), u, u, value=-2.0, out=out[:, :, 1])
+    for i in range(3, degree + 1):
+        torch.addcmul(out[:, :, i - 3], u, out[:, :, i - 2], value=2.0 * s[i] * s[i - 1], out=out[:, :, i - 1])
+    return out.view(b, length, degree * c).permute(0, 2, 1).unsqueeze(2)
+
+
 class _LayoutBasis(torch.autograd.Function):
     """x (B, C, L) -> P_1..P_n(tanh x) (B, n, C, L), with the backward of the module doc."""
 
