@@ -153,15 +153,11 @@ def test_compile_policy(monkeypatch):
 
 
 def test_auto_backend_says_which_and_why(monkeypatch):
-    from ckanio.deploy.backends import AUTO_MIN_BATCHES, auto_backend
+    from ckanio.deploy.backends import auto_backend
     assert auto_backend("torch", 10**6) == ("torch", "--backend torch")
-    name, why = auto_backend("auto", 70)  # one hour of IMU at batch 1024
-    assert name == "torch" and "70 batch(es) < " in why and "repay compiling" in why
-    import ckanio.utils.torch_compile as c
-    if not c.compiler_missing():
-        assert auto_backend("auto", AUTO_MIN_BATCHES)[0] == "compiled"
-    monkeypatch.setattr(c.shutil, "which", lambda name: None)
-    assert auto_backend("auto", 10**6) == ("torch", "auto: no C/C++ compiler to compile with")
+    for n in (70, 10**6):  # one hour of IMU at batch 1024, and a thousand hours: eager channels-last is the fastest
+        name, why = auto_backend("auto", n)
+        assert name == "torch" and f"({n} batch(es)" in why and "repays compiling" in why
     with pytest.raises(UsageError, match="is not one of auto, torch"):
         auto_backend("tpu", 1)
 

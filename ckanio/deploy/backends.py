@@ -5,18 +5,20 @@
     onnxruntime  the run's model exported to ONNX (ckanio/deploy/onnx_export.py) in ONNX Runtime
     onnxruntime-int8  the same graph quantized to int8 (ckanio/deploy/quantize.py; export writes model.int8.onnx,
                  static, calibrated on training windows); not exact: its ATE change is measured, never a default
-    auto         the fastest exact backend for the job's size, compile's warm-up counted (``auto_backend`` says
-                 which and why): compiled when a C/C++ compiler is present and there are at least
-                 ``AUTO_MIN_BATCHES`` batches of 1024 windows, else torch. benchmarks/compile_payoff.py, 2026-12-17
-                 (the Chebyshev basis written into the convolution's input, chebykan_layout.py): compiled CKANIO
-                 infers x1.19 faster than eager and compiles in 23 s (cold cache), repaid after 240 batches, about
-                 3.4 h of 200 Hz IMU at stride 10; RoNIN ResNet x1.04, repaid after 272. 400 keeps a 1.7x margin.
+    auto         the fastest exact backend for the job, compile's warm-up counted (``auto_backend`` says which
+                 and why): eager torch. Its inference copy runs channels-last (ckanio/deploy/channels_last.py),
+                 which the compiled graph cannot: benchmarks/kan_layout.py, 2026-12-17, measured the compiled
+                 backend at x0.98 (CKANIO) and x0.61 (RoNIN ResNet) of the torch backend's rate at batch 1024, so
+                 compiling repays itself on no job (before the channels-last copy it gained x1.19 for CKANIO and
+                 needed 240 batches to repay its 23 s compile). ONNX Runtime is slower than eager torch for both
+                 (benchmarks/inference.py). ``--backend compiled`` still compiles.
 
 ``TORCH_CHUNK``: eager inference runs in chunks of 256 windows. Larger batches allocate CKANIO's basis buffers (n
 times a layer's input) above glibc's mmap threshold (32 MB at most), so every call maps fresh pages and faults them
 in: at batch 1024 that halved CKANIO's rate (1,000 against 1,700-2,100 windows/s at 128-256, 2026-12-17). With the
-channels-last convolutions of the inference copy (ckanio/deploy/channels_last.py) RoNIN ResNet is faster in chunks
-too (x1.13, benchmarks/kan_layout.py), so every network runs that way.
+channels-last convolutions of the inference copy (ckanio/deploy/channels_last.py) RoNIN ResNet runs within 10 % of
+its whole-batch rate in chunks, faster in one run and slower in another (benchmarks/kan_layout.py), so one rule
+serves every network.
 """
 
 from __future__ import annotations
@@ -33,7 +35,6 @@ from ckanio.utils.errors import UsageError
 from ckanio.utils.torch_compile import compile_module, compiler_missing
 
 BACKENDS = ("auto", "torch", "compiled", "onnxruntime", "onnxruntime-int8")
-AUTO_MIN_BATCHES = 400
 TORCH_CHUNK = 256
 PRECISIONS = ("fp32", "bf16")
 
@@ -57,11 +58,8 @@ def auto_backend(name: str, n_batches: int) -> tuple[str, str]:
             raise UsageError(f"--backend {name} needs onnxruntime: pip install -e '.[onnx]'") from None
     if name != "auto":
         return name, f"--backend {name}"
-    if compiler_missing():
-        return "torch", "auto: no C/C++ compiler to compile with"
-    if n_batches >= AUTO_MIN_BATCHES:
-        return "compiled", f"auto: {n_batches} batches >= {AUTO_MIN_BATCHES}, enough to repay compiling"
-    return "torch", f"auto: {n_batches} batch(es) < {AUTO_MIN_BATCHES}, too few to repay compiling"
+    return "torch", (f"auto: eager torch, channels-last, infers at least as fast as compiled here, so no job "
+                     f"({n_batches} batch(es) of 1024 windows) repays compiling")
 
 
 class Backend:
