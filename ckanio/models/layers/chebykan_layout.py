@@ -48,18 +48,23 @@ def _functional(u: torch.Tensor, degree: int) -> torch.Tensor:
     return torch.stack(terms, dim=1)
 
 
+def _fill(term, x: torch.Tensor, degree: int) -> None:
+    """P_1..P_n of tanh x written in place: ``term(i)`` is the slice for P_{i+1}, shaped like ``x``."""
+    s = signs(degree)
+    u = term(0)  # u = tanh x = 2 sigmoid(2x) - 1, in place: sigmoid is ~3.5x cheaper than tanh on this CPU
+    torch.sigmoid(torch.mul(x, 2.0, out=u), out=u).mul_(2.0).sub_(1.0)
+    if degree >= 2:
+        torch.addcmul(torch.ones((), dtype=x.dtype, device=x.device), u, u, value=-2.0, out=term(1))
+    for i in range(3, degree + 1):
+        torch.addcmul(term(i - 3), u, term(i - 2), value=2.0 * s[i] * s[i - 1], out=term(i - 1))
+
+
 @torch.no_grad()
 def _write(x: torch.Tensor, degree: int) -> torch.Tensor:
     """P_1..P_n of tanh x written in place into one (B, n, C, L) buffer (u = P_1 in its first slice)."""
     b, c, length = x.shape
     out = torch.empty(b, degree, c, length, dtype=x.dtype, device=x.device)
-    s = signs(degree)
-    u = out[:, 0]  # u = tanh x = 2 sigmoid(2x) - 1, in place: sigmoid is ~3.5x cheaper than tanh on this CPU
-    torch.sigmoid(torch.mul(x, 2.0, out=u), out=u).mul_(2.0).sub_(1.0)
-    if degree >= 2:
-        torch.addcmul(torch.ones((), dtype=x.dtype, device=x.device), u, u, value=-2.0, out=out[:, 1])
-    for i in range(3, degree + 1):
-        torch.addcmul(out[:, i - 3], u, out[:, i - 2], value=2.0 * s[i] * s[i - 1], out=out[:, i - 1])
+    _fill(lambda i: out[:, i], x, degree)
     return out
 
 
@@ -70,13 +75,7 @@ def nwc_basis(x: torch.Tensor, degree: int) -> torch.Tensor:
     channel (i-1)*C + c as in ``layout_basis``."""
     b, c, length = x.shape
     out = torch.empty(b, length, degree, c, dtype=x.dtype, device=x.device)
-    s = signs(degree)
-    u = out[:, :, 0]
-    torch.sigmoid(torch.mul(x.transpose(1, 2), 2.0, out=u), out=u).mul_(2.0).sub_(1.0)
-    if degree >= 2:
-        torch.addcmul(torch.ones((), dtype=x.dtype, device=x.device), u, u, value=-2.0, out=out[:, :, 1])
-    for i in range(3, degree + 1):
-        torch.addcmul(out[:, :, i - 3], u, out[:, :, i - 2], value=2.0 * s[i] * s[i - 1], out=out[:, :, i - 1])
+    _fill(lambda i: out[:, :, i], x.transpose(1, 2), degree)
     return out.view(b, length, degree * c).permute(0, 2, 1).unsqueeze(2)
 
 
