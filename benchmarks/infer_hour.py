@@ -6,9 +6,9 @@ The hour is the demo's world: 30 synthetic walks of 2 min (``workbench data synt
 model gets a run folder from a one-epoch ``workbench train`` on those walks (the weights do not change the speed;
 the architecture is the registered default). Then ``workbench infer RUN --data synthetic:DIR --out OUT`` is timed
 from process start to exit: reading the walks, windows, the network (the backend ``auto`` picks, which the output
-names), integration, metrics, the run-like folder. Also recorded: the seconds infer itself reports for the network
-pass, and each figure scaled to a 315 GFLOP/s matmul peak (seconds x peak / 315; the peak is measured in this run,
-benchmarks/machine.py). Writes benchmarks/infer_hour.json.
+names), integration, metrics, the run-like folder. Also recorded: the seconds infer reports for its own work
+(windows, network, integration, metrics), and each figure scaled to a 315 GFLOP/s matmul peak (seconds x peak / 315;
+the peak is measured in this run, benchmarks/machine.py). Writes benchmarks/infer_hour.json.
 
     python benchmarks/infer_hour.py [--rounds 3] [--models ckanio ronin-resnet]
 """
@@ -58,7 +58,7 @@ def main(argv=None) -> dict:
             print(f"run folder for {m} trained", flush=True)
         wall = {m: [] for m in args.models}
         network = {m: [] for m in args.models}
-        backend, windows = {}, {}
+        backend = {}
         for r in range(args.rounds):
             for m in args.models:
                 out = tmp / "infer" / f"{m}-{r}"

@@ -37,12 +37,12 @@ from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ckanio.deploy.backends import TORCH_CHUNK  # noqa: E402
+from ckanio.deploy.backends import TORCH_CHUNK, Backend  # noqa: E402
 from ckanio.deploy.channels_last import ncw  # noqa: E402
 from ckanio.deploy.fold import FoldedChebyKANConv1d, inference_copy  # noqa: E402
 from ckanio.models import create_model  # noqa: E402
 from ckanio.models.layers.chebykan import ChebyKANConv1d, chebyshev_basis, chebyshev_terms  # noqa: E402
-from ckanio.models.layers.chebykan_layout import layout_basis  # noqa: E402
+from ckanio.models.layers.chebykan_layout import layout_basis, signs  # noqa: E402
 
 LAYERS = {"stem (6 x 200)": (6, 200), "stage 1 (32 x 100)": (32, 100), "stage 2 (64 x 50)": (64, 50),
           "stage 3 (128 x 25)": (128, 25)}
@@ -122,7 +122,7 @@ class _FormerFolded(torch.nn.Module):
         n = self.new
         b = chebyshev_terms(torch.tanh(x), n.degree)[:, :, 1:]                      # (B, C, n, L): (c, i) order
         w = n.weight.view(n.out_channels, n.degree, n.in_channels, n.kernel_size)   # term-major, signed
-        s = torch.tensor([1.0, -1.0, -1.0, 1.0] * n.degree)[: n.degree]
+        s = torch.tensor(signs(n.degree)[1:])                                       # undo the signs
         w = (w * s.view(1, -1, 1, 1)).transpose(1, 2).reshape(n.out_channels, -1, n.kernel_size)
         y = F.conv1d(b.flatten(1, 2), w, stride=n.stride, padding=n.kernel_size // 2)
         return y + (n.t0_share(x.shape[-1], y) + n.bias[:, None])
@@ -190,7 +190,6 @@ def main(argv=None) -> dict:
     fns, err = infer_fns()
     result["compile_seconds"] = {}
     for name in ("ckanio", "ronin-resnet"):  # what backend "auto" chooses between: torch and compiled, as Backends
-        from ckanio.deploy.backends import Backend
         x = torch.randn(1024, 6, 200)
         for kind in ("torch", "compiled"):
             runner = Backend(create_model(name).eval(), kind, batch_size=1024)

@@ -13,6 +13,13 @@
                  needed 240 batches to repay its 23 s compile). ONNX Runtime is slower than eager torch for both
                  (benchmarks/inference.py). ``--backend compiled`` still compiles.
 
+Every backend runs the run's inference copy (``fold=True``, ckanio/deploy/fold.py): BatchNorm folded into the
+layer before it, the KAN layers' T_0 channel turned into a bias and every convolution channels-last, exact up to
+float rounding.
+
+``precision="bf16"`` runs the torch backends under bfloat16 autocast (meant for CUDA; on a CPU
+without bf16 matrix units it is slower); predictions come back as float32.
+
 ``TORCH_CHUNK``: eager inference runs in chunks of 256 windows. Larger batches allocate CKANIO's basis buffers (n
 times a layer's input) above glibc's mmap threshold (32 MB at most), so every call maps fresh pages and faults them
 in: at batch 1024 that halved CKANIO's rate (1,000 against 1,700-2,100 windows/s at 128-256, 2026-12-17). With the

@@ -95,12 +95,11 @@ class _LayoutBasis(torch.autograd.Function):
         n, s = ctx.degree, signs(ctx.degree)
         u = out[:, 0]
         gu = grad[:, 0].clone()                                  # dP_1/du = s_1 * 1 * U_0 = 1
-        v_prev, v_cur = None, 2 * u                              # V_0 = 1, V_1 = s_1 U_1 = 2u (V_i = s_i U_i)
+        v_prev, v_cur = torch.ones((), dtype=u.dtype, device=u.device), 2 * u  # V_0 = 1, V_1 = 2u (V_i = s_i U_i)
         for i in range(2, n + 1):                                # dP_i/du = s_i i U_{i-1} = s_i i s_{i-1} V_{i-1}
             gu.addcmul_(grad[:, i - 1], v_cur, value=s[i] * i * s[i - 1])
             if i < n:                                            # V_i = V_{i-2} + 2 s_i s_{i-1} u V_{i-1}
-                base = torch.ones((), dtype=u.dtype, device=u.device) if v_prev is None else v_prev
-                v_prev, v_cur = v_cur, torch.addcmul(base, u, v_cur, value=2.0 * s[i] * s[i - 1])
+                v_prev, v_cur = v_cur, torch.addcmul(v_prev, u, v_cur, value=2.0 * s[i] * s[i - 1])
         return gu.mul_(1 - u * u), None
 
 
