@@ -8,7 +8,14 @@ Per real walk: path_ratio (estimate / truth path length), ate_yaw_aligned_m (RoN
 the best rotation about the start), rte_m, and the same for standing still (the zero-velocity baseline).
 
     python benchmarks/sim_to_real.py [--models ckanio ronin-resnet pdr] [--worlds v1 v2] [--finetune ckanio]
-                                     [--work DIR] [--out benchmarks/sim_to_real.json]
+                                     [--losses mse] [--seeds 0] [--work DIR] [--out benchmarks/sim_to_real.json]
+
+    # round two (issue "Real phones, round two"): generator version 4, two losses, 3 seeds
+    python benchmarks/sim_to_real.py --worlds v4 --models ckanio ronin-resnet pdr --losses mse speed-heading \
+        --seeds 0 1 2 --finetune --no-rig --out benchmarks/sim_to_real_v4.json
+
+With several seeds a method's "walks" hold the seed mean of each figure and "seeds" each seed's; a loss other than
+mse is named in the method ("ckanio speed-heading / synthetic v4"). PDR's K is a closed form (no seed, no loss).
 
 Needs ../shared/data/oxiod_handheld (exits 2 without it). The demo's budget (preset demo: 6 epochs x 20,000
 windows, 30 synthetic walks of 120 s, seed 0); fine-tuning: preset demo with 2 epochs x 8,000 windows on
@@ -74,29 +81,55 @@ def standing_still(run: Path) -> dict:
     return out
 
 
-def synthetic_runs(work: Path, models: list[str], worlds: list[str]) -> dict:
-    from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+def world_config(world: str):
+    """"v1" ... "v4": generator version N's world, 30 walks of 120 s."""
+    from ckanio.data.synthetic.generate import SynthConfig
+    return SynthConfig.v1(duration_s=120.0) if world == "v1" else SynthConfig.of(int(world[1:]), duration_s=120.0)
+
+
+def seed_mean(per_seed: dict[str, dict]) -> dict:
+    """{seed: {walk: {figure: x}}} -> {walk: {figure: mean over seeds}}."""
+    first = next(iter(per_seed.values()))
+    return {w: {k: float(np.mean([s[w][k] for s in per_seed.values()])) for k in first[w]} for w in first}
+
+
+def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tuple[str, ...] = ("mse",),
+                   seeds: tuple[int, ...] = (0,), rig: bool = True) -> dict:
+    from ckanio.data.synthetic.generate import write_dataset
     results = {}
     for world in worlds:
         data = work / f"synthetic-{world}"
-        cfg = SynthConfig.v1(duration_s=120.0) if world == "v1" else SynthConfig(duration_s=120.0)
-        write_dataset(data, 30, 0, cfg)
+        write_dataset(data, 30, 0, world_config(world))
         for model in models:
-            run, real = work / f"{model}-{world}", work / f"{model}-{world}-oxiod"
-            t0 = time.monotonic()
-            budget = ["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else []  # pdr: K in closed form
-            train(run, "--data", f"synthetic:{data}", "--model", model, "--preset", "demo", *budget)
-            if not (real / "metrics.json").exists():
-                sh("infer", str(run), "--data", f"oxiod:{REAL}", "--out", str(real))
-            results[f"{model} / synthetic {world}"] = {"walks": per_walk(real), "seconds": time.monotonic() - t0,
-                                                       "synthetic_test": json.loads((run / "metrics.json").read_text())["mean"]}
-            results.setdefault("standing still", {"walks": standing_still(real)})
-            if world == worlds[-1] and model != "pdr":  # the drift-free orientation through the Vicon rig: an upper bound
-                rig = work / f"{model}-{world}-oxiod-rig"
-                if not (rig / "metrics.json").exists():
-                    sh("infer", str(run), "--data", f"oxiod-rig:{REAL}", "--out", str(rig))
-                results[f"{model} / synthetic {world} (rig orientation)"] = {"walks": per_walk(rig)}
-            print(f"{model} / {world}: " + ", ".join(f"{w} {r['path_ratio']:.2f}" for w, r in results[f'{model} / synthetic {world}']['walks'].items()), flush=True)
+            for loss in (("mse",) if model == "pdr" else losses):
+                name = model + ("" if loss == "mse" else f" {loss}")
+                walks, rig_walks, synth, t0 = {}, {}, {}, time.monotonic()
+                for seed in ((0,) if model == "pdr" else seeds):
+                    tag = f"{model}-{world}" + ("" if loss == "mse" else f"-{loss}") + ("" if seed == 0 else f"-s{seed}")
+                    run, real = work / tag, work / f"{tag}-oxiod"
+                    # pdr: K in closed form, one short pass
+                    budget = ["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else []
+                    train(run, "--data", f"synthetic:{data}", "--model", model, "--preset", "demo", *budget,
+                          "--loss", loss, "--seed", str(seed))
+                    if not (real / "metrics.json").exists():
+                        sh("infer", str(run), "--data", f"oxiod:{REAL}", "--out", str(real))
+                    walks[str(seed)] = per_walk(real)
+                    synth[str(seed)] = json.loads((run / "metrics.json").read_text())["mean"]
+                    results.setdefault("standing still", {"walks": standing_still(real)})
+                    if rig and world == worlds[-1] and model != "pdr":  # the Vicon rig's drift-free orientation: an upper bound
+                        rig = work / f"{tag}-oxiod-rig"
+                        if not (rig / "metrics.json").exists():
+                            sh("infer", str(run), "--data", f"oxiod-rig:{REAL}", "--out", str(rig))
+                        rig_walks[str(seed)] = per_walk(rig)
+                    print(f"{name} / {world} s{seed}: " + ", ".join(f"{w} {r['path_ratio']:.2f}"
+                                                                    for w, r in walks[str(seed)].items()), flush=True)
+                row = {"walks": seed_mean(walks), "seconds": time.monotonic() - t0,
+                       "synthetic_test": {k: float(np.mean([m[k] for m in synth.values()])) for k in synth["0"]}}
+                if len(walks) > 1:
+                    row["seeds"] = walks
+                results[f"{name} / synthetic {world}"] = row
+                if rig_walks:
+                    results[f"{name} / synthetic {world} (rig orientation)"] = {"walks": seed_mean(rig_walks)}
     return results
 
 
@@ -136,6 +169,9 @@ def main() -> int:
     p.add_argument("--models", nargs="+", default=["ckanio", "ronin-resnet"])
     p.add_argument("--worlds", nargs="+", default=["v1", "v2"])
     p.add_argument("--finetune", nargs="*", default=["ckanio"])
+    p.add_argument("--losses", nargs="+", default=["mse"])
+    p.add_argument("--seeds", type=int, nargs="+", default=[0])
+    p.add_argument("--no-rig", action="store_true", help="skip the runs on the Vicon rig's orientation")
     p.add_argument("--work", type=Path, default=ROOT / "sessions" / "_sim_to_real")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "sim_to_real.json")
     a = p.parse_args()
@@ -144,15 +180,43 @@ def main() -> int:
         return 2
     peak = matmul_peak_gflops()
     t0 = time.monotonic()
-    results = synthetic_runs(a.work, a.models, a.worlds)
+    results = synthetic_runs(a.work, a.models, a.worlds, tuple(a.losses), tuple(a.seeds), not a.no_rig)
     if a.finetune:
         results.update(finetune_runs(a.work, a.finetune, a.worlds[-1]))
     out = {"date": time.strftime("%Y-%m-%d"), "matmul_peak_gflops": round(peak, 1),
            "matmul_peak_gflops_after": round(matmul_peak_gflops(), 1), "seconds": round(time.monotonic() - t0),
-           "real_walks": f"oxiod:{REAL.relative_to(ROOT.parent)}", "methods": results}
+           "real_walks": f"oxiod:{REAL.relative_to(ROOT.parent)}", "methods": results,
+           "comparisons": comparisons(results)}
     a.out.write_text(json.dumps(stamp(out), indent=1))
     print(table(out))
     return 0
+
+
+def comparisons(methods: dict) -> list[dict]:
+    """Every method trained over several seeds against standing still, PDR's closed form (both seed-free: their one
+    row is repeated, so the seed part of the interval is the method's own) and, seeds paired, every other such
+    method: the ratio of mean yaw-aligned ATE over the real walks (walks x seeds; ckanio/study/stats.py's t
+    interval, a tie when it holds 1), and the path ratio's seed range per walk."""
+    from ckanio.study.stats import paired_ratio
+    seeded = {m: r for m, r in methods.items() if len(r.get("seeds", {})) >= 3}
+    fixed = {m: r for m, r in methods.items() if m == "standing still" or m.startswith("pdr / ")}
+    out = []
+    for name, r in seeded.items():
+        walks = sorted(r["walks"])
+        a = np.array([[r["seeds"][s][w]["ate_yaw_aligned_m"] for w in walks] for s in sorted(r["seeds"])])
+        others = [(b, np.repeat([[m["walks"][w]["ate_yaw_aligned_m"] for w in walks]], len(a), 0)) for b, m in fixed.items()]
+        others += [(b, np.array([[m["seeds"][s][w]["ate_yaw_aligned_m"] for w in walks] for s in sorted(r["seeds"])]))
+                   for b, m in seeded.items() if b != name and sorted(m["seeds"]) == sorted(r["seeds"])]
+        for base, b in others:
+            c = paired_ratio(a, b)
+            out.append({"method": name, "baseline": base, "metric": "ate_yaw_aligned_m", "ratio": c.ratio,
+                        "ci_low": c.ci_low, "ci_high": c.ci_high, "verdict": c.verdict, "n_walks": c.n_walks,
+                        "n_seeds": c.n_seeds_a})
+        paths = np.array([[r["seeds"][s][w]["path_ratio"] for w in walks] for s in sorted(r["seeds"])])
+        out.append({"method": name, "metric": "path_ratio", "walks": walks, "mean": paths.mean(0).tolist(),
+                    "min": paths.min(0).tolist(), "max": paths.max(0).tolist(),
+                    "walks_in_0.85_1.15": int(((paths.mean(0) >= 0.85) & (paths.mean(0) <= 1.15)).sum())})
+    return out
 
 
 def table(out: dict) -> str:

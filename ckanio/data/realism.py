@@ -14,6 +14,12 @@ datasets part. Read on the walking windows (speed >= gait.WALKING_M_S) except th
 
     distances(g, ref)         -> {figure: distance}, plus the step-band power ratios themselves
 
+Coverage, beside the distances (a pooled distribution can match while one walker lies outside it):
+
+    acc_std_walks_outside     how many of the reference's walks have their median walking |acc| std outside the
+                              dataset's 5-95 % band of walking windows (0: every real walker is inside the world)
+    acc_std_band_m_s2         that band, (5 %, 95 %)
+
 Like against like: where the reference's windows say their placement (OxIOD's handheld folder), the other
 dataset's windows are those of the same placements (a synthetic world mixes pockets, bags and swinging arms);
 ``placements`` in the result names them ("all" where the reference does not say).
@@ -35,6 +41,8 @@ FLOOR = 1e-12
 DISTANCES = ("lsd_acc_db", "lsd_gyro_db", "step_power_gyro_log2", "step_power_acc_log2", "w1_turn_deg_s",
              "w1_speed_m_s", "w1_acc_std_m_s2")
 """Every distance, in the order the report prints them."""
+COVERAGE_PCT = (5.0, 95.0)
+"""The band of a dataset's walking-window |acc| std that a reference walk's median must lie in to be covered."""
 
 
 def wasserstein_1(a: np.ndarray, b: np.ndarray) -> float:
@@ -95,7 +103,23 @@ def distances(g: GaitWindows, ref: GaitWindows) -> dict[str, float]:
     out["w1_turn_deg_s"] = wasserstein_1(g.turn_deg_s, ref.turn_deg_s)
     out["w1_speed_m_s"] = wasserstein_1(g.speed_m_s[g.walking], ref.speed_m_s[ref.walking])
     out["w1_acc_std_m_s2"] = wasserstein_1(g.acc_std_m_s2[g.walking], ref.acc_std_m_s2[ref.walking])
+    band, outside = acc_std_coverage(g, ref)
+    out["acc_std_band_m_s2"], out["acc_std_walks_outside"] = band, outside
     return out
+
+
+def acc_std_coverage(g: GaitWindows, ref: GaitWindows, pct: tuple[float, float] = COVERAGE_PCT) -> tuple[list[float], int]:
+    """(g's ``pct`` band of walking |acc| std, m/s^2; how many of ``ref``'s walks have their median outside it)."""
+    a = g.acc_std_m_s2[g.walking]
+    if not len(a):
+        return [math.nan, math.nan], int(len(np.unique(ref.walk)))
+    lo, hi = (float(x) for x in np.percentile(a, pct))
+    outside = 0
+    for w in np.unique(ref.walk):
+        m = ref.walking & (ref.walk == w)
+        if m.any() and not lo <= float(np.median(ref.acc_std_m_s2[m])) <= hi:
+            outside += 1
+    return [lo, hi], outside
 
 
 def reference_label(specs: dict[str, str]) -> str:

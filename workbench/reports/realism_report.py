@@ -144,6 +144,9 @@ def distance_rows(dist: dict[str, dict[str, float]], reference: str) -> tuple[li
     rows = [[DISTANCE_NAMES[key], *(f"{dist[k][key]:.3f}" for k in labels)] for key in DISTANCES]
     rows += [[f"‖{name}‖ step-band power / {reference}'s", *(f"{dist[k][f'step_power_{name}_ratio']:.2f}x" for k in labels)]
              for name in ("gyro", "acc")]
+    rows.append([f"{reference}'s walks with median ‖acc‖ std outside the 5-95 % band",
+                 *(f"{dist[k]['acc_std_walks_outside']} ({dist[k]['acc_std_band_m_s2'][0]:.2f}-"
+                   f"{dist[k]['acc_std_band_m_s2'][1]:.2f} m/s²)" for k in labels)])
     rows.append(["windows compared (placement)", *(dist[k]["placements"] for k in labels)])
     return [f"distance from {reference}", *labels], rows
 

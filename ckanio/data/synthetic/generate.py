@@ -17,7 +17,7 @@ import numpy as np
 from ckanio.data.formats.ronin import write_ronin
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.motion import BodyMotion, MotionConfig, walker_motion
-from ckanio.data.synthetic.placement import placement_schedule, shake_gain
+from ckanio.data.synthetic.placement import hand_transmission, placement_schedule, shake_gain
 from ckanio.data.synthetic.versions import complete
 from ckanio.data.synthetic.sensor import (
     NoiseConfig,
@@ -115,7 +115,8 @@ class SyntheticSpec:
     duration_s: float = 120.0
     """Seconds per walk."""
     version: int = GENERATOR_VERSION
-    """Generator version (ckanio/data/synthetic/versions.py): 2 the default, 3 the world calibrated on the OxIOD walks."""
+    """Generator version (ckanio/data/synthetic/versions.py): 2 the default, 3 the world calibrated on the OxIOD walks,
+    4 version 3 with steadier hands."""
 
     def folder_name(self, version: int | None = None) -> str:
         """A cache folder name that differs whenever the walks differ (so no cache is ever replaced); version 1's
@@ -165,21 +166,23 @@ def _with_offset(body: BodyMotion, offset_walker: np.ndarray, dt: float) -> Body
 
 def synthesize(seed: int, cfg: SynthConfig | None = None, name: str | None = None) -> SyntheticRecording:
     cfg = cfg or SynthConfig()
-    if cfg.version not in (1, 2, 3):
-        raise ValueError(f"unknown generator version {cfg.version} (1, 2 or 3)")
+    if cfg.version not in (1, 2, 3, 4):
+        raise ValueError(f"unknown generator version {cfg.version} (1, 2, 3 or 4)")
     rng = np.random.default_rng(seed)
     dt = 1.0 / cfg.rate_hz
     body = walker_motion(cfg.duration_s, cfg.rate_hz, cfg.motion, rng, cfg.version)
     q_walker_device, offset, schedule = placement_schedule(
         body.step_phase, body.walking, cfg.rate_hz, rng, segment_s=cfg.placement_segment_s,
-        placements=cfg.placements, version=cfg.version, bounce=body.bounce_z, walker=body.walker)
+        placements=cfg.placements, version=cfg.version, bounce=body.bounce_z, walker=body.walker,
+        trunk_sway=body.trunk_sway)
     device = _with_offset(body, offset, dt) if cfg.version >= 2 else None
     q_world_device = quat_mul(quat_from_yaw(body.heading), q_walker_device)
     gyro_true = ideal_gyro(q_world_device, dt)
     acc_true = ideal_acc(q_world_device, (device or body).a_world)
     gyro_m, acc_m, errors = corrupt(gyro_true, acc_true, dt, cfg.noise, rng)
     if cfg.version >= 2:
-        shake_gyro, shake_acc = walking_vibration(body.walking * shake_gain(schedule, body.t), dt, cfg.noise, rng)
+        shake_gyro, shake_acc = walking_vibration(body.walking * shake_gain(schedule, body.t), dt, cfg.noise, rng,
+                                                  hand_transmission(schedule, body.t, body.walker))
         gyro_m, acc_m = gyro_m + shake_gyro, acc_m + shake_acc
     q_game = game_rotation_vector(q_world_device, dt, cfg.noise, rng)
     return SyntheticRecording(name or f"synth_{seed:05d}", body, q_world_device, gyro_true, acc_true,

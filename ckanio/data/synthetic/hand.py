@@ -21,6 +21,16 @@ first reading 0.36x, because a pure sinusoid per axis puts less of the stride in
     stride  roll U(1, 4)     pitch flat U(2, 7), upright U(9, 18)       yaw flat U(3, 8), upright U(6, 12)
     step    roll U(0.5, 3)   pitch U(1, 5)                              yaw U(0.5, 2.5)
 
+Version 4: the hand passes on only the fraction k (the walker's transmissibility, walkers.py) of the trunk's
+translation, as an arm holding a phone out to be read absorbs the rest:
+
+    e_xy = s_xy k - (1 - k) d_xy        e_z = (k g - 1) b        the shake's acceleration x k
+
+with d the trunk's horizontal oscillation (motion.BodyMotion.trunk_sway: the surge and the lateral sway), s the
+hand's own sway, g the bounce gain and b the bounce; version 3 is k = 1. The shake's rotation (the gyro's 3-15 Hz
+floor) is passed on whole: damping it too took version 4's |gyro| log-spectral distance to the real walks to 3.1 dB
+(2.7 dB passed whole; version 3 2.3 dB, version 2 5.3 dB).
+
 The base attitude is version 2's portrait hold (top of the screen, device y, forward) tilted by the walker's
 tilt about the lateral axis, with a small yaw U(-0.2, 0.2) rad. The hand's sway is version 2's; its bounce gain is the
 walker's own (walkers.py), where version 2 drew it anew at every re-seating.
@@ -54,8 +64,9 @@ def hand_sway(step_phase: np.ndarray, walking: np.ndarray, rng: np.random.Genera
 
 
 def handheld_v3(step_phase: np.ndarray, walking: np.ndarray, walker: Walker, rng: np.random.Generator,
-                bounce: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """q_walker_device (N, 4) and the device's walker-frame offset (N, 3) m of a phone held in front (module doc)."""
+                bounce: np.ndarray, trunk_sway: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """q_walker_device (N, 4) and the device's walker-frame offset (N, 3) m of a phone held in front (module doc);
+    version 4 (``walker.transmissibility`` set) needs ``trunk_sway`` (N, 2)."""
     n = step_phase.shape[0]
     base = quat_mul(quat_mul(_axis_angle(2, rng.uniform(-0.2, 0.2)), _axis_angle(1, -walker.tilt_rad)),
                     _axis_angle(2, -np.pi / 2))
@@ -66,6 +77,13 @@ def handheld_v3(step_phase: np.ndarray, walking: np.ndarray, walker: Walker, rng
     rotvec = gain * (stride * np.sin(step_phase[:, None] / 2 + p) + step * np.sin(step_phase[:, None] + q))
     q_wd = quat_mul(quat_from_rotvec(rotvec), np.broadcast_to(base, (n, 4)))
     offset = np.zeros((n, 3))
-    offset[:, 2] = (walker.bounce_gain - 1.0) * bounce
-    offset[:, :2] = hand_sway(step_phase, walking, rng)
+    k = walker.transmissibility
+    if k is None:  # version 3
+        offset[:, 2] = (walker.bounce_gain - 1.0) * bounce
+        offset[:, :2] = hand_sway(step_phase, walking, rng)
+        return q_wd, offset
+    if trunk_sway is None:
+        raise ValueError("version 4's hand needs the trunk's sway (motion.BodyMotion.trunk_sway)")
+    offset[:, 2] = (k * walker.bounce_gain - 1.0) * bounce
+    offset[:, :2] = k * hand_sway(step_phase, walking, rng) - (1.0 - k) * trunk_sway
     return q_wd, offset

@@ -8,7 +8,10 @@ Everything is built at the velocity level and is smooth (Gaussian-filtered targe
 are mutually consistent; strapdown integration of the resulting IMU reproduces ``p_world``
 (tests/test_synthetic_physics.py states the tolerance).
 
-Three worlds (``SynthConfig.version``):
+Four worlds (``SynthConfig.version``):
+
+Version 4: version 3 with a steadier hand: each walker's hand passes on only a part of the trunk's translation
+(walkers.py, hand.py; ``BodyMotion.trunk_sway`` is what it absorbs).
 
 Version 3 (issue "Real phones, round two"): version 2's gait, walked by version 3's walker population
 (walkers.py: preferred speeds around the real walks' 0.8 m/s, the phone held flat or upright) along paths that
@@ -96,6 +99,9 @@ class BodyMotion:
     walking: np.ndarray    # (N,) 0..1, gait intensity
     bounce_z: np.ndarray | None = None
     """(N,) the centre of mass's vertical oscillation about its mean, m (version 2; placements scale it)."""
+    trunk_sway: np.ndarray | None = None
+    """(N, 2) the trunk's horizontal oscillation about its mean path in the walker frame (x forward, y left), m:
+    the displacements whose rates are the gait's surge and lateral sway (version 2 on; version 4's hand reads it)."""
     walker: Walker | None = None
     """Version 3: who walks (walkers.py): the handheld placement reads their posture and steadiness."""
     segments: list = field(default_factory=list)
@@ -155,7 +161,7 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
     t = np.arange(n) * dt
     speed_draw, walker = None, None
     if version >= 3:  # the walker population and the paths of walkers.py and turning.py (module doc)
-        walker = draw_walker(rng)
+        walker = draw_walker(rng, version)
         stature = walker.stature_m
         speed_target, turn_target, segs = path_targets(n, rate_hz, walker.preferred_speed_m_s, rng)
     else:
@@ -216,11 +222,17 @@ def _gait_v2(t, dt, speed, heading, walking, stature, rng, segments, step_expone
     v_up = np.gradient(bounce, dt)
     surge = rng.uniform(0.12, 0.25)  # forward velocity swing per step, a fraction of the speed (module doc)
     v_fwd = speed + surge * speed * walking * np.sin(step_phase + 0.6)
-    v_lat = rng.uniform(0.02, 0.04) * walking * (omega / 2) * np.cos(step_phase / 2)
+    lat = rng.uniform(0.02, 0.04)
+    v_lat = lat * walking * (omega / 2) * np.cos(step_phase / 2)
+    # the displacements of the two oscillations (amplitude and rate slowly varying: d/dt of these is v_fwd - speed
+    # and v_lat to first order)
+    trunk_sway = np.stack([-surge * speed * walking * np.cos(step_phase + 0.6) / omega,
+                           lat * walking * np.sin(step_phase / 2)], axis=1)
     c, s = np.cos(heading), np.sin(heading)
     v_world = np.stack([c * v_fwd - s * v_lat, s * v_fwd + c * v_lat, v_up], axis=1)
     a_world = np.gradient(v_world, dt, axis=0, edge_order=2)
     p_world = cumulative_trapezoid(v_world, dt=dt)
     p_world[:, 2] += 1.0
     return BodyMotion(t=t, p_world=p_world, v_world=v_world, a_world=a_world, heading=heading, speed=speed,
-                      step_phase=step_phase, walking=walking, bounce_z=bounce, segments=segments)
+                      step_phase=step_phase, walking=walking, bounce_z=bounce, trunk_sway=trunk_sway,
+                      segments=segments)

@@ -25,7 +25,8 @@ feels it, the ground truth stays the body's (generate.py, ``SyntheticRecording.d
   (``SHAKE_GAIN``): a thigh takes every heel strike (2.5), a swinging hand a little less (2.0), a hand held in
   front damps it (1.0, the OxIOD walks' level), a bag on its strap the most (0.8).
 Version 3 (hand.py) holds the handheld phone flat or upright, as its walker does (walkers.py), rocking at the step
-and the stride frequency; the other placements are version 2's.
+and the stride frequency; version 4's hand passes on only a part of the trunk's translation (hand.py); the other
+placements are version 2's.
 Only the handheld figures are checked against real phones here (the data at hand); the others follow
 the geometry.
 """
@@ -69,6 +70,17 @@ def shake_gain(schedule: list[dict], t: np.ndarray) -> np.ndarray:
     return out
 
 
+def hand_transmission(schedule: list[dict], t: np.ndarray, walker: Walker | None) -> np.ndarray | None:
+    """(N,) a version 4 walker's transmissibility where the phone is in the hand, 1 elsewhere: the part of the
+    shake's acceleration the hand passes on (hand.py); None for older walkers."""
+    if walker is None or walker.transmissibility is None:
+        return None
+    out = np.ones(len(t))
+    for s in schedule:
+        out[t >= s["start_s"]] = walker.transmissibility if s["placement"] == "handheld" else 1.0
+    return out
+
+
 def _lever(length: float, theta: np.ndarray) -> np.ndarray:
     """(N, 3) walker-frame offset of a point ``length`` below a pivot swung forward by ``theta``, from rest."""
     return length * np.stack([np.sin(theta), np.zeros_like(theta), 1 - np.cos(theta)], axis=1)
@@ -76,7 +88,8 @@ def _lever(length: float, theta: np.ndarray) -> np.ndarray:
 
 def placement_attitude(kind: str, step_phase: np.ndarray, walking: np.ndarray, rng: np.random.Generator,
                        version: int = 1, bounce: np.ndarray | None = None,
-                       walker: Walker | None = None) -> tuple[np.ndarray, np.ndarray]:
+                       walker: Walker | None = None,
+                       trunk_sway: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """q_walker_device (N, 4) and the device's walker-frame offset from the body (N, 3), m, for one placement
     over the whole time line (the offset is zero in version 1; version 3's handheld phone is hand.py's and needs
     the ``walker``)."""
@@ -87,7 +100,7 @@ def placement_attitude(kind: str, step_phase: np.ndarray, walking: np.ndarray, r
     if kind == "handheld" and version >= 3:
         if walker is None:
             raise ValueError("version 3's handheld placement needs the walker (walkers.draw_walker)")
-        q, offset = handheld_v3(step_phase, walking, walker, rng, bounce)
+        q, offset = handheld_v3(step_phase, walking, walker, rng, bounce, trunk_sway)
         return quat_normalize(q), offset
     if kind == "handheld":
         tilt = np.deg2rad(rng.uniform(20, 50))
@@ -153,7 +166,8 @@ def placement_schedule(step_phase: np.ndarray, walking: np.ndarray, rate_hz: flo
                        rng: np.random.Generator, segment_s: tuple[float, float] = (15.0, 45.0),
                        transition_s: float = 1.5, placements: tuple[str, ...] | None = None,
                        version: int = 1, bounce: np.ndarray | None = None,
-                       walker: Walker | None = None) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+                       walker: Walker | None = None,
+                       trunk_sway: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, list[dict]]:
     """Placements drawn from ``placements`` (default: all) that change within the sequence,
     blended smoothly over ``transition_s``; with one placement the device is re-seated in it.
 
@@ -171,11 +185,11 @@ def placement_schedule(step_phase: np.ndarray, walking: np.ndarray, rate_hz: flo
     kinds = [str(rng.choice(pool))]
     for _ in range(len(bounds) - 2):
         kinds.append(str(rng.choice([k for k in pool if k != kinds[-1]] or list(pool))))
-    q, offset = placement_attitude(kinds[0], step_phase, walking, rng, version, bounce, walker)
+    q, offset = placement_attitude(kinds[0], step_phase, walking, rng, version, bounce, walker, trunk_sway)
     half = int(transition_s * rate_hz / 2)
     idx = np.arange(n)
     for b, kind in zip(bounds[1:-1], kinds[1:]):
-        q_next, offset_next = placement_attitude(kind, step_phase, walking, rng, version, bounce, walker)
+        q_next, offset_next = placement_attitude(kind, step_phase, walking, rng, version, bounce, walker, trunk_sway)
         u = np.clip((idx - (b - half)) / max(2 * half, 1), 0.0, 1.0)
         u = u * u * (3 - 2 * u)  # smoothstep keeps angular velocity continuous
         q = _blend_continuous(q, q_next, u, min(b, n - 1)) if version >= 3 else _blend(q, q_next, u)

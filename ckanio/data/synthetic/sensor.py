@@ -114,8 +114,8 @@ def _band_noise(n: int, dt: float, rng: np.random.Generator) -> np.ndarray:
     return y / max(float(y.std()), 1e-12)
 
 
-def walking_vibration(walking: np.ndarray, dt: float, cfg: NoiseConfig,
-                      rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def walking_vibration(walking: np.ndarray, dt: float, cfg: NoiseConfig, rng: np.random.Generator,
+                      acc_gain: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Version 2: the broadband shake of a carried phone while its carrier walks, (N, 3) gyro and acc to add.
 
     Real handheld walks (the realism report: OxIOD) show a floor of about 0.05 (m/s^2)^2/Hz in the |acc|
@@ -126,8 +126,9 @@ def walking_vibration(walking: np.ndarray, dt: float, cfg: NoiseConfig,
     not integrated from each other; tests/test_synthetic_physics.py's tolerance covers it)."""
     n = walking.shape[0]
     k = rng.uniform(0.5, 1.5) * walking[:, None]  # ``walking`` may carry the placement's gain (placement.SHAKE_GAIN)
-    return (k * cfg.vibration_gyro_rad_s * _band_noise(n, dt, rng),
-            k * cfg.vibration_acc_m_s2 * _band_noise(n, dt, rng))
+    gyro, acc = k * cfg.vibration_gyro_rad_s * _band_noise(n, dt, rng), k * cfg.vibration_acc_m_s2 * _band_noise(n, dt, rng)
+    # version 4: a steady hand passes on only a part of the shake's translation, its rotation all of it (hand.py)
+    return gyro, acc if acc_gain is None else acc * acc_gain[:, None]
 
 
 def game_rotation_vector(q_true: np.ndarray, dt: float, cfg: NoiseConfig,

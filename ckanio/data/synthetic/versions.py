@@ -30,6 +30,8 @@ VERSION_CONFIGS: dict[int, dict] = {
         "noise": {**_NOISE_COMMON, "gyro_noise_rad_s": 0.0025, "acc_noise_m_s2": 0.035, "vibration_acc_m_s2": 1.0,
                   "vibration_gyro_rad_s": 0.3}},
 }
+VERSION_CONFIGS[4] = {**VERSION_CONFIGS[3], "motion": dict(_MOTION_COMMON), "noise": dict(VERSION_CONFIGS[3]["noise"])}
+"""Version 4 is version 3's configuration; its hand passes on only a part of the trunk's motion (walkers.py, hand.py)."""
 
 
 def complete(d: dict) -> dict:
