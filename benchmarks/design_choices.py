@@ -51,7 +51,7 @@ def main(epochs: int = 2, windows: int = 20_000, only: list[str] | None = None,
     if data is None:  # the demo's walks (generated here when absent: an explicit step)
         spec = SyntheticSpec()
         root = Path("sessions/_data") / spec.folder_name()
-        write_dataset(root, spec.n_sequences, spec.seed, SynthConfig(duration_s=spec.duration_s))
+        write_dataset(root, spec.n_sequences, spec.seed, SynthConfig.of(2, duration_s=spec.duration_s))
         data = f"synthetic:{root}"
     results = {}
     names = only or list(VARIANTS)

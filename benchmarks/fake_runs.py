@@ -27,7 +27,7 @@ def make_run(folder: Path, minutes: list[float], drift_seed: int = 0, model_args
                                                "windows": {"window": 200}})
     results, total = [], 0
     for i, m in enumerate(minutes):
-        rec = synthesize(1000 + i, SynthConfig(duration_s=60.0 * m))
+        rec = synthesize(1000 + i, SynthConfig.of(2, duration_s=60.0 * m))
         t, p = rec.t, rec.body.p_world[:, :2]
         p_pred = p + np.cumsum(rng.normal(0, 2e-3, p.shape), axis=0)
         starts = np.arange(0, len(t) - 200, 10)

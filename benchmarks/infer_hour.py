@@ -49,7 +49,7 @@ def main(argv=None) -> dict:
     with tempfile.TemporaryDirectory(prefix="infer_hour_") as tmp:
         tmp = Path(tmp)
         data = tmp / "data"
-        workbench("data", "synth", "--out", str(data), "--n", "30", "--duration", "120", "--quiet")
+        workbench("data", "synth", "--out", str(data), "--n", "30", "--duration", "120", "--version", "2", "--quiet")
         runs = {}
         for m in args.models:
             runs[m] = tmp / "runs" / m

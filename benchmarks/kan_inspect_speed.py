@@ -76,7 +76,7 @@ def snapshot_share() -> dict:
     )
     from ckanio.data.synthetic.generate import SynthConfig
     with tempfile.TemporaryDirectory(prefix="ckanio-snap-") as tmp:
-        data = write_dataset(Path(tmp) / "walks", 60, 5, SynthConfig(duration_s=60.0))
+        data = write_dataset(Path(tmp) / "walks", 60, 5, SynthConfig.of(2, duration_s=60.0))
         cfg = ExperimentConfig(data=f"ronin:{data}", windows=WindowConfig(),
                                train=TrainConfig(epochs=2, lr=1e-3, windows_per_epoch=20_000, compile="off"))
         run_experiment(cfg, Path(tmp) / "run", quiet=True)

@@ -1,5 +1,5 @@
 """Losses that do not shrink (issue "Real phones, round two", item 3): the same model (CKANIO, the default working
-form) and the same budget (``--preset demo``: 4 x 10,000 windows at batch 128, cosine) on the demo's synthetic world
+form) and the same budget (``--preset demo --epochs 4``: 4 x 10,000 windows at batch 128, cosine) on the demo's synthetic world
 (generator v2, 30 walks of 120 s, seed 0), trained with each loss, then run on the four real OxIOD handheld walks.
 Per loss: the synthetic test walks' mean ATE and path ratio, and per real walk the path ratio and yaw-aligned ATE
 (beside standing still). Everything through the CLI (`workbench data synth`, `train`, `infer`).
@@ -33,15 +33,15 @@ def main(losses: list[str], seeds: list[int], work: Path) -> dict:
     from ckanio.data.synthetic.generate import SynthConfig, write_dataset
     data = work / "synthetic-v2"
     if not (data / "manifest.json").exists():
-        write_dataset(data, 30, 0, SynthConfig(duration_s=120.0))
-    res: dict = {"model": "ckanio", "budget": "--preset demo", "world": "generator v2, 30 x 120 s, seed 0",
+        write_dataset(data, 30, 0, SynthConfig.of(2, duration_s=120.0))
+    res: dict = {"model": "ckanio", "budget": "--preset demo --epochs 4", "world": "generator v2, 30 x 120 s, seed 0",
                  "seeds": seeds, "losses": {}}
     t_start = time.monotonic()
     for loss in losses:
         for seed in seeds:
             run, real = work / f"ckanio-{loss}-s{seed}", work / f"ckanio-{loss}-s{seed}-oxiod"
             t0 = time.monotonic()
-            train(run, "--data", f"synthetic:{data}", "--model", "ckanio", "--preset", "demo", "--loss", loss,
+            train(run, "--data", f"synthetic:{data}", "--model", "ckanio", "--preset", "demo", "--epochs", "4", "--loss", loss,
                   "--seed", str(seed))
             if not (real / "metrics.json").exists():
                 sh("infer", str(run), "--data", f"oxiod:{REAL}", "--out", str(real))

@@ -51,6 +51,7 @@ def demo_wall_time() -> dict:
 NAMES = ("attention_scaling", "throughput", "compile_payoff", "inference", "kan_layout", "infer_hour", "eksa_gap",
          "recording_speed", "viewer_speed", "demo")
 SEPARATE = {
+    "amplitude_probe": "needs trained runs (sim_to_real's); about 1.5 min per run: what a model reads its speed from",
     "analyze_speed": "needs a matrix column of finished runs (--column); about 10 s once they exist",
     "design_choices": "12 minutes of training: the design-choice variants",
     "health_cost": "about 5 minutes: the training-health record's cost",

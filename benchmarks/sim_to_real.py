@@ -11,14 +11,17 @@ the best rotation about the start), rte_m, and the same for standing still (the 
                                      [--losses mse] [--seeds 0] [--work DIR] [--out benchmarks/sim_to_real.json]
 
     # round two (issue "Real phones, round two"): generator version 4, two losses, 3 seeds
-    python benchmarks/sim_to_real.py --worlds v4 --models ckanio ronin-resnet pdr --losses mse speed-heading \
-        --seeds 0 1 2 --finetune --no-rig --out benchmarks/sim_to_real_v4.json
+    python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr ronin-resnet --framed ckanio \
+        --losses mse speed-heading --seeds 0 1 2 --finetune --no-rig --out benchmarks/sim_to_real_v4.json
 
-With several seeds a method's "walks" hold the seed mean of each figure and "seeds" each seed's; a loss other than
-mse is named in the method ("ckanio speed-heading / synthetic v4"). PDR's K is a closed form (no seed, no loss).
+With several seeds a method's "walks" hold the seed mean of each figure and "seeds" each seed's. The losses are
+compared on the first model (the same model and budget, each loss: "ckanio speed-heading / synthetic v4"); every
+other model and the frame ("ckanio + frame / ...") train with MSE.
+PDR's K is a closed form (no seed, no loss).
 
-Needs ../shared/data/oxiod_handheld (exits 2 without it). The demo's budget (preset demo: 6 epochs x 20,000
-windows, 30 synthetic walks of 120 s, seed 0); fine-tuning: preset demo with 2 epochs x 8,000 windows on
+Needs ../shared/data/oxiod_handheld (exits 2 without it). The budget: ``--preset demo --epochs 4`` (4 x 10,000
+windows at batch 128, cosine; 30 synthetic walks of 120 s, seed 0), the round-two table's (the v1/v2 table of
+2026-12-16 was measured with that day's preset, 6 x 20,000 windows at batch 512); fine-tuning: preset demo with 2 epochs x 8,000 windows on
 the two training walks of each fold (the third is validation), lr 3e-4 from a synthetic run, 1e-3 from scratch.
 """
 
@@ -42,6 +45,11 @@ ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
 WORKBENCH = [sys.executable, "-m", "workbench"]
 KEYS = ("path_ratio", "ate_yaw_aligned_m", "ate_m", "rte_m")
+DEMO_BUDGET = ("--epochs", "4")
+"""On top of ``--preset demo``: the budget the round-two table was measured at (the preset's epochs were 4 then, 6 since
+2026-12-17), so that the command still writes that table."""
+FRAME_ARGS = ("--model-args", "frame", "canonical", "frame_hidden", "16", "frame_pool", "4")
+"""--framed MODEL: the model in EqNIO's learned canonical frame, as benchmarks/frame_study.py wraps it."""
 
 
 def matmul_peak_gflops() -> float:
@@ -94,23 +102,27 @@ def seed_mean(per_seed: dict[str, dict]) -> dict:
 
 
 def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tuple[str, ...] = ("mse",),
-                   seeds: tuple[int, ...] = (0,), rig: bool = True) -> dict:
+                   seeds: tuple[int, ...] = (0,), rig: bool = True, framed: tuple[str, ...] = ()) -> dict:
     from ckanio.data.synthetic.generate import write_dataset
     results = {}
     for world in worlds:
         data = work / f"synthetic-{world}"
         write_dataset(data, 30, 0, world_config(world))
-        for model in models:
-            for loss in (("mse",) if model == "pdr" else losses):
-                name = model + ("" if loss == "mse" else f" {loss}")
+        variants = [(m, False) for m in models]
+        variants[1:1] = [(m, True) for m in framed]  # the framed runs right after the first model's
+        for model, frame in variants:
+            # the loss comparison is the first model's (CKANIO's); the others, and the frame (as frame_study.py), MSE
+            for loss in (losses if model == models[0] and not frame else ("mse",)):
+                name = model + (" + frame" if frame else "") + ("" if loss == "mse" else f" {loss}")
                 walks, rig_walks, synth, t0 = {}, {}, {}, time.monotonic()
                 for seed in ((0,) if model == "pdr" else seeds):
-                    tag = f"{model}-{world}" + ("" if loss == "mse" else f"-{loss}") + ("" if seed == 0 else f"-s{seed}")
+                    tag = (f"{model}{'-frame' if frame else ''}-{world}" + ("" if loss == "mse" else f"-{loss}")
+                           + ("" if seed == 0 else f"-s{seed}"))
                     run, real = work / tag, work / f"{tag}-oxiod"
                     # pdr: K in closed form, one short pass
-                    budget = ["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else []
+                    budget = ["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else list(DEMO_BUDGET)
                     train(run, "--data", f"synthetic:{data}", "--model", model, "--preset", "demo", *budget,
-                          "--loss", loss, "--seed", str(seed))
+                          "--loss", loss, "--seed", str(seed), *(FRAME_ARGS if frame else ()))
                     if not (real / "metrics.json").exists():
                         sh("infer", str(run), "--data", f"oxiod:{REAL}", "--out", str(real))
                     walks[str(seed)] = per_walk(real)
@@ -172,6 +184,7 @@ def main() -> int:
     p.add_argument("--losses", nargs="+", default=["mse"])
     p.add_argument("--seeds", type=int, nargs="+", default=[0])
     p.add_argument("--no-rig", action="store_true", help="skip the runs on the Vicon rig's orientation")
+    p.add_argument("--framed", nargs="*", default=[], help="models also run in the learned canonical frame")
     p.add_argument("--work", type=Path, default=ROOT / "sessions" / "_sim_to_real")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "sim_to_real.json")
     a = p.parse_args()
@@ -180,7 +193,8 @@ def main() -> int:
         return 2
     peak = matmul_peak_gflops()
     t0 = time.monotonic()
-    results = synthetic_runs(a.work, a.models, a.worlds, tuple(a.losses), tuple(a.seeds), not a.no_rig)
+    results = synthetic_runs(a.work, a.models, a.worlds, tuple(a.losses), tuple(a.seeds), not a.no_rig,
+                             tuple(a.framed))
     if a.finetune:
         results.update(finetune_runs(a.work, a.finetune, a.worlds[-1]))
     out = {"date": time.strftime("%Y-%m-%d"), "matmul_peak_gflops": round(peak, 1),

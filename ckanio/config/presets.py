@@ -21,10 +21,12 @@ PRESETS: dict[str, dict] = {
     # (benchmarks/study_converged.py: to the learning-curve rule, capped)
     "standard": {"epochs": 12, "windows_per_epoch": 7_500, "batch_size": 128, "lr": 1e-3, "val_windows": 2_000,
                  "patience": 12, "lr_schedule": "cosine"},
-    # `workbench demo`: 4 x 10,000 windows at batch 128 with cosine decay (312 steps), sized for 5 min on 2 cores on a
-    # slow day now that CKANIO starts as its shortcuts (residual_init "zero"; docs/results.md, "CKANIO that learns"). The
-    # former 6 x 20,000 at batch 512 took 509 s at a 125 GFLOP/s peak (2026-12-16)
-    "demo": {"epochs": 4, "lr": 1e-3, "windows_per_epoch": 10_000, "batch_size": 128, "lr_schedule": "cosine"},
+    # `workbench demo`: 6 x 10,000 windows at batch 128 with cosine decay (468 steps), sized for 5 min on 2 cores on a
+    # slow day now that CKANIO starts as its shortcuts (residual_init "zero"; docs/results.md, "CKANIO that learns").
+    # 4 epochs until 2026-12-17 (generator v2's world: 0.35x standing still's ATE); on generator v4's world, which
+    # loops like the real walks, 4 epochs reached 0.49x and 6 reach 0.37x (docs/real-walks.md). The former 6 x 20,000
+    # at batch 512 took 509 s at a 125 GFLOP/s peak (2026-12-16)
+    "demo": {"epochs": 6, "lr": 1e-3, "windows_per_epoch": 10_000, "batch_size": 128, "lr_schedule": "cosine"},
 }
 PRESET_NAMES = tuple(PRESETS)
 

@@ -23,9 +23,9 @@ class SynthArgs:
     seed: int = SyntheticSpec.seed
     """Generator seed."""
     version: int = GENERATOR_VERSION
-    """Generator version: 4 (version 3 with a hand that passes on only a part of the trunk's motion, as a steady hand
-    does), 3 (walkers, curving paths and a rocking hand, calibrated on the shared OxIOD walks), 2 (the gait calibrated
-    against real phone walks) or 1 (the world before 2026-12-16), for comparison."""
+    """Generator version: 4 (the default since 2026-12-17: version 3 with a hand that passes on only a part of the
+    trunk's motion, as a steady hand does), 3 (walkers, curving paths and a rocking hand, calibrated on the shared
+    OxIOD walks), 2 (the gait calibrated against real phone walks, the default before) or 1 (before 2026-12-16)."""
     rate_hz: float = 200.0
     """Sample rate of the IMU and ground truth (200, or 100 as OxIOD and RNIN)."""
     quiet: bool = False

@@ -46,15 +46,15 @@ from ckanio.utils.geometry import (
     quat_rotate,
 )
 
-GENERATOR_VERSION = 2
-"""The default world: version 2 (motion.py, placement.py, calibrated against real phone walks). Version 3 (walkers.py,
-turning.py, hand.py: a walker population, curving paths and a rocking hand, calibrated on the shared OxIOD walks) is
-closer to them on every realism distance (benchmarks/realism.json) but not yet the default: on it the demo's CKANIO
-reaches 0.72x standing still's ATE, where the demo's goal (and tests/test_demo_slow.py) asks for less than 0.5x
-(docs/real-walks.md); ``SynthConfig.of(3)``, ``workbench data synth --version 3`` and ``workbench demo
---synthetic.version 3`` write it. A manifest records the version
-its walks were written with, so a cached dataset of another version is reported as differing, never
-silently replaced; datasets of either version read alike (the RoNIN layout)."""
+GENERATOR_VERSION = 4
+"""The default world since 2026-12-17: version 4 (walkers.py, turning.py, hand.py: a walker population, curving paths,
+a rocking hand that passes on only a part of the trunk's motion; calibrated on the shared OxIOD walks, closer to them
+than version 2 on every realism distance: benchmarks/realism.json). Versions 1-3 write their walks bit for bit
+(``SynthConfig.of(2)``, ``workbench data synth --version 2``, ``workbench demo --synthetic.version 2``); version 2
+(motion.py, placement.py) was the default from 2026-12-16 and is the world of benchmark v3 and of every figure
+measured before the switch. A manifest records the version its walks were written with, so a cached dataset of
+another version is reported as differing, never silently replaced; datasets of every version read alike (the RoNIN
+layout)."""
 MANIFEST = "synthetic.json"
 
 
@@ -115,8 +115,8 @@ class SyntheticSpec:
     duration_s: float = 120.0
     """Seconds per walk."""
     version: int = GENERATOR_VERSION
-    """Generator version (ckanio/data/synthetic/versions.py): 2 the default, 3 the world calibrated on the OxIOD walks,
-    4 version 3 with steadier hands."""
+    """Generator version (ckanio/data/synthetic/versions.py): 4 the default (version 3 with steadier hands), 3 the world
+    first calibrated on the OxIOD walks, 2 the default before 2026-12-17."""
 
     def folder_name(self, version: int | None = None) -> str:
         """A cache folder name that differs whenever the walks differ (so no cache is ever replaced); version 1's

@@ -18,7 +18,7 @@ Version 3 (issue "Real phones, round two"): version 2's gait, walked by version 
 curve continuously (turning.py: loops, wanders, corridors, sharp turns); the hand rocks with every step and stride
 (hand.py).
 
-Version 2 (the default since 2026-12-16), calibrated against real gait (tests/test_generator_calibration.py
+Version 2 (the default from 2026-12-16 to 2026-12-17; version 4 since), calibrated against real gait (tests/test_generator_calibration.py
 checks it against the four OxIOD handheld walks through ckanio/data/gait.py):
 - each walker has a stature h ~ U(1.55, 1.90) m and a preferred speed v_pref ~ U(0.65, 1.35) m/s; segment
   speeds are v_pref x U(0.7, 1.3) (indoor walks with a phone are slower than the 1.3-1.4 m/s of free

@@ -53,8 +53,8 @@ class NoiseConfig:
     """The calibration written to info.json misses the true bias by this fraction."""
     vibration_acc_m_s2: float = 1.0
     """Version 2: std of the phone's broadband shake while walking (3-15 Hz), m/s^2 (``walking_vibration``)."""
-    vibration_gyro_rad_s: float = 0.18
-    """The same for the gyro, rad/s (version 2: 0.18; version 3: 0.3, versions.py says why)."""
+    vibration_gyro_rad_s: float = 0.3
+    """The same for the gyro, rad/s (version 2: 0.18; versions 3 and 4: 0.3, versions.py says why)."""
 
 
 def ideal_gyro(q_world_device: np.ndarray, dt: float) -> np.ndarray:
