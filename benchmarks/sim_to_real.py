@@ -161,18 +161,26 @@ def real_folds(work: Path) -> list[tuple[str, Path]]:
     return folds
 
 
-def finetune_runs(work: Path, models: list[str], world: str) -> dict:
+def finetune_runs(work: Path, models: list[str], world: str, seeds: tuple[int, ...] = (0,)) -> dict:
+    """Leave one walk out, per fold and seed: fine-tuned from the world's seed-0 MSE run against trained from scratch
+    (the training seed is the fold run's own; the synthetic start is the same for every seed)."""
     results = {}
     budget = ["--preset", "demo", "--epochs", "2", "--windows-per-epoch", "8000"]
     for model in models:
         for how in ("fine-tuned", "from scratch"):
-            rows = {}
-            for walk, root in real_folds(work):
-                run = work / f"{model}-{how.replace(' ', '-')}-{walk}"
-                extra = ["--init-from", str(work / f"{model}-{world}"), "--lr", "3e-4"] if how == "fine-tuned" else []
-                train(run, "--data", f"ckanio:{root}", "--model", model, *budget, *extra)
-                rows.update(per_walk(run))
-            results[f"{model} / {how}" + (f" from synthetic {world}" if how == "fine-tuned" else " on 2 real walks")] = {"walks": rows}
+            per_seed: dict[str, dict] = {}
+            for seed in seeds:
+                rows = {}
+                for walk, root in real_folds(work):
+                    run = work / (f"{model}-{how.replace(' ', '-')}-{walk}" + ("" if seed == 0 else f"-s{seed}"))
+                    extra = ["--init-from", str(work / f"{model}-{world}"), "--lr", "3e-4"] if how == "fine-tuned" else []
+                    train(run, "--data", f"ckanio:{root}", "--model", model, *budget, *extra, "--seed", str(seed))
+                    rows.update(per_walk(run))
+                per_seed[str(seed)] = rows
+            row = {"walks": seed_mean(per_seed)}
+            if len(per_seed) > 1:
+                row["seeds"] = per_seed
+            results[f"{model} / {how}" + (f" from synthetic {world}" if how == "fine-tuned" else " on 2 real walks")] = row
     return results
 
 
@@ -196,7 +204,7 @@ def main() -> int:
     results = synthetic_runs(a.work, a.models, a.worlds, tuple(a.losses), tuple(a.seeds), not a.no_rig,
                              tuple(a.framed))
     if a.finetune:
-        results.update(finetune_runs(a.work, a.finetune, a.worlds[-1]))
+        results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds)))
     out = {"date": time.strftime("%Y-%m-%d"), "matmul_peak_gflops": round(peak, 1),
            "matmul_peak_gflops_after": round(matmul_peak_gflops(), 1), "seconds": round(time.monotonic() - t0),
            "real_walks": f"oxiod:{REAL.relative_to(ROOT.parent)}", "methods": results,
