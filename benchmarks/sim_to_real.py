@@ -222,19 +222,25 @@ def comparisons(methods: dict) -> list[dict]:
     from ckanio.study.stats import paired_ratio
     seeded = {m: r for m, r in methods.items() if len(r.get("seeds", {})) >= 3}
     fixed = {m: r for m, r in methods.items() if m == "standing still" or m.startswith("pdr / ")}
+
+    def grid(r: dict, key: str, walks: list[str], seeds: list[str]) -> np.ndarray:
+        """(seeds, walks) of ``key``; a seed-free method's one row repeated."""
+        if "seeds" not in r:
+            return np.repeat([[r["walks"][w][key] for w in walks]], len(seeds), 0)
+        return np.array([[r["seeds"][s][w][key] for w in walks] for s in seeds])
     out = []
     for name, r in seeded.items():
-        walks = sorted(r["walks"])
-        a = np.array([[r["seeds"][s][w]["ate_yaw_aligned_m"] for w in walks] for s in sorted(r["seeds"])])
-        others = [(b, np.repeat([[m["walks"][w]["ate_yaw_aligned_m"] for w in walks]], len(a), 0)) for b, m in fixed.items()]
-        others += [(b, np.array([[m["seeds"][s][w]["ate_yaw_aligned_m"] for w in walks] for s in sorted(r["seeds"])]))
-                   for b, m in seeded.items() if b != name and sorted(m["seeds"]) == sorted(r["seeds"])]
+        walks, seeds = sorted(r["walks"]), sorted(r["seeds"])
+        a = grid(r, "ate_yaw_aligned_m", walks, seeds)
+        others = [(b, grid(m, "ate_yaw_aligned_m", walks, seeds)) for b, m in fixed.items()]
+        others += [(b, grid(m, "ate_yaw_aligned_m", walks, seeds))
+                   for b, m in seeded.items() if b != name and sorted(m["seeds"]) == seeds]
         for base, b in others:
             c = paired_ratio(a, b)
             out.append({"method": name, "baseline": base, "metric": "ate_yaw_aligned_m", "ratio": c.ratio,
                         "ci_low": c.ci_low, "ci_high": c.ci_high, "verdict": c.verdict, "n_walks": c.n_walks,
                         "n_seeds": c.n_seeds_a})
-        paths = np.array([[r["seeds"][s][w]["path_ratio"] for w in walks] for s in sorted(r["seeds"])])
+        paths = grid(r, "path_ratio", walks, seeds)
         out.append({"method": name, "metric": "path_ratio", "walks": walks, "mean": paths.mean(0).tolist(),
                     "min": paths.min(0).tolist(), "max": paths.max(0).tolist(),
                     "walks_in_0.85_1.15": int(((paths.mean(0) >= 0.85) & (paths.mean(0) <= 1.15)).sum())})

@@ -77,13 +77,11 @@ def handheld_v3(step_phase: np.ndarray, walking: np.ndarray, walker: Walker, rng
     rotvec = gain * (stride * np.sin(step_phase[:, None] / 2 + p) + step * np.sin(step_phase[:, None] + q))
     q_wd = quat_mul(quat_from_rotvec(rotvec), np.broadcast_to(base, (n, 4)))
     offset = np.zeros((n, 3))
-    k = walker.transmissibility
-    if k is None:  # version 3
-        offset[:, 2] = (walker.bounce_gain - 1.0) * bounce
-        offset[:, :2] = hand_sway(step_phase, walking, rng)
-        return q_wd, offset
-    if trunk_sway is None:
-        raise ValueError("version 4's hand needs the trunk's sway (motion.BodyMotion.trunk_sway)")
+    k = 1.0 if walker.transmissibility is None else walker.transmissibility  # version 3: all of it (k = 1)
     offset[:, 2] = (k * walker.bounce_gain - 1.0) * bounce
-    offset[:, :2] = k * hand_sway(step_phase, walking, rng) - (1.0 - k) * trunk_sway
+    offset[:, :2] = k * hand_sway(step_phase, walking, rng)
+    if k != 1.0:
+        if trunk_sway is None:
+            raise ValueError("version 4's hand needs the trunk's sway (motion.BodyMotion.trunk_sway)")
+        offset[:, :2] -= (1.0 - k) * trunk_sway
     return q_wd, offset

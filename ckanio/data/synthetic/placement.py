@@ -62,12 +62,18 @@ THIGH_M, ARM_M = 0.22, 0.60
 SHAKE_GAIN = {"handheld": 1.0, "pocket": 2.5, "swing": 2.0, "bag": 0.8}
 
 
-def shake_gain(schedule: list[dict], t: np.ndarray) -> np.ndarray:
-    """(N,) the placement's SHAKE_GAIN at times ``t`` (version 2), piecewise constant over the schedule."""
+def _per_placement(schedule: list[dict], t: np.ndarray, gain: dict[str, float]) -> np.ndarray:
+    """(N,) ``gain`` of the placement at times ``t`` (1 for a placement it does not name), piecewise constant over
+    the schedule."""
     out = np.ones(len(t))
     for s in schedule:
-        out[t >= s["start_s"]] = SHAKE_GAIN[s["placement"]]
+        out[t >= s["start_s"]] = gain.get(s["placement"], 1.0)
     return out
+
+
+def shake_gain(schedule: list[dict], t: np.ndarray) -> np.ndarray:
+    """(N,) the placement's SHAKE_GAIN at times ``t`` (version 2), piecewise constant over the schedule."""
+    return _per_placement(schedule, t, SHAKE_GAIN)
 
 
 def hand_transmission(schedule: list[dict], t: np.ndarray, walker: Walker | None) -> np.ndarray | None:
@@ -75,10 +81,7 @@ def hand_transmission(schedule: list[dict], t: np.ndarray, walker: Walker | None
     shake's acceleration the hand passes on (hand.py); None for older walkers."""
     if walker is None or walker.transmissibility is None:
         return None
-    out = np.ones(len(t))
-    for s in schedule:
-        out[t >= s["start_s"]] = walker.transmissibility if s["placement"] == "handheld" else 1.0
-    return out
+    return _per_placement(schedule, t, {"handheld": walker.transmissibility})
 
 
 def _lever(length: float, theta: np.ndarray) -> np.ndarray:
