@@ -6,7 +6,8 @@ Runs (NAMES): attention_scaling (EKSA, compiled EKSA, softmax, exact Pearson ker
 (training, inference, latency, FLOP/s vs matmul peak, profile, window pipeline), compile_payoff
 (eager vs torch.compile, training and inference, compile time, share of the matmul peak),
 inference (1 h of IMU per backend, streaming latency, the speed goals), kan_layout (the cheaper Chebyshev-KAN
-convolution, each step alone), infer_hour (1 h of IMU through `workbench infer` end to end), eksa_gap (the finite map
+convolution, each step alone), shared_prefix (CKANIO's first stages once per walk against once per window),
+infer_hour (1 h of IMU through `workbench infer` end to end), eksa_gap (the finite map
 vs exp(rho^2)), recording_speed (1 h into a .rrd), viewer_speed (7 models x 10 walks) and the
 end-to-end `workbench demo --no-view` wall time. The other benchmark scripts are studies or need a study's runs;
 SEPARATE says why each is not run by default, the run prints that list, and ``--with NAME`` runs one as its own
@@ -48,7 +49,8 @@ def demo_wall_time() -> dict:
             "baselines": summary.get("baselines")}
 
 
-NAMES = ("attention_scaling", "throughput", "compile_payoff", "inference", "kan_layout", "infer_hour", "eksa_gap",
+NAMES = ("attention_scaling", "throughput", "compile_payoff", "inference", "kan_layout", "shared_prefix", "infer_hour",
+         "eksa_gap",
          "recording_speed", "viewer_speed", "demo")
 SEPARATE = {
     "amplitude_probe": "needs trained runs (sim_to_real's); about 1.5 min per run: what a model reads its speed from",
@@ -65,6 +67,7 @@ SEPARATE = {
     "sim_to_real": "about 2 hours: models trained on synthetic walks scored on real phone walks",
     "study_converged": "about 3 hours: the study to convergence",
     "frame_study": "about 40 min per column on 2 cores, after the study to convergence (its cells are the baseline)",
+    "frame_study_round2": "about 1.5 h on 2 cores: the frame on synth-unseen and the plain models without yaw augmentation",
 }
 """Benchmark scripts run_all.py does not run by default, and why (``--with NAME`` runs one). Every script in
 benchmarks/ is in NAMES or here (tests/test_speed.py)."""
@@ -88,6 +91,7 @@ def run_one(name: str, device: str):
     import inference
     import kan_layout
     import recording_speed
+    import shared_prefix
     import throughput
     import viewer_speed
 
@@ -101,6 +105,8 @@ def run_one(name: str, device: str):
         return inference.main(["ckanio", "ronin-resnet"], 72_000, HERE / "inference.json")
     if name == "kan_layout":
         return kan_layout.main([])
+    if name == "shared_prefix":
+        return shared_prefix.main([])
     if name == "infer_hour":
         return infer_hour.main([])
     if name == "eksa_gap":

@@ -51,10 +51,12 @@ same configuration (identical numbers). No other method of the study has an orig
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
 
 
-def reproduce(out: Path, seed: int, jobs: int, tune_from: Path | None) -> None:
+def reproduce(out: Path, seed: int, jobs: int, tune_from: Path | None, methods: list[str] = METHODS,
+              extra: tuple[str, ...] = ()) -> None:
+    """One seed's matrix of the study (``methods``; ``extra``: flags after the budget, e.g. --no-augment-yaw)."""
     cmd = [sys.executable, "-m", "workbench", "reproduce", str(out / f"seed{seed}"), "--benchmark", "v3",
-           "--methods", *METHODS, "--no-gravity-column", "--seed", str(seed), "--jobs", str(jobs), *BUDGET,
-           "--input-treatment", "standardised", "--tune-lr", *GRID]
+           "--methods", *methods, "--no-gravity-column", "--seed", str(seed), "--jobs", str(jobs), *BUDGET,
+           "--input-treatment", "standardised", "--tune-lr", *GRID, *extra]
     if tune_from is not None:
         cmd += ["--tune-from", str(tune_from)]
     print("+", " ".join(cmd[1:]), flush=True)

@@ -85,3 +85,31 @@ def test_the_kan_layers_of_the_copy_hand_on_channels_last_memory():
             folded(torch.randn(3, 6, n))
         assert seen and not any(seen)
 
+
+
+def test_the_reused_basis_buffer_is_per_call_and_per_thread():
+    """The copy keeps each KAN layer's basis buffer for the next call (ckanio/deploy/fold.py): calls one after the
+    other, and calls from several threads at once, give what each input gives alone."""
+    import copy
+    import threading
+    torch.manual_seed(0)
+    model = inference_copy(create_model("ckanio", in_channels=6, out_dim=2, window=200).eval())
+    xs = [torch.randn(16, 6, 200) for _ in range(4)]
+    with torch.no_grad():
+        want = [copy.deepcopy(model)(x) for x in xs]    # each on a copy of its own, no buffer shared
+        for x, w in zip(xs, want):                      # one after the other, one buffer per layer
+            torch.testing.assert_close(model(x), w)
+        got = [None] * len(xs)
+
+        def run(i):
+            with torch.no_grad():
+                for _ in range(5):
+                    got[i] = model(xs[i])
+        threads = [threading.Thread(target=run, args=(i,)) for i in range(len(xs))]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    for g, w in zip(got, want):
+        torch.testing.assert_close(g, w)
+    assert any(len(m._basis) > 1 for m in model.modules() if isinstance(m, FoldedChebyKANConv1d))

@@ -257,7 +257,7 @@ def test_every_timing_benchmark_records_the_machine():
     assert m["matmul_peak_gflops"] > 0.1 and m["threads"] == 1 and m["cpu_count"] >= 1 and len(m["date"]) == 16
     timing = ["analyze_speed", "attention_scaling", "compile_payoff", "design_choices", "eksa_gap", "inference",
               "infer_hour", "int8_accuracy", "kan_layout",
-              "kan_inspect_speed", "learning_curves", "recording_speed", "run_all", "sim_to_real",
+              "kan_inspect_speed", "learning_curves", "recording_speed", "run_all", "shared_prefix", "sim_to_real",
               "study_converged", "throughput", "viewer_speed"]
     for name in timing:
         assert "stamp(" in (root / f"{name}.py").read_text(), name

@@ -17,6 +17,10 @@ Every backend runs the run's inference copy (``fold=True``, ckanio/deploy/fold.p
 layer before it, the KAN layers' T_0 channel turned into a bias and every convolution channels-last, exact up to
 float rounding.
 
+The torch backend also computes CKANIO's first stages once per walk instead of once per window
+(``predict_windows``; ckanio/deploy/shared_prefix.py, exact): overlapping windows share them. ``share_prefix=False``
+gives the per-window network (benchmarks/shared_prefix.py measures both on the same windows).
+
 ``precision="bf16"`` runs the torch backends under bfloat16 autocast (meant for CUDA; on a CPU
 without bf16 matrix units it is slower); predictions come back as float32.
 
@@ -38,6 +42,7 @@ import torch
 
 from ckanio.deploy.fold import inference_copy
 from ckanio.deploy.quantize import INT8_FILE
+from ckanio.deploy.shared_prefix import plan_prefix, predict_shared
 from ckanio.utils.errors import UsageError
 from ckanio.utils.torch_compile import compile_module, compiler_missing
 
@@ -65,8 +70,8 @@ def auto_backend(name: str, n_batches: int) -> tuple[str, str]:
             raise UsageError(f"--backend {name} needs onnxruntime: pip install -e '.[onnx]'") from None
     if name != "auto":
         return name, f"--backend {name}"
-    return "torch", (f"auto: eager torch, channels-last, infers at least as fast as compiled here, so no job "
-                     f"({n_batches} batch(es) of 1024 windows) repays compiling")
+    return "torch", (f"auto: eager torch, channels-last, CKANIO's first stages once per walk, infers at least as "
+                     f"fast as compiled here, so no job ({n_batches} batch(es) of 1024 windows) repays compiling")
 
 
 class Backend:
@@ -74,7 +79,7 @@ class Backend:
 
     def __init__(self, model: torch.nn.Module, name: str, batch_size: int = 1024, device: torch.device | None = None,
                  onnx_path: Path | None = None, precision: str = "fp32", threads: int | None = None,
-                 onnx_model: bytes | None = None, fold: bool = True) -> None:
+                 onnx_model: bytes | None = None, fold: bool = True, share_prefix: bool = True) -> None:
         if precision not in PRECISIONS:
             raise UsageError(f"precision {precision!r} is not one of {', '.join(PRECISIONS)}")
         self.name, self.batch_size, self.precision = name, batch_size, precision
@@ -83,6 +88,7 @@ class Backend:
         self.device = device or next(model.parameters()).device
         self.fn = compile_module(self.model) if name == "compiled" else self.model
         self.chunk = TORCH_CHUNK if name == "torch" else None
+        self.share_prefix = share_prefix and name == "torch" and precision == "fp32" and self.device.type == "cpu"
         self.session = None
         if name.startswith("onnxruntime"):
             from ckanio.deploy.onnx_export import onnx_session
@@ -112,3 +118,23 @@ class Backend:
             else:
                 out = self.fn(x.to(self.device))
         return out[:n].float().cpu()
+
+    def predict_windows(self, windows) -> torch.Tensor | None:
+        """(M, D) velocities of every window of ``windows`` (a WindowSet), in window order, with the first stages
+        computed once per walk (ckanio/deploy/shared_prefix.py); None where that does not apply (another backend or
+        model, a window stride or start that does not line up), and the caller runs the windows one by one."""
+        if not self.share_prefix:
+            return None
+        cfg = windows.cfg
+        plan = plan_prefix(self.model, cfg.window, cfg.stride, cfg.history)
+        if plan is None or len(windows) == 0:
+            return None
+        out = []
+        for k in range(len(windows.names)):
+            starts = windows.local_starts(k)
+            if (starts % plan.stride).any():
+                return None
+            rows = slice(windows.offsets[k], windows.offsets[k + 1])
+            if len(starts):
+                out.append(predict_shared(self.model, windows.features[rows], starts, plan, cfg.window, TORCH_CHUNK))
+        return torch.cat(out).float()

@@ -16,13 +16,18 @@
    is computed by the three-term recurrence (no arccos/cos), which equals the paper's trig form to float
    rounding, written straight into the convolution's input layout (ckanio/models/layers/chebykan_layout.py: one
    pass per term, no stack or copy; the terms' signs folded into the kernel).
-3. Every convolution (plain and KAN) run channels-last (ckanio/deploy/channels_last.py): the same numbers, a faster
+3. The basis buffer is kept per layer (and per thread) and written again by the next call of the same shape. A fresh
+   buffer each call is above glibc's mmap threshold at inference chunk sizes (13 MB for stage 1 at 256 windows), so
+   every call faulted fresh pages in: its first write took 4x the time of the sigmoid after it (torch profiler,
+   2026-12-18), a fifth of CKANIO's inference.
+4. Every convolution (plain and KAN) run channels-last (ckanio/deploy/channels_last.py): the same numbers, a faster
    oneDNN convolution on a CPU; under tracing, ONNX export and compile the plain NCW forms run.
 """
 
 from __future__ import annotations
 
 import copy
+import threading
 
 import torch
 import torch.nn as nn
@@ -50,6 +55,7 @@ class FoldedChebyKANConv1d(nn.Module):
                              else layer.base_weight.detach().clone())
         self.register_buffer("weight4", kernel4(self.weight), persistent=False)  # channels-last (ckanio/deploy/channels_last.py)
         self._t0: dict[int, torch.Tensor] = {}
+        self._basis: dict[int, torch.Tensor] = {}   # per thread: the last call's basis buffer, reused (module doc)
 
     def t0_share(self, length: int, like: torch.Tensor) -> torch.Tensor:
         """(C_out, L_out) = conv of a constant-1 channel (zero-padded) with T_0's summed weights."""
@@ -59,14 +65,28 @@ class FoldedChebyKANConv1d(nn.Module):
             w0 = self.weight0.to(like).transpose(0, 1)                                   # (C_out, 1, k)
             cached = F.conv1d(ones, w0, stride=self.stride, padding=self.kernel_size // 2)[0]
             if not torch.jit.is_tracing() and not torch.compiler.is_compiling():
+                if len(self._t0) >= 16:  # walks of many lengths (ckanio/deploy/shared_prefix.py): stay bounded
+                    self._t0.clear()
                 self._t0[length] = cached
         return cached
+
+    def _buffer(self, x: torch.Tensor) -> torch.Tensor:
+        """This thread's (B, L, n, C) basis buffer for ``x``, the last call's when the shape is the same. The basis
+        is only read by the convolution, never returned, so the next call may overwrite it."""
+        b, c, length = x.shape
+        key = threading.get_ident()
+        buf = self._basis.get(key)
+        if buf is None or buf.shape != (b, length, self.degree, c) or buf.dtype != x.dtype or buf.device != x.device:
+            if len(self._basis) >= 8:  # threads come and go: stay bounded
+                self._basis.clear()
+            buf = self._basis[key] = torch.empty(b, length, self.degree, c, dtype=x.dtype, device=x.device)
+        return buf
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         b, c, length = x.shape
         pad = self.kernel_size // 2
         if eager():  # channels-last: output memory (B, L_out, C_out), which the next layer reads as it is
-            y = conv_nwc(nwc_basis(x, self.degree), self.weight4.to(x.dtype), None, self.stride, pad)
+            y = conv_nwc(nwc_basis(x, self.degree, self._buffer(x)), self.weight4.to(x.dtype), None, self.stride, pad)
         else:
             y = F.conv1d(layout_basis(x, self.degree), self.weight, stride=self.stride, padding=pad)
         if self.base_weight is not None:  # the base branch's silu convolution (a working form, not the paper's)

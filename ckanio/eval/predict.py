@@ -31,6 +31,10 @@ def predict_with_frames(model: nn.Module, windows: WindowSet, batch_size: int = 
     if backend is None:
         batch_size = min(batch_size, TORCH_CHUNK)
     batch_size = max(1, batch_size // windows.cfg.history)  # an RNIN input holds `history` windows
+    if backend is not None and not canonical:  # CKANIO's first stages once per walk, where they line up
+        shared = backend.predict_windows(windows)
+        if shared is not None:
+            return shared.numpy(), None
     v, frames = [], []
     for x, _ in windows.batches(batch_size):
         if canonical and backend is None:

@@ -147,17 +147,32 @@ class CKANIO(nn.Module):
         self.input_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
         self.input_std.copy_(torch.as_tensor(std, dtype=torch.float32))
 
-    def backbone(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, C, W) -> X_R (B, C_R, L_R)."""
+    def normalise(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, C, W) standardised per channel (a per-sample map: ckanio/deploy/shared_prefix.py relies on it)."""
         if self.cfg.input_norm:
             x = (x - self.input_mean[:, None]) / self.input_std[:, None]
-        return self.resckan(self.stem(x))
+        return x
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        h = self.backbone(x).transpose(1, 2)   # (B, L_R, C_R) = X_R^T
+    def stages(self) -> list[nn.Module]:
+        """The backbone's convolutional stages in order: the stem, then every ResCKAN block."""
+        return [self.stem, *self.resckan]
+
+    def backbone(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, C, W) -> X_R (B, C_R, L_R)."""
+        return self.resckan(self.stem(self.normalise(x)))
+
+    def finish(self, h: torch.Tensor, start: int) -> torch.Tensor:
+        """The network from stage ``start`` on (``stages()``' index): the rest of the backbone, EKSA, the head.
+        h: the output of stage start - 1 (the normalised input for 0), (B, C, L) -> (B, out_dim)."""
+        for stage in self.stages()[start:]:
+            h = stage(h)
+        h = h.transpose(1, 2)   # (B, L_R, C_R) = X_R^T
         if self.eksa is not None:
             h = self.eksa(h)
         return self.head(h)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.finish(self.normalise(x), 0)
 
 
 def _config(**kwargs) -> CKANIOConfig:

@@ -82,6 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     from ckanio.utils.errors import CkanioError
     from workbench.shutdown import Shutdown, install, restore
 
+    if argv is None:  # the workbench process itself (not a call from Python): workbench/malloc.py
+        from workbench.malloc import keep_freed_memory
+        keep_freed_memory()
     previous = install()
     try:
         return parse_argv(sys.argv[1:] if argv is None else [str(a) for a in argv])()

@@ -69,12 +69,14 @@ def _write(x: torch.Tensor, degree: int) -> torch.Tensor:
 
 
 @torch.no_grad()
-def nwc_basis(x: torch.Tensor, degree: int) -> torch.Tensor:
+def nwc_basis(x: torch.Tensor, degree: int, out: torch.Tensor | None = None) -> torch.Tensor:
     """The writer's terms in channels-last memory, for the inference copy's channels-last convolution
     (ckanio/deploy/channels_last.py): x (B, C, L), any memory layout -> (B, n*C, 1, L) whose memory is (B, L, n, C),
-    channel (i-1)*C + c as in ``layout_basis``."""
+    channel (i-1)*C + c as in ``layout_basis``. ``out``: a (B, L, n, C) buffer to write into (the inference copy
+    reuses one per layer: ckanio/deploy/fold.py says why)."""
     b, c, length = x.shape
-    out = torch.empty(b, length, degree, c, dtype=x.dtype, device=x.device)
+    if out is None:
+        out = torch.empty(b, length, degree, c, dtype=x.dtype, device=x.device)
     _fill(lambda i: out[:, :, i], x.transpose(1, 2), degree)
     return out.view(b, length, degree * c).permute(0, 2, 1).unsqueeze(2)
 
