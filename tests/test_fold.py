@@ -113,3 +113,6 @@ def test_the_reused_basis_buffer_is_per_call_and_per_thread():
     for g, w in zip(got, want):
         torch.testing.assert_close(g, w)
     assert any(len(m._basis) > 1 for m in model.modules() if isinstance(m, FoldedChebyKANConv1d))
+    from ckanio.deploy.fold import release_buffers
+    release_buffers(model)                              # this thread's buffers go; the others' stay theirs
+    assert all(threading.get_ident() not in m._basis for m in model.modules() if isinstance(m, FoldedChebyKANConv1d))

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ckanio.deploy.fold import inference_copy
+from ckanio.deploy.fold import inference_copy, release_buffers
 from ckanio.deploy.quantize import INT8_FILE
 from ckanio.deploy.shared_prefix import plan_prefix, predict_shared
 from ckanio.utils.errors import UsageError
@@ -117,6 +117,8 @@ class Backend:
                 out = torch.cat([self.fn(x[i:i + self.chunk].to(self.device)) for i in range(0, n, self.chunk)])
             else:
                 out = self.fn(x.to(self.device))
+        if self.name == "torch":
+            release_buffers(self.model)
         return out[:n].float().cpu()
 
     def predict_windows(self, windows) -> torch.Tensor | None:
@@ -137,4 +139,5 @@ class Backend:
             rows = slice(windows.offsets[k], windows.offsets[k + 1])
             if len(starts):
                 out.append(predict_shared(self.model, windows.features[rows], starts, plan, cfg.window, TORCH_CHUNK))
+        release_buffers(self.model)
         return torch.cat(out).float()

@@ -16,7 +16,8 @@
    is computed by the three-term recurrence (no arccos/cos), which equals the paper's trig form to float
    rounding, written straight into the convolution's input layout (ckanio/models/layers/chebykan_layout.py: one
    pass per term, no stack or copy; the terms' signs folded into the kernel).
-3. The basis buffer is kept per layer (and per thread) and written again by the next call of the same shape. A fresh
+3. The basis buffer is kept per layer (and per thread) and written again by the next call of the same shape, until
+   ``release_buffers`` (the Backend's, after each job). A fresh
    buffer each call is above glibc's mmap threshold at inference chunk sizes (13 MB for stage 1 at 256 windows), so
    every call faulted fresh pages in: its first write took 4x the time of the sigmoid after it (torch profiler,
    2026-12-18), a fifth of CKANIO's inference.
@@ -92,6 +93,15 @@ class FoldedChebyKANConv1d(nn.Module):
         if self.base_weight is not None:  # the base branch's silu convolution (a working form, not the paper's)
             y = y + F.conv1d(F.silu(x), self.base_weight, stride=self.stride, padding=self.kernel_size // 2)
         return y + (self.t0_share(length, y) + self.bias[:, None])
+
+
+def release_buffers(model: nn.Module) -> None:
+    """Drop this thread's basis buffers of every KAN layer of ``model`` (an inference copy): the Backend does this
+    after each job, so that a copy kept alive (the viewer's) holds no activations between jobs."""
+    key = threading.get_ident()
+    for m in model.modules():
+        if isinstance(m, FoldedChebyKANConv1d):
+            m._basis.pop(key, None)
 
 
 def _scale_shift(bn: nn.BatchNorm1d) -> tuple[torch.Tensor, torch.Tensor]:
