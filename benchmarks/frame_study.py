@@ -131,14 +131,20 @@ def markdown(res: dict) -> str:
             lines += [f"| {r['method']} | {r['column']} | {r['metric']} | {r['ratio']:.3f} [{r['ci_low']:.3f}, "
                       f"{r['ci_high']:.3f}] | {r['verdict']} | {r['n_walks']} x {r['n_seeds']} |" for r in rows]
             lines.append("")
-    walks = sorted({w for by in res["real_walks"].values() for w in by})
-    if walks:
-        lines += ["**Real OxIOD walks, per walk** (path ratio / yaw-aligned ATE in m, mean over seeds)", "",
-                  "| method | " + " | ".join(walks) + " |", "| --- |" + " --- |" * len(walks)]
-        for m, by in res["real_walks"].items():
-            lines.append(f"| {m} | " + " | ".join(f"{by[w]['path_ratio']:.2f} / {by[w]['ate_yaw_aligned_m']:.1f}"
-                                                   if w in by else "-" for w in walks) + " |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + walk_table(res["real_walks"])) + "\n"
+
+
+def walk_table(real_walks: dict) -> list[str]:
+    """Markdown lines: per method (keys) and real walk, path ratio / yaw-aligned ATE, mean over seeds."""
+    walks = sorted({w for by in real_walks.values() for w in by})
+    if not walks:
+        return []
+    lines = ["**Real OxIOD walks, per walk** (path ratio / yaw-aligned ATE in m, mean over seeds)", "",
+             "| method | " + " | ".join(walks) + " |", "| --- |" + " --- |" * len(walks)]
+    for m, by in real_walks.items():
+        lines.append(f"| {m} | " + " | ".join(f"{by[w]['path_ratio']:.2f} / {by[w]['ate_yaw_aligned_m']:.1f}"
+                                              if w in by else "-" for w in walks) + " |")
+    return lines
 
 
 def main() -> None:

@@ -77,16 +77,19 @@ def _runs(root: Path, seeds: list[int], sub: str, model: str) -> dict[int, Path]
     return {s: root / f"seed{s}" / sub / model for s in seeds if (root / f"seed{s}" / sub / model / "metrics.csv").is_file()}
 
 
-def pair(a: str, b: str, seeds: list[int], sub: str, model: str, **kw) -> list[dict]:
-    """Set ``a`` against set ``b`` (the baseline) on the seeds both have: compare()'s rows."""
+def pair(a: str, b: str, seeds: list[int], sub: str, model: str, real: bool = False) -> list[dict]:
+    """Set ``a`` against set ``b`` (the baseline) on the seeds both have: compare()'s rows. ``real``: their
+    synth-mixed models on the real walks (root/real/seed{s}/{model}), yaw-aligned ATE first."""
     from ckanio.study.comparison import compare
-    ra, rb = _runs(SETS[a], seeds, sub, model), _runs(SETS[b], seeds, sub, model)
+    roots = {n: SETS[n] / "real" if real else SETS[n] for n in (a, b)}
+    ra, rb = _runs(roots[a], seeds, sub, model), _runs(roots[b], seeds, sub, model)
     both = sorted(set(ra) & set(rb))
     if not both:
         return []
     labels = {ra[s].resolve(): LABELS[a].format(m=model) for s in both} | \
              {rb[s].resolve(): LABELS[b].format(m=model) for s in both}
-    return compare([p for s in both for p in (ra[s], rb[s])], baseline=LABELS[b].format(m=model), labels=labels, **kw)
+    return compare([p for s in both for p in (ra[s], rb[s])], baseline=LABELS[b].format(m=model), labels=labels,
+                   metrics=("ate_yaw_aligned_m", "ate_m") if real else ("ate_m", "rte_m"))
 
 
 PAIRS = [("frame", "plain"), ("noaug", "plain"), ("frame", "noaug")]
@@ -104,7 +107,7 @@ def analyse(seeds: list[int], wall_s: float | None) -> dict:
             rows = [r for col in COLUMNS for r in pair(a, b, seeds, col, m)]
             if rows:
                 res["synthetic"][key] = rows
-            real_rows = _real_pair(a, b, seeds, m)
+            real_rows = pair(a, b, seeds, "", m, real=True)
             if real_rows:
                 res["real"][key] = real_rows
         for name, root in SETS.items():
@@ -131,19 +134,6 @@ def analyse(seeds: list[int], wall_s: float | None) -> dict:
     return res
 
 
-def _real_pair(a: str, b: str, seeds: list[int], model: str) -> list[dict]:
-    """Set ``a`` against ``b`` on the real walks (their synth-mixed models, root/real/seed{s}/{model})."""
-    from ckanio.study.comparison import compare
-    runs = {n: {s: SETS[n] / "real" / f"seed{s}" / model for s in seeds
-                if (SETS[n] / "real" / f"seed{s}" / model / "metrics.csv").is_file()} for n in (a, b)}
-    both = sorted(set(runs[a]) & set(runs[b]))
-    if not both:
-        return []
-    labels = {runs[n][s].resolve(): LABELS[n].format(m=model) for n in (a, b) for s in both}
-    return compare([runs[n][s] for s in both for n in (a, b)], baseline=LABELS[b].format(m=model), labels=labels,
-                   metrics=("ate_yaw_aligned_m", "ate_m"))
-
-
 def markdown(res: dict) -> str:
     head = "| method | column | metric | ratio [95 % CI] | verdict | walks x seeds |\n| --- | --- | --- | --- | --- | --- |"
     lines = []
@@ -153,14 +143,7 @@ def markdown(res: dict) -> str:
             lines += [f"**{title}: {key}** (ratio of mean error; < 1: the first is better)", "", head]
             lines += [study_converged._row(r) for r in rows]
             lines.append("")
-    walks = sorted({w for by in res["real_walks"].values() for w in by})
-    if walks:
-        lines += ["**Real OxIOD walks, per walk** (path ratio / yaw-aligned ATE in m, mean over seeds)", "",
-                  "| method | " + " | ".join(walks) + " |", "| --- |" + " --- |" * len(walks)]
-        for m, by in res["real_walks"].items():
-            lines.append(f"| {m} | " + " | ".join(f"{by[w]['path_ratio']:.2f} / {by[w]['ate_yaw_aligned_m']:.1f}"
-                                                   if w in by else "-" for w in walks) + " |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + frame_study.walk_table(res["real_walks"])) + "\n"
 
 
 def main() -> None:
