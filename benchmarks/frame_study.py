@@ -114,8 +114,13 @@ def analyse(seeds: list[int], columns: list[str], wall_s: float | None) -> dict:
                             for s, c, m in cells(seeds, columns) if (OUT / f"seed{s}" / c / m / "metrics.json").is_file()}
     if wall_s is not None:
         res["wall_seconds"] = wall_s
-    (HERE / "frame_study.json").write_text(json.dumps(stamp(res), indent=2) + "\n")
-    (HERE / "frame_study.md").write_text(markdown(res))
+    return write_outputs("frame_study", res, markdown)
+
+
+def write_outputs(name: str, res: dict, markdown) -> dict:
+    """benchmarks/NAME.json (with the machine) and NAME.md (``markdown(res)``), the table printed."""
+    (HERE / f"{name}.json").write_text(json.dumps(stamp(res), indent=2) + "\n")
+    (HERE / f"{name}.md").write_text(markdown(res))
     print(markdown(res))
     return res
 

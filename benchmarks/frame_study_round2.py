@@ -36,7 +36,6 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import frame_study  # noqa: E402  (the frame cells)
 import study_converged  # noqa: E402  (the study whose cells are the baseline)
-from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 
 HERE = Path(__file__).resolve().parent
 MODELS = frame_study.MODELS
@@ -123,15 +122,12 @@ def analyse(seeds: list[int], wall_s: float | None) -> dict:
                         mj = json.loads(f.read_text())
                         res["cells"][f"{name}/{s}/{col}/{m}"] = {"ate_m": mj["mean"]["ate_m"],
                                                                  "train_seconds": mj.get("train_seconds")}
-    res["study_cells_ate_m"] = {f"{col}/{m}/{s}": e["ate_m"] for col, by in study.get("curves", {}).items()
-                                if isinstance(by, dict) for m, e in by.items() if m in MODELS
-                                for s, e in e["seeds"].items()}
+    res["study_cells_ate_m"] = {f"{col}/{m}/{s}": run["ate_m"] for col, by in study.get("curves", {}).items()
+                                if isinstance(by, dict) for m, entry in by.items() if m in MODELS
+                                for s, run in entry["seeds"].items()}
     if wall_s is not None:
         res["wall_seconds"] = wall_s
-    (HERE / "frame_study_round2.json").write_text(json.dumps(stamp(res), indent=2) + "\n")
-    (HERE / "frame_study_round2.md").write_text(markdown(res))
-    print(markdown(res))
-    return res
+    return frame_study.write_outputs("frame_study_round2", res, markdown)
 
 
 def markdown(res: dict) -> str:

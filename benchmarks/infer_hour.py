@@ -74,7 +74,7 @@ def main(argv=None) -> dict:
         for r in range(args.rounds):
             peaks.append(matmul_peak() / 1e9)  # each round scaled by its own peak (the machine drifts)
             for m in variants:
-                out = tmp / "infer" / f"{len(wall[m])}-{r}-{variants.index(m)}"
+                out = tmp / "infer" / f"{variants.index(m)}-{r}"
                 env = {"CKANIO_MALLOC": "system"} if m.endswith(SYSTEM) else None
                 t0 = time.perf_counter()
                 workbench("infer", str(runs[m.removesuffix(SYSTEM)]), "--data", f"synthetic:{data}", "--out", str(out),
