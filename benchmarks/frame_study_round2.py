@@ -11,6 +11,11 @@ the same budget and stop rule, standardised input) for CKANIO and RoNIN ResNet, 
   to training nondeterminism (the JSON records both).
 - **+ frame** (sessions/_study_frame): frame_study.py's cells, the plain cell wrapped in EqNIO's frame.
 - **no yaw augmentation** (sessions/_study_noaug): the plain cell with ``--no-augment-yaw`` and the same LR.
+- **+ frame, own LR** (sessions/_study_frame_tuned): the plain cell wrapped in the frame through ``workbench reproduce
+  --model-args`` (the same configuration as "+ frame"), with its LR chosen by the study's rule for the framed model
+  itself: seed 0 tunes over the study's grid on validation (3-epoch prefixes, ties to the smaller LR), every other
+  seed takes seed 0's choice (``--tune-from``), as the study did for every method. "+ frame" borrows the plain
+  model's LR, a shortcut; this set is the rule.
 
 In the frame a yaw-augmented batch has the loss and the gradients of the batch itself (tests/test_canonical_frame.py),
 so the framed model needs no augmentation run of its own: "+ frame" against "no yaw augmentation" is the frame
@@ -19,6 +24,7 @@ augmentation itself buys. The synth-mixed models of each set are scored on the f
 
     python benchmarks/frame_study_round2.py [--seeds 0 1 2] [--jobs 2] [--sets plain frame noaug]
         [--frame-columns synth-unseen]   (synth-mixed's frame cells are frame_study.py's first round)
+    python benchmarks/frame_study_round2.py --sets frametuned   (both columns, the real walks)
     python benchmarks/frame_study_round2.py --analyse-only
 
 Resumable. Writes benchmarks/frame_study_round2.json (every comparison: t interval of the crossed design, walks x
@@ -42,9 +48,11 @@ MODELS = frame_study.MODELS
 COLUMNS = ["synth-mixed", "synth-unseen"]
 STUDY, FRAME = frame_study.STUDY, frame_study.OUT
 NOAUG = STUDY.parent / "_study_noaug"
+FRAME_TUNED = STUDY.parent / "_study_frame_tuned"
 TUNED = STUDY / "_tuned"
-SETS = {"plain": STUDY, "frame": FRAME, "noaug": NOAUG}
-LABELS = {"plain": "{m}", "frame": "{m} + frame", "noaug": "{m} w/o yaw aug"}
+SETS = {"plain": STUDY, "frame": FRAME, "noaug": NOAUG, "frametuned": FRAME_TUNED}
+LABELS = {"plain": "{m}", "frame": "{m} + frame", "noaug": "{m} w/o yaw aug", "frametuned": "{m} + frame (own LR)"}
+FRAME_FLAGS = ("--model-args", *(str(x) for kv in frame_study.FRAME_ARGS.items() for x in kv))
 
 
 def write_tuned() -> Path:
@@ -68,6 +76,11 @@ def build(sets: list[str], seeds: list[int], jobs: int, frame_columns: list[str]
             study_converged.reproduce(NOAUG, s, jobs, tuned, MODELS, ("--no-augment-yaw",))
         if "frame" in sets:
             frame_study.run_all(frame_study.cells([s], frame_columns), jobs)
+        if "frametuned" in sets:  # seed 0 tunes the framed models by the rule; the other seeds take its LRs
+            own = FRAME_TUNED / "seed0"
+            if s != 0 and not (own / "matrix.json").is_file():
+                raise SystemExit(f"{own} has no tuned LRs yet: run seed 0 of --sets frametuned first")
+            study_converged.reproduce(FRAME_TUNED, s, jobs, None if s == 0 else own, MODELS, FRAME_FLAGS)
         for name in sets:  # after each seed, so that a run cut short has its real-walk scores
             study_converged.score_real(SETS[name], [s], MODELS)
 
@@ -91,7 +104,8 @@ def pair(a: str, b: str, seeds: list[int], sub: str, model: str, real: bool = Fa
                    metrics=("ate_yaw_aligned_m", "ate_m") if real else ("ate_m", "rte_m"))
 
 
-PAIRS = [("frame", "plain"), ("noaug", "plain"), ("frame", "noaug")]
+PAIRS = [("frame", "plain"), ("noaug", "plain"), ("frame", "noaug"),
+         ("frametuned", "plain"), ("frametuned", "noaug"), ("frametuned", "frame")]
 
 
 def analyse(seeds: list[int], wall_s: float | None) -> dict:
@@ -100,6 +114,10 @@ def analyse(seeds: list[int], wall_s: float | None) -> dict:
                  "budget": study_converged.BUDGET, "tuned_lr": {c: {m: study["tuned_lr"][c][m] for m in MODELS}
                                                                for c in COLUMNS},
                  "date": time.strftime("%Y-%m-%d"), "synthetic": {}, "real": {}, "real_walks": {}, "cells": {}}
+    own = FRAME_TUNED / "seed0" / "matrix.json"
+    if own.is_file():  # the framed models' own LRs and the validation losses the rule chose them from
+        m0 = json.loads(own.read_text())
+        res["frame_tuned_lr"], res["frame_tuning"] = m0.get("tuned_lr"), m0.get("tuning")
     for m in MODELS:
         for a, b in PAIRS:
             key = f"{LABELS[a].format(m=m)} vs {LABELS[b].format(m=m)}"
@@ -133,6 +151,11 @@ def analyse(seeds: list[int], wall_s: float | None) -> dict:
 def markdown(res: dict) -> str:
     head = "| method | column | metric | ratio [95 % CI] | verdict | walks x seeds |\n| --- | --- | --- | --- | --- | --- |"
     lines = []
+    if res.get("frame_tuned_lr"):
+        lines += ["Learning rates (the study's rule on seed 0; plain: the study's, + frame (own LR): tuned for the "
+                  "framed model): " + "; ".join(f"{col}: " + ", ".join(
+                      f"{m} {res['tuned_lr'][col][m]:g} / {lr:g}" for m, lr in by.items())
+                      for col, by in res["frame_tuned_lr"].items()), ""]
     for title, block in (("Real OxIOD walks (models trained on synth-mixed)", res["real"]),
                          ("Benchmark v3 (synthetic)", res["synthetic"])):
         for key, rows in block.items():

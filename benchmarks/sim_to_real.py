@@ -14,6 +14,11 @@ the best rotation about the start), rte_m, and the same for standing still (the 
     python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr ronin-resnet --framed ckanio \
         --losses mse speed-heading --seeds 0 1 2 --finetune --no-rig --out benchmarks/sim_to_real_v4.json
 
+    # the study's budget on v4: 120 walks, 16 epochs, each learned method's LR by the study's rule on seed 0
+    python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr ronin-resnet --walks 120 --epochs 16 \
+        --tune-lr 3e-4 1e-3 3e-3 --val-windows 3000 --seeds 0 1 2 --finetune --no-rig \
+        --work sessions/_sim_to_real_study --out benchmarks/sim_to_real_v4_study.json
+
 With several seeds a method's "walks" hold the seed mean of each figure and "seeds" each seed's. The losses are
 compared on the first model (the same model and budget, each loss: "ckanio speed-heading / synthetic v4"); every
 other model and the frame ("ckanio + frame / ...") train with MSE.
@@ -101,13 +106,31 @@ def seed_mean(per_seed: dict[str, dict]) -> dict:
     return {w: {k: float(np.mean([s[w][k] for s in per_seed.values()])) for k in first[w]} for w in first}
 
 
+def tune_lr(work: Path, tag: str, args: list[str], grid: tuple[float, ...], epochs: int) -> tuple[float, dict]:
+    """The study's rule (ckanio/study/tuning.py) at this budget: per LR of ``grid`` a 3-epoch true prefix of the seed-0
+    run (its cosine spans ``epochs``), scored by its best validation loss; ties within TUNE_TIE go to the smaller LR."""
+    import pandas as pd
+
+    from ckanio.study.tuning import TUNE_TIE, rank
+    losses = {}
+    for lr in grid:
+        run = work / f"{tag}-tune-lr_{lr:g}"
+        train(run, *args, "--epochs", str(min(3, epochs)), "--schedule-epochs", str(epochs), "--lr", f"{lr:g}")
+        losses[lr] = float(pd.read_csv(run / "history.csv")["val_loss"].min())
+    return rank(losses, TUNE_TIE, tag), {f"{lr:g}": v for lr, v in losses.items()}
+
+
 def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tuple[str, ...] = ("mse",),
-                   seeds: tuple[int, ...] = (0,), rig: bool = True, framed: tuple[str, ...] = ()) -> dict:
+                   seeds: tuple[int, ...] = (0,), rig: bool = True, framed: tuple[str, ...] = (),
+                   walks_n: int = 30, epochs: int | None = None, grid: tuple[float, ...] = (),
+                   val_windows: int | None = None) -> dict:
+    """``walks_n`` synthetic walks of 120 s per world; ``epochs`` (None: DEMO_BUDGET's 4) of the demo preset; ``grid``:
+    each learned method's LR chosen by ``tune_lr`` on seed 0 and used by every seed (empty: the preset's 1e-3)."""
     from ckanio.data.synthetic.generate import write_dataset
     results = {}
     for world in worlds:
-        data = work / f"synthetic-{world}"
-        write_dataset(data, 30, 0, world_config(world))
+        data = work / (f"synthetic-{world}" + ("" if walks_n == 30 else f"-{walks_n}walks"))
+        write_dataset(data, walks_n, 0, world_config(world))
         variants = [(m, False) for m in models]
         variants[1:1] = [(m, True) for m in framed]  # the framed runs right after the first model's
         for model, frame in variants:
@@ -115,14 +138,22 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
             for loss in (losses if model == models[0] and not frame else ("mse",)):
                 name = model + (" + frame" if frame else "") + ("" if loss == "mse" else f" {loss}")
                 walks, rig_walks, synth, t0 = {}, {}, {}, time.monotonic()
+                base = (f"{model}{'-frame' if frame else ''}-{world}" + ("" if loss == "mse" else f"-{loss}")
+                        + ("" if walks_n == 30 else f"-{walks_n}walks"))
+                args = ["--data", f"synthetic:{data}", "--model", model, "--preset", "demo", "--loss", loss,
+                        *(FRAME_ARGS if frame else ()), *(["--val-windows", str(val_windows)] if val_windows else [])]
+                # pdr: K in closed form, one short pass
+                budget = (["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else
+                          ["--epochs", str(epochs)] if epochs else list(DEMO_BUDGET))
+                lr = tuning = None
+                if grid and model != "pdr":
+                    lr, tuning = tune_lr(work, base, args + ["--seed", "0"], grid, epochs or int(DEMO_BUDGET[1]))
+                    budget += ["--lr", f"{lr:g}"]
+                    print(f"{name} / {world}: lr {lr:g} by the rule ({tuning})", flush=True)
                 for seed in ((0,) if model == "pdr" else seeds):
-                    tag = (f"{model}{'-frame' if frame else ''}-{world}" + ("" if loss == "mse" else f"-{loss}")
-                           + ("" if seed == 0 else f"-s{seed}"))
+                    tag = base + ("" if seed == 0 else f"-s{seed}")
                     run, real = work / tag, work / f"{tag}-oxiod"
-                    # pdr: K in closed form, one short pass
-                    budget = ["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else list(DEMO_BUDGET)
-                    train(run, "--data", f"synthetic:{data}", "--model", model, "--preset", "demo", *budget,
-                          "--loss", loss, "--seed", str(seed), *(FRAME_ARGS if frame else ()))
+                    train(run, *args, *budget, "--seed", str(seed))
                     if not (real / "metrics.json").exists():
                         sh("infer", str(run), "--data", f"oxiod:{REAL}", "--out", str(real))
                     walks[str(seed)] = per_walk(real)
@@ -139,6 +170,8 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                        "synthetic_test": {k: float(np.mean([m[k] for m in synth.values()])) for k in synth["0"]}}
                 if len(walks) > 1:
                     row["seeds"] = walks
+                if lr is not None:
+                    row["lr"], row["tuning"] = lr, tuning
                 results[f"{name} / synthetic {world}"] = row
                 if rig_walks:
                     results[f"{name} / synthetic {world} (rig orientation)"] = {"walks": seed_mean(rig_walks)}
@@ -193,6 +226,11 @@ def main() -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[0])
     p.add_argument("--no-rig", action="store_true", help="skip the runs on the Vicon rig's orientation")
     p.add_argument("--framed", nargs="*", default=[], help="models also run in the learned canonical frame")
+    p.add_argument("--walks", type=int, default=30, help="synthetic walks of 120 s per world")
+    p.add_argument("--epochs", type=int, default=None, help="epochs of 10,000 windows (default: 4, the round-two table's)")
+    p.add_argument("--tune-lr", type=float, nargs="*", default=[],
+                   help="LR grid: each learned method's LR by the study's rule on seed 0 (default: the preset's 1e-3)")
+    p.add_argument("--val-windows", type=int, default=None, help="validate on this many evenly spaced windows")
     p.add_argument("--work", type=Path, default=ROOT / "sessions" / "_sim_to_real")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "sim_to_real.json")
     a = p.parse_args()
@@ -202,12 +240,14 @@ def main() -> int:
     peak = matmul_peak_gflops()
     t0 = time.monotonic()
     results = synthetic_runs(a.work, a.models, a.worlds, tuple(a.losses), tuple(a.seeds), not a.no_rig,
-                             tuple(a.framed))
+                             tuple(a.framed), a.walks, a.epochs, tuple(a.tune_lr), a.val_windows)
     if a.finetune:
         results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds)))
     out = {"date": time.strftime("%Y-%m-%d"), "matmul_peak_gflops": round(peak, 1),
            "matmul_peak_gflops_after": round(matmul_peak_gflops(), 1), "seconds": round(time.monotonic() - t0),
-           "real_walks": f"oxiod:{REAL.relative_to(ROOT.parent)}", "methods": results,
+           "real_walks": f"oxiod:{REAL.relative_to(ROOT.parent)}",
+           "budget": {"synthetic_walks": a.walks, "epochs": a.epochs or int(DEMO_BUDGET[1]), "windows_per_epoch": 10_000,
+                      "lr_grid": a.tune_lr or None, "val_windows": a.val_windows}, "methods": results,
            "comparisons": comparisons(results)}
     a.out.write_text(json.dumps(stamp(out), indent=1))
     print(table(out))

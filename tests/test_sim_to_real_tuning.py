@@ -1,0 +1,37 @@
+"""benchmarks/sim_to_real.py's LR choice at the v4 study's budget: the study's rule (ckanio/study/tuning.py) on
+3-epoch true prefixes of the seed-0 run, read from each prefix's validation losses only."""
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import sim_to_real  # noqa: E402
+
+
+def fake_train(calls, val_by_lr):
+    def train(run: Path, *args: str) -> None:
+        calls.append(args)
+        lr = float(args[args.index("--lr") + 1])
+        run.mkdir(parents=True)
+        rows = [f"{e},0.5,{v}" for e, v in enumerate(val_by_lr[lr], 1)]
+        (run / "history.csv").write_text("epoch,train_loss,val_loss\n" + "\n".join(rows) + "\n")
+    return train
+
+
+@pytest.mark.parametrize("vals, chosen", [
+    ({3e-4: [0.30, 0.20], 1e-3: [0.25, 0.10], 3e-3: [0.40, 0.15]}, 1e-3),   # the best alone
+    ({3e-4: [0.30, 0.105], 1e-3: [0.25, 0.10], 3e-3: [0.40, 0.15]}, 3e-4),  # tied within TUNE_TIE: the smaller
+    ({3e-4: [0.30, 0.20], 1e-3: [float("nan")] * 2, 3e-3: [0.40, 0.11]}, 3e-3),  # a diverged LR loses
+    ({3e-4: [0.10, 0.30], 1e-3: [0.20, 0.20], 3e-3: [0.40, 0.25]}, 3e-4),  # the best epoch, not the last
+])
+def test_tune_lr_follows_the_rule(tmp_path, monkeypatch, vals, chosen):
+    calls: list = []
+    monkeypatch.setattr(sim_to_real, "train", fake_train(calls, vals))
+    lr, table = sim_to_real.tune_lr(tmp_path, "ckanio-v4", ["--model", "ckanio", "--seed", "0"], tuple(vals), 16)
+    assert lr == chosen
+    assert set(table) == {f"{x:g}" for x in vals}
+    for args in calls:  # a true prefix: 3 epochs of the 16-epoch cosine
+        assert args[args.index("--epochs") + 1] == "3" and args[args.index("--schedule-epochs") + 1] == "16"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f"ckanio-v4-tune-lr_{x:g}" for x in vals)
