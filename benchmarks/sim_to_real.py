@@ -15,7 +15,7 @@ the best rotation about the start), rte_m, and the same for standing still (the 
         --losses mse speed-heading --seeds 0 1 2 --finetune --no-rig --out benchmarks/sim_to_real_v4.json
 
     # the study's budget on v4: 120 walks, 16 epochs, each learned method's LR by the study's rule on seed 0
-    python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr ronin-resnet --walks 120 --epochs 16 \
+    python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr --walks 120 --epochs 16 \
         --tune-lr 3e-4 1e-3 3e-3 --val-windows 3000 --seeds 0 1 2 --finetune --no-rig \
         --work sessions/_sim_to_real_study --out benchmarks/sim_to_real_v4_study.json
 
@@ -50,8 +50,8 @@ ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
 WORKBENCH = [sys.executable, "-m", "workbench"]
 KEYS = ("path_ratio", "ate_yaw_aligned_m", "ate_m", "rte_m")
-DEMO_BUDGET = ("--epochs", "4")
-"""On top of ``--preset demo``: the budget the round-two table was measured at (the preset's epochs were 4 then, 6 since
+DEMO_EPOCHS = 4
+"""On top of ``--preset demo``: the epochs the round-two table was measured at (the preset's epochs were 4 then, 6 since
 2026-12-17), so that the command still writes that table."""
 FRAME_ARGS = ("--model-args", "frame", "canonical", "frame_hidden", "16", "frame_pool", "4")
 """--framed MODEL: the model in EqNIO's learned canonical frame, as benchmarks/frame_study.py wraps it."""
@@ -109,27 +109,34 @@ def seed_mean(per_seed: dict[str, dict]) -> dict:
 def tune_lr(work: Path, tag: str, args: list[str], grid: tuple[float, ...], epochs: int) -> tuple[float, dict]:
     """The study's rule (ckanio/study/tuning.py) at this budget: per LR of ``grid`` a 3-epoch true prefix of the seed-0
     run (its cosine spans ``epochs``), scored by its best validation loss; ties within TUNE_TIE go to the smaller LR."""
-    import pandas as pd
+    import math
 
+    from ckanio.storage.run_folder import read_history
     from ckanio.study.tuning import TUNE_TIE, rank
     losses = {}
     for lr in grid:
         run = work / f"{tag}-tune-lr_{lr:g}"
         train(run, *args, "--epochs", str(min(3, epochs)), "--schedule-epochs", str(epochs), "--lr", f"{lr:g}")
-        losses[lr] = float(pd.read_csv(run / "history.csv")["val_loss"].min())
+        finite = [r["val_loss"] for r in read_history(run) if math.isfinite(r["val_loss"])]
+        losses[lr] = min(finite) if finite else float("nan")  # every epoch diverged: the rule's loser
     return rank(losses, TUNE_TIE, tag), {f"{lr:g}": v for lr, v in losses.items()}
+
+
+def walks_suffix(walks_n: int) -> str:
+    """The folder-name suffix of a world of ``walks_n`` walks (none for the round-two tables' 30)."""
+    return "" if walks_n == 30 else f"-{walks_n}walks"
 
 
 def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tuple[str, ...] = ("mse",),
                    seeds: tuple[int, ...] = (0,), rig: bool = True, framed: tuple[str, ...] = (),
                    walks_n: int = 30, epochs: int | None = None, grid: tuple[float, ...] = (),
                    val_windows: int | None = None) -> dict:
-    """``walks_n`` synthetic walks of 120 s per world; ``epochs`` (None: DEMO_BUDGET's 4) of the demo preset; ``grid``:
+    """``walks_n`` synthetic walks of 120 s per world; ``epochs`` (None: DEMO_EPOCHS) of the demo preset; ``grid``:
     each learned method's LR chosen by ``tune_lr`` on seed 0 and used by every seed (empty: the preset's 1e-3)."""
     from ckanio.data.synthetic.generate import write_dataset
-    results = {}
+    results, epochs = {}, epochs or DEMO_EPOCHS
     for world in worlds:
-        data = work / (f"synthetic-{world}" + ("" if walks_n == 30 else f"-{walks_n}walks"))
+        data = work / f"synthetic-{world}{walks_suffix(walks_n)}"
         write_dataset(data, walks_n, 0, world_config(world))
         variants = [(m, False) for m in models]
         variants[1:1] = [(m, True) for m in framed]  # the framed runs right after the first model's
@@ -139,15 +146,14 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                 name = model + (" + frame" if frame else "") + ("" if loss == "mse" else f" {loss}")
                 walks, rig_walks, synth, t0 = {}, {}, {}, time.monotonic()
                 base = (f"{model}{'-frame' if frame else ''}-{world}" + ("" if loss == "mse" else f"-{loss}")
-                        + ("" if walks_n == 30 else f"-{walks_n}walks"))
+                        + walks_suffix(walks_n))
                 args = ["--data", f"synthetic:{data}", "--model", model, "--preset", "demo", "--loss", loss,
                         *(FRAME_ARGS if frame else ()), *(["--val-windows", str(val_windows)] if val_windows else [])]
                 # pdr: K in closed form, one short pass
-                budget = (["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else
-                          ["--epochs", str(epochs)] if epochs else list(DEMO_BUDGET))
+                budget = ["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else ["--epochs", str(epochs)]
                 lr = tuning = None
                 if grid and model != "pdr":
-                    lr, tuning = tune_lr(work, base, args + ["--seed", "0"], grid, epochs or int(DEMO_BUDGET[1]))
+                    lr, tuning = tune_lr(work, base, args + ["--seed", "0"], grid, epochs)
                     budget += ["--lr", f"{lr:g}"]
                     print(f"{name} / {world}: lr {lr:g} by the rule ({tuning})", flush=True)
                 for seed in ((0,) if model == "pdr" else seeds):
@@ -194,7 +200,7 @@ def real_folds(work: Path) -> list[tuple[str, Path]]:
     return folds
 
 
-def finetune_runs(work: Path, models: list[str], world: str, seeds: tuple[int, ...] = (0,)) -> dict:
+def finetune_runs(work: Path, models: list[str], world: str, seeds: tuple[int, ...] = (0,), walks_n: int = 30) -> dict:
     """Leave one walk out, per fold and seed: fine-tuned from the world's seed-0 MSE run against trained from scratch
     (the training seed is the fold run's own; the synthetic start is the same for every seed)."""
     results = {}
@@ -206,7 +212,7 @@ def finetune_runs(work: Path, models: list[str], world: str, seeds: tuple[int, .
                 rows = {}
                 for walk, root in real_folds(work):
                     run = work / (f"{model}-{how.replace(' ', '-')}-{walk}" + ("" if seed == 0 else f"-s{seed}"))
-                    extra = ["--init-from", str(work / f"{model}-{world}"), "--lr", "3e-4"] if how == "fine-tuned" else []
+                    extra = ["--init-from", str(work / f"{model}-{world}{walks_suffix(walks_n)}"), "--lr", "3e-4"] if how == "fine-tuned" else []
                     train(run, "--data", f"ckanio:{root}", "--model", model, *budget, *extra, "--seed", str(seed))
                     rows.update(per_walk(run))
                 per_seed[str(seed)] = rows
@@ -242,11 +248,11 @@ def main() -> int:
     results = synthetic_runs(a.work, a.models, a.worlds, tuple(a.losses), tuple(a.seeds), not a.no_rig,
                              tuple(a.framed), a.walks, a.epochs, tuple(a.tune_lr), a.val_windows)
     if a.finetune:
-        results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds)))
+        results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds), a.walks))
     out = {"date": time.strftime("%Y-%m-%d"), "matmul_peak_gflops": round(peak, 1),
            "matmul_peak_gflops_after": round(matmul_peak_gflops(), 1), "seconds": round(time.monotonic() - t0),
            "real_walks": f"oxiod:{REAL.relative_to(ROOT.parent)}",
-           "budget": {"synthetic_walks": a.walks, "epochs": a.epochs or int(DEMO_BUDGET[1]), "windows_per_epoch": 10_000,
+           "budget": {"synthetic_walks": a.walks, "epochs": a.epochs or DEMO_EPOCHS, "windows_per_epoch": 10_000,
                       "lr_grid": a.tune_lr or None, "val_windows": a.val_windows}, "methods": results,
            "comparisons": comparisons(results)}
     a.out.write_text(json.dumps(stamp(out), indent=1))
