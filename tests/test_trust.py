@@ -81,7 +81,7 @@ BAD = [  # (id, argv builder, expected text)
     ("unknown-model", lambda w: ["train", "--data", f"ronin:{w / 'ronin'}", "--model", "nope", "--out", w / "r"],
      "unknown model nope; registered: ronin-resnet"),
     ("loss-not-supported", lambda w: ["train", "--data", f"ronin:{w / 'ronin'}", "--loss", "nll", "--out", w / "r", *TINY],
-     "model ckanio cannot train with loss 'nll' (it supports: mse)"),
+     "model ckanio cannot train with loss 'nll' (it supports: mse; ckanio-sigma has a sigma output)"),
     ("protocol-not-supported", lambda w: ["train", "--data", f"ronin:{w / 'ronin'}", "--protocol", "sequence",
                                           "--out", w / "r", *TINY], "cannot train with protocol 'sequence'"),
     ("two-sequences", lambda w: ["train", "--data", f"synthetic:{w / 'two'}", "--out", w / "r", *TINY],

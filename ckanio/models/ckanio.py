@@ -161,18 +161,41 @@ class CKANIO(nn.Module):
         """(B, C, W) -> X_R (B, C_R, L_R)."""
         return self.resckan(self.stem(self.normalise(x)))
 
-    def finish(self, h: torch.Tensor, start: int) -> torch.Tensor:
-        """The network from stage ``start`` on (``stages()``' index): the rest of the backbone, EKSA, the head.
-        h: the output of stage start - 1 (the normalised input for 0), (B, C, L) -> (B, out_dim)."""
+    def features(self, h: torch.Tensor, start: int) -> torch.Tensor:
+        """The network from stage ``start`` on (``stages()``' index) up to the head: the rest of the backbone, EKSA.
+        h: the output of stage start - 1 (the normalised input for 0), (B, C, L) -> (B, L_R, C_R)."""
         for stage in self.stages()[start:]:
             h = stage(h)
         h = h.transpose(1, 2)   # (B, L_R, C_R) = X_R^T
-        if self.eksa is not None:
-            h = self.eksa(h)
-        return self.head(h)
+        return self.eksa(h) if self.eksa is not None else h
+
+    def finish(self, h: torch.Tensor, start: int) -> torch.Tensor:
+        """``features`` then the head: (B, C, L) -> (B, out_dim)."""
+        return self.head(self.features(h, start))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.finish(self.normalise(x), 0)
+
+
+LOG_SIGMA_RANGE = (-5.0, 5.0)
+"""As TLIO's (ckanio/models/tlio.py): log sigma clamped for stability."""
+
+
+class CKANIOSigma(CKANIO):
+    """CKANIO with a log-sigma output for TLIO's Gaussian NLL (``--loss nll``): one more Linear(head_hidden, out_dim)
+    beside the head's last, reading the same hidden layer. Our form: TLIO gives its sigma a head of its own (a second
+    FcBlock, 789k parameters at its size); sharing the hidden layer keeps CKANIO's model and cost (+514 parameters at
+    the defaults), so a loss comparison changes the loss only. ``forward`` is CKANIO's; log sigma is clamped to
+    LOG_SIGMA_RANGE."""
+
+    def __init__(self, cfg: CKANIOConfig) -> None:
+        super().__init__(cfg)
+        self.log_sigma_head = nn.Linear(cfg.head_hidden, cfg.out_dim)
+
+    def forward_with_sigma(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, out_dim) velocity and (B, out_dim) log sigma, m/s, from one pass."""
+        z = self.head[:-1](self.features(self.normalise(x), 0))   # (B, head_hidden): flatten, Linear, GELU, dropout
+        return self.head[-1](z), self.log_sigma_head(z).clamp(*LOG_SIGMA_RANGE)
 
 
 def _config(**kwargs) -> CKANIOConfig:
@@ -193,6 +216,13 @@ def ckanio_noeksa(**kwargs) -> CKANIO:
     """The paper's ablation "CKANIO (w/o EKSA)": ResCKAN + MLP head."""
     kwargs["eksa"] = False
     return CKANIO(_config(**kwargs))
+
+
+@register_model("ckanio-sigma", display="CKANIO (σ head)", outputs=("velocity", "sigma"), losses=("mse", "nll"),
+                cost_rank=60, table_order=71)
+def ckanio_sigma(**kwargs) -> CKANIOSigma:
+    """The full model with a log-sigma output (CKANIOSigma), for TLIO's Gaussian NLL."""
+    return CKANIOSigma(_config(**kwargs))
 
 
 def _variant(kernel: str):
