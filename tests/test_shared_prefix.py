@@ -107,7 +107,8 @@ def test_predict_uses_it_and_falls_back(walks, monkeypatch):
     assert len(calls) == len(walks)                           # one walk-shared pass per walk
 
 
-@pytest.mark.parametrize("name,kw", [("ronin-resnet", {}), ("ckanio", {"frame": "canonical", **TINY_MODEL})])
+@pytest.mark.parametrize("name,kw", [("ronin-resnet", {}), ("ckanio", {"frame": "canonical", **TINY_MODEL}),
+                                     ("ckanio", {"amplitude": "normalized", **TINY_MODEL})])
 def test_not_applied(walks, name, kw):
     model = create_model(name, in_channels=6, out_dim=2, window=200, **kw).eval()
     assert plan_prefix(Backend(model, "torch").model, 200, 10) is None

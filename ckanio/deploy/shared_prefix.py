@@ -76,8 +76,8 @@ def plan_prefix(model: nn.Module, window: int, window_stride: int, history: int 
     ``window_stride``; None when none pays (another model, the canonical frame, RNIN's history, no stage lines up)."""
     if history != 1 or not (hasattr(model, "stages") and hasattr(model, "finish") and hasattr(model, "normalise")):
         return None
-    if getattr(model, "canonical", False):
-        return None
+    if getattr(model, "canonical", False) or getattr(model, "per_window_input", False):
+        return None  # every window in its own frame, or its own amplitude (ckanio/models/amplitude.py)
     n, stride, reach, length = 0, 1, 0, window
     for stage in model.stages():
         convs = _convolutions(stage)

@@ -94,9 +94,13 @@ def model_info(name: str) -> ModelInfo:
 
 def create_model(name: str, **kwargs) -> nn.Module:
     """The registered model ``name`` built from its arguments; ``frame="canonical"`` wraps it in EqNIO's canonical
-    yaw frame (ckanio/models/canonical.py), ``frame="world"`` (or none) is the model as published."""
+    yaw frame (ckanio/models/canonical.py), ``frame="world"`` (or none) is the model as published;
+    ``amplitude="normalized"`` hands it windows with the step amplitude taken out (ckanio/models/amplitude.py)."""
     info = model_info(name)
     frame = kwargs.pop("frame", "world")
+    amplitude = kwargs.pop("amplitude", "raw")
+    if amplitude not in ("raw", "normalized"):
+        raise UsageError(f"model argument amplitude must be raw or normalized, got {amplitude!r}")
     hidden = kwargs.pop("frame_hidden", None)
     pool = kwargs.pop("frame_pool", None)
     if frame not in ("world", "canonical"):
@@ -108,6 +112,12 @@ def create_model(name: str, **kwargs) -> nn.Module:
     if frame == "canonical":
         from ckanio.models.canonical import FRAME_HIDDEN, wrap
         model = wrap(model, info.inputs, hidden or FRAME_HIDDEN, pool or 1)
+    if amplitude == "normalized":
+        if hasattr(model, "calibrate"):
+            raise UsageError(f"model {name} reads the step's amplitude by design (its closed form); "
+                             "amplitude normalized is for learned models")
+        from ckanio.models import amplitude as amplitude_wrapper
+        model = amplitude_wrapper.wrap(model)
     return model
 
 

@@ -1,0 +1,84 @@
+"""Any registered model reading acceleration whose step amplitude is taken out: ``--model-args amplitude normalized``
+(recorded in config.json with the model's other arguments, so `compare` names it: "ckanio (amplitude=normalized)").
+
+Why (issue "Real phones, round two"; docs/real-walks.md): trained on synthetic walks, every learned model reads the
+step's amplitude as the walking speed (benchmarks/amplitude_probe.py: CKANIO's distance on a real walk grows with the
+acceleration's scale), and a real walker who carries the phone steadily (OxIOD's user 1) is read as a slow walker.
+This wrapper hands the model each window's acceleration with its deviation from the window mean scaled to one
+amplitude, so what is left to read the speed from is the gait's timing and shape (cadence, waveform, direction):
+
+    x (B, C, L); channels 3:6 the world-frame specific force a (m/s^2), the rest (gyro 0:3, any device axis) as is
+    m = mean_t a                       (B, 3, 1)   gravity and the window's mean acceleration, kept
+    d = a - m                          (B, 3, L)
+    r = sqrt(mean_{c,t} d^2)           (B, 1, 1)   the window's RMS deviation over the three axes, m/s^2
+    a' = m + d * REF / sqrt(r^2 + FLOOR^2)
+
+REF (1.5 m/s^2) is about the middle of a hand-held walking window's r in generator v4's world; FLOOR (0.3 m/s^2) keeps a
+window standing still (r about 0.05, the sensor noise) far below a walking one (scaled by at most REF / FLOOR = 5:
+r' = 0.25), so stops stay stops. Above r = 1 m/s^2 every window comes out within 5 % of REF. r is a norm over the
+three axes, so the map commutes with every rotation about z (the canonical frame, yaw augmentation). Our choice: no
+paper does this; the measurement is docs/real-walks.md ("Round four").
+
+What the inner model has, the wrapper has, each taking the normalised input (``forward_frames``,
+``forward_with_sigma``, ``forward_with_cov``, ``nll_loss``, ``forward_with_frame``, ``frame``, ``backbone``); every
+other attribute is the inner model's (module names gain the prefix ``inner.``). The map is per window, so CKANIO's
+shared prefix (ckanio/deploy/shared_prefix.py, which normalises a whole walk at once) is off (``per_window_input``).
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn as nn
+
+AMPLITUDES = ("raw", "normalized")
+"""``amplitude`` model argument: "raw" (the model as published) or "normalized" (this wrapper)."""
+REF_M_S2 = 1.5
+FLOOR_M_S2 = 0.3
+ACC = slice(3, 6)
+"""The specific force's channels in every model's input (ckanio/data/windows.py: [gyro_world, acc_world, ...])."""
+_X_METHODS = ("forward_frames", "forward_with_sigma", "forward_with_cov", "nll_loss", "forward_with_frame", "frame",
+              "backbone")
+
+
+def normalize_amplitude(x: torch.Tensor, ref: float = REF_M_S2, floor: float = FLOOR_M_S2) -> torch.Tensor:
+    """(B, C, L) windows with the acceleration's deviation from its window mean scaled as the module doc says."""
+    a = x[:, ACC]
+    m = a.mean(-1, keepdim=True)
+    d = a - m
+    r2 = (d * d).mean((1, 2), keepdim=True)
+    a = m + d * (ref / torch.sqrt(r2 + floor * floor))
+    return torch.cat([x[:, :ACC.start], a, x[:, ACC.stop:]], 1)
+
+
+class AmplitudeNormalizedModel(nn.Module):
+    per_window_input = True
+
+    def __init__(self, inner: nn.Module) -> None:
+        super().__init__()
+        self.inner = inner
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.inner(normalize_amplitude(x))
+
+    def __getattr__(self, name: str):
+        if name.startswith("__") or "_modules" not in self.__dict__:  # copy/pickle probing a half-built object
+            raise AttributeError(name)
+        try:
+            return super().__getattr__(name)
+        except AttributeError:
+            pass
+        inner = self._modules["inner"]
+        if name in _X_METHODS:
+            fn = getattr(inner, name)  # AttributeError where the inner model has none
+
+            def with_normalized_input(x, *args, **kwargs):
+                return fn(normalize_amplitude(x), *args, **kwargs)
+            return with_normalized_input
+        return getattr(inner, name)
+
+    def recorded_args(self) -> dict:
+        return {**getattr(self._modules["inner"], "recorded_args", dict)(), "amplitude": "normalized"}
+
+
+def wrap(inner: nn.Module) -> AmplitudeNormalizedModel:
+    return AmplitudeNormalizedModel(inner)
