@@ -19,9 +19,16 @@ the best rotation about the start), rte_m, and the same for standing still (the 
         --tune-lr 3e-4 1e-3 3e-3 --val-windows 3000 --seeds 0 1 2 --finetune --no-rig \
         --work sessions/_sim_to_real_study --out benchmarks/sim_to_real_v4_study.json
 
+    # round four: the four losses on the same CKANIO (NLL through its sigma output, ckanio-sigma), as published and
+    # with the step amplitude taken out of its input (ckanio/models/amplitude.py); round two's budget and world
+    python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr --amplitude ckanio \
+        --losses mse speed-heading displacement nll --seeds 0 1 2 --finetune --no-rig \
+        --out benchmarks/sim_to_real_v4_losses.json
+
 With several seeds a method's "walks" hold the seed mean of each figure and "seeds" each seed's. The losses are
-compared on the first model (the same model and budget, each loss: "ckanio speed-heading / synthetic v4"); every
-other model and the frame ("ckanio + frame / ...") train with MSE.
+compared on the first model (the same model and budget, each loss: "ckanio speed-heading / synthetic v4"), and on it
+amplitude-normalised ("ckanio + amplitude nll / ..."); every other model and the frame ("ckanio + frame / ...")
+train with MSE.
 PDR's K is a closed form (no seed, no loss).
 
 Needs ../shared/data/oxiod_handheld (exits 2 without it). The budget: ``--preset demo --epochs 4`` (4 x 10,000
@@ -55,6 +62,22 @@ DEMO_EPOCHS = 4
 2026-12-17), so that the command still writes that table."""
 FRAME_ARGS = ("--model-args", "frame", "canonical", "frame_hidden", "16", "frame_pool", "4")
 """--framed MODEL: the model in EqNIO's learned canonical frame, as benchmarks/frame_study.py wraps it."""
+
+
+AMPLITUDE_ARGS = ("--model-args", "amplitude", "normalized")
+"""--amplitude MODEL: the model reading windows with the step amplitude taken out (ckanio/models/amplitude.py)."""
+WRAPPER_ARGS = {"frame": FRAME_ARGS, "amplitude": AMPLITUDE_ARGS}
+WRAPPER_TAGS = {"frame": "-frame", "amplitude": "-amp"}
+"""Run-folder tags: "ckanio-frame-v4", "ckanio-amp-v4-nll"."""
+
+
+def loss_model(model: str, loss: str) -> str:
+    """The registered model a loss trains: "nll" needs a sigma output, so CKANIO's NLL runs train ckanio-sigma
+    (CKANIO with a log-sigma output beside its head's last layer: the same network otherwise)."""
+    from ckanio.models.registry import list_models, model_info
+    if loss == "nll" and "nll" not in model_info(model).losses and f"{model}-sigma" in list_models():
+        return f"{model}-sigma"
+    return model
 
 
 def matmul_peak_gflops() -> float:
@@ -130,7 +153,7 @@ def walks_suffix(walks_n: int) -> str:
 def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tuple[str, ...] = ("mse",),
                    seeds: tuple[int, ...] = (0,), rig: bool = True, framed: tuple[str, ...] = (),
                    walks_n: int = 30, epochs: int | None = None, grid: tuple[float, ...] = (),
-                   val_windows: int | None = None) -> dict:
+                   val_windows: int | None = None, amplitude: tuple[str, ...] = ()) -> dict:
     """``walks_n`` synthetic walks of 120 s per world; ``epochs`` (None: DEMO_EPOCHS) of the demo preset; ``grid``:
     each learned method's LR chosen by ``tune_lr`` on seed 0 and used by every seed (empty: the preset's 1e-3)."""
     from ckanio.data.synthetic.generate import write_dataset
@@ -138,17 +161,20 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
     for world in worlds:
         data = work / f"synthetic-{world}{walks_suffix(walks_n)}"
         write_dataset(data, walks_n, 0, world_config(world))
-        variants = [(m, False) for m in models]
-        variants[1:1] = [(m, True) for m in framed]  # the framed runs right after the first model's
-        for model, frame in variants:
-            # the loss comparison is the first model's (CKANIO's); the others, and the frame (as frame_study.py), MSE
-            for loss in (losses if model == models[0] and not frame else ("mse",)):
-                name = model + (" + frame" if frame else "") + ("" if loss == "mse" else f" {loss}")
+        variants = [(m, None) for m in models]
+        # the framed and amplitude-normalised runs right after the first model's
+        variants[1:1] = [(m, "frame") for m in framed] + [(m, "amplitude") for m in amplitude]
+        for model, wrapper in variants:
+            # the loss comparison is the first model's (CKANIO's), as published and amplitude-normalised; the others,
+            # and the frame (as frame_study.py), MSE
+            for loss in (losses if model == models[0] and wrapper != "frame" else ("mse",)):
+                name = model + (f" + {wrapper}" if wrapper else "") + ("" if loss == "mse" else f" {loss}")
                 walks, rig_walks, synth, t0 = {}, {}, {}, time.monotonic()
-                base = (f"{model}{'-frame' if frame else ''}-{world}" + ("" if loss == "mse" else f"-{loss}")
+                base = (f"{model}{WRAPPER_TAGS.get(wrapper, '')}-{world}" + ("" if loss == "mse" else f"-{loss}")
                         + walks_suffix(walks_n))
-                args = ["--data", f"synthetic:{data}", "--model", model, "--preset", "demo", "--loss", loss,
-                        *(FRAME_ARGS if frame else ()), *(["--val-windows", str(val_windows)] if val_windows else [])]
+                args = ["--data", f"synthetic:{data}", "--model", loss_model(model, loss), "--preset", "demo",
+                        "--loss", loss, *WRAPPER_ARGS.get(wrapper, ()),
+                        *(["--val-windows", str(val_windows)] if val_windows else [])]
                 # pdr: K in closed form, one short pass
                 budget = ["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else ["--epochs", str(epochs)]
                 lr = tuning = None
@@ -232,6 +258,8 @@ def main() -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[0])
     p.add_argument("--no-rig", action="store_true", help="skip the runs on the Vicon rig's orientation")
     p.add_argument("--framed", nargs="*", default=[], help="models also run in the learned canonical frame")
+    p.add_argument("--amplitude", nargs="*", default=[],
+                   help="models also run with the step amplitude taken out (the first one with every --losses)")
     p.add_argument("--walks", type=int, default=30, help="synthetic walks of 120 s per world")
     p.add_argument("--epochs", type=int, default=None, help="epochs of 10,000 windows (default: 4, the round-two table's)")
     p.add_argument("--tune-lr", type=float, nargs="*", default=[],
@@ -246,7 +274,7 @@ def main() -> int:
     peak = matmul_peak_gflops()
     t0 = time.monotonic()
     results = synthetic_runs(a.work, a.models, a.worlds, tuple(a.losses), tuple(a.seeds), not a.no_rig,
-                             tuple(a.framed), a.walks, a.epochs, tuple(a.tune_lr), a.val_windows)
+                             tuple(a.framed), a.walks, a.epochs, tuple(a.tune_lr), a.val_windows, tuple(a.amplitude))
     if a.finetune:
         results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds), a.walks))
     out = {"date": time.strftime("%Y-%m-%d"), "matmul_peak_gflops": round(peak, 1),
