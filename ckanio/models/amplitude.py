@@ -13,8 +13,9 @@ amplitude, so what is left to read the speed from is the gait's timing and shape
     r = sqrt(mean_{c,t} d^2)           (B, 1, 1)   the window's RMS deviation over the three axes, m/s^2
     a' = m + d * REF / sqrt(r^2 + FLOOR^2)
 
-REF (1.5 m/s^2) is about the middle of a hand-held walking window's r in generator v4's world; FLOOR (0.3 m/s^2) keeps a
-window standing still (r about 0.05, the sensor noise) far below a walking one (scaled by at most REF / FLOOR = 5:
+REF (1.5 m/s^2) lies between the median r of generator v4's hand-held walking windows (1.1; bag 1.2, pocket 3.1,
+swinging hand 3.3; OxIOD's user 1 0.7, user 2 1.8: 1-s windows, 2026-12-18); FLOOR (0.3 m/s^2) keeps a window
+standing still (r about 0.05, the sensor noise) far below a walking one (scaled by at most REF / FLOOR = 5:
 r' = 0.25), so stops stay stops. Above r = 1 m/s^2 every window comes out within 5 % of REF. r is a norm over the
 three axes, so the map commutes with every rotation about z (the canonical frame, yaw augmentation). Our choice: no
 paper does this; the measurement is docs/real-walks.md ("Round four").
