@@ -10,8 +10,25 @@ statistics of ckanio/data/gait.py (4-s windows every 2 s):
                                             under 10 = steps longer than nine synthetic walkers in ten
     acc_std_percentile                      the same for the |acc| std (the step's amplitude)
     step_length_m                           speed / step_hz; the world's median at that speed beside it
+    lever_m                                 how far ahead of the turning axis the phone is held: the slope of the
+                                            phone's lateral velocity (across its forward axis, 1-s windows, the
+                                            Vicon rig's orientation) against the turn rate, v_lat = lever * omega
+                                            (the phone in a turning hand moves sideways; a synthetic walk's truth is
+                                            the body, which does not)
+    centripetal_gain, centripetal_angle_deg the window's mean horizontal world-frame acceleration against omega z x v
+                                            over the 1-s windows turning faster than 20 deg/s (a complex least-squares
+                                            gain; 1 and 0 deg: a steady turn's acceleration is what v and omega say)
 
-    python benchmarks/speed_cues.py [--version 4] [--walks 30]      # under a minute on 2 cores
+Per user and for the world's hand-held windows, the gait by turn rate (``gait_by_turn``: median cadence, |acc| std and
+|gyro| RMS of the 4-s walking windows in each TURN_BINS bin of their turn rate).
+
+With ``--runs``: for each trained run (its ``RUN-oxiod`` inference beside it, as benchmarks/sim_to_real.py names
+them), the distance it walks by the window's turn rate (|mean world-z gyro| over the window, deg/s, in TURN_BINS):
+sum |v^| / sum |v| over the walking windows (true speed > 0.5 m/s) of each real user and of the run's own synthetic
+test walks, and "user N (rig)" from ``RUN-oxiod-rig`` (the Vicon rig's orientation) where that inference exists. A
+world that covers the real turns gives flat rows.
+
+    python benchmarks/speed_cues.py [--version 4] [--walks 30] [--runs RUN ...]   # a minute, +10 s a run, 2 cores
 
 Writes benchmarks/speed_cues.json. Needs ../shared/data/oxiod_handheld. Diagnosis for issue "Real phones, round two"
 (docs/real-walks.md, "Round four").
@@ -35,6 +52,10 @@ from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
 SPEED_BAND_M_S = 0.1
+TURN_BINS = ((0, 10), (10, 20), (20, 35), (35, 60), (60, None))
+USERS = {"user 1": ("handheld_data1_imu2", "handheld_data1_imu3"),
+         "user 2": ("multi-users_user2_imu4", "multi-users_user2_imu5")}
+AXES = {f"{sign}{name}": sign_v * np.eye(3)[i] for i, name in enumerate("xyz") for sign, sign_v in (("+", 1), ("-", -1))}
 
 
 def percentile_of(x: float, sample: np.ndarray) -> float:
@@ -60,10 +81,99 @@ def cues(real, world) -> dict:
     return out
 
 
+def lever(seq, window_s: float = 1.0) -> dict:
+    """The phone's lateral velocity against the turn rate over 1-s walking windows (module doc): the forward axis is
+    the device axis whose horizontal direction the phone moves along most; (lever_m, offset_m_s, corr)."""
+    from ckanio.utils.geometry import quat_rotate
+    n = int(round(window_s * seq.rate_hz))
+    v = np.gradient(seq.p_world[:, :2], axis=0) * seq.rate_hz
+    omega = quat_rotate(seq.q_world_device, seq.gyro)[:, 2]
+    starts = [s for s in range(0, seq.n - n, n // 2) if np.linalg.norm(v[s:s + n], axis=1).mean() > 0.3]
+    best = None
+    for name, axis in AXES.items():
+        f = quat_rotate(seq.q_world_device, np.broadcast_to(axis, (seq.n, 3)))[:, :2]
+        rows = []
+        for s in starts:
+            d = f[s:s + n].mean(0)
+            if np.linalg.norm(d) < 0.3:          # the axis stands near vertical here
+                continue
+            d /= np.linalg.norm(d)
+            vm = v[s:s + n].mean(0)
+            rows.append((omega[s:s + n].mean(), vm @ d, vm @ np.array([-d[1], d[0]])))
+        if len(rows) > 50 and (best is None or np.mean([r[1] for r in rows]) > best[1]):
+            best = (name, float(np.mean([r[1] for r in rows])), np.array(rows))
+    name, forward, rows = best
+    slope, offset = np.polyfit(rows[:, 0], rows[:, 2], 1)
+    acc = quat_rotate(seq.q_world_device, seq.acc)[:, :2]
+    measured, expected = [], []
+    for s in starts:
+        vm, w = v[s:s + n].mean(0), omega[s:s + n].mean()
+        if abs(np.degrees(w)) > 20.0:
+            measured.append(complex(*acc[s:s + n].mean(0)))
+            expected.append(w * complex(-vm[1], vm[0]))        # omega z x v
+    m, e = np.array(measured), np.array(expected)
+    gain = complex(np.conj(e) @ m / (np.conj(e) @ e))
+    return {"forward_axis": name, "lever_m": float(slope), "offset_m_s": float(offset),
+            "corr": float(np.corrcoef(rows[:, 0], rows[:, 2])[0, 1]), "windows": int(len(rows)),
+            "centripetal_gain": abs(gain), "centripetal_angle_deg": float(np.degrees(np.angle(gain))),
+            "turning_windows": int(len(m))}
+
+
+def by_turn(predictions: dict, window: int, walks: tuple[str, ...] | None = None) -> dict:
+    """{bin label: distance ratio, and its window count} over the walking windows (``window`` samples) of ``walks``
+    (all: None)."""
+    g, p, turn = [], [], []
+    for name, r in predictions.items():
+        if walks is not None and name not in walks:
+            continue
+        f, ws = r["features"], r["window_start"]
+        turn += [abs(np.degrees(f[s:s + window, 2].mean())) for s in ws]   # features: [gyro_world, acc_world]
+        g += list(np.linalg.norm(r["v_gt"], axis=1))
+        p += list(np.linalg.norm(r["v_pred"], axis=1))
+    g, p, turn = map(np.asarray, (g, p, turn))
+    out = {}
+    for lo, hi in TURN_BINS:
+        m = (g > 0.5) & (turn >= lo) & (turn < (hi or np.inf))
+        out[bin_label(lo, hi)] = {"ratio": float(p[m].sum() / g[m].sum()) if m.any() else float("nan"),
+                                   "windows": int(m.sum())}
+    return out
+
+
+def bin_label(lo: float, hi: float | None) -> str:
+    return f"{lo}-{hi} deg/s" if hi else f"over {lo} deg/s"
+
+
+def gait_by_turn(g) -> dict:
+    """{bin label: median step_hz, acc_std_m_s2, gyro_rms_rad_s and the window count} of GaitWindows ``g``'s walking
+    windows by their turn rate."""
+    ok = g.walking & np.isfinite(g.step_hz)
+    out = {}
+    for lo, hi in TURN_BINS:
+        m = ok & (g.turn_deg_s >= lo) & (g.turn_deg_s < (hi or np.inf))
+        out[bin_label(lo, hi)] = {"windows": int(m.sum()), **({k: float(np.median(getattr(g, k)[m])) for k in
+                                  ("step_hz", "acc_std_m_s2", "gyro_rms_rad_s")} if m.any() else {})}
+    return out
+
+
+def run_turns(run: Path) -> dict:
+    """The distance ratio by turn rate of one run on the real walks (RUN-oxiod) and on its synthetic test walks."""
+    from ckanio.storage.run_folder import read_config, read_predictions
+    window = int(read_config(run)["windows"]["window"])
+    real = read_predictions(run.parent / f"{run.name}-oxiod")
+    out = {user: by_turn(real, window, walks) for user, walks in USERS.items()}
+    rig = run.parent / f"{run.name}-oxiod-rig"
+    if (rig / "metrics.json").exists():
+        real = read_predictions(rig)
+        out.update({f"{user} (rig)": by_turn(real, window, walks) for user, walks in USERS.items()})
+    out["synthetic test"] = by_turn(read_predictions(run), window)
+    return out
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--version", type=int, default=4, help="the synthetic generator version")
     p.add_argument("--walks", type=int, default=30, help="synthetic walks of 120 s (seed 0: the demo's world)")
+    p.add_argument("--runs", type=Path, nargs="*", default=[], help="trained runs, each with RUN-oxiod beside it")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "speed_cues.json")
     a = p.parse_args()
     if not REAL.is_dir():
@@ -80,12 +190,23 @@ def main() -> int:
     real = {s.name: gait_windows(s) for s in load_dataset(f"oxiod:{REAL}")}
     res = {"world": f"generator v{a.version}, {a.walks} walks of 120 s, seed 0, hand-held walking windows",
            "speed_band_m_s": SPEED_BAND_M_S, "walks": cues(real, world)}
+    for seq in load_dataset(f"oxiod-rig:{REAL}"):
+        res["walks"][seq.name].update(lever(seq))
+    res["gait_by_turn"] = {user: gait_by_turn(GaitWindows.concat([real[w] for w in walks]))
+                           for user, walks in USERS.items()}
+    res["gait_by_turn"]["world, hand-held"] = gait_by_turn(world)
+    res["runs"] = {r.name: run_turns(r) for r in a.runs}
     (a.out).write_text(json.dumps(stamp(res), indent=1) + "\n")
     for name, r in res["walks"].items():
         print(f"{name}: {r['speed_m_s']:.2f} m/s, {r['step_hz']:.2f} Hz (world {r['world_step_hz_median']:.2f}, "
               f"percentile {r['step_hz_percentile']:.0f}), step {r['step_length_m']:.2f} m "
               f"(world {r['world_step_length_m_median']:.2f}), |acc| std {r['acc_std_m_s2']:.2f} "
-              f"(world {r['world_acc_std_median_m_s2']:.2f}, percentile {r['acc_std_percentile']:.0f})")
+              f"(world {r['world_acc_std_median_m_s2']:.2f}, percentile {r['acc_std_percentile']:.0f}), lever "
+              f"{r['lever_m']:.2f} m (axis {r['forward_axis']}, corr {r['corr']:.2f}), centripetal "
+              f"{r['centripetal_gain']:.2f} at {r['centripetal_angle_deg']:.0f} deg")
+    for run, rows in res["runs"].items():
+        for part, bins in rows.items():
+            print(f"{run} {part}: " + ", ".join(f"{b} {x['ratio']:.2f} ({x['windows']})" for b, x in bins.items()))
     return 0
 
 
