@@ -9,6 +9,9 @@ statistics of ckanio/data/gait.py (4-s windows every 2 s):
                                             same speed (within SPEED_BAND_M_S): 50 = a typical synthetic walker,
                                             under 10 = steps longer than nine synthetic walkers in ten
     acc_std_percentile                      the same for the |acc| std (the step's amplitude)
+    gyro_rms_straight_rad_s, ..._percentile the |gyro| RMS of its straight walking windows (turning under 10 deg/s:
+                                            the hand's rocking and shake, no turn) and where it lies among the world's
+                                            straight hand-held walking windows (any speed)
     step_length_m                           speed / step_hz; the world's median at that speed beside it
     lever_m                                 how far ahead of the turning axis the phone is held: the slope of the
                                             phone's lateral velocity (across its forward axis, 1-s windows, the
@@ -52,6 +55,7 @@ from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
 SPEED_BAND_M_S = 0.1
+STRAIGHT_DEG_S = 10.0
 TURN_BINS = ((0, 10), (10, 20), (20, 35), (35, 60), (60, None))
 USERS = {"user 1": ("handheld_data1_imu2", "handheld_data1_imu3"),
          "user 2": ("multi-users_user2_imu4", "multi-users_user2_imu5")}
@@ -66,6 +70,7 @@ def percentile_of(x: float, sample: np.ndarray) -> float:
 def cues(real, world) -> dict:
     """{walk: figures} of the module doc; ``real`` {walk: GaitWindows}, ``world`` one GaitWindows (hand-held only)."""
     ok = world.walking & np.isfinite(world.step_hz)
+    straight_world = world.gyro_rms_rad_s[ok & (world.turn_deg_s < STRAIGHT_DEG_S)]
     out = {}
     for name, g in real.items():
         w = g.walking & np.isfinite(g.step_hz)
@@ -78,6 +83,9 @@ def cues(real, world) -> dict:
                      "world_acc_std_median_m_s2": float(np.median(world.acc_std_m_s2[near])),
                      "step_hz_percentile": percentile_of(step, world.step_hz[near]),
                      "acc_std_percentile": percentile_of(acc, world.acc_std_m_s2[near])}
+        rocking = float(np.median(g.gyro_rms_rad_s[w & (g.turn_deg_s < STRAIGHT_DEG_S)]))
+        out[name].update(gyro_rms_straight_rad_s=rocking, world_gyro_rms_straight_median_rad_s=float(np.median(straight_world)),
+                         gyro_rms_straight_percentile=percentile_of(rocking, straight_world))
     return out
 
 
@@ -203,7 +211,8 @@ def main() -> int:
               f"(world {r['world_step_length_m_median']:.2f}), |acc| std {r['acc_std_m_s2']:.2f} "
               f"(world {r['world_acc_std_median_m_s2']:.2f}, percentile {r['acc_std_percentile']:.0f}), lever "
               f"{r['lever_m']:.2f} m (axis {r['forward_axis']}, corr {r['corr']:.2f}), centripetal "
-              f"{r['centripetal_gain']:.2f} at {r['centripetal_angle_deg']:.0f} deg")
+              f"{r['centripetal_gain']:.2f} at {r['centripetal_angle_deg']:.0f} deg, straight |gyro| RMS "
+              f"{r['gyro_rms_straight_rad_s']:.2f} (percentile {r['gyro_rms_straight_percentile']:.0f})")
     for run, rows in res["runs"].items():
         for part, bins in rows.items():
             print(f"{run} {part}: " + ", ".join(f"{b} {x['ratio']:.2f} ({x['windows']})" for b, x in bins.items()))
