@@ -25,6 +25,10 @@ the best rotation about the start), rte_m, and the same for standing still (the 
         --losses mse speed-heading displacement nll --seeds 0 1 2 --finetune --no-rig \
         --out benchmarks/sim_to_real_v4_losses.json
 
+    # and TLIO's recipe, the NLL after 2 epochs of MSE, beside the NLL from the start (same runs, same world)
+    python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr --losses mse nll nll-warmup2 --seeds 0 1 2 \
+        --finetune --no-rig --out benchmarks/sim_to_real_v4_nll_warmup.json
+
 With several seeds a method's "walks" hold the seed mean of each figure and "seeds" each seed's. The losses are
 compared on the first model (the same model and budget, each loss: "ckanio speed-heading / synthetic v4"), and on it
 amplitude-normalised ("ckanio + amplitude nll / ..."); every other model and the frame ("ckanio + frame / ...")
@@ -71,11 +75,19 @@ WRAPPER_TAGS = {"frame": "-frame", "amplitude": "-amp"}
 """Run-folder tags: "ckanio-frame-v4", "ckanio-amp-v4-nll"."""
 
 
+def loss_args(loss: str) -> list[str]:
+    """The train options of a --losses entry: a TrainConfig loss, or "nll-warmupN" (TLIO's recipe: the Gaussian NLL
+    after N epochs of MSE)."""
+    if loss.startswith("nll-warmup"):
+        return ["--loss", "nll", "--nll-warmup-epochs", str(int(loss[len("nll-warmup"):]))]
+    return ["--loss", loss]
+
+
 def loss_model(model: str, loss: str) -> str:
     """The registered model a loss trains: "nll" needs a sigma output, so CKANIO's NLL runs train ckanio-sigma
     (CKANIO with a log-sigma output beside its head's last layer: the same network otherwise)."""
     from ckanio.models.registry import list_models, model_info
-    if loss == "nll" and "nll" not in model_info(model).losses and f"{model}-sigma" in list_models():
+    if loss.startswith("nll") and "nll" not in model_info(model).losses and f"{model}-sigma" in list_models():
         return f"{model}-sigma"
     return model
 
@@ -173,7 +185,7 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                 base = (f"{model}{WRAPPER_TAGS.get(wrapper, '')}-{world}" + ("" if loss == "mse" else f"-{loss}")
                         + walks_suffix(walks_n))
                 args = ["--data", f"synthetic:{data}", "--model", loss_model(model, loss), "--preset", "demo",
-                        "--loss", loss, *WRAPPER_ARGS.get(wrapper, ()),
+                        *loss_args(loss), *WRAPPER_ARGS.get(wrapper, ()),
                         *(["--val-windows", str(val_windows)] if val_windows else [])]
                 # pdr: K in closed form, one short pass
                 budget = ["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else ["--epochs", str(epochs)]

@@ -35,3 +35,16 @@ def test_tune_lr_follows_the_rule(tmp_path, monkeypatch, vals, chosen):
     for args in calls:  # a true prefix: 3 epochs of the 16-epoch cosine
         assert args[args.index("--epochs") + 1] == "3" and args[args.index("--schedule-epochs") + 1] == "16"
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f"ckanio-v4-tune-lr_{x:g}" for x in vals)
+
+
+def test_each_loss_trains_the_model_and_options_it_names():
+    """The NLL needs a sigma output: CKANIO's NLL runs train ckanio-sigma (the same network with a log-sigma output),
+    the models that have one keep their own; "nll-warmupN" is TLIO's recipe, N epochs of MSE first."""
+    assert sim_to_real.loss_model("ckanio", "nll") == "ckanio-sigma"
+    assert sim_to_real.loss_model("ckanio", "nll-warmup2") == "ckanio-sigma"
+    assert sim_to_real.loss_model("tlio", "nll") == "tlio"
+    assert sim_to_real.loss_model("ckanio", "displacement") == "ckanio"
+    assert sim_to_real.loss_args("nll-warmup2") == ["--loss", "nll", "--nll-warmup-epochs", "2"]
+    assert sim_to_real.loss_args("speed-heading") == ["--loss", "speed-heading"]
+    with pytest.raises(ValueError):
+        sim_to_real.loss_args("nll-warmupx")
