@@ -26,6 +26,10 @@ NOT_THE_METHOD = {
 """Settings that do not make another method: the seed (runs of several seeds are one method's
 samples) and how a run was executed (CKANIO's ``chebyshev``: trig, recurrence, fused or layout evaluate the same
 polynomials); and the window fields the plan derives from the model."""
+MODEL_ARG_DEFAULTS = {"frame": "world", "amplitude": "raw"}
+"""The wrappers' model arguments (ckanio/models/registry.py ``create_model``) as a run that names none ran them: the
+model as published. So a run that wrote ``amplitude raw`` and one that did not are one method, and a label reads
+"amplitude=raw", not "amplitude=None"."""
 NOT_THE_MATRIX = {"columns", "methods", "synthetic", "split_seed", "tuned_lr", "tuning", "tune_from"}
 """A matrix's settings without its cells (columns, methods; which walks: checked apart) and without what LR
 tuning chose or where it was taken from (the rule, ``tune_lr``, is the method; the LR it picked is its outcome)."""
@@ -51,7 +55,8 @@ def _defaults(block: str) -> dict:
 def _flat(blocks: dict[str, dict], out: dict | None = None) -> dict:
     out = {} if out is None else out
     for block, values in blocks.items():
-        for k, v in {**_defaults(block), **(values or {})}.items():
+        defaults = MODEL_ARG_DEFAULTS if block == "args" else _defaults(block)
+        for k, v in {**defaults, **(values or {})}.items():
             if k in NOT_THE_METHOD.get(block, set()):
                 continue
             name = k if k not in out else f"{block}.{k}"
