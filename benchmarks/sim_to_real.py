@@ -19,6 +19,12 @@ the best rotation about the start), rte_m, and the same for standing still (the 
         --tune-lr 3e-4 1e-3 3e-3 --val-windows 3000 --seeds 0 1 2 --finetune --no-rig \
         --work sessions/_sim_to_real_study --out benchmarks/sim_to_real_v4_study.json
 
+    # the NLL (ckanio-sigma) at the study's budget, compared with the MSE runs above without retraining them (--with)
+    python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr --losses nll --walks 120 --epochs 16 \
+        --tune-lr 3e-4 1e-3 3e-3 --val-windows 3000 --seeds 0 1 2 --finetune --no-rig \
+        --work sessions/_sim_to_real_study --with benchmarks/sim_to_real_v4_study.json \
+        --out benchmarks/sim_to_real_v4_study_nll.json
+
     # round four: the four losses on the same CKANIO (NLL through its sigma output, ckanio-sigma), as published and
     # with the step amplitude taken out of its input (ckanio/models/amplitude.py); round two's budget and world
     python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr --amplitude ckanio \
@@ -279,9 +285,19 @@ def main() -> int:
     p.add_argument("--val-windows", type=int, default=None, help="validate on this many evenly spaced windows")
     p.add_argument("--work", type=Path, default=ROOT / "sessions" / "_sim_to_real")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "sim_to_real.json")
+    p.add_argument("--with", dest="earlier", type=Path, nargs="*", default=[],
+                   help="earlier JSONs of this script at the same budget: their methods join the comparisons "
+                        "(not retrained)")
     a = p.parse_args()
     if not REAL.is_dir():
         print(f"{REAL}: not found (the four OxIOD walks); nothing was run", file=sys.stderr)
+        return 2
+    budget = {"synthetic_walks": a.walks, "epochs": a.epochs or DEMO_EPOCHS, "windows_per_epoch": 10_000,
+              "lr_grid": a.tune_lr or None, "val_windows": a.val_windows}
+    try:  # checked before anything trains
+        earlier = [read_earlier(f, budget) for f in a.earlier]
+    except ValueError as e:
+        print(e, file=sys.stderr)
         return 2
     peak = matmul_peak_gflops()
     t0 = time.monotonic()
@@ -289,15 +305,36 @@ def main() -> int:
                              tuple(a.framed), a.walks, a.epochs, tuple(a.tune_lr), a.val_windows, tuple(a.amplitude))
     if a.finetune:
         results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds), a.walks))
+    for methods in earlier:
+        results = merge_earlier(results, methods)
     out = {"date": time.strftime("%Y-%m-%d"), "matmul_peak_gflops": round(peak, 1),
            "matmul_peak_gflops_after": round(matmul_peak_gflops(), 1), "seconds": round(time.monotonic() - t0),
            "real_walks": f"oxiod:{REAL.relative_to(ROOT.parent)}",
-           "budget": {"synthetic_walks": a.walks, "epochs": a.epochs or DEMO_EPOCHS, "windows_per_epoch": 10_000,
-                      "lr_grid": a.tune_lr or None, "val_windows": a.val_windows}, "methods": results,
+           "budget": budget, "methods": results, "with": [str(f) for f in a.earlier],
            "comparisons": comparisons(results)}
     a.out.write_text(json.dumps(stamp(out), indent=1))
     print(table(out))
     return 0
+
+
+def read_earlier(path: Path, budget: dict) -> dict:
+    """The methods of an earlier JSON of this script, each marked with the file it came from; ValueError naming the
+    file when it cannot be read or was measured at another budget or on other real walks (its runs would not pair)."""
+    try:
+        d = json.loads(path.read_text())
+        methods, theirs, walks = d["methods"], d["budget"], d["real_walks"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"{path}: not a sim_to_real JSON ({e})") from None
+    ours = f"oxiod:{REAL.relative_to(ROOT.parent)}"
+    if theirs != budget or walks != ours:
+        raise ValueError(f"{path}: measured at budget {theirs} on {walks}, not this run's {budget} on {ours}")
+    return {m: {**r, "from": path.name} for m, r in methods.items()}
+
+
+def merge_earlier(results: dict, methods: dict) -> dict:
+    """``results`` with an earlier run's methods added after them; a method this run measured keeps this run's row
+    (standing still and PDR's closed form are the same in both)."""
+    return {**results, **{m: r for m, r in methods.items() if m not in results}}
 
 
 def comparisons(methods: dict) -> list[dict]:

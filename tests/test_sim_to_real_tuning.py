@@ -48,3 +48,43 @@ def test_each_loss_trains_the_model_and_options_it_names():
     assert sim_to_real.loss_args("speed-heading") == ["--loss", "speed-heading"]
     with pytest.raises(ValueError):
         sim_to_real.loss_args("nll-warmupx")
+
+
+def _earlier(tmp_path, budget, walks=None):
+    seeds = {s: {"w1": {"path_ratio": 0.5, "ate_yaw_aligned_m": 2.0 + int(s)}} for s in "012"}
+    d = {"budget": budget, "real_walks": walks or f"oxiod:{sim_to_real.REAL.relative_to(sim_to_real.ROOT.parent)}",
+         "methods": {"standing still": {"walks": {"w1": {"path_ratio": 0.0, "ate_yaw_aligned_m": 9.0}}},
+                     "ckanio / synthetic v4": {"walks": sim_to_real.seed_mean(seeds), "seeds": seeds}}}
+    f = tmp_path / "earlier.json"
+    f.write_text(__import__("json").dumps(d))
+    return f
+
+
+def test_earlier_runs_join_only_at_the_same_budget_and_walks(tmp_path):
+    budget = {"synthetic_walks": 120, "epochs": 16, "windows_per_epoch": 10_000, "lr_grid": [3e-4, 1e-3],
+              "val_windows": 3000}
+    methods = sim_to_real.read_earlier(_earlier(tmp_path, budget), budget)
+    assert methods["ckanio / synthetic v4"]["from"] == "earlier.json"
+    with pytest.raises(ValueError, match="earlier.json: measured at budget"):
+        sim_to_real.read_earlier(_earlier(tmp_path, {**budget, "epochs": 4}), budget)
+    with pytest.raises(ValueError, match="not this run's"):
+        sim_to_real.read_earlier(_earlier(tmp_path, budget, walks="oxiod:elsewhere"), budget)
+    bad = tmp_path / "bad.json"
+    bad.write_text("{")
+    with pytest.raises(ValueError, match="bad.json: not a sim_to_real JSON"):
+        sim_to_real.read_earlier(bad, budget)
+
+
+def test_earlier_methods_are_compared_seed_paired_and_this_runs_rows_win(tmp_path):
+    budget = {"synthetic_walks": 120, "epochs": 16, "windows_per_epoch": 10_000, "lr_grid": None, "val_windows": None}
+    earlier = sim_to_real.read_earlier(_earlier(tmp_path, budget), budget)
+    seeds = {s: {"w1": {"path_ratio": 0.7, "ate_yaw_aligned_m": 1.0 + int(s)}} for s in "012"}
+    ours = {"standing still": {"walks": {"w1": {"path_ratio": 0.0, "ate_yaw_aligned_m": 5.0}}},
+            "ckanio nll / synthetic v4": {"walks": sim_to_real.seed_mean(seeds), "seeds": seeds}}
+    merged = sim_to_real.merge_earlier(ours, earlier)
+    assert list(merged) == ["standing still", "ckanio nll / synthetic v4", "ckanio / synthetic v4"]
+    assert merged["standing still"]["walks"]["w1"]["ate_yaw_aligned_m"] == 5.0  # this run's row kept
+    rows = {(c["method"], c.get("baseline")): c for c in sim_to_real.comparisons(merged)}
+    c = rows[("ckanio nll / synthetic v4", "ckanio / synthetic v4")]
+    assert c["ratio"] == pytest.approx((1 + 2 + 3) / (2 + 3 + 4))  # mean over seeds, paired by seed
+    assert rows[("ckanio / synthetic v4", "standing still")]["ratio"] == pytest.approx(3.0 / 5.0)
