@@ -25,6 +25,11 @@ the best rotation about the start), rte_m, and the same for standing still (the 
         --work sessions/_sim_to_real_study --with benchmarks/sim_to_real_v4_study.json \
         --out benchmarks/sim_to_real_v4_study_nll.json
 
+    # a one-seed screen of the world with the phone in the hand only (the real walks' placement)
+    python benchmarks/sim_to_real.py --worlds v4-handheld --models ckanio pdr --amplitude ckanio \
+        --losses mse displacement speed-heading --seeds 0 --finetune --no-rig --work sessions/_sim_to_real_handheld \
+        --out benchmarks/sim_to_real_v4_handheld_screen.json
+
     # round four: the four losses on the same CKANIO (NLL through its sigma output, ckanio-sigma), as published and
     # with the step amplitude taken out of its input (ckanio/models/amplitude.py); round two's budget and world
     python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr --amplitude ckanio \
@@ -136,9 +141,14 @@ def standing_still(run: Path) -> dict:
 
 
 def world_config(world: str):
-    """"v1" ... "v4": generator version N's world, 30 walks of 120 s."""
+    """"v1" ... "v4": generator version N's world of walks of 120 s; "vN-handheld": the same with the phone in the
+    hand only (the real walks' placement; a screen of what the placement mix costs)."""
     from ckanio.data.synthetic.generate import SynthConfig
-    return SynthConfig.v1(duration_s=120.0) if world == "v1" else SynthConfig.of(int(world[1:]), duration_s=120.0)
+    version, _, only = world.partition("-")
+    if only not in ("", "handheld") or not (version[:1] == "v" and version[1:].isdigit()):
+        raise ValueError(f"world {world!r}: v1 ... v4, optionally -handheld")
+    extra = {"placements": ("handheld",)} if only else {}
+    return SynthConfig.of(int(version[1:]), duration_s=120.0, **extra)
 
 
 def seed_mean(per_seed: dict[str, dict]) -> dict:
@@ -295,6 +305,8 @@ def main() -> int:
     budget = {"synthetic_walks": a.walks, "epochs": a.epochs or DEMO_EPOCHS, "windows_per_epoch": 10_000,
               "lr_grid": a.tune_lr or None, "val_windows": a.val_windows}
     try:  # checked before anything trains
+        for world in a.worlds:
+            world_config(world)
         earlier = [read_earlier(f, budget) for f in a.earlier]
     except ValueError as e:
         print(e, file=sys.stderr)

@@ -29,7 +29,9 @@ With ``--runs``: for each trained run (its ``RUN-oxiod`` inference beside it, as
 them), the distance it walks by the window's turn rate (|mean world-z gyro| over the window, deg/s, in TURN_BINS):
 sum |v^| / sum |v| over the walking windows (true speed > 0.5 m/s) of each real user and of the run's own synthetic
 test walks, and "user N (rig)" from ``RUN-oxiod-rig`` (the Vicon rig's orientation) where that inference exists. A
-world that covers the real turns gives flat rows.
+world that covers the real turns gives flat rows. "synthetic test by placement": the same ratio on the run's own test
+walks per placement, with the correlation of predicted and true speed over those windows (can it read the speed in
+its own world, placement by placement?). "real path ratio": the run's path ratio per real walk (RUN-oxiod).
 
     python benchmarks/speed_cues.py [--version 4] [--walks 30] [--runs RUN ...]   # a minute, +10 s a run, 2 cores
 
@@ -163,9 +165,29 @@ def gait_by_turn(g) -> dict:
     return out
 
 
+def by_placement(predictions: dict, data_spec: str) -> dict:
+    """{placement: distance ratio, speed correlation and window count} over the walking windows (true speed > 0.5
+    m/s) of synthetic test walks, labelled from each walk's info.json (ckanio/explain/motion_context.py)."""
+    from ckanio.explain.motion_context import walk_info, window_context
+    rows: dict[str, list] = {}
+    for name, r in predictions.items():
+        labels = window_context(r["t_window"], r["v_gt"], walk_info(data_spec, name)).get("placement")
+        if labels is None:
+            continue
+        g, p = np.linalg.norm(r["v_gt"], axis=1), np.linalg.norm(r["v_pred"], axis=1)
+        for k in np.flatnonzero(g > 0.5):
+            rows.setdefault(str(labels[k]), []).append((p[k], g[k]))
+    out = {}
+    for place, pg in sorted(rows.items()):
+        pg = np.asarray(pg)
+        out[place] = {"ratio": float(pg[:, 0].sum() / pg[:, 1].sum()),
+                      "speed_corr": float(np.corrcoef(pg[:, 0], pg[:, 1])[0, 1]), "windows": int(len(pg))}
+    return out
+
+
 def run_turns(run: Path) -> dict:
     """The distance ratio by turn rate of one run on the real walks (RUN-oxiod) and on its synthetic test walks."""
-    from ckanio.storage.run_folder import read_config, read_predictions
+    from ckanio.storage.run_folder import read_config, read_predictions, run_data
     window = int(read_config(run)["windows"]["window"])
     real = read_predictions(run.parent / f"{run.name}-oxiod")
     out = {user: by_turn(real, window, walks) for user, walks in USERS.items()}
@@ -173,7 +195,12 @@ def run_turns(run: Path) -> dict:
     if (rig / "metrics.json").exists():
         real = read_predictions(rig)
         out.update({f"{user} (rig)": by_turn(real, window, walks) for user, walks in USERS.items()})
-    out["synthetic test"] = by_turn(read_predictions(run), window)
+    import pandas as pd
+    out["real path ratio"] = {str(r["sequence"]): float(r["path_ratio"])
+                              for _, r in pd.read_csv(run.parent / f"{run.name}-oxiod" / "metrics.csv").iterrows()}
+    synth = read_predictions(run)
+    out["synthetic test"] = by_turn(synth, window)
+    out["synthetic test by placement"] = by_placement(synth, run_data(run))
     return out
 
 
@@ -214,8 +241,11 @@ def main() -> int:
               f"{r['centripetal_gain']:.2f} at {r['centripetal_angle_deg']:.0f} deg, straight |gyro| RMS "
               f"{r['gyro_rms_straight_rad_s']:.2f} (percentile {r['gyro_rms_straight_percentile']:.0f})")
     for run, rows in res["runs"].items():
-        for part, bins in rows.items():
-            print(f"{run} {part}: " + ", ".join(f"{b} {x['ratio']:.2f} ({x['windows']})" for b, x in bins.items()))
+        print(f"{run} real path ratio: " + ", ".join(f"{w} {x:.2f}" for w, x in rows["real path ratio"].items()))
+        for part, bins in ((k, v) for k, v in rows.items() if k != "real path ratio"):
+            print(f"{run} {part}: " + ", ".join(f"{b} {x['ratio']:.2f} ({x['windows']}"
+                                                + (f", corr {x['speed_corr']:.2f})" if "speed_corr" in x else ")")
+                                                for b, x in bins.items()))
     return 0
 
 

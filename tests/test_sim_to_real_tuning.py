@@ -88,3 +88,13 @@ def test_earlier_methods_are_compared_seed_paired_and_this_runs_rows_win(tmp_pat
     c = rows[("ckanio nll / synthetic v4", "ckanio / synthetic v4")]
     assert c["ratio"] == pytest.approx((1 + 2 + 3) / (2 + 3 + 4))  # mean over seeds, paired by seed
     assert rows[("ckanio / synthetic v4", "standing still")]["ratio"] == pytest.approx(3.0 / 5.0)
+
+
+def test_worlds_name_a_version_and_optionally_the_hand_only():
+    from ckanio.data.synthetic.generate import SynthConfig
+    assert sim_to_real.world_config("v1") == SynthConfig.v1(duration_s=120.0)
+    assert sim_to_real.world_config("v4") == SynthConfig.of(4, duration_s=120.0)
+    hand = sim_to_real.world_config("v4-handheld")
+    assert hand.placements == ("handheld",) and hand.version == 4
+    with pytest.raises(ValueError, match="'v4-pocket'"):
+        sim_to_real.world_config("v4-pocket")
