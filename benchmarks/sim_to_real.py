@@ -70,6 +70,8 @@ from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
+REAL_RECORDED = f"oxiod:{REAL.relative_to(ROOT.parent)}"
+"""The real walks as a JSON records them (relative to the checkout's parent, so JSONs from two clones compare)."""
 WORKBENCH = [sys.executable, "-m", "workbench"]
 KEYS = ("path_ratio", "ate_yaw_aligned_m", "ate_m", "rte_m")
 DEMO_EPOCHS = 4
@@ -97,9 +99,9 @@ def loss_args(loss: str) -> list[str]:
 def loss_model(model: str, loss: str) -> str:
     """The registered model a loss trains: "nll" needs a sigma output, so CKANIO's NLL runs train ckanio-sigma
     (CKANIO with a log-sigma output beside its head's last layer: the same network otherwise)."""
-    from ckanio.models.registry import list_models, model_info
-    if loss.startswith("nll") and "nll" not in model_info(model).losses and f"{model}-sigma" in list_models():
-        return f"{model}-sigma"
+    from ckanio.models.registry import model_info, sigma_variant
+    if loss.startswith("nll") and "nll" not in model_info(model).losses:
+        return sigma_variant(model) or model
     return model
 
 
@@ -321,7 +323,7 @@ def main() -> int:
         results = merge_earlier(results, methods)
     out = {"date": time.strftime("%Y-%m-%d"), "matmul_peak_gflops": round(peak, 1),
            "matmul_peak_gflops_after": round(matmul_peak_gflops(), 1), "seconds": round(time.monotonic() - t0),
-           "real_walks": f"oxiod:{REAL.relative_to(ROOT.parent)}",
+           "real_walks": REAL_RECORDED,
            "budget": budget, "methods": results, "with": [str(f) for f in a.earlier],
            "comparisons": comparisons(results)}
     a.out.write_text(json.dumps(stamp(out), indent=1))
@@ -337,9 +339,8 @@ def read_earlier(path: Path, budget: dict) -> dict:
         methods, theirs, walks = d["methods"], d["budget"], d["real_walks"]
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise ValueError(f"{path}: not a sim_to_real JSON ({e})") from None
-    ours = f"oxiod:{REAL.relative_to(ROOT.parent)}"
-    if theirs != budget or walks != ours:
-        raise ValueError(f"{path}: measured at budget {theirs} on {walks}, not this run's {budget} on {ours}")
+    if theirs != budget or walks != REAL_RECORDED:
+        raise ValueError(f"{path}: measured at budget {theirs} on {walks}, not this run's {budget} on {REAL_RECORDED}")
     return {m: {**r, "from": path.name} for m, r in methods.items()}
 
 

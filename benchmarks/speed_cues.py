@@ -186,7 +186,8 @@ def by_placement(predictions: dict, data_spec: str) -> dict:
 
 
 def run_turns(run: Path) -> dict:
-    """The distance ratio by turn rate of one run on the real walks (RUN-oxiod) and on its synthetic test walks."""
+    """One run's rows (module doc, ``--runs``): the distance ratio by turn rate on the real walks (RUN-oxiod, and
+    RUN-oxiod-rig where it exists) and on its synthetic test walks, the latter by placement, and its real path ratios."""
     from ckanio.storage.run_folder import read_config, read_predictions, run_data
     window = int(read_config(run)["windows"]["window"])
     real = read_predictions(run.parent / f"{run.name}-oxiod")

@@ -24,7 +24,7 @@ from ckanio.data.dataset import DataSpec, fixed_test_split, load_dataset, resolv
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.windows import WindowConfig, WindowSet, require_window, split_sequences
 from ckanio.models.layers.standardize import InputStandardization
-from ckanio.models.registry import ModelInfo, create_model, list_models, model_info
+from ckanio.models.registry import ModelInfo, create_model, model_info, sigma_variant
 from ckanio.storage.ownership import check_output_dir
 from ckanio.storage.run_folder import (
     CHECKPOINT,
@@ -96,7 +96,8 @@ def check_train(t: TrainConfig, info: ModelInfo) -> None:
     if t.loss == "displacement" and (not isinstance(t.displacement_windows, int) or t.displacement_windows < 1):
         raise UsageError(f"--displacement-windows must be a positive integer, got {t.displacement_windows!r}")
     if t.loss not in info.losses and t.loss not in VELOCITY_LOSSES:
-        hint = f"; {info.name}-sigma has a sigma output" if t.loss == "nll" and f"{info.name}-sigma" in list_models() else ""
+        sigma = sigma_variant(info.name) if t.loss == "nll" else None
+        hint = f"; {sigma} has a sigma output" if sigma else ""
         raise UsageError(f"model {info.name} cannot train with loss {t.loss!r} (it supports: "
                          f"{', '.join(info.losses)}{hint})")
     if t.protocol not in info.protocols:

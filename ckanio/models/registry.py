@@ -98,8 +98,9 @@ def create_model(name: str, **kwargs) -> nn.Module:
     ``amplitude="normalized"`` hands it windows with the step amplitude taken out (ckanio/models/amplitude.py)."""
     info = model_info(name)
     frame = kwargs.pop("frame", "world")
+    from ckanio.models import amplitude as amplitude_wrapper
     amplitude = kwargs.pop("amplitude", "raw")
-    if amplitude not in ("raw", "normalized"):
+    if amplitude not in amplitude_wrapper.AMPLITUDES:
         raise UsageError(f"model argument amplitude must be raw or normalized, got {amplitude!r}")
     hidden = kwargs.pop("frame_hidden", None)
     pool = kwargs.pop("frame_pool", None)
@@ -116,7 +117,6 @@ def create_model(name: str, **kwargs) -> nn.Module:
         if hasattr(model, "calibrate"):
             raise UsageError(f"model {name} reads the step's amplitude by design (its closed form); "
                              "amplitude normalized is for learned models")
-        from ckanio.models import amplitude as amplitude_wrapper
         model = amplitude_wrapper.wrap(model)
     return model
 
@@ -125,6 +125,13 @@ def list_models(group: str | None = None) -> list[str]:
     """Registered names (of one group), in Table 1's row order."""
     infos = [i for i in _REGISTRY.values() if group is None or i.group == group]
     return [i.name for i in sorted(infos, key=lambda i: (i.table_order, i.name))]
+
+
+def sigma_variant(name: str) -> str | None:
+    """The registered variant of ``name`` with a sigma output for the Gaussian NLL ("ckanio" -> "ckanio-sigma"), or
+    None where there is none."""
+    variant = f"{name}-sigma"
+    return variant if variant in _REGISTRY else None
 
 
 def display_name(name: str) -> str:
