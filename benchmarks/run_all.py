@@ -57,6 +57,7 @@ SEPARATE = {
     "analyze_speed": "needs a matrix column of finished runs (--column); about 10 s once they exist",
     "design_choices": "12 minutes of training: the design-choice variants",
     "health_cost": "about 5 minutes: the training-health record's cost",
+    "heading_probe": "about 20 minutes of training on two synthetic worlds: where the real walks' distance goes",
     "int8_accuracy": "needs trained runs (a study's) to score through int8",
     "interval_coverage": "about 10 minutes of planted studies (statistics, not speed)",
     "kan_inspect_speed": "needs the demo run (sessions/)",
@@ -72,7 +73,7 @@ SEPARATE = {
 }
 """Benchmark scripts run_all.py does not run by default, and why (``--with NAME`` runs one). Every script in
 benchmarks/ is in NAMES or here (tests/test_speed.py)."""
-HELPERS = ("machine", "fake_runs", "run_all")
+HELPERS = ("machine", "fake_runs", "run_all", "sim_to_real_report")
 """Modules in benchmarks/ that are not benchmarks."""
 
 

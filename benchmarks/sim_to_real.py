@@ -67,6 +67,7 @@ import numpy as np
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
+from sim_to_real_report import comparisons, table  # noqa: E402,F401  (the JSON's comparisons and table)
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
@@ -83,9 +84,22 @@ FRAME_ARGS = ("--model-args", "frame", "canonical", "frame_hidden", "16", "frame
 
 AMPLITUDE_ARGS = ("--model-args", "amplitude", "normalized")
 """--amplitude MODEL: the model reading windows with the step amplitude taken out (ckanio/models/amplitude.py)."""
-WRAPPER_ARGS = {"frame": FRAME_ARGS, "amplitude": AMPLITUDE_ARGS}
-WRAPPER_TAGS = {"frame": "-frame", "amplitude": "-amp"}
-"""Run-folder tags: "ckanio-frame-v4", "ckanio-amp-v4-nll"."""
+POLAR_ARGS = ("--model-args", "head", "polar")
+"""--polar MODEL: the model's velocity output split into a speed and a direction (ckanio/models/polar.py)."""
+WRAPPER_ARGS = {"frame": FRAME_ARGS, "amplitude": AMPLITUDE_ARGS, "polar": POLAR_ARGS,
+                "frame+polar": FRAME_ARGS + POLAR_ARGS[1:]}
+WRAPPER_TAGS = {"frame": "-frame", "amplitude": "-amp", "polar": "-polar", "frame+polar": "-frame-polar"}
+"""Run-folder tags: "ckanio-frame-v4", "ckanio-amp-v4-nll", "ckanio-polar-v4-speed-heading"; --framed-polar MODEL: the
+polar head inside the canonical frame."""
+
+
+def method_losses(model: str, wrapper: str | None, first: str, losses: tuple[str, ...]) -> tuple[str, ...]:
+    """The losses a variant trains with: every --losses for the first model and for the amplitude-normalised and polar
+    variants (the loss comparisons), MSE for the other models, the frame (as frame_study.py) and PDR's closed form.
+    The NLL needs a sigma output, which the polar head has not: its polar variant skips it."""
+    if model == "pdr" or wrapper == "frame" or (wrapper is None and model != first):
+        return ("mse",)
+    return tuple(x for x in losses if not ("polar" in (wrapper or "") and x.startswith("nll")))
 
 
 def loss_args(loss: str) -> list[str]:
@@ -183,7 +197,8 @@ def walks_suffix(walks_n: int) -> str:
 def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tuple[str, ...] = ("mse",),
                    seeds: tuple[int, ...] = (0,), rig: bool = True, framed: tuple[str, ...] = (),
                    walks_n: int = 30, epochs: int | None = None, grid: tuple[float, ...] = (),
-                   val_windows: int | None = None, amplitude: tuple[str, ...] = ()) -> dict:
+                   val_windows: int | None = None, amplitude: tuple[str, ...] = (), polar: tuple[str, ...] = (),
+                   framed_polar: tuple[str, ...] = ()) -> dict:
     """``walks_n`` synthetic walks of 120 s per world; ``epochs`` (None: DEMO_EPOCHS) of the demo preset; ``grid``:
     each learned method's LR chosen by ``tune_lr`` on seed 0 and used by every seed (empty: the preset's 1e-3)."""
     from ckanio.data.synthetic.generate import write_dataset
@@ -192,12 +207,11 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
         data = work / f"synthetic-{world}{walks_suffix(walks_n)}"
         write_dataset(data, walks_n, 0, world_config(world))
         variants = [(m, None) for m in models]
-        # the framed and amplitude-normalised runs right after the first model's
-        variants[1:1] = [(m, "frame") for m in framed] + [(m, "amplitude") for m in amplitude]
+        # the wrapped runs (frame, amplitude-normalised, polar head, polar head in the frame) after the first model's
+        variants[1:1] = [(m, w) for w, ms in (("frame", framed), ("amplitude", amplitude), ("polar", polar),
+                                             ("frame+polar", framed_polar)) for m in ms]
         for model, wrapper in variants:
-            # the loss comparison is the first model's (CKANIO's), as published and amplitude-normalised; the others,
-            # and the frame (as frame_study.py), MSE
-            for loss in (losses if model == models[0] and wrapper != "frame" else ("mse",)):
+            for loss in method_losses(model, wrapper, models[0], losses):
                 name = model + (f" + {wrapper}" if wrapper else "") + ("" if loss == "mse" else f" {loss}")
                 walks, rig_walks, synth, t0 = {}, {}, {}, time.monotonic()
                 base = (f"{model}{WRAPPER_TAGS.get(wrapper, '')}-{world}" + ("" if loss == "mse" else f"-{loss}")
@@ -289,7 +303,9 @@ def main() -> int:
     p.add_argument("--no-rig", action="store_true", help="skip the runs on the Vicon rig's orientation")
     p.add_argument("--framed", nargs="*", default=[], help="models also run in the learned canonical frame")
     p.add_argument("--amplitude", nargs="*", default=[],
-                   help="models also run with the step amplitude taken out (the first one with every --losses)")
+                   help="models also run with the step amplitude taken out (with every --losses)")
+    p.add_argument("--polar", nargs="*", default=[], help="models also run with head polar (with every --losses but the NLL)")
+    p.add_argument("--framed-polar", nargs="*", default=[], help="models also run with head polar in the canonical frame")
     p.add_argument("--walks", type=int, default=30, help="synthetic walks of 120 s per world")
     p.add_argument("--epochs", type=int, default=None, help="epochs of 10,000 windows (default: 4, the round-two table's)")
     p.add_argument("--tune-lr", type=float, nargs="*", default=[],
@@ -316,7 +332,8 @@ def main() -> int:
     peak = matmul_peak_gflops()
     t0 = time.monotonic()
     results = synthetic_runs(a.work, a.models, a.worlds, tuple(a.losses), tuple(a.seeds), not a.no_rig,
-                             tuple(a.framed), a.walks, a.epochs, tuple(a.tune_lr), a.val_windows, tuple(a.amplitude))
+                             tuple(a.framed), a.walks, a.epochs, tuple(a.tune_lr), a.val_windows, tuple(a.amplitude),
+                             tuple(a.polar), tuple(a.framed_polar))
     if a.finetune:
         results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds), a.walks))
     for methods in earlier:
@@ -348,50 +365,6 @@ def merge_earlier(results: dict, methods: dict) -> dict:
     """``results`` with an earlier run's methods added after them; a method this run measured keeps this run's row
     (standing still and PDR's closed form are the same in both)."""
     return {**results, **{m: r for m, r in methods.items() if m not in results}}
-
-
-def comparisons(methods: dict) -> list[dict]:
-    """Every method trained over several seeds against standing still, PDR's closed form (both seed-free: their one
-    row is repeated, so the seed part of the interval is the method's own) and, seeds paired, every other such
-    method: the ratio of mean yaw-aligned ATE over the real walks (walks x seeds; ckanio/study/stats.py's t
-    interval, a tie when it holds 1), and the path ratio's seed range per walk."""
-    from ckanio.study.stats import paired_ratio
-    seeded = {m: r for m, r in methods.items() if len(r.get("seeds", {})) >= 3}
-    fixed = {m: r for m, r in methods.items() if m == "standing still" or m.startswith("pdr / ")}
-
-    def grid(r: dict, key: str, walks: list[str], seeds: list[str]) -> np.ndarray:
-        """(seeds, walks) of ``key``; a seed-free method's one row repeated."""
-        if "seeds" not in r:
-            return np.repeat([[r["walks"][w][key] for w in walks]], len(seeds), 0)
-        return np.array([[r["seeds"][s][w][key] for w in walks] for s in seeds])
-    out = []
-    for name, r in seeded.items():
-        walks, seeds = sorted(r["walks"]), sorted(r["seeds"])
-        a = grid(r, "ate_yaw_aligned_m", walks, seeds)
-        others = [(b, grid(m, "ate_yaw_aligned_m", walks, seeds)) for b, m in fixed.items()]
-        others += [(b, grid(m, "ate_yaw_aligned_m", walks, seeds))
-                   for b, m in seeded.items() if b != name and sorted(m["seeds"]) == seeds]
-        for base, b in others:
-            c = paired_ratio(a, b)
-            out.append({"method": name, "baseline": base, "metric": "ate_yaw_aligned_m", "ratio": c.ratio,
-                        "ci_low": c.ci_low, "ci_high": c.ci_high, "verdict": c.verdict, "n_walks": c.n_walks,
-                        "n_seeds": c.n_seeds_a})
-        paths = grid(r, "path_ratio", walks, seeds)
-        out.append({"method": name, "metric": "path_ratio", "walks": walks, "mean": paths.mean(0).tolist(),
-                    "min": paths.min(0).tolist(), "max": paths.max(0).tolist(),
-                    "walks_in_0.85_1.15": int(((paths.mean(0) >= 0.85) & (paths.mean(0) <= 1.15)).sum())})
-    return out
-
-
-def table(out: dict) -> str:
-    walks = sorted(next(iter(out["methods"].values()))["walks"])
-    lines = ["| method | " + " | ".join(f"{w} ratio / ATE-yaw m" for w in walks) + " |",
-             "|---|" + "---|" * len(walks)]
-    for name, r in out["methods"].items():
-        cells = [f"{r['walks'][w]['path_ratio']:.2f} / {r['walks'][w]['ate_yaw_aligned_m']:.1f}" if w in r["walks"] else "-"
-                 for w in walks]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
 
 
 if __name__ == "__main__":

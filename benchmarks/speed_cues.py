@@ -31,7 +31,9 @@ sum |v^| / sum |v| over the walking windows (true speed > 0.5 m/s) of each real 
 test walks, and "user N (rig)" from ``RUN-oxiod-rig`` (the Vicon rig's orientation) where that inference exists. A
 world that covers the real turns gives flat rows. "synthetic test by placement": the same ratio on the run's own test
 walks per placement, with the correlation of predicted and true speed over those windows (can it read the speed in
-its own world, placement by placement?). "real path ratio": the run's path ratio per real walk (RUN-oxiod).
+its own world, placement by placement?). "real path ratio": the run's path ratio per real walk (RUN-oxiod); "real
+speed ratio": sum |v^| / sum |v| over all its windows (the window speeds alone: a direction that jitters from
+window to window walks a shorter path at the same speeds).
 
     python benchmarks/speed_cues.py [--version 4] [--walks 30] [--runs RUN ...]   # a minute, +10 s a run, 2 cores
 
@@ -185,13 +187,21 @@ def by_placement(predictions: dict, data_spec: str) -> dict:
     return out
 
 
+def speed_ratio(predictions: dict) -> dict:
+    """{walk: sum |v^| / sum |v|} over all of each walk's windows (module doc, "real speed ratio")."""
+    return {name: float(np.linalg.norm(r["v_pred"], axis=1).sum() / np.linalg.norm(r["v_gt"], axis=1).sum())
+            for name, r in predictions.items()}
+
+
 def run_turns(run: Path) -> dict:
     """One run's rows (module doc, ``--runs``): the distance ratio by turn rate on the real walks (RUN-oxiod, and
-    RUN-oxiod-rig where it exists) and on its synthetic test walks, the latter by placement, and its real path ratios."""
+    RUN-oxiod-rig where it exists) and on its synthetic test walks, the latter by placement, and its real path and speed
+    ratios."""
     from ckanio.storage.run_folder import read_config, read_predictions, run_data
     window = int(read_config(run)["windows"]["window"])
     real = read_predictions(run.parent / f"{run.name}-oxiod")
     out = {user: by_turn(real, window, walks) for user, walks in USERS.items()}
+    out["real speed ratio"] = speed_ratio(real)
     rig = run.parent / f"{run.name}-oxiod-rig"
     if (rig / "metrics.json").exists():
         real = read_predictions(rig)
@@ -243,7 +253,7 @@ def main() -> int:
               f"{r['gyro_rms_straight_rad_s']:.2f} (percentile {r['gyro_rms_straight_percentile']:.0f})")
     for run, rows in res["runs"].items():
         print(f"{run} real path ratio: " + ", ".join(f"{w} {x:.2f}" for w, x in rows["real path ratio"].items()))
-        for part, bins in ((k, v) for k, v in rows.items() if k != "real path ratio"):
+        for part, bins in ((k, v) for k, v in rows.items() if k not in ("real path ratio", "real speed ratio")):
             print(f"{run} {part}: " + ", ".join(f"{b} {x['ratio']:.2f} ({x['windows']}"
                                                 + (f", corr {x['speed_corr']:.2f})" if "speed_corr" in x else ")")
                                                 for b, x in bins.items()))

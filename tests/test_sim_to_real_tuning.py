@@ -50,6 +50,20 @@ def test_each_loss_trains_the_model_and_options_it_names():
         sim_to_real.loss_args("nll-warmupx")
 
 
+def test_each_variant_trains_the_losses_it_is_compared_on():
+    """Every --losses for the first model and the amplitude and polar variants (the polar head has no sigma: no
+    NLL), MSE for the frame, the other models and PDR; the polar head's options are the model's own."""
+    losses = ("mse", "speed-heading", "nll")
+    assert sim_to_real.method_losses("ckanio", None, "ckanio", losses) == losses
+    assert sim_to_real.method_losses("ckanio", "amplitude", "ckanio", losses) == losses
+    assert sim_to_real.method_losses("ckanio", "polar", "pdr", losses) == ("mse", "speed-heading")
+    assert sim_to_real.method_losses("ckanio", "frame+polar", "pdr", losses) == ("mse", "speed-heading")
+    for model, wrapper in (("ckanio", "frame"), ("ronin-resnet", None), ("pdr", None)):
+        assert sim_to_real.method_losses(model, wrapper, "ckanio", losses) == ("mse",)
+    assert sim_to_real.WRAPPER_ARGS["frame+polar"][-2:] == ("head", "polar")
+    assert sim_to_real.WRAPPER_ARGS["frame+polar"].count("--model-args") == 1   # one option, its pairs continued
+
+
 def _earlier(tmp_path, budget, walks=None):
     seeds = {s: {"w1": {"path_ratio": 0.5, "ate_yaw_aligned_m": 2.0 + int(s)}} for s in "012"}
     d = {"budget": budget, "real_walks": walks or f"oxiod:{sim_to_real.REAL.relative_to(sim_to_real.ROOT.parent)}",

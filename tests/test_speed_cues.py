@@ -37,3 +37,11 @@ def test_by_placement_is_empty_without_labels(tmp_path):
     t = np.arange(0.0, 5.0, 0.1)
     v = np.stack([np.ones_like(t), np.zeros_like(t)], 1)
     assert speed_cues.by_placement({"real": {"t_window": t, "v_gt": v, "v_pred": v}}, f"synthetic:{tmp_path}") == {}
+
+
+def test_the_speed_ratio_is_of_the_window_speeds_whatever_their_directions():
+    t = np.arange(50) * 0.05
+    v = np.stack([np.cos(t), np.sin(t)], 1) * (1 + t[:, None])
+    turned = np.stack([-v[:, 1], v[:, 0]], 1)                           # every window 90 deg off: the same speeds
+    got = speed_cues.speed_ratio({"a": {"v_gt": v, "v_pred": 0.8 * v}, "b": {"v_gt": v, "v_pred": turned}})
+    assert got["a"] == pytest.approx(0.8) and got["b"] == pytest.approx(1.0)

@@ -64,7 +64,13 @@ class CKANIOConfig:
     out_dim: int = 2
     """2-D (horizontal) or 3-D velocity."""
     window: int = 200
-    """Samples per input window."""
+    """Samples per window (the target's span)."""
+    context_windows: int = 1
+    """Windows per input: the target window and the ``context_windows - 1`` before it, end to end, so the network
+    reads (in_channels, context_windows * window) and predicts the last window's mean velocity (the run plan sets
+    ``WindowConfig.history`` from it, as for RNIN). 1 is the paper's form. Not in the paper: PDR reads 4 s for its
+    step frequency (ckanio/models/pdr.py), and at 1 s its cadence-times-amplitude follows the hand-held speed of the
+    synthetic walks far worse (docs/walking-short.md, "How much of the speed is in one second?")."""
     channels: tuple[int, ...] = (32, 64, 128)
     """Width of each ResCKAN stage; stages after the first halve the length."""
     blocks: tuple[int, ...] = (1, 1, 1)
@@ -104,11 +110,14 @@ class CKANIOConfig:
 
 
 class CKANIO(nn.Module):
-    """(B, in_channels, window) IMU features -> (B, out_dim) velocity in m/s."""
+    """(B, in_channels, context_windows * window) IMU features -> (B, out_dim) velocity in m/s."""
 
     def __init__(self, cfg: CKANIOConfig) -> None:
         super().__init__()
         self.cfg = cfg
+        if not isinstance(cfg.context_windows, int) or cfg.context_windows < 1:
+            raise ValueError(f"context_windows must be a positive integer, got {cfg.context_windows!r}")
+        self.context_windows = cfg.context_windows
         self.register_buffer("input_mean", torch.zeros(cfg.in_channels))
         self.register_buffer("input_std", torch.ones(cfg.in_channels))
         c0 = cfg.channels[0]
@@ -131,7 +140,7 @@ class CKANIO(nn.Module):
             nn.Linear(cfg.head_hidden, cfg.out_dim))
 
     def _length_after_backbone(self) -> int:
-        length = (self.cfg.window + 2 * (self.cfg.stem_kernel // 2) - self.cfg.stem_kernel) // 2 + 1
+        length = (self.cfg.window * self.cfg.context_windows + 2 * (self.cfg.stem_kernel // 2) - self.cfg.stem_kernel) // 2 + 1
         for block in self.resckan:
             s, k = block.kan1.stride, block.kan1.kernel_size
             length = (length + 2 * (k // 2) - k) // s + 1

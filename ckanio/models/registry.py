@@ -95,9 +95,14 @@ def model_info(name: str) -> ModelInfo:
 def create_model(name: str, **kwargs) -> nn.Module:
     """The registered model ``name`` built from its arguments; ``frame="canonical"`` wraps it in EqNIO's canonical
     yaw frame (ckanio/models/canonical.py), ``frame="world"`` (or none) is the model as published;
-    ``amplitude="normalized"`` hands it windows with the step amplitude taken out (ckanio/models/amplitude.py)."""
+    ``amplitude="normalized"`` hands it windows with the step amplitude taken out (ckanio/models/amplitude.py);
+    ``head="polar"`` gives it one more output, read as the speed beside a unit direction (ckanio/models/polar.py)."""
     info = model_info(name)
     frame = kwargs.pop("frame", "world")
+    from ckanio.models import polar as polar_head
+    head = kwargs.pop("head", "vector")
+    if head not in polar_head.HEADS:
+        raise UsageError(f"model argument head must be vector or polar, got {head!r}")
     from ckanio.models import amplitude as amplitude_wrapper
     amplitude = kwargs.pop("amplitude", "raw")
     if amplitude not in amplitude_wrapper.AMPLITUDES:
@@ -109,7 +114,17 @@ def create_model(name: str, **kwargs) -> nn.Module:
     for key, value in (("frame_hidden", hidden), ("frame_pool", pool)):
         if value is not None and (frame != "canonical" or not isinstance(value, int) or value < 1):
             raise UsageError(f"model argument {key} needs frame canonical and a positive integer, got {value!r}")
+    if head == "polar":
+        if "sigma" in info.outputs:
+            raise UsageError(f"model {name} has a sigma output (the NLL); head polar gives a speed and a direction, "
+                             "no sigma")
+        kwargs["out_dim"] = kwargs.get("out_dim", 2) + 1
     model = info.factory(**kwargs)
+    if head == "polar":
+        if hasattr(model, "calibrate"):
+            raise UsageError(f"model {name} is a closed form with its own speed and heading; head polar is for "
+                             "learned models")
+        model = polar_head.wrap(model)
     if frame == "canonical":
         from ckanio.models.canonical import FRAME_HIDDEN, wrap
         model = wrap(model, info.inputs, hidden or FRAME_HIDDEN, pool or 1)

@@ -26,7 +26,7 @@ NOT_THE_METHOD = {
 """Settings that do not make another method: the seed (runs of several seeds are one method's
 samples) and how a run was executed (CKANIO's ``chebyshev``: trig, recurrence, fused or layout evaluate the same
 polynomials); and the window fields the plan derives from the model."""
-MODEL_ARG_DEFAULTS = {"frame": "world", "amplitude": "raw"}
+MODEL_ARG_DEFAULTS = {"frame": "world", "amplitude": "raw", "head": "vector"}
 """The wrappers' model arguments (ckanio/models/registry.py ``create_model``) as a run that names none ran them: the
 model as published. So a run that wrote ``amplitude raw`` and one that did not are one method, and a label reads
 "amplitude=raw", not "amplitude=None"."""
