@@ -15,8 +15,8 @@ B. The same CKANIO (the defaults, 1-s windows) at the demo's budget (4 x 10,000 
     python benchmarks/heading_probe.py [--worlds v4 v4-handheld] [--work sessions/_heading_probe]
                                        [--out benchmarks/heading_probe.json]
 
-The worlds are sim_to_real's (30 walks of 120 s, seed 0, the 8:1:1 split of seed 0); about 3 minutes per world and way
-on 2 cores. Needs ../shared/data/oxiod_handheld (exits 2 without it).
+The worlds are sim_to_real's (30 walks of 120 s, seed 0, the 8:1:1 split of seed 0); about a minute per world and way,
+8 minutes in all on 2 cores (2026-12-18). Needs ../shared/data/oxiod_handheld (exits 2 without it).
 """
 
 from __future__ import annotations

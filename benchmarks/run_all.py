@@ -57,7 +57,7 @@ SEPARATE = {
     "analyze_speed": "needs a matrix column of finished runs (--column); about 10 s once they exist",
     "design_choices": "12 minutes of training: the design-choice variants",
     "health_cost": "about 5 minutes: the training-health record's cost",
-    "heading_probe": "about 20 minutes of training on two synthetic worlds: where the real walks' distance goes",
+    "heading_probe": "about 8 minutes of training on two synthetic worlds: where the real walks' distance goes",
     "int8_accuracy": "needs trained runs (a study's) to score through int8",
     "interval_coverage": "about 10 minutes of planted studies (statistics, not speed)",
     "kan_inspect_speed": "needs the demo run (sessions/)",

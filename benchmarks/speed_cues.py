@@ -33,7 +33,8 @@ world that covers the real turns gives flat rows. "synthetic test by placement":
 walks per placement, with the correlation of predicted and true speed over those windows (can it read the speed in
 its own world, placement by placement?). "real path ratio": the run's path ratio per real walk (RUN-oxiod); "real
 speed ratio": sum |v^| / sum |v| over all its windows (the window speeds alone: a direction that jitters from
-window to window walks a shorter path at the same speeds).
+window to window walks a shorter path at the same speeds); "real ATE split": per real walk the yaw-aligned ATE of
+the run's trajectory, of its window speeds along the true directions, and of the true speeds along its directions.
 
     python benchmarks/speed_cues.py [--version 4] [--walks 30] [--runs RUN ...]   # a minute, +10 s a run, 2 cores
 
@@ -193,6 +194,26 @@ def speed_ratio(predictions: dict) -> dict:
             for name, r in predictions.items()}
 
 
+def ate_split(predictions: dict, window: int) -> dict:
+    """{walk: yaw-aligned ATE (m) of the model's trajectory, of its window speeds along the true directions, and of
+    the true speeds along its directions} (module doc, "real ATE split"): which half of the estimate costs the ATE."""
+    from ckanio.eval.integrate import integrate_velocity
+    from ckanio.eval.metrics import trajectory_metrics
+    out = {}
+    for name, r in predictions.items():
+        v, g = r["v_pred"], r["v_gt"]
+        unit = lambda x: x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-9)  # noqa: E731
+        t, starts = r["t_features"], r["window_start"]
+        rate = 1.0 / float(np.median(np.diff(t)))
+        row = {}
+        for label, vel in (("model", v), ("its speed, true heading", np.linalg.norm(v, axis=1)[:, None] * unit(g)),
+                           ("true speed, its heading", np.linalg.norm(g, axis=1)[:, None] * unit(v))):
+            _, pos = integrate_velocity(t, starts, window, vel, r["p_gt"][0])
+            row[label] = trajectory_metrics(pos, r["p_gt"], rate)["ate_yaw_aligned_m"]
+        out[name] = row
+    return out
+
+
 def run_turns(run: Path) -> dict:
     """One run's rows (module doc, ``--runs``): the distance ratio by turn rate on the real walks (RUN-oxiod, and
     RUN-oxiod-rig where it exists) and on its synthetic test walks, the latter by placement, and its real path and speed
@@ -202,6 +223,7 @@ def run_turns(run: Path) -> dict:
     real = read_predictions(run.parent / f"{run.name}-oxiod")
     out = {user: by_turn(real, window, walks) for user, walks in USERS.items()}
     out["real speed ratio"] = speed_ratio(real)
+    out["real ATE split"] = ate_split(real, window)
     rig = run.parent / f"{run.name}-oxiod-rig"
     if (rig / "metrics.json").exists():
         real = read_predictions(rig)
@@ -253,7 +275,7 @@ def main() -> int:
               f"{r['gyro_rms_straight_rad_s']:.2f} (percentile {r['gyro_rms_straight_percentile']:.0f})")
     for run, rows in res["runs"].items():
         print(f"{run} real path ratio: " + ", ".join(f"{w} {x:.2f}" for w, x in rows["real path ratio"].items()))
-        for part, bins in ((k, v) for k, v in rows.items() if k not in ("real path ratio", "real speed ratio")):
+        for part, bins in ((k, v) for k, v in rows.items() if k not in ("real path ratio", "real speed ratio", "real ATE split")):
             print(f"{run} {part}: " + ", ".join(f"{b} {x['ratio']:.2f} ({x['windows']}"
                                                 + (f", corr {x['speed_corr']:.2f})" if "speed_corr" in x else ")")
                                                 for b, x in bins.items()))

@@ -1,7 +1,7 @@
 """Any registered model with its velocity output split into a speed and a direction: ``--model-args head polar``
 (recorded in config.json with the model's other arguments, so `compare` names it: "ckanio (head=polar)").
 
-Why (issue "Real phones, round two"; docs/walking-short.md, "Where the distance goes: the heading"): a model whose
+Why (issue "Real phones, round two"; docs/walking-short.md, round five, "Where the distance goes"): a model whose
 last layer gives (vx, vy) directly must, where the heading is uncertain, give a short vector; under MSE that is the
 optimum (the mean of vectors pointing apart is short), and even under the speed-and-heading loss a smooth map from
 windows to vectors has to pass near zero between the headings it cannot tell apart. The same CKANIO trained on the
