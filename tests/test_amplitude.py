@@ -154,29 +154,3 @@ def test_ckanio_sigma_trains_under_the_nll_and_its_mean_is_ckanio_s_forward(tiny
     with pytest.raises(UsageError, match="ckanio-sigma has a sigma output"):
         run_experiment(ExperimentConfig(data=f"ronin:{tiny_dataset}", model="ckanio", model_args=dict(TINY_MODEL),
                                         train=TrainConfig(epochs=1, loss="nll")), tmp_path / "plain", quiet=True)
-
-
-def test_the_wrapper_exports_to_onnx_and_runs_the_same():
-    pytest.importorskip("onnxruntime")
-    from ckanio.deploy.backends import Backend
-    from ckanio.deploy.onnx_export import onnx_bytes
-    torch.manual_seed(0)
-    m = create_model("ckanio", amplitude="normalized", **TINY_MODEL).eval()
-    b = Backend(m, "onnxruntime", onnx_model=onnx_bytes(m, 200))
-    x = _windows().float()
-    with torch.no_grad():
-        torch.testing.assert_close(b(x), m(x), rtol=1e-4, atol=1e-5)
-
-
-def test_compare_names_the_amplitude_and_an_explicit_raw_is_the_plain_method(tiny_run):
-    import copy
-
-    from ckanio.storage.run_folder import read_config
-    from ckanio.study.identity import method_labels, method_settings
-    plain = read_config(tiny_run)
-    raw, amp = copy.deepcopy(plain), copy.deepcopy(plain)
-    raw["model"]["args"]["amplitude"] = "raw"
-    amp["model"]["args"]["amplitude"] = "normalized"
-    assert method_settings(raw) == method_settings(plain)
-    labels = method_labels({"a": method_settings(plain), "b": method_settings(amp)})
-    assert labels == {"a": "ckanio (amplitude=raw)", "b": "ckanio (amplitude=normalized)"}, labels

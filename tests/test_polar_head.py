@@ -1,7 +1,8 @@
 """The polar head (ckanio/models/polar.py): the map against an independent numpy form, the speed-and-heading loss
 decoupled by it (the heading term moves no speed output, the speed term no direction), every learned network wrapped,
-the canonical frame around it still exactly equivariant, CKANIO's shared prefix reading through it, ONNX, refusals, a
-run trained through the pipeline that records and rebuilds it, and `compare`'s labels. Also CKANIO's context
+the canonical frame around it still exactly equivariant, CKANIO's shared prefix reading through it, ONNX (it and the
+amplitude wrapper, alone and together), refusals, a run trained through the pipeline that records and rebuilds it,
+and `compare`'s labels for both wrappers. Also CKANIO's context
 windows (``context_windows``): the input it reads and the window history the plan gives it."""
 
 from __future__ import annotations
@@ -84,12 +85,14 @@ def test_the_frame_around_it_stays_exactly_equivariant_and_the_prefix_reads_thro
         torch.testing.assert_close(copy.finish(h, 0), model(x.float()), rtol=1e-4, atol=1e-5)
 
 
-def test_the_wrapper_exports_to_onnx_and_runs_the_same():
+@pytest.mark.parametrize("wrappers", [{"head": "polar"}, {"amplitude": "normalized"},
+                                      {"head": "polar", "amplitude": "normalized"}])
+def test_the_wrappers_export_to_onnx_and_run_the_same(wrappers):
     pytest.importorskip("onnxruntime")
     from ckanio.deploy.backends import Backend
     from ckanio.deploy.onnx_export import onnx_bytes
     torch.manual_seed(0)
-    m = create_model("ckanio", head="polar", **TINY_MODEL).eval()
+    m = create_model("ckanio", **wrappers, **TINY_MODEL).eval()
     b = Backend(m, "onnxruntime", onnx_model=onnx_bytes(m, 200))
     x = _windows().float()
     with torch.no_grad():
@@ -128,18 +131,21 @@ def test_a_run_trains_records_and_rebuilds_the_wrapper(tiny_dataset, tmp_path):
     assert v.shape[1] == 2 and np.isfinite(v).all()
 
 
-def test_compare_names_the_head_and_an_explicit_vector_is_the_plain_method(tiny_run):
+@pytest.mark.parametrize("arg, plain, other", [("head", "vector", "polar"), ("amplitude", "raw", "normalized")])
+def test_compare_names_a_wrapper_and_its_explicit_default_is_the_plain_method(tiny_run, arg, plain, other):
+    """The wrappers' arguments (ckanio/study/identity.py MODEL_ARG_DEFAULTS): the default written out is the plain
+    method, the other value another method, and the labels name both."""
     import copy
 
     from ckanio.storage.run_folder import read_config
     from ckanio.study.identity import method_labels, method_settings
-    plain = read_config(tiny_run)
-    vector, polar = copy.deepcopy(plain), copy.deepcopy(plain)
-    vector["model"]["args"]["head"] = "vector"
-    polar["model"]["args"]["head"] = "polar"
-    assert method_settings(vector) == method_settings(plain)
-    labels = method_labels({"a": method_settings(plain), "b": method_settings(polar)})
-    assert labels == {"a": "ckanio (head=vector)", "b": "ckanio (head=polar)"}, labels
+    run = read_config(tiny_run)
+    explicit, wrapped = copy.deepcopy(run), copy.deepcopy(run)
+    explicit["model"]["args"][arg] = plain
+    wrapped["model"]["args"][arg] = other
+    assert method_settings(explicit) == method_settings(run)
+    labels = method_labels({"a": method_settings(run), "b": method_settings(wrapped)})
+    assert labels == {"a": f"ckanio ({arg}={plain})", "b": f"ckanio ({arg}={other})"}, labels
 
 
 def test_ckanio_reads_its_context_windows_and_the_plan_gives_it_that_history(tmp_path):

@@ -31,6 +31,8 @@ from __future__ import annotations
 import torch
 import torch.nn as nn
 
+from ckanio.models.wrapper import InnerModelWrapper
+
 AMPLITUDES = ("raw", "normalized")
 """``amplitude`` model argument: "raw" (the model as published) or "normalized" (this wrapper)."""
 REF_M_S2 = 1.5
@@ -51,24 +53,13 @@ def normalize_amplitude(x: torch.Tensor, ref: float = REF_M_S2, floor: float = F
     return torch.cat([x[:, :ACC.start], a, x[:, ACC.stop:]], 1)
 
 
-class AmplitudeNormalizedModel(nn.Module):
+class AmplitudeNormalizedModel(InnerModelWrapper):
     per_window_input = True
-
-    def __init__(self, inner: nn.Module) -> None:
-        super().__init__()
-        self.inner = inner
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.inner(normalize_amplitude(x))
 
-    def __getattr__(self, name: str):
-        if name.startswith("__") or "_modules" not in self.__dict__:  # copy/pickle probing a half-built object
-            raise AttributeError(name)
-        try:
-            return super().__getattr__(name)
-        except AttributeError:
-            pass
-        inner = self._modules["inner"]
+    def delegate(self, inner: nn.Module, name: str):
         if name in _X_METHODS:
             fn = getattr(inner, name)  # AttributeError where the inner model has none
 
@@ -78,7 +69,7 @@ class AmplitudeNormalizedModel(nn.Module):
         return getattr(inner, name)
 
     def recorded_args(self) -> dict:
-        return {**getattr(self._modules["inner"], "recorded_args", dict)(), "amplitude": "normalized"}
+        return {**self.inner_recorded_args(), "amplitude": "normalized"}
 
 
 def wrap(inner: nn.Module) -> AmplitudeNormalizedModel:

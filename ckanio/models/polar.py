@@ -31,6 +31,8 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from ckanio.models.wrapper import InnerModelWrapper
+
 HEADS = ("vector", "polar")
 """``head`` model argument: "vector" (the model as published: its last layer is the velocity) or "polar" (this)."""
 EPS = 1e-6
@@ -43,12 +45,8 @@ def polar_velocity(o: torch.Tensor) -> torch.Tensor:
     return torch.cat([F.softplus(o[:, 2:3]) * u, o[:, 3:]], 1)
 
 
-class PolarHeadModel(nn.Module):
+class PolarHeadModel(InnerModelWrapper):
     polar = True
-
-    def __init__(self, inner: nn.Module) -> None:
-        super().__init__()
-        self.inner = inner
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return polar_velocity(self.inner(x))
@@ -56,19 +54,13 @@ class PolarHeadModel(nn.Module):
     def finish(self, h: torch.Tensor, start: int) -> torch.Tensor:
         return polar_velocity(self._modules["inner"].finish(h, start))
 
-    def __getattr__(self, name: str):
-        if name.startswith("__") or "_modules" not in self.__dict__:  # copy/pickle probing a half-built object
-            raise AttributeError(name)
-        try:
-            return super().__getattr__(name)
-        except AttributeError:
-            pass
+    def delegate(self, inner: nn.Module, name: str):
         if name in _NOT_POLAR:
             raise AttributeError(f"a model with head polar has no {name}")
-        return getattr(self._modules["inner"], name)
+        return getattr(inner, name)
 
     def recorded_args(self) -> dict:
-        return {**getattr(self._modules["inner"], "recorded_args", dict)(), "head": "polar"}
+        return {**self.inner_recorded_args(), "head": "polar"}
 
 
 def wrap(inner: nn.Module) -> PolarHeadModel:
