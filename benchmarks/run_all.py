@@ -56,6 +56,7 @@ SEPARATE = {
     "amplitude_probe": "needs trained runs (sim_to_real's); about 1.5 min per run: what a model reads its speed from",
     "analyze_speed": "needs a matrix column of finished runs (--column); about 10 s once they exist",
     "design_choices": "12 minutes of training: the design-choice variants",
+    "gait_phase": "a study of the data, not speed (about 30 s): the gait's forward-vertical phase, real and synthetic",
     "health_cost": "about 5 minutes: the training-health record's cost",
     "heading_probe": "about 8 minutes of training on two synthetic worlds: where the real walks' distance goes",
     "int8_accuracy": "needs trained runs (a study's) to score through int8",

@@ -27,7 +27,8 @@ Per user and for the world's hand-held windows, the gait by turn rate (``gait_by
 
 With ``--runs``: for each trained run (its ``RUN-oxiod`` inference beside it, as benchmarks/sim_to_real.py names
 them), the distance it walks by the window's turn rate (|mean world-z gyro| over the window, deg/s, in TURN_BINS):
-sum |v^| / sum |v| over the walking windows (true speed > 0.5 m/s) of each real user and of the run's own synthetic
+sum |v^| / sum |v|, and the median heading error |angle(v^, v)|, over the walking windows (true speed > 0.5 m/s) of
+each real user and of the run's own synthetic
 test walks, and "user N (rig)" from ``RUN-oxiod-rig`` (the Vicon rig's orientation) where that inference exists. A
 world that covers the real turns gives flat rows. "synthetic test by placement": the same ratio on the run's own test
 walks per placement, with the correlation of predicted and true speed over those windows (can it read the speed in
@@ -133,9 +134,9 @@ def lever(seq, window_s: float = 1.0) -> dict:
 
 
 def by_turn(predictions: dict, window: int, walks: tuple[str, ...] | None = None) -> dict:
-    """{bin label: distance ratio, and its window count} over the walking windows (``window`` samples) of ``walks``
-    (all: None)."""
-    g, p, turn = [], [], []
+    """{bin label: distance ratio, the median heading error |angle(v^, v)| (deg), and the window count} over the
+    walking windows (``window`` samples) of ``walks`` (all: None)."""
+    g, p, turn, err = [], [], [], []
     for name, r in predictions.items():
         if walks is not None and name not in walks:
             continue
@@ -143,11 +144,14 @@ def by_turn(predictions: dict, window: int, walks: tuple[str, ...] | None = None
         turn += [abs(np.degrees(f[s:s + window, 2].mean())) for s in ws]   # features: [gyro_world, acc_world]
         g += list(np.linalg.norm(r["v_gt"], axis=1))
         p += list(np.linalg.norm(r["v_pred"], axis=1))
-    g, p, turn = map(np.asarray, (g, p, turn))
+        a, b = r["v_pred"][:, :2], r["v_gt"][:, :2]
+        err += list(np.degrees(np.abs(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], (a * b).sum(1)))))
+    g, p, turn, err = map(np.asarray, (g, p, turn, err))
     out = {}
     for lo, hi in TURN_BINS:
         m = (g > 0.5) & (turn >= lo) & (turn < (hi or np.inf))
         out[bin_label(lo, hi)] = {"ratio": float(p[m].sum() / g[m].sum()) if m.any() else float("nan"),
+                                   "heading_err_deg": float(np.median(err[m])) if m.any() else float("nan"),
                                    "windows": int(m.sum())}
     return out
 

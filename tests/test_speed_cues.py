@@ -45,3 +45,18 @@ def test_the_speed_ratio_is_of_the_window_speeds_whatever_their_directions():
     turned = np.stack([-v[:, 1], v[:, 0]], 1)                           # every window 90 deg off: the same speeds
     got = speed_cues.speed_ratio({"a": {"v_gt": v, "v_pred": 0.8 * v}, "b": {"v_gt": v, "v_pred": turned}})
     assert got["a"] == pytest.approx(0.8) and got["b"] == pytest.approx(1.0)
+
+
+def test_by_turn_bins_the_distance_and_the_heading_error_by_the_window_s_turn_rate():
+    window, n = 20, 30
+    starts = np.arange(n) * 10
+    features = np.zeros((starts[-1] + window, 6))
+    features[:, 2] = np.radians(np.where(np.arange(len(features)) < 150, 5.0, 40.0))  # straight, then 40 deg/s
+    v = np.tile([1.0, 0.0], (n, 1))
+    c, s = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
+    pred = 0.7 * v @ np.array([[c, s], [-s, c]])                        # 30 deg off, 0.7 of the speed
+    got = speed_cues.by_turn({"w": {"features": features, "window_start": starts, "v_gt": v, "v_pred": pred}}, window)
+    straight = got[speed_cues.bin_label(*speed_cues.TURN_BINS[0])]
+    assert straight["windows"] > 0 and straight["ratio"] == pytest.approx(0.7)
+    assert straight["heading_err_deg"] == pytest.approx(30.0)
+    assert sum(b["windows"] for b in got.values()) == n

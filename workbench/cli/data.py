@@ -24,7 +24,8 @@ class SynthArgs:
     """Generator seed."""
     version: int = GENERATOR_VERSION
     """Generator version: 4 (the default since 2026-12-17: version 3 with a hand that passes on only a part of the
-    trunk's motion, as a steady hand does), 3 (walkers, curving paths and a rocking hand, calibrated on the shared
+    trunk's motion, as a steady hand does), 5 (version 4 with the gait's surge in the real walkers' phase: the
+    forward acceleration leads the vertical, as on the OxIOD walks; not the default yet), 3 (walkers, curving paths and a rocking hand, calibrated on the shared
     OxIOD walks), 2 (the gait calibrated against real phone walks, the default before) or 1 (before 2026-12-16)."""
     rate_hz: float = 200.0
     """Sample rate of the IMU and ground truth (200, or 100 as OxIOD and RNIN)."""

@@ -18,7 +18,7 @@ from ckanio.data.formats.ronin import write_ronin
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.motion import BodyMotion, MotionConfig, walker_motion
 from ckanio.data.synthetic.placement import hand_transmission, placement_schedule, shake_gain
-from ckanio.data.synthetic.versions import complete
+from ckanio.data.synthetic.versions import VERSION_CONFIGS, complete
 from ckanio.data.synthetic.sensor import (
     NoiseConfig,
     SensorErrors,
@@ -115,7 +115,8 @@ class SyntheticSpec:
     duration_s: float = 120.0
     """Seconds per walk."""
     version: int = GENERATOR_VERSION
-    """Generator version (ckanio/data/synthetic/versions.py): 4 the default (version 3 with steadier hands), 3 the world
+    """Generator version (ckanio/data/synthetic/versions.py): 4 the default (version 3 with steadier hands), 5 version 4
+    with the surge in the inverted pendulum's phase (as the real walks'), 3 the world
     first calibrated on the OxIOD walks, 2 the default before 2026-12-17."""
 
     def folder_name(self, version: int | None = None) -> str:
@@ -166,8 +167,8 @@ def _with_offset(body: BodyMotion, offset_walker: np.ndarray, dt: float) -> Body
 
 def synthesize(seed: int, cfg: SynthConfig | None = None, name: str | None = None) -> SyntheticRecording:
     cfg = cfg or SynthConfig()
-    if cfg.version not in (1, 2, 3, 4):
-        raise ValueError(f"unknown generator version {cfg.version} (1, 2, 3 or 4)")
+    if cfg.version not in VERSION_CONFIGS:
+        raise ValueError(f"unknown generator version {cfg.version} ({', '.join(map(str, VERSION_CONFIGS))})")
     rng = np.random.default_rng(seed)
     dt = 1.0 / cfg.rate_hz
     body = walker_motion(cfg.duration_s, cfg.rate_hz, cfg.motion, rng, cfg.version)

@@ -8,7 +8,16 @@ Everything is built at the velocity level and is smooth (Gaussian-filtered targe
 are mutually consistent; strapdown integration of the resulting IMU reproduces ``p_world``
 (tests/test_synthetic_physics.py states the tolerance).
 
-Four worlds (``SynthConfig.version``):
+Five worlds (``SynthConfig.version``):
+
+Version 5 (issue "Real phones, round two", round five): version 4 with the surge in the inverted pendulum's phase.
+The forward velocity is lowest when the centre of mass is highest (mid-stance) and highest at double support:
+v_fwd = v - surge v cos(phi - SURGE_LAG_V5), with the bounce z ~ cos(phi). So the forward acceleration leads the
+vertical by 90 deg - SURGE_LAG_V5 = 80 deg at the step frequency, as on all four OxIOD walks (+78 to +80 deg,
+phase coherence 0.98-0.99 over 4-s walking windows, the Vicon rig's orientation; benchmarks/gait_phase.py). Versions
+2-4 have v_fwd = v + surge v sin(phi + 0.6): the forward acceleration lags the vertical by about 146 deg, and a
+network that tells forward from backward by this phase walks the real walks backwards (docs/walking-short.md,
+round five). Every random draw is version 4's, in the same order: the same walkers, paths and placements.
 
 Version 4: version 3 with a steadier hand: each walker's hand passes on only a part of the trunk's translation
 (walkers.py, hand.py; ``BodyMotion.trunk_sway`` is what it absorbs).
@@ -85,6 +94,9 @@ STEP_EXPONENT_V3 = 0.7
 ``workbench data realism``), a local exponent of 0.18 at 0.8 m/s, where Grieve's law gives 0.58 and spread
 version 2's cadences over 1.1-1.9 Hz (real: 1.3-1.6). 0.7 sits between the two: the real walks' narrow band,
 and a cadence that still rises with speed as it does over a wider range of speeds than two walkers show."""
+SURGE_LAG_V5 = np.radians(10.0)
+"""Version 5's surge lag behind the inverted pendulum's (rad): the real walks' forward acceleration leads the vertical
+by 78-80 deg at the step frequency, the pendulum's by 90 (module doc)."""
 
 
 @dataclass
@@ -184,7 +196,7 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
     walking = walking * walking * (3 - 2 * walking)  # smoothstep: gait fades out when stopping
     if version >= 2:
         body = _gait_v2(t, dt, speed, heading, walking, stature, rng, segments,
-                        STEP_EXPONENT if version == 2 else STEP_EXPONENT_V3)
+                        STEP_EXPONENT if version == 2 else STEP_EXPONENT_V3, pendulum_surge=version >= 5)
         return replace(body, walker=walker)
     personal = rng.uniform(-0.1, 0.1)  # each walker has their own cadence
     step_freq = 1.5 + 0.8 * np.clip((speed - 0.3) / 1.7, 0.0, 1.0) + personal
@@ -205,8 +217,10 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
                       speed=speed, step_phase=step_phase, walking=walking, segments=segments)
 
 
-def _gait_v2(t, dt, speed, heading, walking, stature, rng, segments, step_exponent=STEP_EXPONENT) -> BodyMotion:
-    """Version 2's gait on top of the speed and heading profiles (module doc); version 3 passes its step exponent."""
+def _gait_v2(t, dt, speed, heading, walking, stature, rng, segments, step_exponent=STEP_EXPONENT,
+             pendulum_surge: bool = False) -> BodyMotion:
+    """Version 2's gait on top of the speed and heading profiles (module doc); version 3 passes its step exponent,
+    version 5 ``pendulum_surge`` (the surge in the inverted pendulum's phase)."""
     personal = rng.normal(1.0, 0.04)
     v_gait = np.maximum(speed, 0.35)  # cadence while slowing to a stop: the last steps, not infinitely long ones
     step_len = L_REF_M * (stature / 1.70) * v_gait ** step_exponent * personal
@@ -221,12 +235,16 @@ def _gait_v2(t, dt, speed, heading, walking, stature, rng, segments, step_expone
     bounce = amp * (np.cos(step_phase) + h2 / 4 * np.cos(2 * step_phase + psi2))
     v_up = np.gradient(bounce, dt)
     surge = rng.uniform(0.12, 0.25)  # forward velocity swing per step, a fraction of the speed (module doc)
-    v_fwd = speed + surge * speed * walking * np.sin(step_phase + 0.6)
+    if pendulum_surge:  # slowest at the top of the bounce (module doc, version 5)
+        swing, sway = -np.cos(step_phase - SURGE_LAG_V5), -np.sin(step_phase - SURGE_LAG_V5)
+    else:
+        swing, sway = np.sin(step_phase + 0.6), -np.cos(step_phase + 0.6)
+    v_fwd = speed + surge * speed * walking * swing
     lat = rng.uniform(0.02, 0.04)
     v_lat = lat * walking * (omega / 2) * np.cos(step_phase / 2)
     # the displacements of the two oscillations (amplitude and rate slowly varying: d/dt of these is v_fwd - speed
     # and v_lat to first order)
-    trunk_sway = np.stack([-surge * speed * walking * np.cos(step_phase + 0.6) / omega,
+    trunk_sway = np.stack([surge * speed * walking * sway / omega,
                            lat * walking * np.sin(step_phase / 2)], axis=1)
     c, s = np.cos(heading), np.sin(heading)
     v_world = np.stack([c * v_fwd - s * v_lat, s * v_fwd + c * v_lat, v_up], axis=1)

@@ -32,6 +32,8 @@ VERSION_CONFIGS: dict[int, dict] = {
 }
 VERSION_CONFIGS[4] = {**VERSION_CONFIGS[3], "motion": dict(_MOTION_COMMON), "noise": dict(VERSION_CONFIGS[3]["noise"])}
 """Version 4 is version 3's configuration; its hand passes on only a part of the trunk's motion (walkers.py, hand.py)."""
+VERSION_CONFIGS[5] = {**VERSION_CONFIGS[4], "motion": dict(_MOTION_COMMON), "noise": dict(VERSION_CONFIGS[4]["noise"])}
+"""Version 5 is version 4's configuration; its surge is in the inverted pendulum's phase (motion.py)."""
 
 
 def complete(d: dict) -> dict:

@@ -1,0 +1,73 @@
+"""The gait's forward-vertical phase (ckanio/data/gait_phase.py) of the real OxIOD walks and of the synthetic worlds'
+hand-held walkers: how far the forward acceleration leads the vertical at the step frequency. Real walkers lead by
+about 90 deg (the inverted pendulum); generator versions 2-4 lag by about 146 deg, version 5 follows the real walks.
+
+    python benchmarks/gait_phase.py [--versions 4 5] [--walks 12] [--out benchmarks/gait_phase.json]
+
+Real walks on the Vicon rig's orientation (``oxiod-rig``: drift-free, so the world frame's yaw is Vicon's) and on the
+phone's own (``oxiod``); each synthetic world: ``--walks`` walks of 120 s with the phone in the hand only, seed 0.
+Per walk the phase (deg), its coherence and its window count; per dataset the circular mean of the walks' phases.
+About 30 s on 2 cores. Needs ../shared/data/oxiod_handheld (exits 2 without it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import sys as _sys
+import tempfile
+import time
+from pathlib import Path
+from pathlib import Path as _Path
+
+import numpy as np
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import stamp  # noqa: E402  (the machine, measured in the same run)
+
+ROOT = Path(__file__).resolve().parents[1]
+REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
+
+
+def dataset_phases(spec: str) -> dict:
+    from ckanio.data.dataset import load_dataset
+    from ckanio.data.gait_phase import sequence_surge_phase
+    walks = {s.name: sequence_surge_phase(s) for s in load_dataset(spec, rate_hz=200.0)}
+    mean = np.mean([np.exp(1j * np.radians(w["phase_deg"])) for w in walks.values() if w["windows"]])
+    return {"walks": walks, "phase_deg": float(np.degrees(np.angle(mean))), "coherence": float(abs(mean))}
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--versions", type=int, nargs="+", default=[4, 5])
+    p.add_argument("--walks", type=int, default=12)
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "gait_phase.json")
+    a = p.parse_args()
+    if not REAL.is_dir():
+        print(f"{REAL}: not found (the four OxIOD walks); nothing was run", file=sys.stderr)
+        return 2
+    from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+    from ckanio.data.synthetic.versions import VERSION_CONFIGS
+    bad = [v for v in a.versions if v not in VERSION_CONFIGS]
+    if bad:
+        print(f"--versions: unknown generator version(s) {bad} (known: {sorted(VERSION_CONFIGS)})", file=sys.stderr)
+        return 2
+    t0 = time.monotonic()
+    out = {"date": time.strftime("%Y-%m-%d"), "datasets": {
+        "real (rig orientation)": dataset_phases(f"oxiod-rig:{REAL}"),
+        "real (phone orientation)": dataset_phases(f"oxiod:{REAL}")}}
+    with tempfile.TemporaryDirectory(prefix="ckanio-gait-phase-") as tmp:
+        for v in a.versions:
+            data = write_dataset(Path(tmp) / f"v{v}", a.walks, 0, SynthConfig.of(v, duration_s=120.0, placements=("handheld",)))
+            out["datasets"][f"synthetic v{v}, hand-held"] = dataset_phases(f"synthetic:{data}")
+    out["seconds"] = round(time.monotonic() - t0, 1)
+    a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
+    for name, d in out["datasets"].items():
+        print(f"{name}: {d['phase_deg']:+.0f} deg (coherence {d['coherence']:.2f}); walks "
+              + ", ".join(f"{w['phase_deg']:+.0f}" for w in d["walks"].values()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
