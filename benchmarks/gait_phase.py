@@ -25,9 +25,7 @@ import numpy as np
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
-
-ROOT = Path(__file__).resolve().parents[1]
-REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
+from sim_to_real import REAL, ROOT  # noqa: E402  (the four real walks, as the other real-walk benchmarks find them)
 
 
 def dataset_phases(spec: str) -> dict:

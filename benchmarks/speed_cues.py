@@ -135,7 +135,8 @@ def lever(seq, window_s: float = 1.0) -> dict:
 
 def by_turn(predictions: dict, window: int, walks: tuple[str, ...] | None = None) -> dict:
     """{bin label: distance ratio, the median heading error |angle(v^, v)| (deg), and the window count} over the
-    walking windows (``window`` samples) of ``walks`` (all: None)."""
+    walking windows (``window`` samples) of ``walks`` (all: None). The heading error is ckanio/explain/drift.py's."""
+    from ckanio.explain.drift import decompose
     g, p, turn, err = [], [], [], []
     for name, r in predictions.items():
         if walks is not None and name not in walks:
@@ -144,8 +145,7 @@ def by_turn(predictions: dict, window: int, walks: tuple[str, ...] | None = None
         turn += [abs(np.degrees(f[s:s + window, 2].mean())) for s in ws]   # features: [gyro_world, acc_world]
         g += list(np.linalg.norm(r["v_gt"], axis=1))
         p += list(np.linalg.norm(r["v_pred"], axis=1))
-        a, b = r["v_pred"][:, :2], r["v_gt"][:, :2]
-        err += list(np.degrees(np.abs(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], (a * b).sum(1)))))
+        err += list(np.abs(decompose(r["t_window"], r["v_gt"], r["v_pred"]).heading_error_deg))
     g, p, turn, err = map(np.asarray, (g, p, turn, err))
     out = {}
     for lo, hi in TURN_BINS:
@@ -203,10 +203,11 @@ def ate_split(predictions: dict, window: int) -> dict:
     the true speeds along its directions} (module doc, "real ATE split"): which half of the estimate costs the ATE."""
     from ckanio.eval.integrate import integrate_velocity
     from ckanio.eval.metrics import trajectory_metrics
+    def unit(x: np.ndarray) -> np.ndarray:
+        return x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-9)
     out = {}
     for name, r in predictions.items():
         v, g = r["v_pred"], r["v_gt"]
-        unit = lambda x: x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-9)  # noqa: E731
         t, starts = r["t_features"], r["window_start"]
         rate = 1.0 / float(np.median(np.diff(t)))
         row = {}

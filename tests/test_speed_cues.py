@@ -55,7 +55,8 @@ def test_by_turn_bins_the_distance_and_the_heading_error_by_the_window_s_turn_ra
     v = np.tile([1.0, 0.0], (n, 1))
     c, s = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
     pred = 0.7 * v @ np.array([[c, s], [-s, c]])                        # 30 deg off, 0.7 of the speed
-    got = speed_cues.by_turn({"w": {"features": features, "window_start": starts, "v_gt": v, "v_pred": pred}}, window)
+    got = speed_cues.by_turn({"w": {"features": features, "window_start": starts, "t_window": starts / 200.0, "v_gt": v,
+                                    "v_pred": pred}}, window)
     straight = got[speed_cues.bin_label(*speed_cues.TURN_BINS[0])]
     assert straight["windows"] > 0 and straight["ratio"] == pytest.approx(0.7)
     assert straight["heading_err_deg"] == pytest.approx(30.0)

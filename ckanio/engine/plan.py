@@ -217,9 +217,10 @@ def check_request(cfg: ExperimentConfig, run_dir: Path, resume: bool = False):
     info = model_info(cfg.model)
     check_windows(cfg.windows)
     check_train(cfg.train, info)
-    if cfg.model_args.get("head") == "polar" and cfg.train.protocol == "sequence":
-        raise UsageError("head polar gives one velocity per window; protocol 'sequence' needs one per frame")
     model, args = build_model(cfg)
+    if cfg.train.protocol == "sequence" and not hasattr(model, "forward_frames"):  # e.g. a wrapper without frames
+        raise UsageError(f"model {cfg.model} with --model-args {cfg.model_args} gives one velocity per window; "
+                         "protocol 'sequence' needs one per frame")
     cfg = replace(cfg, windows=replace(cfg.windows, history=getattr(model, "context_windows", 1),
                                        forward_axis="forward_axis" in model_info(cfg.model).inputs))
     recorded = check_output(Path(run_dir), cfg, resume)
