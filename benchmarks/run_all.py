@@ -55,6 +55,7 @@ NAMES = ("attention_scaling", "throughput", "compile_payoff", "inference", "kan_
 SEPARATE = {
     "amplitude_probe": "needs trained runs (sim_to_real's); about 1.5 min per run: what a model reads its speed from",
     "analyze_speed": "needs a matrix column of finished runs (--column); about 10 s once they exist",
+    "device_heading": "a study of the data, not speed (about 20 s): the walking direction against the phone's heading",
     "design_choices": "12 minutes of training: the design-choice variants",
     "gait_phase": "a study of the data, not speed (about 30 s): the gait's forward-vertical phase, real and synthetic",
     "health_cost": "about 5 minutes: the training-health record's cost",

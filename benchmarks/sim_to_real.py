@@ -86,11 +86,16 @@ AMPLITUDE_ARGS = ("--model-args", "amplitude", "normalized")
 """--amplitude MODEL: the model reading windows with the step amplitude taken out (ckanio/models/amplitude.py)."""
 POLAR_ARGS = ("--model-args", "head", "polar")
 """--polar MODEL: the model's velocity output split into a speed and a direction (ckanio/models/polar.py)."""
+DEVICE_ARGS = ("--model-args", "frame", "device")
+"""--device MODEL: the model in the device's heading frame (ckanio/models/device_frame.py)."""
 WRAPPER_ARGS = {"frame": FRAME_ARGS, "amplitude": AMPLITUDE_ARGS, "polar": POLAR_ARGS,
-                "frame+polar": FRAME_ARGS + POLAR_ARGS[1:]}
-WRAPPER_TAGS = {"frame": "-frame", "amplitude": "-amp", "polar": "-polar", "frame+polar": "-frame-polar"}
+                "frame+polar": FRAME_ARGS + POLAR_ARGS[1:], "device": DEVICE_ARGS,
+                "device+polar": DEVICE_ARGS + POLAR_ARGS[1:], "heading twist": ("--model-args", "heading", "twist")}
+WRAPPER_TAGS = {"frame": "-frame", "amplitude": "-amp", "polar": "-polar", "frame+polar": "-frame-polar",
+                "device": "-device", "device+polar": "-device-polar", "heading twist": "-twist"}
 """Run-folder tags: "ckanio-frame-v4", "ckanio-amp-v4-nll", "ckanio-polar-v4-speed-heading"; --framed-polar MODEL: the
-polar head inside the canonical frame."""
+polar head inside the canonical frame; --device-polar MODEL: inside the device's heading frame; --twist pdr: PDR
+along the device's heading (its twist) instead of its y axis."""
 
 
 def method_losses(model: str, wrapper: str | None, first: str, losses: tuple[str, ...]) -> tuple[str, ...]:
@@ -198,9 +203,12 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                    seeds: tuple[int, ...] = (0,), rig: bool = True, framed: tuple[str, ...] = (),
                    walks_n: int = 30, epochs: int | None = None, grid: tuple[float, ...] = (),
                    val_windows: int | None = None, amplitude: tuple[str, ...] = (), polar: tuple[str, ...] = (),
-                   framed_polar: tuple[str, ...] = ()) -> dict:
+                   framed_polar: tuple[str, ...] = (), wrapped: dict[str, tuple[str, ...]] | None = None,
+                   fusion: float | None = None) -> dict:
     """``walks_n`` synthetic walks of 120 s per world; ``epochs`` (None: DEMO_EPOCHS) of the demo preset; ``grid``:
-    each learned method's LR chosen by ``tune_lr`` on seed 0 and used by every seed (empty: the preset's 1e-3)."""
+    each learned method's LR chosen by ``tune_lr`` on seed 0 and used by every seed (empty: the preset's 1e-3);
+    ``wrapped``: more wrapped variants, {WRAPPER_ARGS key: models}; ``fusion``: every learned method also scored with
+    its speeds along the phone's heading (``workbench infer --heading-fusion``), a row "... + heading fusion 15 s"."""
     from ckanio.data.synthetic.generate import write_dataset
     results, epochs = {}, epochs or DEMO_EPOCHS
     for world in worlds:
@@ -209,11 +217,11 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
         variants = [(m, None) for m in models]
         # the wrapped runs (frame, amplitude-normalised, polar head, polar head in the frame) after the first model's
         variants[1:1] = [(m, w) for w, ms in (("frame", framed), ("amplitude", amplitude), ("polar", polar),
-                                             ("frame+polar", framed_polar)) for m in ms]
+                                             ("frame+polar", framed_polar), *(wrapped or {}).items()) for m in ms]
         for model, wrapper in variants:
             for loss in method_losses(model, wrapper, models[0], losses):
                 name = model + (f" + {wrapper}" if wrapper else "") + ("" if loss == "mse" else f" {loss}")
-                walks, rig_walks, synth, t0 = {}, {}, {}, time.monotonic()
+                walks, rig_walks, fused_walks, synth, t0 = {}, {}, {}, {}, time.monotonic()
                 base = (f"{model}{WRAPPER_TAGS.get(wrapper, '')}-{world}" + ("" if loss == "mse" else f"-{loss}")
                         + walks_suffix(walks_n))
                 args = ["--data", f"synthetic:{data}", "--model", loss_model(model, loss), "--preset", "demo",
@@ -233,6 +241,12 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                     if not (real / "metrics.json").exists():
                         sh("infer", str(run), "--data", f"oxiod:{REAL}", "--out", str(real))
                     walks[str(seed)] = per_walk(real)
+                    if fusion and model != "pdr":
+                        fused = work / f"{tag}-oxiod-fused{fusion:g}"
+                        if not (fused / "metrics.json").exists():
+                            sh("infer", str(run), "--data", f"oxiod:{REAL}", "--heading-fusion", f"{fusion:g}", "--out",
+                               str(fused))
+                        fused_walks[str(seed)] = per_walk(fused)
                     synth[str(seed)] = json.loads((run / "metrics.json").read_text())["mean"]
                     results.setdefault("standing still", {"walks": standing_still(real)})
                     if rig and world == worlds[-1] and model != "pdr":  # the Vicon rig's drift-free orientation: an upper bound
@@ -251,6 +265,10 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                 results[f"{name} / synthetic {world}"] = row
                 if rig_walks:
                     results[f"{name} / synthetic {world} (rig orientation)"] = {"walks": seed_mean(rig_walks)}
+                if fused_walks:
+                    results[f"{name} + heading fusion {fusion:g} s / synthetic {world}"] = {
+                        "walks": seed_mean(fused_walks), "heading_fusion_s": fusion,
+                        **({"seeds": fused_walks} if len(fused_walks) > 1 else {})}
     return results
 
 
@@ -306,6 +324,11 @@ def main() -> int:
                    help="models also run with the step amplitude taken out (with every --losses)")
     p.add_argument("--polar", nargs="*", default=[], help="models also run with head polar (with every --losses but the NLL)")
     p.add_argument("--framed-polar", nargs="*", default=[], help="models also run with head polar in the canonical frame")
+    p.add_argument("--device", nargs="*", default=[], help="models also run in the device's heading frame")
+    p.add_argument("--device-polar", nargs="*", default=[], help="models also run with head polar in the device's frame")
+    p.add_argument("--twist", nargs="*", default=[], help="pdr also run along the device's heading (heading twist)")
+    p.add_argument("--heading-fusion", type=float, default=None,
+                   help="also score every learned method with its speeds along the phone's heading (time constant, s)")
     p.add_argument("--walks", type=int, default=30, help="synthetic walks of 120 s per world")
     p.add_argument("--epochs", type=int, default=None, help="epochs of 10,000 windows (default: 4, the round-two table's)")
     p.add_argument("--tune-lr", type=float, nargs="*", default=[],
@@ -333,7 +356,9 @@ def main() -> int:
     t0 = time.monotonic()
     results = synthetic_runs(a.work, a.models, a.worlds, tuple(a.losses), tuple(a.seeds), not a.no_rig,
                              tuple(a.framed), a.walks, a.epochs, tuple(a.tune_lr), a.val_windows, tuple(a.amplitude),
-                             tuple(a.polar), tuple(a.framed_polar))
+                             tuple(a.polar), tuple(a.framed_polar),
+                             {"device": tuple(a.device), "device+polar": tuple(a.device_polar),
+                              "heading twist": tuple(a.twist)}, a.heading_fusion)
     if a.finetune:
         results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds), a.walks))
     for methods in earlier:

@@ -7,13 +7,14 @@ import numpy as np
 
 
 def comparisons(methods: dict) -> list[dict]:
-    """Every method trained over several seeds against standing still, PDR's closed form (both seed-free: their one
+    """Every method trained over several seeds against standing still, PDR's closed forms (seed-free: their one
     row is repeated, so the seed part of the interval is the method's own) and, seeds paired, every other such
     method: the ratio of mean yaw-aligned ATE over the real walks (walks x seeds; ckanio/study/stats.py's t
     interval, a tie when it holds 1), and the path ratio's seed range per walk."""
     from ckanio.study.stats import paired_ratio
     seeded = {m: r for m, r in methods.items() if len(r.get("seeds", {})) >= 3}
-    fixed = {m: r for m, r in methods.items() if m == "standing still" or m.startswith("pdr / ")}
+    fixed = {m: r for m, r in methods.items()  # PDR as built and along the device's heading (heading twist)
+             if m == "standing still" or (m.startswith(("pdr / ", "pdr + ")) and "seeds" not in r)}
 
     def grid(r: dict, key: str, walks: list[str], seeds: list[str]) -> np.ndarray:
         """(seeds, walks) of ``key``; a seed-free method's one row repeated."""

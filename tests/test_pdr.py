@@ -66,3 +66,39 @@ def test_trains_and_evaluates_through_the_cli(tmp_path, tiny_dataset):
     assert c["windows"]["forward_axis"] is True and c["windows"]["history"] == 4
     assert c["model"]["args"]["rate_hz"] == 200.0
     assert (run / "metrics.json").is_file()
+
+
+def test_heading_twist_walks_an_upright_phone_where_the_y_axis_points_up():
+    """The same planted steps, the phone held upright (tilted 85 deg towards the face) and facing theta: its y axis
+    keeps a twentieth of itself on the horizontal, which a tilt past vertical turns backwards; the twist does not."""
+    rate, f, amp, theta = 200.0, 1.75, 2.0, 0.6
+    t = np.arange(800) / rate
+    x = np.zeros((1, 12, 800), np.float32)
+    x[0, 5] = 9.81 + amp * np.sin(2 * np.pi * f * t)
+    for tilt, sign in ((np.radians(85), 1), (np.radians(95), -1)):
+        y_h = np.cos(tilt)                                   # what is left of the y axis on the horizontal
+        x[0, 6], x[0, 7], x[0, 8] = -np.sin(theta) * y_h, np.cos(theta) * y_h, np.sin(tilt)
+        x[0, 9], x[0, 10] = -np.sin(theta), np.cos(theta)    # geometry.device_heading of the same phone
+        y_model, twist = create_model("pdr", window=200, rate_hz=rate), create_model("pdr", window=200, rate_hz=rate,
+                                                                                    heading="twist")
+        with torch.no_grad():
+            v_y, v_t = y_model(torch.from_numpy(x[:, :9])), twist(torch.from_numpy(x))
+        face = np.array([-np.sin(theta), np.cos(theta)])
+        assert float(v_t[0] @ torch.from_numpy(face).float()) / float(v_t[0].norm()) == pytest.approx(1.0, abs=1e-5)
+        assert np.sign(float(v_y[0] @ torch.from_numpy(face).float())) == sign
+        assert float(v_t.norm()) == pytest.approx(float(v_y.norm()), rel=1e-5)   # the same speed
+    assert twist.recorded_args() == {"heading": "twist"} and y_model.recorded_args() == {}
+    with pytest.raises(ValueError, match="12 input channels"):
+        twist(torch.from_numpy(x[:, :9]))
+
+
+def test_heading_twist_is_planned_with_the_heading_channels(tmp_path, tiny_dataset):
+    from workbench.cli import main
+    run = tmp_path / "pdr"
+    assert main(["train", "--data", f"synthetic:{tiny_dataset}", "--model", "pdr", "--model-args", "heading", "twist",
+                 "--epochs", "1", "--windows-per-epoch", "500", "--out", str(run), "--quiet"]) == 0
+    import json
+    c = json.loads((run / "config.json").read_text())
+    assert c["windows"]["forward_axis"] is True and c["windows"]["device_heading"] is True
+    assert c["model"]["args"]["heading"] == "twist"
+    assert json.loads((run / "metrics.json").read_text())["mean"]["path_ratio"] > 0

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ckanio.utils.errors import DataError
-from ckanio.utils.geometry import GRAVITY_M_S2, quat_rotate
+from ckanio.utils.geometry import GRAVITY_M_S2, device_heading, quat_rotate
 
 
 @dataclass
@@ -54,11 +54,14 @@ class ImuSequence:
     def duration_s(self) -> float:
         return float(self.t[-1] - self.t[0])
 
-    def features(self, remove_gravity: bool = False, forward_axis: bool = False) -> np.ndarray:
+    def features(self, remove_gravity: bool = False, forward_axis: bool = False,
+                 heading: bool = False) -> np.ndarray:
         """The network input: (N, 6) float32 ``[gyro_world, acc_world]``.
 
         ``remove_gravity`` subtracts g from the world z axis of acc (the paper's "w/o gravity");
-        ``forward_axis`` appends the device's y axis in the world frame, (N, 9) (``WindowConfig.forward_axis``).
+        ``forward_axis`` appends the device's y axis in the world frame, 3 channels (``WindowConfig.forward_axis``);
+        ``heading`` then appends the device's heading (geometry.device_heading: its twist about z, as a horizontal
+        unit vector), 3 channels (``WindowConfig.device_heading``).
         """
         gyro_w = quat_rotate(self.q_world_device, self.gyro)
         acc_w = quat_rotate(self.q_world_device, self.acc)
@@ -67,6 +70,8 @@ class ImuSequence:
         parts = [gyro_w, acc_w]
         if forward_axis:
             parts.append(quat_rotate(self.q_world_device, np.broadcast_to([0.0, 1.0, 0.0], (self.n, 3))))
+        if heading:
+            parts.append(device_heading(self.q_world_device))
         return np.concatenate(parts, axis=1).astype(np.float32)
 
     def validate(self, min_samples: int = 2) -> "ImuSequence":

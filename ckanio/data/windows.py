@@ -42,6 +42,10 @@ class WindowConfig:
     """Set by the run plan from the model, not by users. Three more input channels: the device's y axis (the top
     of a portrait phone, its forward axis when held in front) in the world frame, for a model that takes its
     heading from it (``pdr``); an input is then (9, ...)."""
+    device_heading: Annotated[bool, tyro.conf.Suppress] = False
+    """Set by the run plan from the model, not by users. Three more input channels, last: the device's heading (where
+    the top of the phone faces, by its orientation's twist about z; ckanio/utils/geometry.py ``device_heading``) as a
+    world-frame horizontal unit vector, for a model in the device's heading frame (``--model-args frame device``)."""
     history: Annotated[int, tyro.conf.Suppress] = 1
     """Set by the run plan from the model, not by users. Windows per model input: the target window and the ``history - 1`` windows before it, end
     to end (RNIN's sequence of windows); an input is then (6, history * window). Samples before a
@@ -80,7 +84,7 @@ class WindowSet:
         for k, seq in enumerate(sequences):
             require_window(seq, cfg.window)
             local = np.arange(0, seq.n - cfg.window, cfg.stride)
-            feats.append(seq.features(cfg.remove_gravity, cfg.forward_axis))
+            feats.append(seq.features(cfg.remove_gravity, cfg.forward_axis, cfg.device_heading))
             targets.append(window_targets(seq, cfg.window, cfg.target_dim)[local].astype(np.float32))
             if cfg.frame_targets:
                 frames.append(frame_velocity(seq, cfg.target_dim).astype(np.float32))

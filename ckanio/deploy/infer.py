@@ -34,7 +34,7 @@ from ckanio.eval.evaluate import (
 from ckanio.storage.atomic import atomic_text, atomic_write_bytes, atomic_write_json
 from ckanio.storage.ownership import check_output_dir, claim_dir
 from ckanio.storage.run_folder import CHECKPOINT, CONFIG, load_model, read_config
-from ckanio.utils.errors import OutputError, RunError
+from ckanio.utils.errors import OutputError, RunError, UsageError
 from ckanio.utils.progress import Progress, log
 
 
@@ -43,8 +43,13 @@ def _backend(run: Path, model, name: str, n_batches: int, batch: int) -> tuple[B
     return Backend(model, concrete, batch, onnx_path=Path(run) / "export" / "model.onnx"), why
 
 
-def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet: bool = False) -> dict:
-    """Predict every sequence of ``data`` with the run's best model into the run-like folder ``out``."""
+def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet: bool = False,
+                  heading_fusion_s: float | None = None) -> dict:
+    """Predict every sequence of ``data`` with the run's best model into the run-like folder ``out``;
+    ``heading_fusion_s``: walk its speeds along the phone's heading (ckanio/eval/heading_fusion.py), recorded in the
+    folder's config.json (``inference.heading_fusion_s``: another method, ckanio/study/identity.py)."""
+    if heading_fusion_s is not None and not heading_fusion_s > 0:
+        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, got {heading_fusion_s!r}")
     run, out = Path(run), Path(out)
     config = read_config(run)
     cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))
@@ -60,13 +65,15 @@ def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet:
     runner, why = _backend(run, model, backend, sum(-(-len(w) // batch) for w in windows), batch)
     log(f"infer {len(sequences)} sequence(s) with {cfg.model}, backend {runner.name} ({why})", quiet)
     t0 = time.monotonic()
-    results = evaluate_model(model, sequences, cfg.windows, device="cpu", quiet=quiet, windows=windows, backend=runner)
+    results = evaluate_model(model, sequences, cfg.windows, device="cpu", quiet=quiet, windows=windows, backend=runner,
+                             heading_fusion_s=heading_fusion_s)
     seconds = time.monotonic() - t0
     names = [s.name for s in sequences]
     claim_dir(out, "run")
     new = {**config, "data": {**config["data"], "spec": str(spec), "split": {"train": [], "val": [], "test": names}},
            "inference": {"source_run": str(run.resolve()), "backend": runner.name, "seconds": seconds,
-                         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}}
+                         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                         **({"heading_fusion_s": heading_fusion_s} if heading_fusion_s is not None else {})}}
     atomic_write_json(out / CONFIG, new)
     atomic_write_bytes(out / CHECKPOINT, (run / CHECKPOINT).read_bytes())
     speed = config["data"].get("train_mean_speed_m_s", 1.0)
@@ -107,7 +114,8 @@ def infer_stream(run: Path, samples: Iterable, out_csv: Path | None = None, back
     model = load_model(run, CHECKPOINT)
     runner = Backend(model, resolve_backend(backend, 0), 1, onnx_path=run / "export" / "model.onnx")
     odo = StreamingOdometry(model, cfg.windows.window, cfg.windows.stride, cfg.windows.history,
-                            cfg.windows.remove_gravity, backend=runner, forward_axis=cfg.windows.forward_axis)
+                            cfg.windows.remove_gravity, backend=runner, forward_axis=cfg.windows.forward_axis,
+                            device_heading=cfg.windows.device_heading)
     bar = Progress("stream", 1, "win", quiet)
     axes = "xyz"[:cfg.windows.target_dim]
     header = "t," + ",".join(f"v{a}" for a in axes) + "," + ",".join(axes) + "\n"

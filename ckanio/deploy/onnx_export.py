@@ -66,15 +66,20 @@ def export_onnx(run: Path, out_dir: Path) -> list[Path]:
     model = check_exportable(run).eval()
     cfg = read_config(run)
     window = cfg["windows"]["window"] * cfg["windows"].get("history", 1)
+    channels = input_channels(cfg["windows"])
     from ckanio.deploy.fold import (
         inference_copy,  # the graph of the folded copy, checked against the original
     )
-    data = onnx_bytes(inference_copy(model), window, f"{run}: ONNX export of {cfg['model']['name']}")
-    diff = max_difference(data, model, window)
+    data = onnx_bytes(inference_copy(model), window, f"{run}: ONNX export of {cfg['model']['name']}", channels)
+    diff = max_difference(data, model, window, channels=channels)
     meta = {"model": cfg["model"]["name"], "model_args": cfg["model"]["args"], "opset": OPSET,
-            "input": {"name": "imu", "shape": ["batch", 6, window], "dtype": "float32",
+            "input": {"name": "imu", "shape": ["batch", channels, window], "dtype": "float32",
                       "meaning": "world-frame [gyro x,y,z rad/s, acc x,y,z m/s^2] of one window, time last; "
-                                 "raw values: the input standardisation is inside the graph"},
+                                 + ("then the device's y axis in the world frame; " if cfg["windows"].get("forward_axis")
+                                    else "")
+                                 + ("then the device's heading (geometry.device_heading); "
+                                    if cfg["windows"].get("device_heading") else "")
+                                 + "raw values: the input standardisation is inside the graph"},
             "output": {"name": "velocity", "shape": ["batch", cfg["windows"]["target_dim"]],
                        "meaning": "mean world-frame velocity of the window, m/s"},
             "max_abs_difference_vs_torch": diff}
@@ -103,7 +108,7 @@ def int8_model(data: bytes, run: Path, cfg: dict, model: torch.nn.Module, window
         how = f"static QDQ, int8 weights and activations, ranges from {len(calibration)} training windows"
     try:
         int8 = int8_bytes(data, calibration)
-        diff = max_difference(int8, model, window)
+        diff = max_difference(int8, model, window, channels=input_channels(cfg["windows"]))
     except Exception as e:  # ONNX Runtime's quantizer raises many kinds; the fp32 export stands
         why = f"{e.__class__.__name__}: {str(e).splitlines()[0][:160] if str(e) else ''}"
         warn(run, f"int8 export failed ({why}); model.onnx is written without model.int8.onnx")
@@ -132,9 +137,15 @@ def calibration_windows(run: Path, cfg: dict, n: int = 512) -> np.ndarray | None
     return x.numpy()
 
 
-def onnx_bytes(model: torch.nn.Module, window: int, what: str = "ONNX export") -> bytes:
-    """The ONNX file of ``model`` for inputs (batch, 6, window), batch dynamic; UsageError on failure."""
-    x = torch.randn(4, 6, window)
+def input_channels(windows: dict) -> int:
+    """The model input's channels from a run's config.json ``windows``: 6, plus 3 for the forward axis, plus 3 for the
+    device's heading."""
+    return 6 + 3 * bool(windows.get("forward_axis")) + 3 * bool(windows.get("device_heading"))
+
+
+def onnx_bytes(model: torch.nn.Module, window: int, what: str = "ONNX export", channels: int = 6) -> bytes:
+    """The ONNX file of ``model`` for inputs (batch, channels, window), batch dynamic; UsageError on failure."""
+    x = torch.randn(4, channels, window)
     with tempfile.TemporaryDirectory(prefix="ckanio-onnx-") as tmp:
         path = Path(tmp) / "model.onnx"
         try:
@@ -150,7 +161,8 @@ def onnx_bytes(model: torch.nn.Module, window: int, what: str = "ONNX export") -
         return path.read_bytes()
 
 
-def max_difference(onnx_bytes: bytes, model: torch.nn.Module, window: int, batch: int = 7) -> float | None:
+def max_difference(onnx_bytes: bytes, model: torch.nn.Module, window: int, batch: int = 7,
+                   channels: int = 6) -> float | None:
     """Largest |onnxruntime - torch| on a random batch (a batch size the export never saw);
     None when onnxruntime is not installed."""
     try:
@@ -158,7 +170,7 @@ def max_difference(onnx_bytes: bytes, model: torch.nn.Module, window: int, batch
     except ImportError:
         return None
     sess = ort.InferenceSession(onnx_bytes, providers=["CPUExecutionProvider"])
-    x = torch.randn(batch, 6, window, generator=torch.Generator().manual_seed(0)) * 3
+    x = torch.randn(batch, channels, window, generator=torch.Generator().manual_seed(0)) * 3
     with torch.no_grad():
         want = model(x).numpy()
     got = sess.run(None, {sess.get_inputs()[0].name: x.numpy()})[0]

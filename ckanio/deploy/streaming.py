@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from ckanio.utils.errors import DataError
-from ckanio.utils.geometry import GRAVITY_M_S2, quat_rotate
+from ckanio.utils.geometry import GRAVITY_M_S2, device_heading, quat_rotate
 
 CSV_COLUMNS = ("t", "gx", "gy", "gz", "ax", "ay", "az", "qw", "qx", "qy", "qz")
 
@@ -45,11 +45,13 @@ class Estimate:
 
 class StreamingOdometry:
     def __init__(self, model: torch.nn.Module, window: int = 200, stride: int = 10, history: int = 1,
-                 remove_gravity: bool = False, p0=None, backend=None, forward_axis: bool = False) -> None:
+                 remove_gravity: bool = False, p0=None, backend=None, forward_axis: bool = False,
+                 device_heading: bool = False) -> None:
         self.model, self.window, self.stride, self.history = model.eval(), window, stride, history
         self.remove_gravity, self.backend, self.forward_axis = remove_gravity, backend, forward_axis
+        self.device_heading = device_heading
         self.size = history * window + 1          # a window is read one sample after it is full (as in batch)
-        self.ring = np.zeros((self.size, 9 if forward_axis else 6), np.float32)
+        self.ring = np.zeros((self.size, 6 + 3 * forward_axis + 3 * device_heading), np.float32)
         self.times = np.zeros(window, np.float64)   # the last `window` timestamps (for the centre time)
         self.count = 0                              # samples seen
         self.p0 = p0
@@ -62,6 +64,8 @@ class StreamingOdometry:
         parts = [quat_rotate(q, np.asarray(gyro, np.float64)[None])[0], quat_rotate(q, np.asarray(acc, np.float64)[None])[0]]
         if self.forward_axis:
             parts.append(quat_rotate(q, np.array([[0.0, 1.0, 0.0]]))[0])
+        if self.device_heading:
+            parts.append(device_heading(q)[0])
         row = np.concatenate(parts)
         if self.remove_gravity:
             row[5] -= GRAVITY_M_S2

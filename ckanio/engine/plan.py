@@ -222,7 +222,8 @@ def check_request(cfg: ExperimentConfig, run_dir: Path, resume: bool = False):
         raise UsageError(f"model {cfg.model} with --model-args {cfg.model_args} gives one velocity per window; "
                          "protocol 'sequence' needs one per frame")
     cfg = replace(cfg, windows=replace(cfg.windows, history=getattr(model, "context_windows", 1),
-                                       forward_axis="forward_axis" in model_info(cfg.model).inputs))
+                                       forward_axis="forward_axis" in model_info(cfg.model).inputs,
+                                       device_heading=bool(getattr(model, "reads_device_heading", False))))
     recorded = check_output(Path(run_dir), cfg, resume)
     DataSpec.parse(cfg.data)
     return cfg, model, args, info, recorded
@@ -267,11 +268,14 @@ def resolve(cfg: ExperimentConfig, run_dir: Path, resume: bool = False,
         # a model in the canonical frame standardises canonical-frame input: pooled x/y statistics, which the
         # frame does not change (ckanio/models/canonical.py)
         xy_stats = "pooled" if getattr(model, "canonical", False) else cfg.train.xy_stats
+        mean, std = train_set.channel_stats(xy_stats)
+        drop = getattr(model, "heading_channels", 0)  # the device frame reads the heading, the inner model not
+        mean, std = (mean[:-drop], std[:-drop]) if drop else (mean, std)
         if isinstance(norm, InputStandardization):  # the baselines: standardised or raw, as the protocol says
             if cfg.train.input_treatment == "standardised":
-                norm.set(*train_set.channel_stats(xy_stats))
+                norm.set(mean, std)
         elif hasattr(model, "set_input_stats"):  # CKANIO standardises under both (the paper's own input treatment)
-            model.set_input_stats(*train_set.channel_stats(xy_stats))
+            model.set_input_stats(mean, std)
     if hasattr(model, "calibrate") and not cfg.init_from:  # a closed-form fit on the training split (pdr)
         model.calibrate(train_set)
     return RunPlan(cfg, run_dir, resume, model, args, info, sequences, split, parts, train_set, val_set,

@@ -49,16 +49,27 @@ def per_sequence_windows(sequences: Sequence[ImuSequence], cfg: WindowConfig) ->
 
 def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: WindowConfig,
                    device: str = "auto", quiet: bool = False, windows: list[WindowSet] | None = None,
-                   backend=None) -> list[dict]:
+                   backend=None, heading_fusion_s: float | None = None) -> list[dict]:
     """One result dict per sequence (see ``sequence_result``), in the given order; ``backend``
-    (ckanio.deploy.backends.Backend) runs the model compiled or in ONNX Runtime."""
+    (ckanio.deploy.backends.Backend) runs the model compiled or in ONNX Runtime. ``heading_fusion_s``: the model's
+    speeds walked along the phone's heading, turned by the hold with this time constant (ckanio/eval/heading_fusion.py);
+    the result then keeps the model's own velocities as ``v_model`` and the hold as ``heading_hold``."""
     dev = pick_device(device)
     model.to(dev)
     bar = Progress("evaluate", len(sequences), "seq", quiet)
     out = []
     for i, (seq, ws) in enumerate(zip(sequences, windows or per_sequence_windows(sequences, cfg))):
         v, frames = predict_with_frames(model, ws, device=dev, backend=backend)
+        raw = hold = None
+        if heading_fusion_s is not None:
+            from ckanio.eval.heading_fusion import fuse_heading, window_phone_heading
+            starts = ws.local_starts(0)
+            raw = v
+            v, hold = fuse_heading(v, window_phone_heading(seq.q_world_device, starts, cfg.window),
+                                   seq.t[window_centres(starts, cfg.window)], heading_fusion_s)
         result = sequence_result(seq, ws, v)
+        if raw is not None:
+            result["v_model"], result["heading_hold"] = raw.astype(np.float64), hold
         if frames is not None:  # a model in the canonical frame: its heading per window (ckanio/explain/frame_heading.py)
             from ckanio.explain.frame_heading import frame_heading
             result["frame_heading"] = frame_heading(frames.astype(np.float64))

@@ -204,7 +204,8 @@ def summary_markdown(a: Analysis) -> str:
     for m in a.models:
         lines += [f"- **{m}**: {v}" for v in a.health.get(m, ["no record"])]
     if a.frame:
-        lines += ["", "## The canonical frame against the walking direction (ckanio/explain/frame_heading.py)", "",
+        lines += ["", "## The canonical frame against the walking direction (or the phone's heading under frame device; "
+                  "ckanio/explain/frame_heading.py)", "",
                   "| model | mean offset (deg) | spread about it (deg) | resultant R | walking windows |",
                   "|---|---|---|---|---|"]
         lines += [f"| {m} | {f['mean_offset_deg']:+.1f} | {f['spread_deg']:.1f} | {f['resultant']:.3f} | {f['n']} |"

@@ -14,15 +14,19 @@ frequency's resolution):
     speed f L, gated to 0 when a_max - a_min is under 1.5 m/s^2 (standing: no steps)             (m/s)
     h     heading: the device's forward axis (its y axis, the top of a portrait phone held in front;
           input channels 6-8) in the world frame, averaged over the target window and projected
-          on the horizontal plane
+          on the horizontal plane; with ``--model-args heading twist`` the device's heading instead
+          (geometry.device_heading, input channels 9-11: its orientation's twist about z), which stays
+          defined for a phone held upright, where the y axis points up and its horizontal part is
+          what is left of the hand's tilt (OxIOD's user 2: 0.15 of the axis; benchmarks/device_heading.py)
     v     speed x h                                                                               (m/s)
 
 It assumes the phone points where the walker goes: true for a phone held in front (OxIOD handheld,
 synthetic handheld), false in a pocket, a bag or a swinging hand, where PDR's heading is wrong by
 the placement's angle (learned models need no such assumption). K is the only parameter; it is fitted in
 closed form before the first epoch and the trainer's epochs may refine it (``--epochs 1`` suffices).
-Input (B, 9, context_windows * window): [gyro_w, acc_w, forward_axis_w]; output (B, out_dim) with the
-vertical component (out_dim 3) set to 0.
+Input (B, 9, context_windows * window): [gyro_w, acc_w, forward_axis_w] (heading twist: (B, 12, ...), the device's
+heading last); output (B, out_dim) with the vertical component (out_dim 3) set to 0. ``heading`` "y" is PDR as built
+here since round one; "twist" is our choice for upright phones, measured beside it (docs/walking-short.md, round six).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ import torch.nn as nn
 
 from ckanio.models.registry import register_model
 
+HEADINGS = ("y", "twist")
 STEP_BAND_HZ = (0.8, 3.2)
 STANDING_RANGE_M_S2 = 1.5
 GATE_WIDTH_M_S2 = 0.5
@@ -42,11 +47,15 @@ class PDR(nn.Module):
     """(B, 9, context_windows * window) -> (B, out_dim)."""
 
     def __init__(self, in_channels: int = 6, out_dim: int = 2, window: int = 200, context_windows: int = 4,
-                 rate_hz: float = 200.0, k_init: float = 0.45) -> None:
+                 rate_hz: float = 200.0, k_init: float = 0.45, heading: str = "y") -> None:
         super().__init__()
         if in_channels != 6:
             raise ValueError(f"pdr reads world-frame gyro and acc (6 channels) plus the forward axis, got in_channels={in_channels}")
+        if heading not in HEADINGS:
+            raise ValueError(f"pdr's heading must be y or twist, got {heading!r}")
         self.window, self.context_windows, self.rate_hz, self.out_dim = window, context_windows, rate_hz, out_dim
+        self.heading = heading
+        self.reads_device_heading = heading == "twist"   # the run plan appends the heading channels
         self.k = nn.Parameter(torch.tensor(float(k_init)))
 
     def step_frequency(self, acc_norm: torch.Tensor) -> torch.Tensor:
@@ -61,8 +70,10 @@ class PDR(nn.Module):
 
     def unit_speed(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """f A x gate (B,) (the speed for K = 1) and the heading (B, 2)."""
-        if x.shape[1] != 9:
-            raise ValueError(f"pdr needs 9 input channels (gyro, acc, forward axis), got {x.shape[1]}")
+        want = 12 if self.reads_device_heading else 9
+        if x.shape[1] != want:
+            raise ValueError(f"pdr needs {want} input channels (gyro, acc, forward axis"
+                             + (", device heading" if want == 12 else "") + f"), got {x.shape[1]}")
         acc = x[:, 3:6]
         f = self.step_frequency(acc.norm(dim=1).detach())
         last = x[:, :, -self.window:]
@@ -70,9 +81,12 @@ class PDR(nn.Module):
         span = az.max(dim=1).values - az.min(dim=1).values
         gate = ((span - STANDING_RANGE_M_S2) / GATE_WIDTH_M_S2).clamp(0, 1)
         amp = span.clamp_min(1e-6) ** 0.25
-        fwd = last[:, 6:8].mean(dim=2)
+        fwd = last[:, 9:11].mean(dim=2) if self.reads_device_heading else last[:, 6:8].mean(dim=2)
         heading = fwd / fwd.norm(dim=1, keepdim=True).clamp_min(1e-6)
         return f * amp * gate, heading
+
+    def recorded_args(self) -> dict:
+        return {"heading": "twist"} if self.reads_device_heading else {}
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         u, heading = self.unit_speed(x)

@@ -94,7 +94,8 @@ def model_info(name: str) -> ModelInfo:
 
 def create_model(name: str, **kwargs) -> nn.Module:
     """The registered model ``name`` built from its arguments; ``frame="canonical"`` wraps it in EqNIO's canonical
-    yaw frame (ckanio/models/canonical.py), ``frame="world"`` (or none) is the model as published;
+    yaw frame (ckanio/models/canonical.py), ``frame="device"`` in the device's heading frame
+    (ckanio/models/device_frame.py), ``frame="world"`` (or none) is the model as published;
     ``amplitude="normalized"`` hands it windows with the step amplitude taken out (ckanio/models/amplitude.py);
     ``head="polar"`` gives it one more output, read as the speed beside a unit direction (ckanio/models/polar.py)."""
     info = model_info(name)
@@ -109,8 +110,8 @@ def create_model(name: str, **kwargs) -> nn.Module:
         raise UsageError(f"model argument amplitude must be raw or normalized, got {amplitude!r}")
     hidden = kwargs.pop("frame_hidden", None)
     pool = kwargs.pop("frame_pool", None)
-    if frame not in ("world", "canonical"):
-        raise UsageError(f"model argument frame must be world or canonical, got {frame!r}")
+    if frame not in ("world", "canonical", "device"):
+        raise UsageError(f"model argument frame must be world, canonical or device, got {frame!r}")
     for key, value in (("frame_hidden", hidden), ("frame_pool", pool)):
         if value is not None and (frame != "canonical" or not isinstance(value, int) or value < 1):
             raise UsageError(f"model argument {key} needs frame canonical and a positive integer, got {value!r}")
@@ -128,6 +129,11 @@ def create_model(name: str, **kwargs) -> nn.Module:
     if frame == "canonical":
         from ckanio.models.canonical import FRAME_HIDDEN, wrap
         model = wrap(model, info.inputs, hidden or FRAME_HIDDEN, pool or 1)
+    if frame == "device":
+        if hasattr(model, "calibrate"):
+            raise UsageError(f"model {name} is a closed form with its own heading; frame device is for learned models")
+        from ckanio.models import device_frame
+        model = device_frame.wrap(model, info.inputs, kwargs.get("window", 200))
     if amplitude == "normalized":
         if hasattr(model, "calibrate"):
             raise UsageError(f"model {name} reads the step's amplitude by design (its closed form); "

@@ -155,7 +155,10 @@ def load_model(run: Path, which: str = CHECKPOINT) -> torch.nn.Module:
 
 
 PREDICTION_KEYS = ("t", "p_gt", "p_pred", "t_window", "v_gt", "v_pred")
-OPTIONAL_PREDICTION_KEYS = ("window_start", "t_features", "features", "imu_device", "frame_heading", "frame_det")
+OPTIONAL_PREDICTION_KEYS = ("window_start", "t_features", "features", "imu_device", "frame_heading", "frame_det",
+                            "v_model", "heading_hold")
+"""``v_model`` and ``heading_hold``: an evaluation with heading fusion (ckanio/eval/heading_fusion.py) keeps the model's
+own window velocities and the hold beside the fused ``v_pred`` it integrated."""
 
 
 def write_predictions(run: Path, results: list[dict]) -> None:

@@ -21,7 +21,7 @@ from typing import Any
 NOT_THE_METHOD = {
     "args": {"chebyshev"},  # how T_n(tanh x) is evaluated: the same polynomials each way (ckanio/models/ckanio.py)
     "train": {"seed", "device", "compile", "epoch_snapshots"},
-    "windows": {"frame_targets", "forward_axis", "history"},  # set by the plan from the model and protocol
+    "windows": {"frame_targets", "forward_axis", "device_heading", "history"},  # set by the plan from the model and protocol
 }
 """Settings that do not make another method: the seed (runs of several seeds are one method's
 samples) and how a run was executed (CKANIO's ``chebyshev``: trig, recurrence, fused or layout evaluate the same
@@ -72,6 +72,9 @@ def method_settings(config: dict) -> dict:
     init = config.get("init_from")
     if init:
         out["init_from"] = init.get("run") if isinstance(init, dict) else init
+    fusion = (config.get("inference") or {}).get("heading_fusion_s")
+    if fusion is not None:  # the speeds walked along the phone's heading (ckanio/eval/heading_fusion.py)
+        out["heading_fusion_s"] = fusion
     return out
 
 

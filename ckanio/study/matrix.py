@@ -249,7 +249,7 @@ def check_cell_settings(cfg: MatrixConfig, path: Path, column: Column, method: s
     a["model"]["args"] = {k: stored.get(k) for k in planned if k != "readout"}
     b["model"]["args"] = {k: v for k, v in planned.items() if k != "readout"}
     for d in (a, b):
-        for key in ("history", "forward_axis"):  # filled in from the model when a run is planned
+        for key in ("history", "forward_axis", "device_heading"):  # filled in from the model when a run is planned
             d["windows"].pop(key, None)
     diff = dict_diff(a, b, "in the cell", "planned")
     if diff:

@@ -119,6 +119,23 @@ def quat_from_yaw(yaw: np.ndarray) -> np.ndarray:
     return np.stack([np.cos(yaw / 2), z, z, np.sin(yaw / 2)], axis=-1)
 
 
+def quat_twist_yaw(q: np.ndarray) -> np.ndarray:
+    """(..., 4) -> (...,) rad: the angle of q's twist about world z (the swing-twist decomposition q = swing * twist,
+    twist a rotation about z): 2 atan2(q_z, q_w). For q = yaw(psi) * R, R any rotation about a horizontal axis by
+    less than 180 deg (a phone tilted towards the face, however far), it is psi: unlike the yaw of one device axis
+    projected on the horizontal, it stays defined for an upright phone, whose long axis points up."""
+    q = np.asarray(q, dtype=np.float64)
+    return 2.0 * np.arctan2(q[..., 3], q[..., 0])
+
+
+def device_heading(q: np.ndarray) -> np.ndarray:
+    """(N, 4) q_world_device -> (N, 3) world-frame unit vectors (h_x, h_y, 0): where the top of the phone (device y)
+    points by q's twist about z, yaw(psi) applied to y: (-sin psi, cos psi, 0). For a phone held flat it is the
+    horizontal direction of its y axis; held upright (y nearly vertical) it is still the way the phone faces."""
+    psi = quat_twist_yaw(q)
+    return np.stack([-np.sin(psi), np.cos(psi), np.zeros_like(psi)], axis=-1)
+
+
 def quat_slerp(t_query: np.ndarray, t: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Spherical linear interpolation of a quaternion series ``q`` (N, 4) at times ``t`` (N,)
     onto ``t_query`` (M,). Queries outside [t0, tN] are clamped to the ends."""

@@ -191,6 +191,9 @@ class InferArgs:
     """auto, torch, compiled, onnxruntime, onnxruntime-int8 (both after `export --format onnx`; int8 is not exact)."""
     out: Path | None = None
     """Output folder (--data) or CSV (--stream)."""
+    heading_fusion: float | None = None
+    """With --data: walk the model's speeds along the phone's own heading, turned by the hold its directions give over
+    this many seconds (ckanio/eval/heading_fusion.py; 15 is the documented choice). Off: the model's directions."""
     quiet: bool = False
     """No progress output."""
 
@@ -202,12 +205,14 @@ class InferArgs:
         if (self.data is None) == (self.stream is None):
             raise UsageError("workbench infer takes one of --data KIND:PATH (a dataset) or --stream FILE.csv (raw IMU)")
         if self.stream is not None:
+            if self.heading_fusion is not None:
+                raise UsageError("--heading-fusion is for --data (a dataset); the stream walks the model's directions")
             out = self.out or self.stream.with_name(self.stream.stem + "_trajectory.csv")
             n = infer_stream(self.run, read_imu_csv(self.stream), out, self.backend, self.quiet, where=str(self.stream))
             print(f"wrote {n} window estimates (t, velocity, position from 0) to {out}")
             return 0
         out = self.out or DEFAULT_SESSIONS / f"{time.strftime('%Y%m%d-%H%M%S')}-infer-{self.run.name}"
-        summary = infer_dataset(self.run, self.data, out, self.backend, self.quiet)
+        summary = infer_dataset(self.run, self.data, out, self.backend, self.quiet, self.heading_fusion)
         print(format_run(out))
         print(f"\nrun folder: {out} ({summary['backend']}, {summary['inference_seconds']:.1f} s); "
               f"open it with: workbench view {out}")

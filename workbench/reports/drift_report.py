@@ -139,12 +139,13 @@ def report_html(a: Analysis) -> str:
 
 
 def _frame_html(a: Analysis) -> str:
-    """Models in the canonical frame: their frame's heading against the walking direction."""
+    """Models in a frame (the canonical one, or the device's heading): its first axis against the walking direction."""
     if not a.frame:
         return ""
     rows = "".join(f"<tr><td>{html.escape(m)}</td><td>{f['mean_offset_deg']:+.1f}</td><td>{f['spread_deg']:.1f}</td>"
                    f"<td>{f['resultant']:.3f}</td><td>{f['n']}</td></tr>" for m, f in a.frame.items())
-    return ("<h2>The canonical frame against the walking direction</h2><table><tr><th>model</th><th>mean offset "
+    return ("<h2>The model's frame (learned canonical, or the phone's heading under frame device) against the walking "
+            "direction</h2><table><tr><th>model</th><th>mean offset "
             "(deg)</th><th>spread about it (deg)</th><th>resultant R</th><th>walking windows</th></tr>"
             f"{rows}</table><p>0 deg spread: the frame turns with the walk; about 81: unrelated.</p>")
 

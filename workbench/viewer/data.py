@@ -33,6 +33,7 @@ class ModelTrack:
     v: np.ndarray            # (K, D) window velocities, m/s
     metrics: dict[str, float]
     frame_heading: np.ndarray | None = None  # (K,) rad, a model in the canonical frame: its first axis per window
+    frame: str = "canonical"  # which frame: "canonical" (learned) or "device" (the phone's heading)
 
 
 @dataclass
@@ -101,7 +102,8 @@ class ViewerData:
             distance = curves["distance_m"] if distance is None else distance  # along the shared GT
             pde = np.where(curves["distance_m"] >= 5.0, curves["pde"], np.nan)
             tracks.append(ModelTrack(label, color, run_view.as_xyz(pred["p_pred"]), curves["error_m"], pde, pred["v_pred"],
-                                     run.metrics[name], pred.get("frame_heading")))
+                                     run.metrics[name], pred.get("frame_heading"),
+                                     str(run.config["model"].get("args", {}).get("frame", "canonical"))))
         return SequenceData(
             name=name, t=first["t"], p_gt=run_view.as_xyz(first["p_gt"]),
             distance_m=distance, t_window=first["t_window"], v_gt=first["v_gt"],

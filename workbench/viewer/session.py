@@ -230,7 +230,8 @@ class WorkbenchSession:
             if tr.frame_heading is not None:
                 from ckanio.explain.frame_heading import heading_offsets, offset_summary
                 f = offset_summary(heading_offsets(seq.v_gt, tr.frame_heading))
-                training.append(f"{tr.label}: canonical frame (thin arrows along its walk; the truth's arrows: the "
+                kind = "device heading frame (the phone's heading; " if tr.frame == "device" else "canonical frame ("
+                training.append(f"{tr.label}: {kind}thin arrows along its walk; the truth's arrows: the "
                                 f"walking direction): its first axis {f['mean_offset_deg']:+.0f}° from the walking "
                                 f"direction on average, spread {f['spread_deg']:.0f}° about it on this walk")
         if self.data.evaluation:

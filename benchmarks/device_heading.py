@@ -1,0 +1,118 @@
+"""How steady the walking direction is against the phone's own heading on the real OxIOD walks and in the synthetic
+worlds' hands: what a model in the device's heading frame (``--model-args frame device``) can gain.
+
+    python benchmarks/device_heading.py [--versions 5] [--walks 12] [--out benchmarks/device_heading.json]
+
+Per walk and per heading (the twist, geometry.device_heading: where the phone faces, defined however far it is
+tilted; and PDR's, the horizontal projection of the device's y axis), over its 1-s windows (stride 10 samples) where
+the walker moves (true speed above 0.3 m/s): the angle from the window's mean heading to the true walking direction,
+its circular mean (the hold: a constant a model can learn, and which the yaw-aligned ATE forgives) and the median
+and 90th percentile of its deviation from that mean (deg); and the yaw-aligned ATE (m) of the true window speeds
+walked along the heading turned by the mean angle: the ATE a model would have that reads the speed exactly and
+takes its direction from the phone. Beside it standing still's ATE. Real walks on the phone's orientation
+(``oxiod``: CoreMotion, as every model reads them) and on the Vicon rig's (``oxiod-rig``); each synthetic world:
+``--walks`` walks of 120 s with the phone in the hand only, seed 0. About 20 s on 2 cores. Needs
+../shared/data/oxiod_handheld (exits 2 without it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import sys as _sys
+import tempfile
+import time
+from pathlib import Path
+from pathlib import Path as _Path
+
+import numpy as np
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+from machine import stamp  # noqa: E402  (the machine, measured in the same run)
+from sim_to_real import REAL, ROOT  # noqa: E402  (the four real walks, as the other real-walk benchmarks find them)
+
+MOVING_M_S = 0.3
+STRIDE = 10
+
+
+def _window_mean_angle(yaw: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
+    """(K,) the circular mean of ``yaw`` (N,) over each window [s, s + window), rad."""
+    c = np.concatenate([[0.0], np.cumsum(np.cos(yaw))])
+    s = np.concatenate([[0.0], np.cumsum(np.sin(yaw))])
+    return np.arctan2(s[starts + window] - s[starts], c[starts + window] - c[starts])
+
+
+def walk_headings(seq) -> dict:
+    """One walk's rows (module doc)."""
+    from ckanio.data.windows import window_targets
+    from ckanio.eval.integrate import integrate_velocity
+    from ckanio.eval.metrics import trajectory_metrics
+    from ckanio.utils.geometry import device_heading, quat_rotate
+    window = int(round(seq.rate_hz))
+    starts = np.arange(0, seq.n - window, STRIDE)
+    v = window_targets(seq, window, 2)[starts]
+    speed = np.linalg.norm(v, axis=1)
+    moving = speed > MOVING_M_S
+    walk_dir = np.arctan2(v[:, 1], v[:, 0])
+    y = quat_rotate(seq.q_world_device, np.broadcast_to([0.0, 1.0, 0.0], (seq.n, 3)))
+    h = device_heading(seq.q_world_device)
+    frames, still = integrate_velocity(seq.t, starts, window, np.zeros_like(v), seq.p_world[starts[0] + window // 2, :2])
+    out = {"seconds": round(seq.duration_s, 1), "standing_still_ate_m": trajectory_metrics(
+        still, seq.p_world[frames, :2], seq.rate_hz)["ate_yaw_aligned_m"],
+        "y_axis_horizontal_median": float(np.median(np.linalg.norm(y[:, :2], axis=1)))}
+    for label, vec in (("twist", h), ("y axis", y)):
+        head = _window_mean_angle(np.arctan2(vec[:, 1], vec[:, 0]), starts, window)
+        diff = np.angle(np.exp(1j * (walk_dir - head)))
+        hold = float(np.angle(np.mean(np.exp(1j * diff[moving]))))
+        dev = np.degrees(np.abs(np.angle(np.exp(1j * (diff[moving] - hold)))))
+        vel = speed[:, None] * np.stack([np.cos(head + hold), np.sin(head + hold)], 1)
+        frames, pos = integrate_velocity(seq.t, starts, window, vel, seq.p_world[starts[0] + window // 2, :2])
+        out[label] = {"hold_deg": round(float(np.degrees(hold)), 1), "deviation_median_deg": float(np.median(dev)),
+                      "deviation_p90_deg": float(np.percentile(dev, 90)),
+                      "true_speed_ate_m": trajectory_metrics(pos, seq.p_world[frames, :2], seq.rate_hz)["ate_yaw_aligned_m"]}
+    return out
+
+
+def dataset_headings(spec: str) -> dict:
+    from ckanio.data.dataset import load_dataset
+    return {s.name: walk_headings(s) for s in load_dataset(spec, rate_hz=200.0)}
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--versions", type=int, nargs="+", default=[5])
+    p.add_argument("--walks", type=int, default=12)
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "device_heading.json")
+    a = p.parse_args()
+    if not REAL.is_dir():
+        print(f"{REAL}: not found (the four OxIOD walks); nothing was run", file=sys.stderr)
+        return 2
+    from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+    from ckanio.data.synthetic.versions import VERSION_CONFIGS
+    bad = [v for v in a.versions if v not in VERSION_CONFIGS]
+    if bad:
+        print(f"--versions: unknown generator version(s) {bad} (known: {sorted(VERSION_CONFIGS)})", file=sys.stderr)
+        return 2
+    t0 = time.monotonic()
+    out = {"date": time.strftime("%Y-%m-%d"), "datasets": {
+        "real (phone orientation)": dataset_headings(f"oxiod:{REAL}"),
+        "real (rig orientation)": dataset_headings(f"oxiod-rig:{REAL}")}}
+    with tempfile.TemporaryDirectory(prefix="ckanio-device-heading-") as tmp:
+        for v in a.versions:
+            data = write_dataset(Path(tmp) / f"v{v}", a.walks, 0, SynthConfig.of(v, duration_s=120.0,
+                                                                                  placements=("handheld",)))
+            out["datasets"][f"synthetic v{v}, hand-held"] = dataset_headings(f"synthetic:{data}")
+    out["seconds"] = round(time.monotonic() - t0, 1)
+    a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
+    for name, walks in out["datasets"].items():
+        print(name)
+        for w, r in list(walks.items())[:6]:
+            print(f"  {w}: standing still {r['standing_still_ate_m']:.2f} m; " + "; ".join(
+                f"{k} hold {r[k]['hold_deg']:+.0f}, off {r[k]['deviation_median_deg']:.0f}/{r[k]['deviation_p90_deg']:.0f} "
+                f"deg, ATE {r[k]['true_speed_ate_m']:.2f} m" for k in ("twist", "y axis")))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

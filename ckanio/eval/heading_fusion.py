@@ -1,0 +1,65 @@
+"""Heading fusion: a model's window speeds walked along the phone's own heading, turned by a hold the model's own
+directions estimate over time (``workbench infer --heading-fusion SECONDS``). Between the model's velocities and the
+trajectory: window velocity -> fused window velocity -> trajectory (ckanio/eval/integrate.py).
+
+Per window k of one walk (time tau_k, its centre; s):
+
+    s_k     = |v_k,xy|                       the model's speed                                              m/s
+    theta_k = atan2(v_k,y, v_k,x)            the model's walking direction, world frame                     rad
+    psi_k   = the phone's heading over the window: the circular mean of geometry.device_heading (where the top
+              of the phone faces, by its orientation's twist about z)                                      rad
+    A_k     = exp(-(tau_k - tau_{k-1}) / T) A_{k-1} + s_k exp(i (theta_k - psi_k)),   A_0 = s_0 exp(i (theta_0 - psi_0))
+    h_k     = arg A_k                        the hold: how the phone is held against the walking direction  rad
+    v'_k,xy = s_k (cos(psi_k + h_k), sin(psi_k + h_k)),   v'_k,z = v_k,z
+
+Causal (v'_k reads windows 0..k only, as a phone would run it) and speed-preserving (|v'_k,xy| = s_k). T is the
+hold's time constant (s): the hold is a circular mean of the model's direction against the phone's heading, weighted
+by the speed (a standing window's direction says nothing), over about the last T seconds.
+
+Why (issue "Real phones, round two", docs/walking-short.md round six): on the four OxIOD walks the phone's heading
+keeps one angle to the walking direction (6-11 deg median deviation with CoreMotion's orientation on three walks; 38 on
+the fourth, whose orientation drifts; benchmarks/device_heading.json), and that angle is the walker's own (user 1 about
++10 deg, user 2 about -150: the screen faces away), where every learned model's per-window direction is 17-33 deg off
+but unbiased: over some seconds its mean against the phone's heading finds the hold (-145 deg on user 2's walks).
+The phone's heading gives the turns, the model the hold and the speed. A closed form with one parameter, T; our
+choice, no paper in Table 1 does it. T = 15 s by design (a placement is kept 15-45 s in the synthetic worlds); the
+real walks' figures for 5, 15 and 50 s are in the doc, not used to pick it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ckanio.utils.geometry import device_heading
+
+DEFAULT_TAU_S = 15.0
+
+
+def window_phone_heading(q_world_device: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
+    """(K,) rad: the circular mean of the phone's heading (geometry.device_heading) over each window
+    [s_k, s_k + window) of a walk with orientation ``q_world_device`` (N, 4)."""
+    h = device_heading(q_world_device)[:, :2]
+    c = np.concatenate([np.zeros((1, 2)), np.cumsum(h, axis=0)])
+    starts = np.asarray(starts)
+    mean = c[starts + window] - c[starts]
+    return np.arctan2(mean[:, 1], mean[:, 0])
+
+
+def fuse_heading(v: np.ndarray, psi: np.ndarray, tau: np.ndarray, tau_s: float = DEFAULT_TAU_S
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The model's window velocities ``v`` (K, D >= 2) along the phone's headings ``psi`` (K,) rad, turned by the
+    hold (module doc), for windows at times ``tau`` (K,) s. Returns (v' (K, D), the hold h (K,) rad)."""
+    if tau_s <= 0:
+        raise ValueError(f"the hold's time constant must be positive, got {tau_s!r} s")
+    v = np.asarray(v, dtype=np.float64)
+    speed = np.linalg.norm(v[:, :2], axis=1)
+    rel = speed * np.exp(1j * (np.arctan2(v[:, 1], v[:, 0]) - psi))
+    decay = np.exp(-np.diff(np.asarray(tau, dtype=np.float64), prepend=tau[0]) / tau_s) if len(v) else np.zeros(0)
+    acc, hold, last = 0j, np.zeros(len(v)), 0.0
+    for k in range(len(v)):
+        acc = decay[k] * acc + rel[k]
+        last = float(np.angle(acc)) if abs(acc) > 0 else last   # no speed yet: the phone's heading as it is
+        hold[k] = last
+    out = v.copy()
+    out[:, 0], out[:, 1] = speed * np.cos(psi + hold), speed * np.sin(psi + hold)
+    return out, hold

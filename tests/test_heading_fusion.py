@@ -1,0 +1,109 @@
+"""Heading fusion (ckanio/eval/heading_fusion.py): on planted walks (a phone heading that turns, a constant or a
+changing hold, model directions with an unbiased 30-deg scatter) the fused directions find the hold and follow the
+turns; causal; the speed kept; the phone's window heading against an independent mean; through `workbench infer`
+it is recorded, another method for `compare`, and refused where it cannot apply."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ckanio.eval.heading_fusion import fuse_heading, window_phone_heading
+from ckanio.utils.geometry import quat_from_rotvec, quat_mul
+
+DT = 0.05                                                   # windows every 10 samples at 200 Hz
+
+
+def _planted(k: int, hold, seed: int = 0, scatter_deg: float = 30.0):
+    rng = np.random.default_rng(seed)
+    psi = np.cumsum(rng.normal(0, 0.03, k))                 # the phone's heading: a walker who keeps turning
+    hold = np.broadcast_to(np.asarray(hold, float), (k,))
+    theta = psi + hold + np.radians(scatter_deg) * rng.standard_normal(k)
+    speed = rng.uniform(0.8, 1.4, k)
+    v = np.stack([speed * np.cos(theta), speed * np.sin(theta), rng.normal(0, 0.05, k)], 1)
+    return v, psi, np.arange(k) * DT, hold
+
+
+def _angle_err(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.degrees(np.abs(np.angle(np.exp(1j * (a - b)))))
+
+
+def test_a_constant_hold_is_found_and_the_turns_follow_the_phone():
+    v, psi, tau, hold = _planted(6000, np.radians(-150))
+    fused, h = fuse_heading(v, psi, tau, 15.0)
+    after = slice(int(45 / DT), None)                        # three time constants in
+    assert np.median(_angle_err(h[after], hold[after])) < 3
+    true_dir = psi + hold
+    model_err = _angle_err(np.arctan2(v[:, 1], v[:, 0]), true_dir)[after]
+    fused_err = _angle_err(np.arctan2(fused[:, 1], fused[:, 0]), true_dir)[after]
+    assert np.median(fused_err) < 3 < 15 < np.median(model_err)
+    np.testing.assert_allclose(np.linalg.norm(fused[:, :2], axis=1), np.linalg.norm(v[:, :2], axis=1), rtol=1e-12)
+    np.testing.assert_array_equal(fused[:, 2], v[:, 2])
+
+
+def test_a_new_hold_is_taken_up_within_a_few_time_constants():
+    k = 8000
+    hold = np.where(np.arange(k) < 4000, 0.0, np.radians(90))
+    v, psi, tau, _ = _planted(k, hold, seed=1)
+    _, h = fuse_heading(v, psi, tau, 10.0)
+    assert _angle_err(h[4000 + int(40 / DT):], np.radians(90)).max() < 12
+    assert _angle_err(h[int(30 / DT):4000], 0.0).max() < 12
+
+
+def test_it_is_causal_and_standing_windows_do_not_turn_it():
+    v, psi, tau, _ = _planted(3000, 0.7, seed=2)
+    fused, h = fuse_heading(v, psi, tau)
+    w = v.copy()
+    w[2000:] = -w[2000:]                                     # the future reversed
+    fused2, h2 = fuse_heading(w, psi, tau)
+    np.testing.assert_array_equal(fused2[:2000], fused[:2000])
+    np.testing.assert_array_equal(h2[:2000], h[:2000])
+    still = v.copy()
+    still[:500] = 0.0                                         # standing first: no direction, the hold waits
+    fused3, h3 = fuse_heading(still, psi, tau)
+    assert (h3[:500] == 0).all() and np.abs(fused3[:500]).max() == 0
+    with pytest.raises(ValueError, match="positive"):
+        fuse_heading(v, psi, tau, 0.0)
+
+
+def test_the_window_heading_is_the_circular_mean_of_the_phone_s_twist():
+    rng = np.random.default_rng(3)
+    n = 1000
+    yaw = np.cumsum(rng.normal(0, 0.01, n)) + 3.0            # crosses +-pi
+    tilt = rng.uniform(0.2, 1.5, n)
+    q = quat_mul(quat_from_rotvec(np.stack([np.zeros(n), np.zeros(n), yaw], 1)),
+                 quat_from_rotvec(np.stack([tilt, np.zeros(n), np.zeros(n)], 1)))
+    starts = np.arange(0, n - 200, 10)
+    got = window_phone_heading(q, starts, 200)
+    face = yaw + np.pi / 2                                    # the top of the phone: yaw applied to y
+    want = np.array([np.angle(np.mean(np.exp(1j * face[s:s + 200]))) for s in starts])
+    assert _angle_err(got, want).max() < 1e-9
+
+
+def test_infer_records_it_compare_names_it_and_the_stream_refuses_it(tiny_run, tiny_dataset, tmp_path):
+    from ckanio.storage.run_folder import read_config, read_predictions
+    from ckanio.study.identity import method_labels, method_settings
+    from workbench.cli import main
+    plain, fused = tmp_path / "plain", tmp_path / "fused"
+    assert main(["infer", str(tiny_run), "--data", f"ronin:{tiny_dataset}", "--out", str(plain), "--quiet"]) == 0
+    assert main(["infer", str(tiny_run), "--data", f"ronin:{tiny_dataset}", "--out", str(fused),
+                 "--heading-fusion", "15", "--quiet"]) == 0
+    c = read_config(fused)
+    assert c["inference"]["heading_fusion_s"] == 15.0
+    p, f = read_predictions(plain), read_predictions(fused)
+    name = sorted(p)[0]
+    np.testing.assert_allclose(f[name]["v_model"], p[name]["v_pred"], atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(f[name]["v_pred"][:, :2], axis=1),
+                               np.linalg.norm(p[name]["v_pred"][:, :2], axis=1), atol=1e-6)
+    assert f[name]["heading_hold"].shape == (len(f[name]["v_pred"]),)
+    assert json.loads((fused / "metrics.json").read_text())["mean"] != json.loads((plain / "metrics.json").read_text())["mean"]
+    labels = method_labels({"a": method_settings(read_config(plain)), "b": method_settings(c)})
+    assert labels["a"] != labels["b"] and "heading_fusion_s=15" in labels["b"], labels
+    assert main(["infer", str(tiny_run), "--data", f"ronin:{tiny_dataset}", "--out", str(tmp_path / "bad"),
+                 "--heading-fusion", "-1", "--quiet"]) == 2
+    assert not (tmp_path / "bad").exists()
+    csv = tmp_path / "imu.csv"
+    csv.write_text("t,gx,gy,gz,ax,ay,az,qw,qx,qy,qz\n")
+    assert main(["infer", str(tiny_run), "--stream", str(csv), "--heading-fusion", "15", "--quiet"]) == 2
