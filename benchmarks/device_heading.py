@@ -21,7 +21,6 @@ import argparse
 import json
 import sys
 import sys as _sys
-import tempfile
 import time
 from pathlib import Path
 from pathlib import Path as _Path
@@ -30,7 +29,8 @@ import numpy as np
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
-from sim_to_real import REAL, ROOT  # noqa: E402  (the four real walks, as the other real-walk benchmarks find them)
+from gait_phase import inputs_missing, real_and_hand_held  # noqa: E402  (the same real and hand-held walks)
+from sim_to_real import ROOT  # noqa: E402
 
 MOVING_M_S = 0.3
 STRIDE = 10
@@ -85,24 +85,13 @@ def main() -> int:
     p.add_argument("--walks", type=int, default=12)
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "device_heading.json")
     a = p.parse_args()
-    if not REAL.is_dir():
-        print(f"{REAL}: not found (the four OxIOD walks); nothing was run", file=sys.stderr)
-        return 2
-    from ckanio.data.synthetic.generate import SynthConfig, write_dataset
-    from ckanio.data.synthetic.versions import VERSION_CONFIGS
-    bad = [v for v in a.versions if v not in VERSION_CONFIGS]
-    if bad:
-        print(f"--versions: unknown generator version(s) {bad} (known: {sorted(VERSION_CONFIGS)})", file=sys.stderr)
+    why = inputs_missing(a.versions)
+    if why:
+        print(why, file=sys.stderr)
         return 2
     t0 = time.monotonic()
-    out = {"date": time.strftime("%Y-%m-%d"), "datasets": {
-        "real (phone orientation)": dataset_headings(f"oxiod:{REAL}"),
-        "real (rig orientation)": dataset_headings(f"oxiod-rig:{REAL}")}}
-    with tempfile.TemporaryDirectory(prefix="ckanio-device-heading-") as tmp:
-        for v in a.versions:
-            data = write_dataset(Path(tmp) / f"v{v}", a.walks, 0, SynthConfig.of(v, duration_s=120.0,
-                                                                                  placements=("handheld",)))
-            out["datasets"][f"synthetic v{v}, hand-held"] = dataset_headings(f"synthetic:{data}")
+    out = {"date": time.strftime("%Y-%m-%d"),
+           "datasets": real_and_hand_held(dataset_headings, a.versions, a.walks, "ckanio-device-heading-")}
     out["seconds"] = round(time.monotonic() - t0, 1)
     a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
     for name, walks in out["datasets"].items():

@@ -36,29 +36,40 @@ def dataset_phases(spec: str) -> dict:
     return {"walks": walks, "phase_deg": float(np.degrees(np.angle(mean))), "coherence": float(abs(mean))}
 
 
+def inputs_missing(versions: list[int]) -> str | None:
+    """Why the real walks or a generator version are not there (the message the script exits 2 with), or None."""
+    from ckanio.data.synthetic.versions import VERSION_CONFIGS
+    if not REAL.is_dir():
+        return f"{REAL}: not found (the four OxIOD walks); nothing was run"
+    bad = [v for v in versions if v not in VERSION_CONFIGS]
+    return f"--versions: unknown generator version(s) {bad} (known: {sorted(VERSION_CONFIGS)})" if bad else None
+
+
+def real_and_hand_held(measure, versions: list[int], walks: int, prefix: str) -> dict:
+    """{dataset: measure(spec)} for the real walks on the rig's and the phone's orientation and, per generator version,
+    ``walks`` synthetic walks of 120 s with the phone in the hand only (seed 0, written to a temporary folder)."""
+    from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+    out = {"real (rig orientation)": measure(f"oxiod-rig:{REAL}"), "real (phone orientation)": measure(f"oxiod:{REAL}")}
+    with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
+        for v in versions:
+            data = write_dataset(Path(tmp) / f"v{v}", walks, 0, SynthConfig.of(v, duration_s=120.0, placements=("handheld",)))
+            out[f"synthetic v{v}, hand-held"] = measure(f"synthetic:{data}")
+    return out
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--versions", type=int, nargs="+", default=[4, 5])
     p.add_argument("--walks", type=int, default=12)
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "gait_phase.json")
     a = p.parse_args()
-    if not REAL.is_dir():
-        print(f"{REAL}: not found (the four OxIOD walks); nothing was run", file=sys.stderr)
-        return 2
-    from ckanio.data.synthetic.generate import SynthConfig, write_dataset
-    from ckanio.data.synthetic.versions import VERSION_CONFIGS
-    bad = [v for v in a.versions if v not in VERSION_CONFIGS]
-    if bad:
-        print(f"--versions: unknown generator version(s) {bad} (known: {sorted(VERSION_CONFIGS)})", file=sys.stderr)
+    why = inputs_missing(a.versions)
+    if why:
+        print(why, file=sys.stderr)
         return 2
     t0 = time.monotonic()
-    out = {"date": time.strftime("%Y-%m-%d"), "datasets": {
-        "real (rig orientation)": dataset_phases(f"oxiod-rig:{REAL}"),
-        "real (phone orientation)": dataset_phases(f"oxiod:{REAL}")}}
-    with tempfile.TemporaryDirectory(prefix="ckanio-gait-phase-") as tmp:
-        for v in a.versions:
-            data = write_dataset(Path(tmp) / f"v{v}", a.walks, 0, SynthConfig.of(v, duration_s=120.0, placements=("handheld",)))
-            out["datasets"][f"synthetic v{v}, hand-held"] = dataset_phases(f"synthetic:{data}")
+    out = {"date": time.strftime("%Y-%m-%d"),
+           "datasets": real_and_hand_held(dataset_phases, a.versions, a.walks, "ckanio-gait-phase-")}
     out["seconds"] = round(time.monotonic() - t0, 1)
     a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
     for name, d in out["datasets"].items():
