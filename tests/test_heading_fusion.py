@@ -6,6 +6,7 @@ it is recorded, another method for `compare`, and refused where it cannot apply.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -107,3 +108,18 @@ def test_infer_records_it_compare_names_it_and_the_stream_refuses_it(tiny_run, t
     csv = tmp_path / "imu.csv"
     csv.write_text("t,gx,gy,gz,ax,ay,az,qw,qx,qy,qz\n")
     assert main(["infer", str(tiny_run), "--stream", str(csv), "--heading-fusion", "15", "--quiet"]) == 2
+
+
+def test_score_walks_and_the_demo_s_real_walk_line_give_both_from_one_pass(tiny_run):
+    from ckanio.data.dataset import DataSpec
+    from ckanio.deploy.infer import score_walks
+    from workbench.cli.train import REAL_DATA, real_walk_line
+    if not Path(DataSpec.parse(REAL_DATA).path).is_dir():
+        pytest.skip("../shared/data/oxiod_handheld is absent")
+    walk = ["handheld_data1_imu3"]
+    plain, both = score_walks(tiny_run, REAL_DATA, walk)[0], score_walks(tiny_run, REAL_DATA, walk, 15.0)[0]
+    assert both["metrics"] == plain["metrics"] and "heading_fusion" not in plain   # the model's own, unchanged
+    assert both["heading_fusion"]["ate_yaw_aligned_m"] != plain["metrics"]["ate_yaw_aligned_m"]
+    line = real_walk_line(tiny_run, REAL_DATA, walk[0])
+    assert "x the distance" in line and "along the phone's heading (--heading-fusion 15)" in line, line
+    assert f"{both['heading_fusion']['ate_yaw_aligned_m']:.1f} m" in line.split("heading-fusion 15)")[1]

@@ -2,7 +2,8 @@
 
     infer_dataset(run, "ronin:/new/walks", out, backend)  -> out/ (a run-like folder the viewer opens)
     infer_stream(run, samples, out_csv, backend)          -> a trajectory CSV from raw IMU, bounded memory
-    score_walks(run, "oxiod:/real/walks", names)          -> per-walk metrics in memory (nothing written)
+    score_walks(run, "oxiod:/real/walks", names)          -> per-walk metrics in memory (nothing written), with
+                                                             heading_fusion_s those of heading fusion beside them
 
 A dataset in a public layout has ground truth, so its folder gets metrics as an evaluation would;
 ``out`` holds config.json (the source run's, with ``data`` naming the new walks, all of them the
@@ -82,20 +83,27 @@ def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet:
     return write_results(out, results, extra)
 
 
-def score_walks(run: Path, data: str, names: list[str] | None = None) -> list[dict]:
+def score_walks(run: Path, data: str, names: list[str] | None = None,
+                heading_fusion_s: float | None = None) -> list[dict]:
     """The run's best model on some walks of ``data``, in memory: per walk its name, duration and metrics,
-    with standing still's (zero velocity) beside them as ``zero_velocity``. Writes nothing."""
+    with standing still's (zero velocity) beside them as ``zero_velocity``; with ``heading_fusion_s`` also the metrics
+    of its speeds along the phone's heading as ``heading_fusion`` (ckanio/eval/heading_fusion.py; the same model
+    pass). Writes nothing."""
     run = Path(run)
     config = read_config(run)
     cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))
     model = load_model(run, CHECKPOINT)
     sequences = load_dataset(data, names=names, rate_hz=cfg.windows.rate_hz)
     windows = per_sequence_windows(sequences, cfg.windows)
-    results = evaluate_model(model, sequences, cfg.windows, device="cpu", quiet=True, windows=windows)
+    results = evaluate_model(model, sequences, cfg.windows, device="cpu", quiet=True, windows=windows,
+                             heading_fusion_s=heading_fusion_s)
     out = []
     for seq, w, r in zip(sequences, windows, results):
         still = sequence_result(seq, w, np.zeros_like(w.targets))["metrics"]
-        out.append({"name": r["name"], "duration_s": seq.duration_s, "metrics": r["metrics"], "zero_velocity": still})
+        row = {"name": r["name"], "duration_s": seq.duration_s, "metrics": r["metrics"], "zero_velocity": still}
+        if heading_fusion_s is not None:  # the model's own directions, and the fused ones it integrated
+            row["heading_fusion"], row["metrics"] = r["metrics"], sequence_result(seq, w, r["v_model"])["metrics"]
+        out.append(row)
     return out
 
 

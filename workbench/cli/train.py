@@ -78,23 +78,26 @@ REAL_DATA = f"oxiod:{Path(__file__).resolve().parents[2].parent / 'shared' / 'da
 
 
 def real_walk_line(run: Path, data: str, walk: str) -> str:
-    """One line: the demo's model on a real phone walk (path length ratio, yaw-aligned ATE, standing still's)."""
+    """One line: the demo's model on a real phone walk (path length ratio, yaw-aligned ATE, standing still's; and the
+    same with its speeds along the phone's heading, ``workbench infer --heading-fusion 15``)."""
     if not data:
         return ""
     from ckanio.data.dataset import DataSpec
     from ckanio.deploy.infer import score_walks
+    from ckanio.eval.heading_fusion import DEFAULT_TAU_S
     from ckanio.utils.errors import CkanioError
 
     if not Path(DataSpec.parse(data).path).exists():
         return f"\nreal phone walk: {DataSpec.parse(data).path} is absent, so the demo cannot try one (see docs/real-walks.md)"
     try:
-        r = score_walks(run, data, [walk] if walk else None)[0]
+        r = score_walks(run, data, [walk] if walk else None, heading_fusion_s=DEFAULT_TAU_S)[0]
     except CkanioError as e:
         return f"\nreal phone walk: not tried ({e})"
-    m, z = r["metrics"], r["zero_velocity"]
+    m, z, f = r["metrics"], r["zero_velocity"], r["heading_fusion"]
     return (f"\nreal phone walk ({r['name']}, {r['duration_s']:.0f} s, {m['path_length_m']:.0f} m): the estimate walks "
             f"{m['path_ratio']:.2f} x the distance; ATE after the best yaw {m['ate_yaw_aligned_m']:.1f} m "
-            f"(standing still: {z['ate_yaw_aligned_m']:.1f} m)")
+            f"(standing still: {z['ate_yaw_aligned_m']:.1f} m); along the phone's heading (--heading-fusion "
+            f"{DEFAULT_TAU_S:g}) {f['path_ratio']:.2f} x and {f['ate_yaw_aligned_m']:.1f} m")
 
 
 @dataclass
