@@ -1,7 +1,7 @@
 """Heading fusion (ckanio/eval/heading_fusion.py): on planted walks (a phone heading that turns, a constant or a
 changing hold, model directions with an unbiased 30-deg scatter) the fused directions find the hold and follow the
 turns; causal; the speed kept; the phone's window heading against an independent mean; through `workbench infer`
-it is recorded, another method for `compare`, and refused where it cannot apply."""
+it is recorded, another method for `compare`, refused with a bad time constant, and streamed as in batch."""
 
 from __future__ import annotations
 
@@ -105,9 +105,20 @@ def test_infer_records_it_compare_names_it_and_the_stream_refuses_it(tiny_run, t
     assert main(["infer", str(tiny_run), "--data", f"ronin:{tiny_dataset}", "--out", str(tmp_path / "bad"),
                  "--heading-fusion", "-1", "--quiet"]) == 2
     assert not (tmp_path / "bad").exists()
-    csv = tmp_path / "imu.csv"
-    csv.write_text("t,gx,gy,gz,ax,ay,az,qw,qx,qy,qz\n")
-    assert main(["infer", str(tiny_run), "--stream", str(csv), "--heading-fusion", "15", "--quiet"]) == 2
+    # causal, so the stream runs it: a walk streamed sample by sample gives the batch's fused velocities
+    import csv as csv_module
+
+    from ckanio.data.dataset import load_dataset
+    from ckanio.deploy.streaming import write_imu_csv
+    seq = next(x for x in load_dataset(f"ronin:{tiny_dataset}") if x.name == name)
+    imu, out = write_imu_csv(seq, tmp_path / "imu.csv"), tmp_path / "fused.csv"
+    assert main(["infer", str(tiny_run), "--stream", str(imu), "--heading-fusion", "15", "--out", str(out),
+                 "--quiet"]) == 0
+    rows = list(csv_module.DictReader(out.open()))
+    v = np.array([[float(r["vx"]), float(r["vy"])] for r in rows])
+    batch = f[name]["v_pred"][:, :2]
+    assert len(v) >= len(batch) > 3
+    np.testing.assert_allclose(v[:len(batch)], batch, atol=1e-4)
 
 
 def test_score_walks_and_the_demo_s_real_walk_line_give_both_from_one_pass(tiny_run):

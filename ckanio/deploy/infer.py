@@ -108,12 +108,16 @@ def score_walks(run: Path, data: str, names: list[str] | None = None,
 
 
 def infer_stream(run: Path, samples: Iterable, out_csv: Path | None = None, backend: str = "torch",
-                 quiet: bool = False, on_estimate: Callable | None = None, where: str = "stream") -> int:
+                 quiet: bool = False, on_estimate: Callable | None = None, where: str = "stream",
+                 heading_fusion_s: float | None = None) -> int:
     """Run the streaming estimator over ``samples`` ((t, gyro, acc, q) tuples, e.g. read_imu_csv) in bounded
     memory: each window's estimate is written as it comes (t, v..., p... rows to ``<out_csv>.tmp``, renamed onto
     ``out_csv`` at the end, removed if the stream fails) and handed to ``on_estimate``; nothing is kept. The stream
     follows the run's rate rule (ckanio/deploy/stream_rate.py: resampled up, refused above the run's rate; ``where``
-    names the stream in that error). Returns the number of window estimates."""
+    names the stream in that error); ``heading_fusion_s``: the speeds along the phone's heading, causally as in batch
+    (ckanio/eval/heading_fusion.py HoldFilter). Returns the number of window estimates."""
+    if heading_fusion_s is not None and not heading_fusion_s > 0:
+        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, got {heading_fusion_s!r}")
     run = Path(run)
     config = read_config(run)
     cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))
@@ -123,7 +127,7 @@ def infer_stream(run: Path, samples: Iterable, out_csv: Path | None = None, back
     runner = Backend(model, resolve_backend(backend, 0), 1, onnx_path=run / "export" / "model.onnx")
     odo = StreamingOdometry(model, cfg.windows.window, cfg.windows.stride, cfg.windows.history,
                             cfg.windows.remove_gravity, backend=runner, forward_axis=cfg.windows.forward_axis,
-                            device_heading=cfg.windows.device_heading)
+                            device_heading=cfg.windows.device_heading, heading_fusion_s=heading_fusion_s)
     bar = Progress("stream", 1, "win", quiet)
     axes = "xyz"[:cfg.windows.target_dim]
     header = "t," + ",".join(f"v{a}" for a in axes) + "," + ",".join(axes) + "\n"

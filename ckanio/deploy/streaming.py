@@ -46,13 +46,17 @@ class Estimate:
 class StreamingOdometry:
     def __init__(self, model: torch.nn.Module, window: int = 200, stride: int = 10, history: int = 1,
                  remove_gravity: bool = False, p0=None, backend=None, forward_axis: bool = False,
-                 device_heading: bool = False) -> None:
+                 device_heading: bool = False, heading_fusion_s: float | None = None) -> None:
         self.model, self.window, self.stride, self.history = model.eval(), window, stride, history
         self.remove_gravity, self.backend, self.forward_axis = remove_gravity, backend, forward_axis
         self.device_heading = device_heading
         self.size = history * window + 1          # a window is read one sample after it is full (as in batch)
         self.ring = np.zeros((self.size, 6 + 3 * forward_axis + 3 * device_heading), np.float32)
         self.times = np.zeros(window, np.float64)   # the last `window` timestamps (for the centre time)
+        self.fusion = None                          # heading fusion (ckanio/eval/heading_fusion.py): the filter and
+        if heading_fusion_s is not None:            # the phone's heading over the last `window + 1` samples
+            from ckanio.eval.heading_fusion import HoldFilter
+            self.fusion, self.headings = HoldFilter(heading_fusion_s), np.zeros((window + 1, 2), np.float64)
         self.count = 0                              # samples seen
         self.p0 = p0
         self.p: np.ndarray | None = None
@@ -71,6 +75,8 @@ class StreamingOdometry:
             row[5] -= GRAVITY_M_S2
         self.ring[self.count % self.size] = row
         self.times[self.count % self.window] = t
+        if self.fusion is not None:
+            self.headings[self.count % (self.window + 1)] = device_heading(q)[0, :2]
         self.count += 1
         start = self.count - self.window - 1     # batch windows start at s with s + W < N: one sample beyond
         if start < 0 or start % self.stride:
@@ -88,6 +94,9 @@ class StreamingOdometry:
         x = torch.from_numpy(np.ascontiguousarray(self._input(start)))[None]
         v = (self.backend(x) if self.backend is not None else self.model(x)).numpy()[0].astype(np.float64)
         t_centre = float(self.times[(start + self.window // 2) % self.window])
+        if self.fusion is not None:  # the window's own samples, start .. start + window - 1 (its heading, as in batch)
+            h = self.headings[(start + np.arange(self.window)) % (self.window + 1)].sum(axis=0)
+            v, _ = self.fusion.step(v, float(np.arctan2(h[1], h[0])), t_centre)
         if self.p is None:
             self.p = np.zeros(len(v)) if self.p0 is None else np.asarray(self.p0, np.float64)[:len(v)].copy()
         else:

@@ -12,7 +12,8 @@ Per window k of one walk (time tau_k, its centre; s):
     h_k     = arg A_k                        the hold: how the phone is held against the walking direction  rad
     v'_k,xy = s_k (cos(psi_k + h_k), sin(psi_k + h_k)),   v'_k,z = v_k,z
 
-Causal (v'_k reads windows 0..k only, as a phone would run it) and speed-preserving (|v'_k,xy| = s_k). T is the
+Causal (v'_k reads windows 0..k only: ``workbench infer --stream`` runs it as the samples come, HoldFilter) and
+speed-preserving (|v'_k,xy| = s_k). T is the
 hold's time constant (s): the hold is a circular mean of the model's direction against the phone's heading, weighted
 by the speed (a standing window's direction says nothing), over about the last T seconds.
 
@@ -45,21 +46,37 @@ def window_phone_heading(q_world_device: np.ndarray, starts: np.ndarray, window:
     return np.arctan2(mean[:, 1], mean[:, 0])
 
 
+class HoldFilter:
+    """The fusion one window at a time (module doc), as ``workbench infer --stream`` runs it; ``fuse_heading`` is this
+    filter run over a walk."""
+
+    def __init__(self, tau_s: float = DEFAULT_TAU_S) -> None:
+        if not tau_s > 0:
+            raise ValueError(f"the hold's time constant must be positive, got {tau_s!r} s")
+        self.tau_s, self.acc, self.hold, self.t_last = float(tau_s), 0j, 0.0, None
+
+    def step(self, v: np.ndarray, psi: float, t: float) -> tuple[np.ndarray, float]:
+        """Window velocity ``v`` (D >= 2) m/s, the phone's heading ``psi`` rad over the window, its centre time ``t``
+        s -> (v' (D,), the hold h rad)."""
+        v = np.asarray(v, dtype=np.float64)
+        speed = float(np.hypot(v[0], v[1]))
+        decay = 1.0 if self.t_last is None else float(np.exp(-(t - self.t_last) / self.tau_s))
+        self.t_last = t
+        self.acc = decay * self.acc + speed * np.exp(1j * (np.arctan2(v[1], v[0]) - psi))
+        if abs(self.acc) > 0:  # no speed yet: the phone's heading as it is
+            self.hold = float(np.angle(self.acc))
+        out = v.copy()
+        out[0], out[1] = speed * np.cos(psi + self.hold), speed * np.sin(psi + self.hold)
+        return out, self.hold
+
+
 def fuse_heading(v: np.ndarray, psi: np.ndarray, tau: np.ndarray, tau_s: float = DEFAULT_TAU_S
                  ) -> tuple[np.ndarray, np.ndarray]:
     """The model's window velocities ``v`` (K, D >= 2) along the phone's headings ``psi`` (K,) rad, turned by the
     hold (module doc), for windows at times ``tau`` (K,) s. Returns (v' (K, D), the hold h (K,) rad)."""
-    if tau_s <= 0:
-        raise ValueError(f"the hold's time constant must be positive, got {tau_s!r} s")
+    f = HoldFilter(tau_s)
     v = np.asarray(v, dtype=np.float64)
-    speed = np.linalg.norm(v[:, :2], axis=1)
-    rel = speed * np.exp(1j * (np.arctan2(v[:, 1], v[:, 0]) - psi))
-    decay = np.exp(-np.diff(np.asarray(tau, dtype=np.float64), prepend=tau[0]) / tau_s) if len(v) else np.zeros(0)
-    acc, hold, last = 0j, np.zeros(len(v)), 0.0
+    out, hold = v.copy(), np.zeros(len(v))
     for k in range(len(v)):
-        acc = decay[k] * acc + rel[k]
-        last = float(np.angle(acc)) if abs(acc) > 0 else last   # no speed yet: the phone's heading as it is
-        hold[k] = last
-    out = v.copy()
-    out[:, 0], out[:, 1] = speed * np.cos(psi + hold), speed * np.sin(psi + hold)
+        out[k], hold[k] = f.step(v[k], float(psi[k]), float(tau[k]))
     return out, hold

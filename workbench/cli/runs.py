@@ -192,8 +192,9 @@ class InferArgs:
     out: Path | None = None
     """Output folder (--data) or CSV (--stream)."""
     heading_fusion: float | None = None
-    """With --data: walk the model's speeds along the phone's own heading, turned by the hold its directions give over
-    this many seconds (ckanio/eval/heading_fusion.py; 15 is the documented choice). Off: the model's directions."""
+    """Walk the model's speeds along the phone's own heading, turned by the hold its directions give over this many
+    seconds (ckanio/eval/heading_fusion.py; 15 is the documented choice; causal, so --stream runs it too). Off: the
+    model's directions."""
     quiet: bool = False
     """No progress output."""
 
@@ -205,10 +206,9 @@ class InferArgs:
         if (self.data is None) == (self.stream is None):
             raise UsageError("workbench infer takes one of --data KIND:PATH (a dataset) or --stream FILE.csv (raw IMU)")
         if self.stream is not None:
-            if self.heading_fusion is not None:
-                raise UsageError("--heading-fusion is for --data (a dataset); the stream walks the model's directions")
             out = self.out or self.stream.with_name(self.stream.stem + "_trajectory.csv")
-            n = infer_stream(self.run, read_imu_csv(self.stream), out, self.backend, self.quiet, where=str(self.stream))
+            n = infer_stream(self.run, read_imu_csv(self.stream), out, self.backend, self.quiet, where=str(self.stream),
+                             heading_fusion_s=self.heading_fusion)
             print(f"wrote {n} window estimates (t, velocity, position from 0) to {out}")
             return 0
         out = self.out or DEFAULT_SESSIONS / f"{time.strftime('%Y%m%d-%H%M%S')}-infer-{self.run.name}"
