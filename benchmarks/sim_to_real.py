@@ -221,7 +221,7 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
         for model, wrapper in variants:
             for loss in method_losses(model, wrapper, models[0], losses):
                 name = model + (f" + {wrapper}" if wrapper else "") + ("" if loss == "mse" else f" {loss}")
-                walks, rig_walks, fused_walks, synth, t0 = {}, {}, {}, {}, time.monotonic()
+                walks, rig_walks, fused_walks, synth, fused_synth, t0 = {}, {}, {}, {}, {}, time.monotonic()
                 base = (f"{model}{WRAPPER_TAGS.get(wrapper, '')}-{world}" + ("" if loss == "mse" else f"-{loss}")
                         + walks_suffix(walks_n))
                 args = ["--data", f"synthetic:{data}", "--model", loss_model(model, loss), "--preset", "demo",
@@ -247,6 +247,10 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                             sh("infer", str(run), "--data", f"oxiod:{REAL}", "--heading-fusion", f"{fusion:g}", "--out",
                                str(fused))
                         fused_walks[str(seed)] = per_walk(fused)
+                        ev = run / "evaluations" / f"torch__test-split__fusion{fusion:g}s"   # its synthetic test walks
+                        if not (ev / "metrics.json").exists():
+                            sh("eval", str(run), "--backend", "torch", "--heading-fusion", f"{fusion:g}")
+                        fused_synth[str(seed)] = json.loads((ev / "metrics.json").read_text())["mean"]
                     synth[str(seed)] = json.loads((run / "metrics.json").read_text())["mean"]
                     results.setdefault("standing still", {"walks": standing_still(real)})
                     if rig and world == worlds[-1] and model != "pdr":  # the Vicon rig's drift-free orientation: an upper bound
@@ -267,7 +271,8 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                     results[f"{name} / synthetic {world} (rig orientation)"] = {"walks": seed_mean(rig_walks)}
                 if fused_walks:
                     results[f"{name} + heading fusion {fusion:g} s / synthetic {world}"] = {
-                        "walks": seed_mean(fused_walks), "heading_fusion_s": fusion,
+                        "walks": seed_mean(fused_walks), "heading_fusion_s": fusion, "synthetic_test": {
+                            k: float(np.mean([m[k] for m in fused_synth.values()])) for k in fused_synth["0"]},
                         **({"seeds": fused_walks} if len(fused_walks) > 1 else {})}
     return results
 

@@ -134,3 +134,23 @@ def test_score_walks_and_the_demo_s_real_walk_line_give_both_from_one_pass(tiny_
     line = real_walk_line(tiny_run, REAL_DATA, walk[0])
     assert "x the distance" in line and "along the phone's heading (--heading-fusion 15)" in line, line
     assert f"{both['heading_fusion']['ate_yaw_aligned_m']:.1f} m" in line.split("heading-fusion 15)")[1]
+
+
+def test_eval_scores_the_test_split_fused_into_its_own_folder(tiny_run, tmp_path):
+    import shutil
+
+    from ckanio.storage.run_folder import read_predictions
+    from workbench.cli import main
+    run = tmp_path / "run"                                     # the shared run stays as it is
+    shutil.copytree(tiny_run, run, ignore=shutil.ignore_patterns("evaluations", "analysis*"))
+    tiny_run = run
+    assert main(["eval", str(tiny_run), "--backend", "torch", "--quiet"]) == 0
+    assert main(["eval", str(tiny_run), "--backend", "torch", "--heading-fusion", "15", "--quiet"]) == 0
+    plain, fused = tiny_run / "evaluations" / "torch__test-split", tiny_run / "evaluations" / "torch__test-split__fusion15s"
+    assert json.loads((fused / "evaluation.json").read_text())["heading_fusion_s"] == 15.0
+    assert "heading_fusion_s" not in json.loads((plain / "evaluation.json").read_text())
+    p, f = read_predictions(plain), read_predictions(fused)
+    name = sorted(p)[0]
+    np.testing.assert_allclose(f[name]["v_model"], p[name]["v_pred"], atol=1e-6)
+    assert json.loads((fused / "metrics.json").read_text())["mean"] != json.loads((plain / "metrics.json").read_text())["mean"]
+    assert main(["eval", str(tiny_run), "--heading-fusion", "0", "--quiet"]) == 2

@@ -44,6 +44,7 @@ from ckanio.storage.run_folder import (
 )
 from ckanio.utils.arrays import evenly_spaced
 from ckanio.utils.device import pick_device
+from ckanio.utils.errors import UsageError
 from ckanio.utils.progress import Progress, log
 
 
@@ -126,27 +127,35 @@ def mean_speed(windows: WindowSet) -> float:
     return float(np.mean(np.linalg.norm(windows.targets[:, :2], axis=1)))
 
 
-def evaluation_name(backend: str, data: str | None) -> str:
+def evaluation_name(backend: str, data: str | None, heading_fusion_s: float | None = None) -> str:
     """RUN/evaluations/<name>: the backend, and the data ("test-split" for the run's own walks, else the dataset's
-    folder name and a short hash of its identity, so two datasets of one folder name never share a folder)."""
+    folder name and a short hash of its identity, so two datasets of one folder name never share a folder); with heading
+    fusion a suffix "__fusion<T>s" (another method's scores, never in the same folder as the model's own)."""
+    suffix = "" if heading_fusion_s is None else f"__fusion{heading_fusion_s:g}s"
     if not data:
-        return f"{backend}__test-split"
+        return f"{backend}__test-split{suffix}"
     import hashlib
 
     from ckanio.data.dataset import dataset_identity
     ident = dataset_identity(data)
     slug = "".join(ch if ch.isalnum() or ch in "-_." else "-" for ch in Path(DataSpec.parse(data).path).name) or "data"
-    return f"{backend}__{slug}-{hashlib.sha1(ident.encode()).hexdigest()[:8]}"
+    return f"{backend}__{slug}-{hashlib.sha1(ident.encode()).hexdigest()[:8]}{suffix}"
 
 
 def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str = "auto",
-                 data: str | None = None, backend: str = "auto", into_run: bool = False) -> dict:
+                 data: str | None = None, backend: str = "auto", into_run: bool = False,
+                 heading_fusion_s: float | None = None) -> dict:
     """Score the best checkpoint of a run on its test split (read from config.json when not given).
     ``data`` reads the test walks from another dataset spec (a dataset that moved since training);
     ``backend`` is one of ckanio.deploy.backends.BACKENDS. Writes a new evaluation folder
     RUN/evaluations/<backend>__<data>/ (metrics.json, metrics.csv, predictions.h5, evaluation.json) and never
     changes what training wrote; ``into_run`` (the trainer's own evaluation only) writes into the run itself, the
-    evaluation that compare, table, the viewer and analyze read. The summary names the folder ("written_to")."""
+    evaluation that compare, table, the viewer and analyze read; ``heading_fusion_s``: the model's speeds along the
+    phone's heading (ckanio/eval/heading_fusion.py), recorded in evaluation.json and the folder's name. The summary
+    names the folder ("written_to")."""
+    if heading_fusion_s is not None and (into_run or not heading_fusion_s > 0):
+        raise UsageError("--heading-fusion needs a positive time constant in seconds (and is never the run's own "
+                         f"evaluation), got {heading_fusion_s!r}")
     run_dir = Path(run_dir)
     config = read_config(run_dir)
     cfg = ExperimentConfig.from_dict(config, str(run_dir / CONFIG))
@@ -162,8 +171,10 @@ def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str
     runner = Backend(model.to(dev), name, 1024 // cfg.windows.history, dev, run_dir / "export" / "model.onnx",
                      cfg.train.precision)  # the folded inference copy on every backend (ckanio/deploy/fold.py)
     log(f"evaluate with backend {name} ({why})", quiet)
-    results = evaluate_model(model, sequences, cfg.windows, device=device, quiet=quiet, windows=windows, backend=runner)
-    extra = {"model": cfg.model, "data": str(data or cfg.data), "backend": name}
+    results = evaluate_model(model, sequences, cfg.windows, device=device, quiet=quiet, windows=windows, backend=runner,
+                             heading_fusion_s=heading_fusion_s)
+    extra = {"model": cfg.model, "data": str(data or cfg.data), "backend": name,
+             **({"heading_fusion_s": heading_fusion_s} if heading_fusion_s is not None else {})}
     speed = config["data"].get("train_mean_speed_m_s")
     if speed is None:  # runs made before config.json recorded it: read the training split again
         train_seqs = load_dataset(spec or DataSpec.parse(run_data(run_dir, config)), names=config["data"]["split"]["train"],
@@ -176,7 +187,7 @@ def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str
         extra["eksa"] = diagnostic
     if into_run:
         return {**write_results(run_dir, results, extra), "written_to": str(run_dir)}
-    return write_evaluation(run_dir, evaluation_name(name, data), results, extra)
+    return write_evaluation(run_dir, evaluation_name(name, data, heading_fusion_s), results, extra)
 
 
 def write_evaluation(run_dir: Path, name: str, results: list[dict], extra: dict) -> dict:
@@ -194,6 +205,8 @@ def write_evaluation(run_dir: Path, name: str, results: list[dict], extra: dict)
         summary = write_results(tmp, results, extra)
         atomic_write_json(tmp / "evaluation.json", {"run": str(Path(run_dir).resolve()), "backend": extra["backend"],
                                                     "data": extra["data"], "name": name,
+                                                    **({"heading_fusion_s": extra["heading_fusion_s"]}
+                                                       if "heading_fusion_s" in extra else {}),
                                                     "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
         remove_owned(final, "evaluation")
         os.replace(tmp, final)

@@ -28,6 +28,9 @@ class EvalArgs:
     onnxruntime-int8 (both after `export --format onnx`; int8 is not exact: this is how to measure its ATE change)."""
     device: str = "auto"
     """auto, cpu or cuda."""
+    heading_fusion: float | None = None
+    """Score the model's speeds along the phone's own heading, turned by the hold its directions give over this many
+    seconds (ckanio/eval/heading_fusion.py, as `infer --heading-fusion`); the folder's name ends in __fusion<T>s."""
     quiet: bool = False
     """No progress output."""
 
@@ -35,7 +38,8 @@ class EvalArgs:
         from ckanio import evaluate_run
         from workbench.reports.tables import format_run
 
-        summary = evaluate_run(self.run, quiet=self.quiet, device=self.device, data=self.data, backend=self.backend)
+        summary = evaluate_run(self.run, quiet=self.quiet, device=self.device, data=self.data, backend=self.backend,
+                               heading_fusion_s=self.heading_fusion)
         out = Path(summary["written_to"])
         print(format_run(out))
         print(f"\nwrote {out} (backend {summary['backend']}; the run's own evaluation is unchanged)")
