@@ -17,35 +17,23 @@ takes its direction from the phone. Beside it standing still's ATE. Real walks o
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 import sys as _sys
-import time
-from pathlib import Path
 from pathlib import Path as _Path
 
 import numpy as np
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
-from machine import stamp  # noqa: E402  (the machine, measured in the same run)
-from gait_phase import inputs_missing, real_and_hand_held  # noqa: E402  (the same real and hand-held walks)
-from sim_to_real import ROOT  # noqa: E402
+from gait_phase import study  # noqa: E402  (the same real and hand-held walks, the same command line)
 
 MOVING_M_S = 0.3
 STRIDE = 10
 
 
-def _window_mean_angle(yaw: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
-    """(K,) the circular mean of ``yaw`` (N,) over each window [s, s + window), rad."""
-    c = np.concatenate([[0.0], np.cumsum(np.cos(yaw))])
-    s = np.concatenate([[0.0], np.cumsum(np.sin(yaw))])
-    return np.arctan2(s[starts + window] - s[starts], c[starts + window] - c[starts])
-
-
 def walk_headings(seq) -> dict:
     """One walk's rows (module doc)."""
     from ckanio.data.windows import window_targets
+    from ckanio.eval.heading_fusion import window_mean_direction
     from ckanio.eval.integrate import integrate_velocity
     from ckanio.eval.metrics import trajectory_metrics
     from ckanio.utils.geometry import device_heading, quat_rotate
@@ -62,7 +50,7 @@ def walk_headings(seq) -> dict:
         still, seq.p_world[frames, :2], seq.rate_hz)["ate_yaw_aligned_m"],
         "y_axis_horizontal_median": float(np.median(np.linalg.norm(y[:, :2], axis=1)))}
     for label, vec in (("twist", h), ("y axis", y)):
-        head = _window_mean_angle(np.arctan2(vec[:, 1], vec[:, 0]), starts, window)
+        head = window_mean_direction(vec[:, :2] / np.linalg.norm(vec[:, :2], axis=1, keepdims=True), starts, window)
         diff = np.angle(np.exp(1j * (walk_dir - head)))
         hold = float(np.angle(np.mean(np.exp(1j * diff[moving]))))
         dev = np.degrees(np.abs(np.angle(np.exp(1j * (diff[moving] - hold)))))
@@ -80,20 +68,9 @@ def dataset_headings(spec: str) -> dict:
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--versions", type=int, nargs="+", default=[5])
-    p.add_argument("--walks", type=int, default=12)
-    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "device_heading.json")
-    a = p.parse_args()
-    why = inputs_missing(a.versions)
-    if why:
-        print(why, file=sys.stderr)
+    out = study(__doc__.splitlines()[0], dataset_headings, [5], "device_heading.json", "ckanio-device-heading-")
+    if out is None:
         return 2
-    t0 = time.monotonic()
-    out = {"date": time.strftime("%Y-%m-%d"),
-           "datasets": real_and_hand_held(dataset_headings, a.versions, a.walks, "ckanio-device-heading-")}
-    out["seconds"] = round(time.monotonic() - t0, 1)
-    a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
     for name, walks in out["datasets"].items():
         print(name)
         for w, r in list(walks.items())[:6]:

@@ -36,42 +36,39 @@ def dataset_phases(spec: str) -> dict:
     return {"walks": walks, "phase_deg": float(np.degrees(np.angle(mean))), "coherence": float(abs(mean))}
 
 
-def inputs_missing(versions: list[int]) -> str | None:
-    """Why the real walks or a generator version are not there (the message the script exits 2 with), or None."""
-    from ckanio.data.synthetic.versions import VERSION_CONFIGS
-    if not REAL.is_dir():
-        return f"{REAL}: not found (the four OxIOD walks); nothing was run"
-    bad = [v for v in versions if v not in VERSION_CONFIGS]
-    return f"--versions: unknown generator version(s) {bad} (known: {sorted(VERSION_CONFIGS)})" if bad else None
-
-
-def real_and_hand_held(measure, versions: list[int], walks: int, prefix: str) -> dict:
-    """{dataset: measure(spec)} for the real walks on the rig's and the phone's orientation and, per generator version,
-    ``walks`` synthetic walks of 120 s with the phone in the hand only (seed 0, written to a temporary folder)."""
+def study(description: str, measure, versions: list[int], out_name: str, prefix: str) -> dict | None:
+    """The command line this script and device_heading.py share (--versions, --walks, --out): {dataset: measure(spec)}
+    for the real walks on the rig's and the phone's orientation and, per generator version, --walks synthetic walks of
+    120 s with the phone in the hand only (seed 0, in a temporary folder), stamped and written to --out; None (the
+    reason printed) where the real walks or a version are missing."""
     from ckanio.data.synthetic.generate import SynthConfig, write_dataset
-    out = {"real (rig orientation)": measure(f"oxiod-rig:{REAL}"), "real (phone orientation)": measure(f"oxiod:{REAL}")}
+    from ckanio.data.synthetic.versions import VERSION_CONFIGS
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("--versions", type=int, nargs="+", default=versions)
+    p.add_argument("--walks", type=int, default=12)
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / out_name)
+    a = p.parse_args()
+    bad = [v for v in a.versions if v not in VERSION_CONFIGS]
+    why = (f"{REAL}: not found (the four OxIOD walks); nothing was run" if not REAL.is_dir() else
+           f"--versions: unknown generator version(s) {bad} (known: {sorted(VERSION_CONFIGS)})" if bad else None)
+    if why:
+        print(why, file=sys.stderr)
+        return None
+    t0 = time.monotonic()
+    datasets = {"real (rig orientation)": measure(f"oxiod-rig:{REAL}"), "real (phone orientation)": measure(f"oxiod:{REAL}")}
     with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
-        for v in versions:
-            data = write_dataset(Path(tmp) / f"v{v}", walks, 0, SynthConfig.of(v, duration_s=120.0, placements=("handheld",)))
-            out[f"synthetic v{v}, hand-held"] = measure(f"synthetic:{data}")
+        for v in a.versions:
+            data = write_dataset(Path(tmp) / f"v{v}", a.walks, 0, SynthConfig.of(v, duration_s=120.0, placements=("handheld",)))
+            datasets[f"synthetic v{v}, hand-held"] = measure(f"synthetic:{data}")
+    out = {"date": time.strftime("%Y-%m-%d"), "datasets": datasets, "seconds": round(time.monotonic() - t0, 1)}
+    a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
     return out
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--versions", type=int, nargs="+", default=[4, 5])
-    p.add_argument("--walks", type=int, default=12)
-    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "gait_phase.json")
-    a = p.parse_args()
-    why = inputs_missing(a.versions)
-    if why:
-        print(why, file=sys.stderr)
+    out = study(__doc__.splitlines()[0], dataset_phases, [4, 5], "gait_phase.json", "ckanio-gait-phase-")
+    if out is None:
         return 2
-    t0 = time.monotonic()
-    out = {"date": time.strftime("%Y-%m-%d"),
-           "datasets": real_and_hand_held(dataset_phases, a.versions, a.walks, "ckanio-gait-phase-")}
-    out["seconds"] = round(time.monotonic() - t0, 1)
-    a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
     for name, d in out["datasets"].items():
         print(f"{name}: {d['phase_deg']:+.0f} deg (coherence {d['coherence']:.2f}); walks "
               + ", ".join(f"{w['phase_deg']:+.0f}" for w in d["walks"].values()))

@@ -55,6 +55,11 @@ class WindowConfig:
         return asdict(self)
 
 
+def input_channels(forward_axis: bool = False, device_heading: bool = False) -> int:
+    """A model input's channels: 6 (gyro, acc), 3 more for the forward axis, 3 more for the device's heading."""
+    return 6 + 3 * bool(forward_axis) + 3 * bool(device_heading)
+
+
 def require_window(seq: ImuSequence, window: int) -> None:
     """DataError naming the sequence's file when it cannot hold one window and its target."""
     if seq.n <= window:

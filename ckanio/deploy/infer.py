@@ -32,10 +32,11 @@ from ckanio.eval.evaluate import (
     trivial_baselines,
     write_results,
 )
+from ckanio.eval.heading_fusion import check_time_constant
 from ckanio.storage.atomic import atomic_text, atomic_write_bytes, atomic_write_json
 from ckanio.storage.ownership import check_output_dir, claim_dir
 from ckanio.storage.run_folder import CHECKPOINT, CONFIG, load_model, read_config
-from ckanio.utils.errors import OutputError, RunError, UsageError
+from ckanio.utils.errors import OutputError, RunError
 from ckanio.utils.progress import Progress, log
 
 
@@ -49,8 +50,7 @@ def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet:
     """Predict every sequence of ``data`` with the run's best model into the run-like folder ``out``;
     ``heading_fusion_s``: walk its speeds along the phone's heading (ckanio/eval/heading_fusion.py), recorded in the
     folder's config.json (``inference.heading_fusion_s``: another method, ckanio/study/identity.py)."""
-    if heading_fusion_s is not None and not heading_fusion_s > 0:
-        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, got {heading_fusion_s!r}")
+    check_time_constant(heading_fusion_s)
     run, out = Path(run), Path(out)
     config = read_config(run)
     cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))
@@ -116,8 +116,7 @@ def infer_stream(run: Path, samples: Iterable, out_csv: Path | None = None, back
     follows the run's rate rule (ckanio/deploy/stream_rate.py: resampled up, refused above the run's rate; ``where``
     names the stream in that error); ``heading_fusion_s``: the speeds along the phone's heading, causally as in batch
     (ckanio/eval/heading_fusion.py HoldFilter). Returns the number of window estimates."""
-    if heading_fusion_s is not None and not heading_fusion_s > 0:
-        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, got {heading_fusion_s!r}")
+    check_time_constant(heading_fusion_s)
     run = Path(run)
     config = read_config(run)
     cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))

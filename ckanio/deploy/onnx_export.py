@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ckanio.data.windows import input_channels
 from ckanio.deploy.quantize import INT8_FILE, int8_bytes
 from ckanio.storage.atomic import atomic_write_bytes
 from ckanio.storage.run_folder import CHECKPOINT, load_model, read_config
@@ -66,7 +67,7 @@ def export_onnx(run: Path, out_dir: Path) -> list[Path]:
     model = check_exportable(run).eval()
     cfg = read_config(run)
     window = cfg["windows"]["window"] * cfg["windows"].get("history", 1)
-    channels = input_channels(cfg["windows"])
+    channels = run_input_channels(cfg["windows"])
     from ckanio.deploy.fold import (
         inference_copy,  # the graph of the folded copy, checked against the original
     )
@@ -108,7 +109,7 @@ def int8_model(data: bytes, run: Path, cfg: dict, model: torch.nn.Module, window
         how = f"static QDQ, int8 weights and activations, ranges from {len(calibration)} training windows"
     try:
         int8 = int8_bytes(data, calibration)
-        diff = max_difference(int8, model, window, channels=input_channels(cfg["windows"]))
+        diff = max_difference(int8, model, window, channels=run_input_channels(cfg["windows"]))
     except Exception as e:  # ONNX Runtime's quantizer raises many kinds; the fp32 export stands
         why = f"{e.__class__.__name__}: {str(e).splitlines()[0][:160] if str(e) else ''}"
         warn(run, f"int8 export failed ({why}); model.onnx is written without model.int8.onnx")
@@ -137,10 +138,9 @@ def calibration_windows(run: Path, cfg: dict, n: int = 512) -> np.ndarray | None
     return x.numpy()
 
 
-def input_channels(windows: dict) -> int:
-    """The model input's channels from a run's config.json ``windows``: 6, plus 3 for the forward axis, plus 3 for the
-    device's heading."""
-    return 6 + 3 * bool(windows.get("forward_axis")) + 3 * bool(windows.get("device_heading"))
+def run_input_channels(windows: dict) -> int:
+    """The model input's channels from a run's config.json ``windows`` (ckanio/data/windows.py ``input_channels``)."""
+    return input_channels(windows.get("forward_axis", False), windows.get("device_heading", False))
 
 
 def onnx_bytes(model: torch.nn.Module, window: int, what: str = "ONNX export", channels: int = 6) -> bytes:

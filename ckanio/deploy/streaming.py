@@ -27,6 +27,7 @@ from typing import Iterator
 import numpy as np
 import torch
 
+from ckanio.data.windows import input_channels
 from ckanio.utils.errors import DataError
 from ckanio.utils.geometry import GRAVITY_M_S2, device_heading, quat_rotate
 
@@ -51,7 +52,7 @@ class StreamingOdometry:
         self.remove_gravity, self.backend, self.forward_axis = remove_gravity, backend, forward_axis
         self.device_heading = device_heading
         self.size = history * window + 1          # a window is read one sample after it is full (as in batch)
-        self.ring = np.zeros((self.size, 6 + 3 * forward_axis + 3 * device_heading), np.float32)
+        self.ring = np.zeros((self.size, input_channels(forward_axis, device_heading)), np.float32)
         self.times = np.zeros(window, np.float64)   # the last `window` timestamps (for the centre time)
         self.fusion = None                          # heading fusion (ckanio/eval/heading_fusion.py): the filter and
         if heading_fusion_s is not None:            # the phone's heading over the last `window + 1` samples

@@ -31,6 +31,7 @@ from ckanio.eval.evaluate import (
     trivial_baselines,
     write_results,
 )
+from ckanio.eval.heading_fusion import check_time_constant
 from ckanio.explain import attention_stats
 from ckanio.storage.atomic import atomic_write_json
 from ckanio.storage.ownership import claim_dir
@@ -153,9 +154,9 @@ def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str
     evaluation that compare, table, the viewer and analyze read; ``heading_fusion_s``: the model's speeds along the
     phone's heading (ckanio/eval/heading_fusion.py), recorded in evaluation.json and the folder's name. The summary
     names the folder ("written_to")."""
-    if heading_fusion_s is not None and (into_run or not heading_fusion_s > 0):
-        raise UsageError("--heading-fusion needs a positive time constant in seconds (and is never the run's own "
-                         f"evaluation), got {heading_fusion_s!r}")
+    check_time_constant(heading_fusion_s)
+    if heading_fusion_s is not None and into_run:
+        raise UsageError("heading fusion is never the run's own evaluation (workbench eval --heading-fusion)")
     run_dir = Path(run_dir)
     config = read_config(run_dir)
     cfg = ExperimentConfig.from_dict(config, str(run_dir / CONFIG))

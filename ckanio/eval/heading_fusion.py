@@ -36,14 +36,26 @@ from ckanio.utils.geometry import device_heading
 DEFAULT_TAU_S = 15.0
 
 
-def window_phone_heading(q_world_device: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
-    """(K,) rad: the circular mean of the phone's heading (geometry.device_heading) over each window
-    [s_k, s_k + window) of a walk with orientation ``q_world_device`` (N, 4)."""
-    h = device_heading(q_world_device)[:, :2]
-    c = np.concatenate([np.zeros((1, 2)), np.cumsum(h, axis=0)])
+def check_time_constant(tau_s: float | None) -> None:
+    """UsageError unless ``tau_s`` is None (no fusion) or a positive time constant in seconds: what every command
+    taking ``--heading-fusion`` checks before it reads or writes anything."""
+    if tau_s is not None and not tau_s > 0:
+        from ckanio.utils.errors import UsageError
+        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, got {tau_s!r}")
+
+
+def window_mean_direction(unit: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
+    """(K,) rad: the circular mean of horizontal unit vectors ``unit`` (N, 2) over each window [s_k, s_k + window)."""
+    c = np.concatenate([np.zeros((1, 2)), np.cumsum(unit, axis=0)])
     starts = np.asarray(starts)
     mean = c[starts + window] - c[starts]
     return np.arctan2(mean[:, 1], mean[:, 0])
+
+
+def window_phone_heading(q_world_device: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
+    """(K,) rad: the circular mean of the phone's heading (geometry.device_heading) over each window
+    [s_k, s_k + window) of a walk with orientation ``q_world_device`` (N, 4)."""
+    return window_mean_direction(device_heading(q_world_device)[:, :2], starts, window)
 
 
 class HoldFilter:
