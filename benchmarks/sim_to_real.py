@@ -162,12 +162,12 @@ def standing_still(run: Path) -> dict:
 
 
 def world_config(world: str):
-    """"v1" ... "v4": generator version N's world of walks of 120 s; "vN-handheld": the same with the phone in the
+    """"v1", "v2", ...: generator version N's world of walks of 120 s; "vN-handheld": the same with the phone in the
     hand only (the real walks' placement; a screen of what the placement mix costs)."""
     from ckanio.data.synthetic.generate import SynthConfig
     version, _, only = world.partition("-")
     if only not in ("", "handheld") or not (version[:1] == "v" and version[1:].isdigit()):
-        raise ValueError(f"world {world!r}: v1 ... v4, optionally -handheld")
+        raise ValueError(f"world {world!r}: vN (a generator version), optionally -handheld")
     extra = {"placements": ("handheld",)} if only else {}
     return SynthConfig.of(int(version[1:]), duration_s=120.0, **extra)
 

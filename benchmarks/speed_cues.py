@@ -22,8 +22,9 @@ statistics of ckanio/data/gait.py (4-s windows every 2 s):
                                             over the 1-s windows turning faster than 20 deg/s (a complex least-squares
                                             gain; 1 and 0 deg: a steady turn's acceleration is what v and omega say)
 
-Per user and for the world's hand-held windows, the gait by turn rate (``gait_by_turn``: median cadence, |acc| std and
-|gyro| RMS of the 4-s walking windows in each TURN_BINS bin of their turn rate).
+Per user and for the world's hand-held windows, the gait by turn rate (``gait_by_turn``: median speed, cadence, |acc|
+std and |gyro| RMS of the 4-s walking windows in each TURN_BINS bin of their turn rate); per user and for the whole
+world, the speed by the turn rate of 1-s windows (``speed_by_turn``: does the walker slow in turns?).
 
 With ``--runs``: for each trained run (its ``RUN-oxiod`` inference beside it, as benchmarks/sim_to_real.py names
 them), the distance it walks by the window's turn rate (|mean world-z gyro| over the window, deg/s, in TURN_BINS):
@@ -37,7 +38,10 @@ speed ratio": sum |v^| / sum |v| over all its windows (the window speeds alone: 
 window to window walks a shorter path at the same speeds); "real ATE split": per real walk the yaw-aligned ATE of
 the run's trajectory, of its window speeds along the true directions, and of the true speeds along its directions.
 
-    python benchmarks/speed_cues.py [--version 4] [--walks 30] [--runs RUN ...]   # a minute, +10 s a run, 2 cores
+    python benchmarks/speed_cues.py [--version 4] [--walks 30] [--runs RUN ...] [--heading-fusion T]
+                                                                        # a minute, +10 s a run, 2 cores
+
+``--heading-fusion T`` reads each run's real walks from its inference with heading fusion (RUN-oxiod-fused<T>).
 
 Writes benchmarks/speed_cues.json. Needs ../shared/data/oxiod_handheld. Diagnosis for issue "Real phones, round two"
 (docs/real-walks.md, "Round four").
@@ -63,6 +67,8 @@ REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
 SPEED_BAND_M_S = 0.1
 STRAIGHT_DEG_S = 10.0
 TURN_BINS = ((0, 10), (10, 20), (20, 35), (35, 60), (60, None))
+SPEED_TURN_BINS = ((0, 20), (20, 45), (45, 70), (70, None))
+"""The turn-rate bins (deg/s) of ``speed_by_turn``'s 1-s windows (a second turns faster than four)."""
 USERS = {"user 1": ("handheld_data1_imu2", "handheld_data1_imu3"),
          "user 2": ("multi-users_user2_imu4", "multi-users_user2_imu5")}
 AXES = {f"{sign}{name}": sign_v * np.eye(3)[i] for i, name in enumerate("xyz") for sign, sign_v in (("+", 1), ("-", -1))}
@@ -161,14 +167,37 @@ def bin_label(lo: float, hi: float | None) -> str:
 
 
 def gait_by_turn(g) -> dict:
-    """{bin label: median step_hz, acc_std_m_s2, gyro_rms_rad_s and the window count} of GaitWindows ``g``'s walking
-    windows by their turn rate."""
+    """{bin label: median speed_m_s, step_hz, acc_std_m_s2, gyro_rms_rad_s and the window count} of GaitWindows
+    ``g``'s walking windows by their turn rate (does the walker slow in turns, and step less?)."""
     ok = g.walking & np.isfinite(g.step_hz)
     out = {}
     for lo, hi in TURN_BINS:
         m = ok & (g.turn_deg_s >= lo) & (g.turn_deg_s < (hi or np.inf))
         out[bin_label(lo, hi)] = {"windows": int(m.sum()), **({k: float(np.median(getattr(g, k)[m])) for k in
-                                  ("step_hz", "acc_std_m_s2", "gyro_rms_rad_s")} if m.any() else {})}
+                                  ("speed_m_s", "step_hz", "acc_std_m_s2", "gyro_rms_rad_s")} if m.any() else {})}
+    return out
+
+
+def speed_by_turn(sequences, window_s: float = 1.0) -> dict:
+    """{bin: median speed (m/s), its ratio to the first bin's and the window count} over the 1-s walking windows
+    (true speed over 0.3 m/s) of ``sequences`` by their turn rate (|mean world-z gyro|, deg/s; SPEED_TURN_BINS): does
+    the walker slow in turns? (The world's rows take every placement: the speed and the turn are the body's.)"""
+    from ckanio.utils.geometry import quat_rotate
+    rows = []
+    for seq in sequences:
+        rate = 1.0 / float(np.median(np.diff(seq.t)))
+        n = int(round(window_s * rate))
+        wz = quat_rotate(seq.q_world_device, seq.gyro)[:, 2]
+        v = seq.v_world if seq.v_world is not None else np.gradient(seq.p_world, seq.t, axis=0)
+        speed = np.linalg.norm(v[:, :2], axis=1)
+        rows += [(abs(np.degrees(wz[a:a + n].mean())), speed[a:a + n].mean()) for a in range(0, len(seq.t) - n + 1, n)]
+    turn, speed = np.asarray(rows).T
+    out, first = {}, None
+    for lo, hi in SPEED_TURN_BINS:
+        m = (speed > 0.3) & (turn >= lo) & (turn < (hi or np.inf))
+        med = float(np.median(speed[m])) if m.any() else float("nan")
+        first = med if first is None else first
+        out[bin_label(lo, hi)] = {"windows": int(m.sum()), "speed_m_s": med, "ratio_to_straight": med / first}
     return out
 
 
@@ -219,23 +248,25 @@ def ate_split(predictions: dict, window: int) -> dict:
     return out
 
 
-def run_turns(run: Path) -> dict:
+def run_turns(run: Path, fusion_s: float | None = None) -> dict:
     """One run's rows (module doc, ``--runs``): the distance ratio by turn rate on the real walks (RUN-oxiod, and
     RUN-oxiod-rig where it exists) and on its synthetic test walks, the latter by placement, and its real path and speed
-    ratios."""
+    ratios; with ``fusion_s`` the real walks' rows from its inference with heading fusion (RUN-oxiod-fused<T>)
+    instead."""
     from ckanio.storage.run_folder import read_config, read_predictions, run_data
     window = int(read_config(run)["windows"]["window"])
-    real = read_predictions(run.parent / f"{run.name}-oxiod")
+    real_dir = run.parent / (f"{run.name}-oxiod" + ("" if fusion_s is None else f"-fused{fusion_s:g}"))
+    real = read_predictions(real_dir)
     out = {user: by_turn(real, window, walks) for user, walks in USERS.items()}
     out["real speed ratio"] = speed_ratio(real)
     out["real ATE split"] = ate_split(real, window)
     rig = run.parent / f"{run.name}-oxiod-rig"
-    if (rig / "metrics.json").exists():
+    if fusion_s is None and (rig / "metrics.json").exists():  # the rig rows are unfused: not mixed in
         real = read_predictions(rig)
         out.update({f"{user} (rig)": by_turn(real, window, walks) for user, walks in USERS.items()})
     import pandas as pd
     out["real path ratio"] = {str(r["sequence"]): float(r["path_ratio"])
-                              for _, r in pd.read_csv(run.parent / f"{run.name}-oxiod" / "metrics.csv").iterrows()}
+                              for _, r in pd.read_csv(real_dir / "metrics.csv").iterrows()}
     synth = read_predictions(run)
     out["synthetic test"] = by_turn(synth, window)
     out["synthetic test by placement"] = by_placement(synth, run_data(run))
@@ -247,6 +278,8 @@ def main() -> int:
     p.add_argument("--version", type=int, default=4, help="the synthetic generator version")
     p.add_argument("--walks", type=int, default=30, help="synthetic walks of 120 s (seed 0: the demo's world)")
     p.add_argument("--runs", type=Path, nargs="*", default=[], help="trained runs, each with RUN-oxiod beside it")
+    p.add_argument("--heading-fusion", type=float, default=None,
+                   help="read each run's real walks from its inference with heading fusion T s (RUN-oxiod-fused<T>)")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "speed_cues.json")
     a = p.parse_args()
     if not REAL.is_dir():
@@ -257,18 +290,25 @@ def main() -> int:
     from ckanio.data.synthetic.generate import SynthConfig, write_dataset
     with tempfile.TemporaryDirectory(prefix="ckanio-speed-cues-") as tmp:
         data = write_dataset(Path(tmp) / "world", a.walks, 0, SynthConfig.of(a.version, duration_s=120.0))
-        world = GaitWindows.concat([gait_windows(s) for s in load_dataset(f"synthetic:{data}")])
+        world_seqs = load_dataset(f"synthetic:{data}")
+        world = GaitWindows.concat([gait_windows(s) for s in world_seqs])
+        world_speed = speed_by_turn(world_seqs)
     handheld = world.placement == "handheld"
     world = GaitWindows(*(getattr(world, f)[handheld] for f in GaitWindows.__dataclass_fields__))
     real = {s.name: gait_windows(s) for s in load_dataset(f"oxiod:{REAL}")}
     res = {"world": f"generator v{a.version}, {a.walks} walks of 120 s, seed 0, hand-held walking windows",
            "speed_band_m_s": SPEED_BAND_M_S, "walks": cues(real, world)}
-    for seq in load_dataset(f"oxiod-rig:{REAL}"):
+    rig = load_dataset(f"oxiod-rig:{REAL}")  # the Vicon rig's drift-free orientation
+    for seq in rig:
         res["walks"][seq.name].update(lever(seq))
     res["gait_by_turn"] = {user: gait_by_turn(GaitWindows.concat([real[w] for w in walks]))
                            for user, walks in USERS.items()}
     res["gait_by_turn"]["world, hand-held"] = gait_by_turn(world)
-    res["runs"] = {r.name: run_turns(r) for r in a.runs}
+    res["speed_by_turn"] = {user: speed_by_turn([q for q in rig if q.name in walks]) for user, walks in USERS.items()}
+    res["speed_by_turn"]["world"] = world_speed
+    res["runs"] = {r.name: run_turns(r, a.heading_fusion) for r in a.runs}
+    if a.heading_fusion is not None:
+        res["real walks read"] = f"RUN-oxiod-fused{a.heading_fusion:g} (heading fusion {a.heading_fusion:g} s)"
     (a.out).write_text(json.dumps(stamp(res), indent=1) + "\n")
     for name, r in res["walks"].items():
         print(f"{name}: {r['speed_m_s']:.2f} m/s, {r['step_hz']:.2f} Hz (world {r['world_step_hz_median']:.2f}, "

@@ -19,10 +19,12 @@ REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "oxiod_h
 
 OLD_WORLDS = {(1, 0): "3b991002412921b4", (1, 7): "0c4f28e03ff3b299",
               (2, 0): "4d86724a60893322", (2, 7): "b36d98978893b77d",
-              (3, 0): "c1d411db7c436f28", (3, 7): "e9c887947bad9e0f"}
+              (3, 0): "c1d411db7c436f28", (3, 7): "e9c887947bad9e0f",
+              (4, 0): "e48f0f092d3d87b4", (4, 7): "cf70f2bb14a8727f",
+              (5, 0): "49e62951ef9a7cc5", (5, 7): "d9660116b7cc9288"}
 """sha256 (16 hex digits) of a 30-s walk's logged gyro, acc, orientation and ground-truth positions, measured on
-2026-12-17 before version 3 was added (versions 1 and 2) and before version 4 was (version 3): each version must
-write the same walks, bit for bit."""
+2026-12-17 before version 3 was added (versions 1 and 2) and before version 4 was (version 3), on 2026-12-18 before
+version 6 was (versions 4 and 5): each version must write the same walks, bit for bit."""
 
 
 @pytest.mark.parametrize("version, seed", sorted(OLD_WORLDS))
@@ -123,7 +125,7 @@ def realism(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("realism")
     ref, _ = dataset_gait(f"oxiod:{REAL}")
     out = {}
-    for v in (2, 3, 4):  # the demo's world: 30 walks of 120 s, seed 0 (benchmarks/realism.py)
+    for v in (2, 3, 4, 6, 7):  # the demo's world: 30 walks of 120 s, seed 0 (benchmarks/realism.py)
         root = write_dataset(tmp / f"v{v}", 30, 0, SynthConfig.of(v))
         g, _ = dataset_gait(f"synthetic:{root}")
         out[v] = (g, distances(g, ref))
@@ -131,8 +133,8 @@ def realism(tmp_path_factory):
 
 
 @pytest.mark.shared
-@pytest.mark.parametrize("version", [3, 4])
-def test_v3_and_v4_are_closer_to_the_real_walks_than_v2_on_every_figure(realism, version):
+@pytest.mark.parametrize("version", [3, 4, 6, 7])
+def test_v3_v4_v6_and_v7_are_closer_to_the_real_walks_than_v2_on_every_figure(realism, version):
     _, out = realism
     (_, d2), (_, d) = out[2], out[version]
     assert d["placements"] == d2["placements"] == "handheld"
@@ -141,8 +143,8 @@ def test_v3_and_v4_are_closer_to_the_real_walks_than_v2_on_every_figure(realism,
 
 
 @pytest.mark.shared
-@pytest.mark.parametrize("version", [3, 4])
-def test_v3_and_v4_step_band_gyro_and_turn_rate_meet_the_issues_bounds(realism, version):
+@pytest.mark.parametrize("version", [3, 4, 6, 7])
+def test_v3_v4_v6_and_v7_step_band_gyro_and_turn_rate_meet_the_issues_bounds(realism, version):
     ref, out = realism
     g, d = out[version]
     assert 0.5 <= d["step_power_gyro_ratio"] <= 2.0, d["step_power_gyro_ratio"]

@@ -61,3 +61,37 @@ def test_by_turn_bins_the_distance_and_the_heading_error_by_the_window_s_turn_ra
     assert straight["windows"] > 0 and straight["ratio"] == pytest.approx(0.7)
     assert straight["heading_err_deg"] == pytest.approx(30.0)
     assert sum(b["windows"] for b in got.values()) == n
+
+
+def test_gait_by_turn_gives_each_turn_bins_median_speed_of_its_walking_windows():
+    """A walker who slows from 0.8 to 0.5 m/s in turns over 60 deg/s: the bins say so; standing windows are left out."""
+    from ckanio.data.gait import GaitWindows
+    turn = np.array([5.0, 5.0, 5.0, 70.0, 70.0, 90.0, 5.0])
+    speed = np.array([0.8, 0.8, 0.9, 0.5, 0.5, 0.4, 0.0])
+    k = len(turn)
+    g = GaitWindows(walk=np.zeros(k), t_center_s=np.arange(k, dtype=float), speed_m_s=speed, step_hz=np.full(k, 1.5),
+                    acc_std_m_s2=np.full(k, 2.0), gyro_rms_rad_s=np.full(k, 1.0), turn_deg_s=turn,
+                    placement=np.array(["handheld"] * k), acc_psd=np.zeros((k, 2)), gyro_psd=np.zeros((k, 2)))
+    got = speed_cues.gait_by_turn(g)
+    straight, sharp = got[speed_cues.bin_label(*speed_cues.TURN_BINS[0])], got[speed_cues.bin_label(*speed_cues.TURN_BINS[-1])]
+    assert straight["windows"] == 3 and straight["speed_m_s"] == pytest.approx(0.8)
+    assert sharp["windows"] == 3 and sharp["speed_m_s"] == pytest.approx(0.5) and sharp["step_hz"] == 1.5
+
+
+def test_speed_by_turn_reads_a_walker_who_halves_their_speed_in_a_fast_turn():
+    """10 s straight at 0.8 m/s, then 10 s at 0.4 m/s turning 80 deg/s: the 1-s windows say so, from the world-z gyro
+    and the ground truth; a phone rolled about its forward axis reads the same (the gyro is turned to the world)."""
+    from ckanio.data.sequence import ImuSequence
+    from ckanio.utils.geometry import quat_from_rotvec
+    rate = 100.0
+    t = np.arange(2000) / rate
+    turning = t >= 10.0
+    yaw_rate = np.where(turning, np.radians(80.0), 0.0)
+    q = quat_from_rotvec(np.tile([0.3, 0.0, 0.0], (len(t), 1)))  # device -> world, rolled, not turning (the gyro alone is read)
+    gyro = np.stack([np.zeros_like(t), np.sin(0.3) * yaw_rate, np.cos(0.3) * yaw_rate], axis=1)  # world z in device axes
+    v = np.stack([np.where(turning, 0.4, 0.8), np.zeros_like(t), np.zeros_like(t)], axis=1)
+    seq = ImuSequence("w", t, gyro, np.zeros_like(gyro), q, np.cumsum(v, axis=0) / rate, v)
+    got = speed_cues.speed_by_turn([seq])
+    first, last = (got[speed_cues.bin_label(*b)] for b in (speed_cues.SPEED_TURN_BINS[0], speed_cues.SPEED_TURN_BINS[-1]))
+    assert first["windows"] == 10 and first["speed_m_s"] == pytest.approx(0.8) and first["ratio_to_straight"] == 1.0
+    assert last["windows"] == 10 and last["ratio_to_straight"] == pytest.approx(0.5)

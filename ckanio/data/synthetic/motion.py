@@ -8,7 +8,20 @@ Everything is built at the velocity level and is smooth (Gaussian-filtered targe
 are mutually consistent; strapdown integration of the resulting IMU reproduces ``p_world``
 (tests/test_synthetic_physics.py states the tolerance).
 
-Five worlds (``SynthConfig.version``):
+Seven worlds (``SynthConfig.version``):
+
+Version 7 (round seven): version 6 with a wider spread of hands: the hand's transmissibility times a factor of
+0.5-2 (walkers.py); the same walkers, paths, slowing and placements as version 6 otherwise.
+
+Version 6 (issue "Real phones, round two", round seven): version 5 with walkers who slow in turns and keep stepping.
+In a turn of rate w (rad/s) the walker goes at s(t) = v(t) / (1 + c w(t)^2) (c the walker's turn slowing,
+walkers.py; the factor smoothed over TURN_SLOWING_SMOOTH_S), while the gait (cadence, step length, bounce, the gait
+intensity) keeps to v(t): the steps of a turn are as many and as hard as those of a straight stretch, but they go
+less far. On the real walks user 2 does just this (0.79 of the straight speed at 45-70 deg/s, 0.56 above, the
+same |acc| std and cadence; walkers.py), and a model whose world walks every turn at full speed over-walks them
+(docs/walking-short.md, rounds six and seven). The surge swings with the speed s walked. Every draw of version 5 is kept in
+its order (c comes from a stream spawned off the walk's generator, which leaves the walk's own stream as it was): the
+same walkers, paths, placements and headings as version 5.
 
 Version 5 (issue "Real phones, round two", round five): version 4 with the surge in the inverted pendulum's phase.
 The forward velocity is lowest when the centre of mass is highest (mid-stance) and highest at double support:
@@ -65,7 +78,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ckanio.data.synthetic.turning import path_targets
-from ckanio.data.synthetic.walkers import Walker, draw_walker
+from ckanio.data.synthetic.walkers import HAND_SPREAD, TURN_SLOWING, Walker, draw_walker
 from ckanio.utils.arrays import cumulative_trapezoid
 
 
@@ -94,6 +107,8 @@ STEP_EXPONENT_V3 = 0.7
 ``workbench data realism``), a local exponent of 0.18 at 0.8 m/s, where Grieve's law gives 0.58 and spread
 version 2's cadences over 1.1-1.9 Hz (real: 1.3-1.6). 0.7 sits between the two: the real walks' narrow band,
 and a cadence that still rises with speed as it does over a wider range of speeds than two walkers show."""
+TURN_SLOWING_SMOOTH_S = 0.3
+"""Version 6: the Gaussian sigma (s) of the turn's slowing factor: a walker eases into and out of a turn's speed."""
 SURGE_LAG_V5 = np.radians(10.0)
 """Version 5's surge lag behind the inverted pendulum's (rad): the real walks' forward acceleration leads the vertical
 by 78-80 deg at the step frequency, the pendulum's by 90 (module doc)."""
@@ -106,7 +121,7 @@ class BodyMotion:
     v_world: np.ndarray    # (N, 3) m/s
     a_world: np.ndarray    # (N, 3) m/s^2
     heading: np.ndarray    # (N,) rad, walking direction about world z
-    speed: np.ndarray      # (N,) m/s, horizontal body speed without gait surge
+    speed: np.ndarray      # (N,) m/s, horizontal body speed without gait surge (version 6: slowed in turns)
     step_phase: np.ndarray  # (N,) rad, 2*pi per step
     walking: np.ndarray    # (N,) 0..1, gait intensity
     bounce_z: np.ndarray | None = None
@@ -194,9 +209,18 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
 
     walking = np.clip(speed / 0.3, 0.0, 1.0)
     walking = walking * walking * (3 - 2 * walking)  # smoothstep: gait fades out when stopping
+    walked = None
+    if version >= 6:  # the walker slows in turns, stepping as at full speed (module doc); a stream of its own
+        aux = rng.spawn(1)[0]
+        walker = replace(walker, turn_slowing=float(aux.uniform(*TURN_SLOWING)))
+        walked = speed * turn_slowing(turn_rate, walker.turn_slowing, rate_hz)
+        if version >= 7:  # a wider spread of hands (walkers.py), from the same stream after the slowing
+            m = float(np.exp(aux.uniform(*np.log(HAND_SPREAD))))
+            walker = replace(walker, transmissibility=walker.transmissibility * m, hand_spread=m)
     if version >= 2:
         body = _gait_v2(t, dt, speed, heading, walking, stature, rng, segments,
-                        STEP_EXPONENT if version == 2 else STEP_EXPONENT_V3, pendulum_surge=version >= 5)
+                        STEP_EXPONENT if version == 2 else STEP_EXPONENT_V3, pendulum_surge=version >= 5,
+                        walked=walked)
         return replace(body, walker=walker)
     personal = rng.uniform(-0.1, 0.1)  # each walker has their own cadence
     step_freq = 1.5 + 0.8 * np.clip((speed - 0.3) / 1.7, 0.0, 1.0) + personal
@@ -217,10 +241,18 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
                       speed=speed, step_phase=step_phase, walking=walking, segments=segments)
 
 
+def turn_slowing(turn_rate: np.ndarray, c: float, rate_hz: float) -> np.ndarray:
+    """(N,) version 6's speed factor 1 / (1 + c w^2) for the turn rate w (rad/s), smoothed over
+    TURN_SLOWING_SMOOTH_S (module doc)."""
+    return gaussian_smooth(1.0 / (1.0 + c * turn_rate ** 2), TURN_SLOWING_SMOOTH_S * rate_hz)
+
+
 def _gait_v2(t, dt, speed, heading, walking, stature, rng, segments, step_exponent=STEP_EXPONENT,
-             pendulum_surge: bool = False) -> BodyMotion:
+             pendulum_surge: bool = False, walked: np.ndarray | None = None) -> BodyMotion:
     """Version 2's gait on top of the speed and heading profiles (module doc); version 3 passes its step exponent,
-    version 5 ``pendulum_surge`` (the surge in the inverted pendulum's phase)."""
+    version 5 ``pendulum_surge`` (the surge in the inverted pendulum's phase), version 6 ``walked``: the speed the
+    body goes at where it differs from the speed the gait keeps to (``speed``: cadence, step length, bounce)."""
+    walked = speed if walked is None else walked
     personal = rng.normal(1.0, 0.04)
     v_gait = np.maximum(speed, 0.35)  # cadence while slowing to a stop: the last steps, not infinitely long ones
     step_len = L_REF_M * (stature / 1.70) * v_gait ** step_exponent * personal
@@ -239,18 +271,18 @@ def _gait_v2(t, dt, speed, heading, walking, stature, rng, segments, step_expone
         swing, sway = -np.cos(step_phase - SURGE_LAG_V5), -np.sin(step_phase - SURGE_LAG_V5)
     else:
         swing, sway = np.sin(step_phase + 0.6), -np.cos(step_phase + 0.6)
-    v_fwd = speed + surge * speed * walking * swing
+    v_fwd = walked + surge * walked * walking * swing
     lat = rng.uniform(0.02, 0.04)
     v_lat = lat * walking * (omega / 2) * np.cos(step_phase / 2)
     # the displacements of the two oscillations (amplitude and rate slowly varying: d/dt of these is v_fwd - speed
     # and v_lat to first order)
-    trunk_sway = np.stack([surge * speed * walking * sway / omega,
+    trunk_sway = np.stack([surge * walked * walking * sway / omega,
                            lat * walking * np.sin(step_phase / 2)], axis=1)
     c, s = np.cos(heading), np.sin(heading)
     v_world = np.stack([c * v_fwd - s * v_lat, s * v_fwd + c * v_lat, v_up], axis=1)
     a_world = np.gradient(v_world, dt, axis=0, edge_order=2)
     p_world = cumulative_trapezoid(v_world, dt=dt)
     p_world[:, 2] += 1.0
-    return BodyMotion(t=t, p_world=p_world, v_world=v_world, a_world=a_world, heading=heading, speed=speed,
+    return BodyMotion(t=t, p_world=p_world, v_world=v_world, a_world=a_world, heading=heading, speed=walked,
                       step_phase=step_phase, walking=walking, bounce_z=bounce, trunk_sway=trunk_sway,
                       segments=segments)

@@ -34,6 +34,10 @@ VERSION_CONFIGS[4] = {**VERSION_CONFIGS[3], "motion": dict(_MOTION_COMMON), "noi
 """Version 4 is version 3's configuration; its hand passes on only a part of the trunk's motion (walkers.py, hand.py)."""
 VERSION_CONFIGS[5] = {**VERSION_CONFIGS[4], "motion": dict(_MOTION_COMMON), "noise": dict(VERSION_CONFIGS[4]["noise"])}
 """Version 5 is version 4's configuration; its surge is in the inverted pendulum's phase (motion.py)."""
+VERSION_CONFIGS[6] = {**VERSION_CONFIGS[5], "motion": dict(_MOTION_COMMON), "noise": dict(VERSION_CONFIGS[5]["noise"])}
+"""Version 6 is version 5's configuration; its walkers slow in turns and keep stepping (motion.py, walkers.py)."""
+VERSION_CONFIGS[7] = {**VERSION_CONFIGS[6], "motion": dict(_MOTION_COMMON), "noise": dict(VERSION_CONFIGS[6]["noise"])}
+"""Version 7 is version 6's configuration; its hands pass on a wider spread of the gait (walkers.py)."""
 
 
 def complete(d: dict) -> dict:

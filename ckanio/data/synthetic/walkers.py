@@ -22,6 +22,25 @@ version 3 walker was as steady as user 1, so a model trained there read user 1's
 the true distance). k spreads the acceleration per step over a wider band than the speed does, so that the step
 amplitude alone no longer tells the speed.
 
+Version 6 adds the walker's **turn slowing** c ~ U(0, 0.4) (rad/s)^-2: in a turn of rate w the walker goes at
+v / (1 + c w^2) of their speed v, while their steps keep the cadence and the bounce of v (motion.py). It is read from
+the shared walks (benchmarks/speed_cues_v6.json, ``speed_by_turn``: 1-s windows, the Vicon speed against the
+world-z gyro): user 2 goes at 0.93 / 0.79 / 0.56 of the straight speed at 20-45 / 45-70 / over 70 deg/s (c
+0.25-0.4) with the same |acc| std and cadence (``gait_by_turn``: 2.12 and 2.03 m/s^2, 1.56 and 1.53 Hz straight and
+at 35-60 deg/s), user 1 at 1.01 / 0.94 / 0.94 (c about 0.06); version 6's walkers at 0.96 / 0.86 / 0.84. Drawn from
+a stream of its own (motion.py), so version 6's walkers are version 5's with this one figure added.
+
+Version 7 widens how much of the gait the hand passes on: its transmissibility is version 6's k times a spread
+m, log-uniform over HAND_SPREAD = 0.5-2 (so k m spans 0.15-2: a phone held out steadily, or an arm that bounces
+with the steps). At the same speed (0.8 m/s) the two OxIOD users' |acc| std differ by 2.5x (0.81-0.87 against
+2.12-2.14 m/s^2), where version 6's hand-held walkers at that speed put them at the 11-16th and the 97-98th
+percentile: two walkers drawn from the real population would rarely sit at both ends, and a model trained there
+reads user 1's quiet hand as a slow walk (benchmarks/amplitude_probe_v6.json: the acceleration scaled by 1.5 takes
+its distance from 0.76-0.82 to 1.01-1.04). Drawn after the turn slowing from the same stream of its own
+(motion.py): version 7's walkers are version 6's with this one figure added. Measured, it did not pay: the v7-trained model still reads
+user 1 by the amplitude and ties v6's (docs/walking-short.md, round seven); v7 is kept so that the figure can be
+made again.
+
 Only the handheld placement reads posture, steadiness and transmissibility (the two users' data are handheld); the
 others follow version 2's geometry.
 """
@@ -40,6 +59,10 @@ UPRIGHT_TILT_DEG = (65.0, 90.0)
 STEADINESS = (0.6, 1.4)
 BOUNCE_GAIN = (0.9, 2.6)
 TRANSMISSIBILITY = (0.3, 1.0)
+TURN_SLOWING = (0.0, 0.4)
+"""Version 6: the range of a walker's turn slowing c, (rad/s)^-2 (module doc)."""
+HAND_SPREAD = (0.5, 2.0)
+"""Version 7: the range of the log-uniform factor m on the hand's transmissibility (module doc)."""
 POSTURES = ("flat", "upright")
 
 
@@ -58,11 +81,17 @@ class Walker:
     transmissibility: float | None = None
     """Version 4: how much of the trunk's translation the hand passes on, on top of ``bounce_gain`` (hand.py);
     None in version 3 (all of it)."""
+    turn_slowing: float | None = None
+    """Version 6: c, (rad/s)^-2: in a turn of rate w the walker goes at 1 / (1 + c w^2) of their speed, stepping as
+    at the full speed (module doc); None before version 6 (no slowing)."""
+    hand_spread: float | None = None
+    """Version 7: the factor m already in ``transmissibility`` (module doc); None before version 7."""
 
     def to_dict(self) -> dict:
         d = asdict(self)
-        if d["transmissibility"] is None:  # version 3's walkers are written as they were
-            d.pop("transmissibility")
+        for key in ("transmissibility", "turn_slowing", "hand_spread"):  # older walkers are written as they were
+            if d[key] is None:
+                d.pop(key)
         return d
 
 
