@@ -125,7 +125,7 @@ def realism(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("realism")
     ref, _ = dataset_gait(f"oxiod:{REAL}")
     out = {}
-    for v in (2, 3, 4, 6, 7):  # the demo's world: 30 walks of 120 s, seed 0 (benchmarks/realism.py)
+    for v in (2, 3, 4, 6, 7, 8):  # the demo's world: 30 walks of 120 s, seed 0 (benchmarks/realism.py)
         root = write_dataset(tmp / f"v{v}", 30, 0, SynthConfig.of(v))
         g, _ = dataset_gait(f"synthetic:{root}")
         out[v] = (g, distances(g, ref))
@@ -133,8 +133,8 @@ def realism(tmp_path_factory):
 
 
 @pytest.mark.shared
-@pytest.mark.parametrize("version", [3, 4, 6, 7])
-def test_v3_v4_v6_and_v7_are_closer_to_the_real_walks_than_v2_on_every_figure(realism, version):
+@pytest.mark.parametrize("version", [3, 4, 6, 7, 8])
+def test_v3_and_v4_and_v6_to_v8_are_closer_to_the_real_walks_than_v2_on_every_figure(realism, version):
     _, out = realism
     (_, d2), (_, d) = out[2], out[version]
     assert d["placements"] == d2["placements"] == "handheld"
@@ -143,7 +143,7 @@ def test_v3_v4_v6_and_v7_are_closer_to_the_real_walks_than_v2_on_every_figure(re
 
 
 @pytest.mark.shared
-@pytest.mark.parametrize("version", [3, 4, 6, 7])
+@pytest.mark.parametrize("version", [3, 4, 6, 7])  # v8 is outside (0.30x: walkers.py says why; not a default)
 def test_v3_v4_v6_and_v7_step_band_gyro_and_turn_rate_meet_the_issues_bounds(realism, version):
     ref, out = realism
     g, d = out[version]

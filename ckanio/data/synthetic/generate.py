@@ -17,7 +17,7 @@ import numpy as np
 from ckanio.data.formats.ronin import write_ronin
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.synthetic.motion import BodyMotion, MotionConfig, walker_motion
-from ckanio.data.synthetic.placement import hand_transmission, placement_schedule, shake_gain
+from ckanio.data.synthetic.placement import hand_rotation, hand_transmission, placement_schedule, shake_gain
 from ckanio.data.synthetic.versions import VERSION_CONFIGS, complete
 from ckanio.data.synthetic.sensor import (
     NoiseConfig,
@@ -117,7 +117,8 @@ class SyntheticSpec:
     version: int = GENERATOR_VERSION
     """Generator version (ckanio/data/synthetic/versions.py): 4 the default (version 3 with steadier hands), 5 version 4
     with the surge in the inverted pendulum's phase (as the real walks'), 6 version 5 with walkers who slow in turns
-    and keep stepping, 7 version 6 with a wider spread of hands, 3 the world first calibrated on the OxIOD walks, 2 the default before 2026-12-17."""
+    and keep stepping, 7 version 6 with a wider spread of hands, 8
+    version 6 with a wider spread of hands in rotation, 3 the world first calibrated on the OxIOD walks, 2 the default before 2026-12-17."""
 
     def folder_name(self, version: int | None = None) -> str:
         """A cache folder name that differs whenever the walks differ (so no cache is ever replaced); version 1's
@@ -183,7 +184,8 @@ def synthesize(seed: int, cfg: SynthConfig | None = None, name: str | None = Non
     gyro_m, acc_m, errors = corrupt(gyro_true, acc_true, dt, cfg.noise, rng)
     if cfg.version >= 2:
         shake_gyro, shake_acc = walking_vibration(body.walking * shake_gain(schedule, body.t), dt, cfg.noise, rng,
-                                                  hand_transmission(schedule, body.t, body.walker))
+                                                  hand_transmission(schedule, body.t, body.walker),
+                                                  hand_rotation(schedule, body.t, body.walker))
         gyro_m, acc_m = gyro_m + shake_gyro, acc_m + shake_acc
     q_game = game_rotation_vector(q_world_device, dt, cfg.noise, rng)
     return SyntheticRecording(name or f"synth_{seed:05d}", body, q_world_device, gyro_true, acc_true,

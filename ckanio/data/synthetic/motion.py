@@ -8,7 +8,10 @@ Everything is built at the velocity level and is smooth (Gaussian-filtered targe
 are mutually consistent; strapdown integration of the resulting IMU reproduces ``p_world``
 (tests/test_synthetic_physics.py states the tolerance).
 
-Seven worlds (``SynthConfig.version``):
+Eight worlds (``SynthConfig.version``):
+
+Version 8 (round seven): version 6 (not 7) with a wider spread of hands in rotation: its rocking and its shake's
+rotation times a factor of 0.35-1.4 (walkers.py); the same walkers, paths, slowing and placements as version 6 otherwise.
 
 Version 7 (round seven): version 6 with a wider spread of hands: the hand's transmissibility times a factor of
 0.5-2 (walkers.py); the same walkers, paths, slowing and placements as version 6 otherwise.
@@ -78,7 +81,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ckanio.data.synthetic.turning import path_targets
-from ckanio.data.synthetic.walkers import HAND_SPREAD, TURN_SLOWING, Walker, draw_walker
+from ckanio.data.synthetic.walkers import HAND_SPREAD, ROTATION_SPREAD, TURN_SLOWING, Walker, draw_walker
 from ckanio.utils.arrays import cumulative_trapezoid
 
 
@@ -214,9 +217,12 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
         aux = rng.spawn(1)[0]
         walker = replace(walker, turn_slowing=float(aux.uniform(*TURN_SLOWING)))
         walked = speed * turn_slowing(turn_rate, walker.turn_slowing, rate_hz)
-        if version >= 7:  # a wider spread of hands (walkers.py), from the same stream after the slowing
+        if version == 7:  # a wider spread of hands (walkers.py), from the same stream after the slowing
             m = float(np.exp(aux.uniform(*np.log(HAND_SPREAD))))
             walker = replace(walker, transmissibility=walker.transmissibility * m, hand_spread=m)
+        elif version >= 8:  # version 6's walkers, their hands spread in rotation (walkers.py; v7's spread not kept)
+            r = float(np.exp(aux.uniform(*np.log(ROTATION_SPREAD))))
+            walker = replace(walker, steadiness=walker.steadiness * r, rotation_spread=r)
     if version >= 2:
         body = _gait_v2(t, dt, speed, heading, walking, stature, rng, segments,
                         STEP_EXPONENT if version == 2 else STEP_EXPONENT_V3, pendulum_surge=version >= 5,

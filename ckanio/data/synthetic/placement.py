@@ -84,6 +84,14 @@ def hand_transmission(schedule: list[dict], t: np.ndarray, walker: Walker | None
     return _per_placement(schedule, t, {"handheld": walker.transmissibility})
 
 
+def hand_rotation(schedule: list[dict], t: np.ndarray, walker: Walker | None) -> np.ndarray | None:
+    """(N,) a version 8 walker's rotation spread where the phone is in the hand, 1 elsewhere: the factor on the shake's
+    rotation (walkers.py); None for other walkers."""
+    if walker is None or walker.rotation_spread is None:
+        return None
+    return _per_placement(schedule, t, {"handheld": walker.rotation_spread})
+
+
 def _lever(length: float, theta: np.ndarray) -> np.ndarray:
     """(N, 3) walker-frame offset of a point ``length`` below a pivot swung forward by ``theta``, from rest."""
     return length * np.stack([np.sin(theta), np.zeros_like(theta), 1 - np.cos(theta)], axis=1)

@@ -115,7 +115,8 @@ def _band_noise(n: int, dt: float, rng: np.random.Generator) -> np.ndarray:
 
 
 def walking_vibration(walking: np.ndarray, dt: float, cfg: NoiseConfig, rng: np.random.Generator,
-                      acc_gain: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                      acc_gain: np.ndarray | None = None,
+                      gyro_gain: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Version 2: the broadband shake of a carried phone while its carrier walks, (N, 3) gyro and acc to add.
 
     Real handheld walks (the realism report: OxIOD) show a floor of about 0.05 (m/s^2)^2/Hz in the |acc|
@@ -127,7 +128,9 @@ def walking_vibration(walking: np.ndarray, dt: float, cfg: NoiseConfig, rng: np.
     n = walking.shape[0]
     k = rng.uniform(0.5, 1.5) * walking[:, None]  # ``walking`` may carry the placement's gain (placement.SHAKE_GAIN)
     gyro, acc = k * cfg.vibration_gyro_rad_s * _band_noise(n, dt, rng), k * cfg.vibration_acc_m_s2 * _band_noise(n, dt, rng)
-    # version 4: a steady hand passes on only a part of the shake's translation, its rotation all of it (hand.py)
+    # version 4: a steady hand passes on only a part of the shake's translation, its rotation all of it (hand.py);
+    # version 8: the hand's own factor on the rotation (walkers.py)
+    gyro = gyro if gyro_gain is None else gyro * gyro_gain[:, None]
     return gyro, acc if acc_gain is None else acc * acc_gain[:, None]
 
 

@@ -38,6 +38,8 @@ VERSION_CONFIGS[6] = {**VERSION_CONFIGS[5], "motion": dict(_MOTION_COMMON), "noi
 """Version 6 is version 5's configuration; its walkers slow in turns and keep stepping (motion.py, walkers.py)."""
 VERSION_CONFIGS[7] = {**VERSION_CONFIGS[6], "motion": dict(_MOTION_COMMON), "noise": dict(VERSION_CONFIGS[6]["noise"])}
 """Version 7 is version 6's configuration; its hands pass on a wider spread of the gait (walkers.py)."""
+VERSION_CONFIGS[8] = {**VERSION_CONFIGS[6], "motion": dict(_MOTION_COMMON), "noise": dict(VERSION_CONFIGS[6]["noise"])}
+"""Version 8 is version 6's configuration; its hands spread wider in rotation (walkers.py)."""
 
 
 def complete(d: dict) -> dict:

@@ -41,6 +41,19 @@ its distance from 0.76-0.82 to 1.01-1.04). Drawn after the turn slowing from the
 user 1 by the amplitude and ties v6's (docs/walking-short.md, round seven); v7 is kept so that the figure can be
 made again.
 
+Version 8 branches from version 6 (not 7): a wider spread of hands in rotation. Its rocking (the steadiness) and the
+rotation of its shake are both times r, log-uniform over ROTATION_SPREAD = 0.35-1.4. OxIOD user 1's straight-walking
+|gyro| RMS (0.45-0.53 rad/s) sits at the 1st-3rd percentile of version 6's hand-held walkers (user 2's at the
+51st-56th; benchmarks/speed_cues_v6.json), and the v6-trained model walks user 1 further the more the phone rocks
+(benchmarks/amplitude_probe_v6.json: gyro x 0 walks 0.55 of the distance, x 2 0.81, as recorded 0.76). 0.35-1.4
+puts user 1 at the 16-24th and user 2 at the 83-86th percentile (0.35-1 would put user 2 at the 91-95th). Drawn
+second from version 6's stream of its own, after the turn slowing (motion.py). Measured (docs/walking-short.md, round seven): the
+v8-trained polar head with heading fusion walks 0.83/0.88 of user 1's two walks (v6 0.76/0.81), and a phone that does
+not turn at all walks 0.71 of user 1's first (v6 0.55): the rocking weighs less. But v8 fails one of the issue's realism
+bounds: its step-band |gyro| power is 0.30x the real walks' (the bound is within 2x; v6 0.70x), whose average is
+user 2's rocking; wider ranges that keep the bound (0.5-2: 0.58x, screened on 30 walks) leave user 1 at the
+3rd-11th percentile again. So v8 is a measurement, not a candidate default.
+
 Only the handheld placement reads posture, steadiness and transmissibility (the two users' data are handheld); the
 others follow version 2's geometry.
 """
@@ -63,6 +76,8 @@ TURN_SLOWING = (0.0, 0.4)
 """Version 6: the range of a walker's turn slowing c, (rad/s)^-2 (module doc)."""
 HAND_SPREAD = (0.5, 2.0)
 """Version 7: the range of the log-uniform factor m on the hand's transmissibility (module doc)."""
+ROTATION_SPREAD = (0.35, 1.4)
+"""Version 8: the range of the log-uniform factor r on the hand's rotation: its rocking and its shake (module doc)."""
 POSTURES = ("flat", "upright")
 
 
@@ -85,11 +100,15 @@ class Walker:
     """Version 6: c, (rad/s)^-2: in a turn of rate w the walker goes at 1 / (1 + c w^2) of their speed, stepping as
     at the full speed (module doc); None before version 6 (no slowing)."""
     hand_spread: float | None = None
-    """Version 7: the factor m already in ``transmissibility`` (module doc); None before version 7."""
+    """Version 7: the factor m already in ``transmissibility`` (module doc); None elsewhere."""
+    rotation_spread: float | None = None
+    """Version 8: the factor r on the hand's rotation, already in ``steadiness`` (the rocking) and read by the shake
+    (placement.hand_rotation); None elsewhere."""
 
     def to_dict(self) -> dict:
         d = asdict(self)
-        for key in ("transmissibility", "turn_slowing", "hand_spread"):  # older walkers are written as they were
+        # older walkers are written as they were
+        for key in ("transmissibility", "turn_slowing", "hand_spread", "rotation_spread"):
             if d[key] is None:
                 d.pop(key)
         return d

@@ -1,7 +1,8 @@
-"""Generator v6 and v7 (motion.py, walkers.py; issue "Real phones, round two", round seven). v6: version 5's walkers,
+"""Generators v6, v7 and v8 (motion.py, walkers.py; issue "Real phones, round two", round seven). v6: version 5's walkers,
 paths and placements, who slow in turns as 1 / (1 + c w^2) while their steps keep the cadence, bounce and intensity of
 the full speed; on hand-held walks that gives the real walks' speed by turn rate and leaves the step's |acc| as it was.
-v7: v6's walkers with the hand's transmissibility times a log-uniform 0.5-2, and nothing else changed."""
+v7: v6's walkers with the hand's transmissibility times a log-uniform 0.5-2, and nothing else changed. v8: v6's walkers
+(not v7's) with the hand's rocking and its shake's rotation times a log-uniform 0.35-1.4."""
 
 import hashlib
 
@@ -10,7 +11,7 @@ import pytest
 
 from ckanio.data.synthetic.generate import SynthConfig, synthesize
 from ckanio.data.synthetic.motion import MotionConfig, walker_motion
-from ckanio.data.synthetic.walkers import HAND_SPREAD, TURN_SLOWING
+from ckanio.data.synthetic.walkers import HAND_SPREAD, ROTATION_SPREAD, TURN_SLOWING
 
 RATE = 200.0
 
@@ -134,3 +135,34 @@ def test_the_hands_spread_reaches_the_device_as_m_times_the_trunks_translation()
     a6, a7 = r6.device.a_world[keep, 2], r7.device.a_world[keep, 2]
     m = r7.body.walker.hand_spread
     assert np.std(a7) / np.std(a6) == pytest.approx(m, rel=0.02)
+
+
+def test_version_8_is_version_6_with_a_wider_spread_of_hands_in_rotation():
+    """v6's walker and body, the steadiness times r; the translation (transmissibility, body) is v6's, not v7's."""
+    b6, b8 = (walker_motion(60.0, RATE, MotionConfig(), np.random.default_rng(9), version=v) for v in (6, 8))
+    for f in ("v_world", "heading", "step_phase", "speed"):
+        np.testing.assert_array_equal(getattr(b6, f), getattr(b8, f))
+    r = b8.walker.rotation_spread
+    assert ROTATION_SPREAD[0] <= r <= ROTATION_SPREAD[1] and b6.walker.rotation_spread is None
+    assert b8.walker.steadiness == pytest.approx(b6.walker.steadiness * r)
+    assert b8.walker.transmissibility == b6.walker.transmissibility and b8.walker.hand_spread is None
+    assert b8.walker.turn_slowing == b6.walker.turn_slowing
+    assert "rotation_spread" not in b6.walker.to_dict() and b8.walker.to_dict()["rotation_spread"] == r
+
+
+def test_the_rotation_spread_scales_the_hands_rocking_and_its_shake():
+    """An independent reading: with the phone in the hand, the rotation about the walker's frame (the rocking) is r
+    times v6's, and so is the shake (what the logged gyro adds to the noise-free one, less the sensor's errors)."""
+    r6, r8 = (synthesize(5, SynthConfig.of(v, duration_s=40.0, placements=("handheld",))) for v in (6, 8))
+    r = r8.body.walker.rotation_spread
+    keep = slice(int(8 * RATE), None)
+    turn = np.stack([np.zeros_like(r6.body.heading), np.zeros_like(r6.body.heading),
+                     np.gradient(r6.body.heading, 1 / RATE)], axis=1)  # the body's own turn, world z
+    from ckanio.utils.geometry import quat_conj, quat_rotate
+    rock6 = r6.gyro_true - quat_rotate(quat_conj(r6.q_world_device), turn)
+    rock8 = r8.gyro_true - quat_rotate(quat_conj(r8.q_world_device), turn)
+    ratio = np.linalg.norm(rock8[keep], axis=1).std() / np.linalg.norm(rock6[keep], axis=1).std()
+    assert ratio == pytest.approx(r, rel=0.15)  # small rotations: the rate scales with the amplitude
+    shake6 = np.linalg.norm(r6.gyro_meas - r6.gyro_true, axis=1)[keep]
+    shake8 = np.linalg.norm(r8.gyro_meas - r8.gyro_true, axis=1)[keep]
+    assert np.sqrt((shake8 ** 2).mean()) / np.sqrt((shake6 ** 2).mean()) == pytest.approx(r, rel=0.05)
