@@ -109,12 +109,18 @@ def test_version_6_writes_its_hand_held_walk_bit_for_bit():
     assert _hash(synthesize(0, SynthConfig.of(6, duration_s=30.0, placements=("handheld",)))) == V6_HANDHELD
 
 
+def _v6_and(version: int):
+    """The bodies of one walk in v6 and in ``version``, checked to be the same body (path, slowing, steps)."""
+    b6, b = (walker_motion(60.0, RATE, MotionConfig(), np.random.default_rng(9), version=v) for v in (6, version))
+    for f in ("v_world", "heading", "step_phase", "speed"):
+        np.testing.assert_array_equal(getattr(b6, f), getattr(b, f))
+    return b6, b
+
+
 def test_version_7_is_version_6_with_a_wider_spread_of_hands():
     """The same walker but for the factor m on the transmissibility; the same body (path, slowing, steps); a phone in
     the hand passes on m times the trunk's translation (its step-band |acc| scales with m, the gyro not at all)."""
-    b6, b7 = (walker_motion(60.0, RATE, MotionConfig(), np.random.default_rng(9), version=v) for v in (6, 7))
-    for f in ("v_world", "heading", "step_phase", "speed"):
-        np.testing.assert_array_equal(getattr(b6, f), getattr(b7, f))
+    b6, b7 = _v6_and(7)
     m = b7.walker.hand_spread
     assert HAND_SPREAD[0] <= m <= HAND_SPREAD[1] and b6.walker.hand_spread is None
     assert b7.walker.transmissibility == pytest.approx(b6.walker.transmissibility * m)
@@ -139,9 +145,7 @@ def test_the_hands_spread_reaches_the_device_as_m_times_the_trunks_translation()
 
 def test_version_8_is_version_6_with_a_wider_spread_of_hands_in_rotation():
     """v6's walker and body, the steadiness times r; the translation (transmissibility, body) is v6's, not v7's."""
-    b6, b8 = (walker_motion(60.0, RATE, MotionConfig(), np.random.default_rng(9), version=v) for v in (6, 8))
-    for f in ("v_world", "heading", "step_phase", "speed"):
-        np.testing.assert_array_equal(getattr(b6, f), getattr(b8, f))
+    b6, b8 = _v6_and(8)
     r = b8.walker.rotation_spread
     assert ROTATION_SPREAD[0] <= r <= ROTATION_SPREAD[1] and b6.walker.rotation_spread is None
     assert b8.walker.steadiness == pytest.approx(b6.walker.steadiness * r)
