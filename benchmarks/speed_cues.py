@@ -182,14 +182,13 @@ def speed_by_turn(sequences, window_s: float = 1.0) -> dict:
     """{bin: median speed (m/s), its ratio to the first bin's and the window count} over the 1-s walking windows
     (true speed over 0.3 m/s) of ``sequences`` by their turn rate (|mean world-z gyro|, deg/s; SPEED_TURN_BINS): does
     the walker slow in turns? (The world's rows take every placement: the speed and the turn are the body's.)"""
+    from ckanio.data.windows import frame_velocity
     from ckanio.utils.geometry import quat_rotate
     rows = []
     for seq in sequences:
-        rate = 1.0 / float(np.median(np.diff(seq.t)))
-        n = int(round(window_s * rate))
+        n = int(round(window_s * seq.rate_hz))
         wz = quat_rotate(seq.q_world_device, seq.gyro)[:, 2]
-        v = seq.v_world if seq.v_world is not None else np.gradient(seq.p_world, seq.t, axis=0)
-        speed = np.linalg.norm(v[:, :2], axis=1)
+        speed = np.linalg.norm(frame_velocity(seq, 2), axis=1)
         rows += [(abs(np.degrees(wz[a:a + n].mean())), speed[a:a + n].mean()) for a in range(0, len(seq.t) - n + 1, n)]
     turn, speed = np.asarray(rows).T
     out, first = {}, None

@@ -81,7 +81,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ckanio.data.synthetic.turning import path_targets
-from ckanio.data.synthetic.walkers import HAND_SPREAD, ROTATION_SPREAD, TURN_SLOWING, Walker, draw_walker
+from ckanio.data.synthetic.walkers import Walker, draw_walker, with_later_figures
 from ckanio.utils.arrays import cumulative_trapezoid
 
 
@@ -214,15 +214,8 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
     walking = walking * walking * (3 - 2 * walking)  # smoothstep: gait fades out when stopping
     walked = None
     if version >= 6:  # the walker slows in turns, stepping as at full speed (module doc); a stream of its own
-        aux = rng.spawn(1)[0]
-        walker = replace(walker, turn_slowing=float(aux.uniform(*TURN_SLOWING)))
+        walker = with_later_figures(walker, rng.spawn(1)[0], version)
         walked = speed * turn_slowing(turn_rate, walker.turn_slowing, rate_hz)
-        if version == 7:  # a wider spread of hands (walkers.py), from the same stream after the slowing
-            m = float(np.exp(aux.uniform(*np.log(HAND_SPREAD))))
-            walker = replace(walker, transmissibility=walker.transmissibility * m, hand_spread=m)
-        elif version >= 8:  # version 6's walkers, their hands spread in rotation (walkers.py; v7's spread not kept)
-            r = float(np.exp(aux.uniform(*np.log(ROTATION_SPREAD))))
-            walker = replace(walker, steadiness=walker.steadiness * r, rotation_spread=r)
     if version >= 2:
         body = _gait_v2(t, dt, speed, heading, walking, stature, rng, segments,
                         STEP_EXPONENT if version == 2 else STEP_EXPONENT_V3, pendulum_surge=version >= 5,

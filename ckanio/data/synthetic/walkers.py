@@ -60,7 +60,7 @@ others follow version 2's geometry.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -124,3 +124,17 @@ def draw_walker(rng: np.random.Generator, version: int = 3) -> Walker:
     bounce_gain = float(rng.uniform(*BOUNCE_GAIN))
     k = float(rng.uniform(*TRANSMISSIBILITY)) if version >= 4 else None
     return Walker(stature, speed, posture, tilt, steadiness, bounce_gain, k)
+
+
+def with_later_figures(walker: Walker, aux: np.random.Generator, version: int) -> Walker:
+    """Version 6 on: ``walker`` with the figures drawn from the walk's stream of its own (``aux``, spawned off the
+    walk's generator, which leaves that stream as it was): the turn slowing, then version 7's hand spread or
+    version 8's rotation spread (v8 branches from v6; module doc)."""
+    walker = replace(walker, turn_slowing=float(aux.uniform(*TURN_SLOWING)))
+    if version == 7:
+        m = float(np.exp(aux.uniform(*np.log(HAND_SPREAD))))
+        return replace(walker, transmissibility=walker.transmissibility * m, hand_spread=m)
+    if version >= 8:
+        r = float(np.exp(aux.uniform(*np.log(ROTATION_SPREAD))))
+        return replace(walker, steadiness=walker.steadiness * r, rotation_spread=r)
+    return walker
