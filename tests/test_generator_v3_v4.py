@@ -1,10 +1,9 @@
 """Generator v3 and v4 (walkers.py, turning.py, hand.py; issue "Real phones, round two"): the older worlds stay
-bit-identical, v3 is physically smooth (no attitude jumps), its population and paths are what the modules say, v4's
+the same (tests/walk_fingerprint.py), v3 is physically smooth (no attitude jumps), its population and paths are what the modules say, v4's
 hand absorbs the trunk's sway as hand.py says, and, with ../shared, the realism distances of v3 and v4 to the four
 real OxIOD handheld walks are below v2's on every figure, with the step-band |gyro| power within 2x of the real
 walks' and the turn-rate p90 within 25 %; v4 covers every real walker's |acc| std, v3 does not."""
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -14,26 +13,31 @@ from ckanio.data.gait import dataset_gait, gait_windows
 from ckanio.data.realism import DISTANCES, distances, matching_placements
 from ckanio.data.synthetic.generate import SynthConfig, synthesize, write_dataset
 from ckanio.data.synthetic.walkers import POSTURES, draw_walker
+from walk_fingerprint import assert_same_walk
 
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "oxiod_handheld"
 
-OLD_WORLDS = {(1, 0): "3b991002412921b4", (1, 7): "0c4f28e03ff3b299",
-              (2, 0): "4d86724a60893322", (2, 7): "b36d98978893b77d",
-              (3, 0): "c1d411db7c436f28", (3, 7): "e9c887947bad9e0f",
-              (4, 0): "e48f0f092d3d87b4", (4, 7): "cf70f2bb14a8727f",
-              (5, 0): "49e62951ef9a7cc5", (5, 7): "d9660116b7cc9288"}
-"""sha256 (16 hex digits) of a 30-s walk's logged gyro, acc, orientation and ground-truth positions, measured on
-2026-12-17 before version 3 was added (versions 1 and 2) and before version 4 was (version 3), on 2026-12-18 before
-version 6 was (versions 4 and 5): each version must write the same walks, bit for bit."""
+OLD_WORLDS = {(1, 0): [-0.345659312615, -0.143694782177, 0.289251142282, 12.97952549],
+              (1, 7): [0.467690961746, -0.568811386935, -0.298330406521, -0.904483466965],
+              (2, 0): [1.54844116701, -4.48614616638, -0.107750055344, 10.8982111376],
+              (2, 7): [-0.396768995679, -5.48158947032, -0.0466012474398, -4.99957195001],
+              (3, 0): [0.414288502056, -1.89557740902, -0.105442721072, 8.01286541935],
+              (3, 7): [-0.407890609772, -2.36822854228, 0.206370940122, 4.99967335725],
+              (4, 0): [0.625119146611, -6.56971545763, -0.0472882492724, 9.57021676646],
+              (4, 7): [0.00888234265801, 0.217490364974, 0.0343672746807, 0.0341874327515],
+              (5, 0): [0.625119146611, -5.70821425168, -0.0472882492724, 9.55466337051],
+              (5, 7): [0.00888234265801, 1.26825920124, 0.0343672746807, 0.0531615257354]}
+"""The fingerprint (tests/walk_fingerprint.py) of a 30-s walk's logged gyro, acc, orientation and ground-truth
+positions. Until 2026-12-18 these were sha256s of the bytes, taken before version 3 was added (versions 1 and 2),
+before version 4 was (version 3) and before version 6 was (versions 4 and 5); on 2026-12-24 another CPU rounded
+numpy's vectorised math otherwise and every byte hash differed, with the generator unchanged since (its v8 walks
+written by 3c6757d and by 35a6f75 are byte-identical on that machine). Fingerprints taken then, on that code: each
+version must write the same walks, within walk_fingerprint's tolerance."""
 
 
 @pytest.mark.parametrize("version, seed", sorted(OLD_WORLDS))
-def test_older_versions_write_the_same_walks_bit_for_bit(version, seed):
-    rec = synthesize(seed, SynthConfig.of(version, duration_s=30.0))
-    h = hashlib.sha256()
-    for a in (rec.gyro_meas, rec.acc_meas, rec.q_game, rec.body.p_world):
-        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
-    assert h.hexdigest()[:16] == OLD_WORLDS[(version, seed)]
+def test_older_versions_write_the_same_walks(version, seed):
+    assert_same_walk(synthesize(seed, SynthConfig.of(version, duration_s=30.0)), OLD_WORLDS[(version, seed)])
 
 
 def test_no_attitude_jumps_at_placement_changes():

@@ -4,7 +4,6 @@ the full speed; on hand-held walks that gives the real walks' speed by turn rate
 v7: v6's walkers with the hand's transmissibility times a log-uniform 0.5-2, and nothing else changed. v8: v6's walkers
 (not v7's) with the hand's rocking and its shake's rotation times a log-uniform 0.35-1.4."""
 
-import hashlib
 
 import numpy as np
 import pytest
@@ -12,6 +11,7 @@ import pytest
 from ckanio.data.synthetic.generate import SynthConfig, synthesize
 from ckanio.data.synthetic.motion import MotionConfig, walker_motion
 from ckanio.data.synthetic.walkers import HAND_SPREAD, ROTATION_SPREAD, TURN_SLOWING
+from walk_fingerprint import assert_same_walk
 
 RATE = 200.0
 
@@ -93,20 +93,14 @@ def test_hand_held_walks_slow_in_turns_as_the_real_walks_and_step_as_hard():
     assert acc6 == pytest.approx(acc5, rel=0.1)
 
 
-V6_HANDHELD = "71a38103b002059e"
-"""sha256 (16 hex digits) of v6's 30-s hand-held walk of seed 0 (logged gyro, acc, orientation, positions), measured
-on 2026-12-18 when version 7 was added: v6 must keep writing it."""
+V6_HANDHELD = [0.0132429272157, 3.24616846963, 0.731310061805, 9.19389215813]
+"""The fingerprint (tests/walk_fingerprint.py) of v6's 30-s hand-held walk of seed 0 (logged gyro, acc, orientation,
+positions): a sha256 of its bytes when version 7 was added (2026-12-18), a fingerprint since 2026-12-24 (another CPU
+rounds numpy's math otherwise; tests/test_generator_v3_v4.py): v6 must keep writing it."""
 
 
-def _hash(rec) -> str:
-    h = hashlib.sha256()
-    for a in (rec.gyro_meas, rec.acc_meas, rec.q_game, rec.body.p_world):
-        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
-    return h.hexdigest()[:16]
-
-
-def test_version_6_writes_its_hand_held_walk_bit_for_bit():
-    assert _hash(synthesize(0, SynthConfig.of(6, duration_s=30.0, placements=("handheld",)))) == V6_HANDHELD
+def test_version_6_writes_its_hand_held_walk():
+    assert_same_walk(synthesize(0, SynthConfig.of(6, duration_s=30.0, placements=("handheld",))), V6_HANDHELD)
 
 
 def _v6_and(version: int):
