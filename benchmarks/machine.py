@@ -30,6 +30,18 @@ def matmul_peak(dev: torch.device | None = None, n: int = 2048, repeats: int = 6
     return best
 
 
+def cpu_model() -> str:
+    """The CPU's model name (Linux /proc/cpuinfo; else the platform's processor) and the vector instructions torch's
+    kernels use here: two machines with other kernels round differently, so the same seeded training can end elsewhere."""
+    name = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            name = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), name)
+    except OSError:
+        pass
+    return f"{name}, {torch.backends.cpu.get_cpu_capability()}"
+
+
 def machine(threads: int | None = None) -> dict:
     """The machine now: date, fp32 matmul peak at ``threads`` (default: torch's count), load average."""
     old = torch.get_num_threads()
@@ -43,7 +55,7 @@ def machine(threads: int | None = None) -> dict:
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     return {"date": time.strftime("%Y-%m-%d %H:%M"), "matmul_peak_gflops": round(peak, 1), "threads": used,
             "cpu_count": os.cpu_count(), "load_average_1min": round(load[0], 2), "torch": torch.__version__,
-            "processor": platform.processor() or platform.machine()}
+            "processor": platform.processor() or platform.machine(), "cpu": cpu_model()}
 
 
 def describe(m: dict) -> str:
