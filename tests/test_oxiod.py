@@ -32,6 +32,7 @@ def _rot(axis: np.ndarray, angle: float) -> np.ndarray:
 
 B_TRUE = _rot(np.array([0.3, -1.0, 0.4]), 0.7)     # rig to phone
 W_TRUE = _rot(np.array([0.0, 0.0, 1.0]), 1.1)      # CoreMotion's world -> Vicon's: a yaw
+FIELD_WORLD = np.array([15.0, 4.0, -37.0])          # the magnetic field in the drift-free world (uT)
 
 
 def _walk(n: int = 3000, seed: int = 0, drift_deg_s: float = 0.0):
@@ -47,7 +48,8 @@ def _walk(n: int = 3000, seed: int = 0, drift_deg_s: float = 0.0):
     g_dev = np.einsum("nji,j->ni", R_cm, [0.0, 0.0, -1.0])  # CoreMotion's gravity in g: world -z
     user = rng.normal(0, 0.05, (n, 3))
     rate = np.gradient(np.stack([roll, pitch, yaw], 1), axis=0) * 100  # not exact body rates; not checked here
-    mag = rng.normal(0, 1, (n, 3))
+    # the Earth's field (uT, Oxford's inclination ~67 deg) in the drift-free world, read in the device frame, plus noise
+    mag = np.einsum("nji,j->ni", R_true, FIELD_WORLD) + rng.normal(0, 1, (n, 3))
     imu = np.column_stack([np.full(n, 1.4955e11), roll, pitch, yaw, rate, g_dev, user, mag])
     p = np.column_stack([2 * np.cos(0.4 * t), 2 * np.sin(0.4 * t), np.full(n, 1.2)])
     q = matrix_to_quat(R_vicon)  # wxyz
@@ -119,6 +121,25 @@ def test_coremotion_orientation_keeps_its_drift_and_the_rig_one_does_not(tmp_pat
 
     assert yaw_err_deg(cm, 500) < 6 and yaw_err_deg(cm, 5999) > 15  # aligned at the start, then drifts
     assert max(yaw_err_deg(rig, 500), yaw_err_deg(rig, 5999)) < 1.0
+
+
+def test_the_magnetometer_takes_coremotions_steady_drift_out(tmp_path):
+    imu, vi, R_true, *_ = _walk(12000, drift_deg_s=0.5)
+    path = _write(tmp_path / "ox", "handheld/data1", 2, imu, vi)
+    cm, mag = read_oxiod(path, tmp_path / "ox"), read_oxiod(path, tmp_path / "ox", kind="oxiod-mag")
+    truth = W_TRUE @ R_true
+
+    def yaw_err_deg(seq, k):
+        R = quat_to_matrix(seq.q_world_device[k]) @ truth[k].T
+        return abs(np.degrees(np.arctan2(R[1, 0], R[0, 0])))
+
+    assert yaw_err_deg(cm, 11999) > 50  # 0.5 deg/s for two minutes
+    # the rate's prior (zero, worth compass.PRIOR_S of field) holds the first half-minute back, then it settles
+    assert max(yaw_err_deg(mag, k) for k in range(0, 12000, 500)) < 10 and yaw_err_deg(mag, 11999) < 2
+    assert mag.meta["orientation"].startswith("coremotion") and "magnetometer" in mag.meta["orientation"]
+    assert mag.meta["compass_drift_deg_s"] == pytest.approx(0.5, abs=0.02)
+    np.testing.assert_array_equal(mag.acc, cm.acc)
+    assert load_dataset(f"oxiod-mag:{tmp_path / 'ox'}")[0].meta["format"] == "oxiod-mag"
 
 
 @pytest.mark.parametrize("damage, message", [

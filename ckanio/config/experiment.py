@@ -44,7 +44,7 @@ FORMAT_4_CKANIO_ARGS = {"residual_init": "standard", "base_branch": False}
 @dataclass
 class ExperimentConfig:
     data: str = "synthetic:sessions/_data/synthetic-30x120s-seed0-v4"
-    """Dataset spec KIND:PATH (kinds: ronin, ridi, imunet, tlio, rnin, euroc, foot, oxiod, oxiod-rig, ckanio, synthetic; a bare PATH is
+    """Dataset spec KIND:PATH (kinds: ronin, ridi, imunet, tlio, rnin, euroc, foot, oxiod, oxiod-mag, oxiod-rig, ckanio, synthetic; a bare PATH is
     auto-detected). The default is the folder `workbench demo` generates."""
     model: str = "ckanio"
     """Registered model name (`workbench reproduce --help` lists them)."""

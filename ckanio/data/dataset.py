@@ -44,11 +44,13 @@ READERS: dict[str, Reader] = {
     "foot": Reader(foot.is_foot_sequence, foot.read_foot_walk, f"{foot.IMU} and {foot.MOCAP}"),
     "oxiod": Reader(oxiod.is_oxiod_root, lambda p, root: oxiod.read_oxiod(p, root, "oxiod"),
                     "<placement>/<dataK>/syn/imuN.csv and viN.csv", oxiod.find_oxiod, oxiod.oxiod_name),
+    "oxiod-mag": Reader(oxiod.is_oxiod_root, lambda p, root: oxiod.read_oxiod(p, root, "oxiod-mag"),
+                        "<placement>/<dataK>/syn/imuN.csv and viN.csv", oxiod.find_oxiod, oxiod.oxiod_name),
     "oxiod-rig": Reader(oxiod.is_oxiod_root, lambda p, root: oxiod.read_oxiod(p, root, "oxiod-rig"),
                         "<placement>/<dataK>/syn/imuN.csv and viN.csv", oxiod.find_oxiod, oxiod.oxiod_name),
 }
-AUTO_KINDS = [k for k in READERS if k != "oxiod-rig"]
-"""What a bare PATH is tried as (oxiod-rig is only ever asked for by name)."""
+AUTO_KINDS = [k for k in READERS if k not in ("oxiod-mag", "oxiod-rig")]
+"""What a bare PATH is tried as (oxiod-mag and oxiod-rig are only ever asked for by name)."""
 
 
 @dataclass

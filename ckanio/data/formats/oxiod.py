@@ -21,10 +21,13 @@ Ground truth is the Vicon translation, in the Vicon frame. The Vicon quaternion 
 R_vicon = W R_cm B, with B the constant rig-to-phone rotation and W the constant offset of CoreMotion's
 world from Vicon's (``hand_eye``: B from the 1-s relative rotations of both, W from their chordal mean).
 
-Two orientations, so that inputs and targets share the Vicon frame, each its own kind:
+Three orientations, so that inputs and targets share the Vicon frame, each its own kind:
 - ``oxiod`` (the default, what a deployed phone has): CoreMotion's attitude aligned to Vicon once, with
   W estimated on the first ``ALIGN_S`` seconds: W_start R_cm. It keeps CoreMotion's yaw drift against
   Vicon (up to 0.6 deg/s on these walks), as a phone in the field would.
+- ``oxiod-mag``: as ``oxiod``, with CoreMotion's yaw drift read from the phone's magnetometer and taken out
+  (ckanio/data/compass.py: a steady drift rate, W_start Rz(-d_k) R_cm,k; causal), what a phone with a
+  magnetometer can have.
 - ``oxiod-rig``: the phone's orientation from the Vicon rig, R_vicon B^T (drift-free; an upper bound).
 ``meta["orientation"]`` names the one a sequence carries, with W's yaw and B's angle.
 """
@@ -35,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ckanio.data import compass
 from ckanio.data.sequence import ImuSequence
 from ckanio.utils.errors import DataError
 from ckanio.utils.geometry import (
@@ -53,7 +57,7 @@ ALIGN_S = 20.0
 HAND_EYE_STEP_S = 1.0
 UNIT_TOLERANCE = 0.01
 """|norm - 1| a Vicon quaternion may have (its 5 printed digits give about 1e-4)."""
-ORIENTATIONS = {"oxiod": "coremotion", "oxiod-rig": "rig"}
+ORIENTATIONS = {"oxiod": "coremotion", "oxiod-mag": "coremotion + magnetometer", "oxiod-rig": "rig"}
 
 
 PLACEMENT_FOLDERS = {"handheld": "handheld", "pocket": "pocket", "handbag": "bag", "trolley": "trolley"}
@@ -193,6 +197,12 @@ def read_oxiod(imu_path: str | Path, root: str | Path | None = None, kind: str =
         W_start = hand_eye(R_vicon[:n_align], R_cm[:n_align], step)[1]
         R = W_start @ R_cm
         orientation = f"coremotion: CoreMotion's attitude aligned to Vicon once, on the first {ALIGN_S:g} s"
+    extra = {}
+    if kind == "oxiod-mag":
+        drift, rate = compass.drift_rate(R_cm, imu[:, 13:16], RATE_HZ, ALIGN_S)
+        R = W_start @ compass.corrected(R_cm, drift)
+        orientation += ", its yaw drift read from the magnetometer as a steady rate and taken out"
+        extra["compass_drift_deg_s"] = float(np.degrees(rate[-1]))  # the rate read by the walk's end
     t = np.arange(len(imu)) / RATE_HZ
     seq = ImuSequence(
         name=oxiod_name(imu_path, root) if root is not None else imu_path.stem, t=t,
@@ -203,7 +213,7 @@ def read_oxiod(imu_path: str | Path, root: str | Path | None = None, kind: str =
               "clock": "rebuilt from the row index at 100 Hz (the files' Time column is too coarse to use)",
               "gravity_residual_m_s2": residual,
               "rig_to_phone_deg": _angle_deg(B), "world_offset_yaw_deg": float(np.degrees(np.arctan2(W[1, 0], W[0, 0]))),
-              "world_offset_tilt_deg": float(np.degrees(np.arccos(np.clip(W[2, 2], -1, 1))))})
+              "world_offset_tilt_deg": float(np.degrees(np.arccos(np.clip(W[2, 2], -1, 1)))), **extra})
     return seq.validate()
 
 
