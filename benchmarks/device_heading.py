@@ -6,11 +6,13 @@ worlds' hands: what a model in the device's heading frame (``--model-args frame 
 Per walk and per heading (the twist, geometry.device_heading: where the phone faces, defined however far it is
 tilted; and PDR's, the horizontal projection of the device's y axis), over its 1-s windows (stride 10 samples) where
 the walker moves (true speed above 0.3 m/s): the angle from the window's mean heading to the true walking direction,
-its circular mean (the hold: a constant a model can learn, and which the yaw-aligned ATE forgives) and the median
-and 90th percentile of its deviation from that mean (deg); and the yaw-aligned ATE (m) of the true window speeds
+its circular mean (the hold: a constant a model can learn, and which the yaw-aligned ATE forgives), the median
+and 90th percentile of its deviation from that mean (deg) and the hold's drift over the walk (the slope of the
+unwrapped angle against time, deg/s: an orientation's yaw drift); and the yaw-aligned ATE (m) of the true window speeds
 walked along the heading turned by the mean angle: the ATE a model would have that reads the speed exactly and
 takes its direction from the phone. Beside it standing still's ATE. Real walks on the phone's orientation
-(``oxiod``: CoreMotion, as every model reads them) and on the Vicon rig's (``oxiod-rig``); each synthetic world:
+(``oxiod``: CoreMotion, as every model reads them), on CoreMotion's with its yaw drift read from the magnetometer
+(``oxiod-mag``, ckanio/data/compass.py) and on the Vicon rig's (``oxiod-rig``); each synthetic world:
 ``--walks`` walks of 120 s with the phone in the hand only, seed 0. About 20 s on 2 cores. Needs
 ../shared/data/oxiod_handheld (exits 2 without it).
 """
@@ -48,7 +50,8 @@ def walk_headings(seq) -> dict:
     frames, still = integrate_velocity(seq.t, starts, window, np.zeros_like(v), seq.p_world[starts[0] + window // 2, :2])
     out = {"seconds": round(seq.duration_s, 1), "standing_still_ate_m": trajectory_metrics(
         still, seq.p_world[frames, :2], seq.rate_hz)["ate_yaw_aligned_m"],
-        "y_axis_horizontal_median": float(np.median(np.linalg.norm(y[:, :2], axis=1)))}
+        "y_axis_horizontal_median": float(np.median(np.linalg.norm(y[:, :2], axis=1))),
+        **({"compass_drift_deg_s": seq.meta["compass_drift_deg_s"]} if "compass_drift_deg_s" in seq.meta else {})}
     for label, vec in (("twist", h), ("y axis", y)):
         head = window_mean_direction(vec[:, :2] / np.linalg.norm(vec[:, :2], axis=1, keepdims=True), starts, window)
         diff = np.angle(np.exp(1j * (walk_dir - head)))
@@ -56,7 +59,10 @@ def walk_headings(seq) -> dict:
         dev = np.degrees(np.abs(np.angle(np.exp(1j * (diff[moving] - hold)))))
         vel = speed[:, None] * np.stack([np.cos(head + hold), np.sin(head + hold)], 1)
         frames, pos = integrate_velocity(seq.t, starts, window, vel, seq.p_world[starts[0] + window // 2, :2])
+        # how fast the hold moves over the walk (deg/s): an orientation's yaw drift against the walking direction
+        drift = np.polyfit(seq.t[starts][moving], np.unwrap(diff[moving]), 1)[0]
         out[label] = {"hold_deg": round(float(np.degrees(hold)), 1), "deviation_median_deg": float(np.median(dev)),
+                      "hold_drift_deg_s": float(np.degrees(drift)),
                       "deviation_p90_deg": float(np.percentile(dev, 90)),
                       "true_speed_ate_m": trajectory_metrics(pos, seq.p_world[frames, :2], seq.rate_hz)["ate_yaw_aligned_m"]}
     return out
@@ -68,7 +74,8 @@ def dataset_headings(spec: str) -> dict:
 
 
 def main() -> int:
-    out = study(__doc__.splitlines()[0], dataset_headings, [5], "device_heading.json", "ckanio-device-heading-")
+    out = study(__doc__.splitlines()[0], dataset_headings, [5], "device_heading.json", "ckanio-device-heading-",
+                {"compass": "oxiod-mag"})
     if out is None:
         return 2
     for name, walks in out["datasets"].items():

@@ -36,9 +36,15 @@ def dataset_phases(spec: str) -> dict:
     return {"walks": walks, "phase_deg": float(np.degrees(np.angle(mean))), "coherence": float(abs(mean))}
 
 
-def study(description: str, measure, versions: list[int], out_name: str, prefix: str) -> dict | None:
+REAL_ORIENTATIONS = {"rig": "oxiod-rig", "phone": "oxiod"}
+"""The real walks' orientations every study reads: {label: OxIOD kind}."""
+
+
+def study(description: str, measure, versions: list[int], out_name: str, prefix: str,
+          orientations: dict[str, str] | None = None) -> dict | None:
     """The command line this script and device_heading.py share (--versions, --walks, --out): {dataset: measure(spec)}
-    for the real walks on the rig's and the phone's orientation and, per generator version, --walks synthetic walks of
+    for the real walks on the rig's and the phone's orientation (``orientations``: more, {label: kind}) and, per
+    generator version, --walks synthetic walks of
     120 s with the phone in the hand only (seed 0, in a temporary folder), stamped and written to --out; None (the
     reason printed) where the real walks or a version are missing."""
     from ckanio.data.synthetic.generate import SynthConfig, write_dataset
@@ -55,7 +61,8 @@ def study(description: str, measure, versions: list[int], out_name: str, prefix:
         print(why, file=sys.stderr)
         return None
     t0 = time.monotonic()
-    datasets = {"real (rig orientation)": measure(f"oxiod-rig:{REAL}"), "real (phone orientation)": measure(f"oxiod:{REAL}")}
+    datasets = {f"real ({label} orientation)": measure(f"{kind}:{REAL}")
+                for label, kind in {**REAL_ORIENTATIONS, **(orientations or {})}.items()}
     with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
         for v in a.versions:
             data = write_dataset(Path(tmp) / f"v{v}", a.walks, 0, SynthConfig.of(v, duration_s=120.0, placements=("handheld",)))

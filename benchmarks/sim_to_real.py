@@ -3,7 +3,8 @@ handheld walks, and then fine-tuned on real walks (leave one walk out) against t
 scratch on them. Everything goes through the CLI a user has (`workbench data synth`, `train`, `infer`).
 
 Inputs use the orientation a deployed phone has (``oxiod``: CoreMotion's, aligned to Vicon once); the
-newest world's models are also run with the rig's drift-free orientation (``oxiod-rig``), an upper bound.
+newest world's models are also run with the rig's drift-free orientation (``oxiod-rig``), an upper bound, and with
+``--compass`` every method on CoreMotion's with its yaw drift read from the magnetometer (``oxiod-mag``).
 Per real walk: path_ratio (estimate / truth path length), ate_yaw_aligned_m (RoNIN element-wise ATE after
 the best rotation about the start), rte_m, and the same for standing still (the zero-velocity baseline).
 
@@ -14,31 +15,9 @@ the best rotation about the start), rte_m, and the same for standing still (the 
     python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr ronin-resnet --framed ckanio \
         --losses mse speed-heading --seeds 0 1 2 --finetune --no-rig --out benchmarks/sim_to_real_v4.json
 
-    # the study's budget on v4: 120 walks, 16 epochs, each learned method's LR by the study's rule on seed 0
-    python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr --walks 120 --epochs 16 \
-        --tune-lr 3e-4 1e-3 3e-3 --val-windows 3000 --seeds 0 1 2 --finetune --no-rig \
-        --work sessions/_sim_to_real_study --out benchmarks/sim_to_real_v4_study.json
-
-    # the NLL (ckanio-sigma) at the study's budget, compared with the MSE runs above without retraining them (--with)
-    python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr --losses nll --walks 120 --epochs 16 \
-        --tune-lr 3e-4 1e-3 3e-3 --val-windows 3000 --seeds 0 1 2 --finetune --no-rig \
-        --work sessions/_sim_to_real_study --with benchmarks/sim_to_real_v4_study.json \
-        --out benchmarks/sim_to_real_v4_study_nll.json
-
-    # a one-seed screen of the world with the phone in the hand only (the real walks' placement)
-    python benchmarks/sim_to_real.py --worlds v4-handheld --models ckanio pdr --amplitude ckanio \
-        --losses mse displacement speed-heading --seeds 0 --finetune --no-rig --work sessions/_sim_to_real_handheld \
-        --out benchmarks/sim_to_real_v4_handheld_screen.json
-
-    # round four: the four losses on the same CKANIO (NLL through its sigma output, ckanio-sigma), as published and
-    # with the step amplitude taken out of its input (ckanio/models/amplitude.py); round two's budget and world
-    python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr --amplitude ckanio \
-        --losses mse speed-heading displacement nll --seeds 0 1 2 --finetune --no-rig \
-        --out benchmarks/sim_to_real_v4_losses.json
-
-    # and TLIO's recipe, the NLL after 2 epochs of MSE, beside the NLL from the start (same runs, same world)
-    python benchmarks/sim_to_real.py --worlds v4 --models ckanio pdr --losses mse nll nll-warmup2 --seeds 0 1 2 \
-        --finetune --no-rig --out benchmarks/sim_to_real_v4_nll_warmup.json
+    # every later table (the study's budget, the NLL, the hand-only world, the four losses, the polar head, the
+    # heading fusion, generators v5-v8, the compass orientation): the commands above each table in
+    # docs/real-walks.md and docs/walking-short.md
 
 With several seeds a method's "walks" hold the seed mean of each figure and "seeds" each seed's. The losses are
 compared on the first model (the same model and budget, each loss: "ckanio speed-heading / synthetic v4"), and on it
@@ -90,12 +69,15 @@ DEVICE_ARGS = ("--model-args", "frame", "device")
 """--device MODEL: the model in the device's heading frame (ckanio/models/device_frame.py)."""
 WRAPPER_ARGS = {"frame": FRAME_ARGS, "amplitude": AMPLITUDE_ARGS, "polar": POLAR_ARGS,
                 "frame+polar": FRAME_ARGS + POLAR_ARGS[1:], "device": DEVICE_ARGS,
-                "device+polar": DEVICE_ARGS + POLAR_ARGS[1:], "heading twist": ("--model-args", "heading", "twist")}
+                "device+polar": DEVICE_ARGS + POLAR_ARGS[1:], "heading twist": ("--model-args", "heading", "twist"),
+                "amplitude+polar": AMPLITUDE_ARGS + POLAR_ARGS[1:]}
 WRAPPER_TAGS = {"frame": "-frame", "amplitude": "-amp", "polar": "-polar", "frame+polar": "-frame-polar",
-                "device": "-device", "device+polar": "-device-polar", "heading twist": "-twist"}
+                "device": "-device", "device+polar": "-device-polar", "heading twist": "-twist",
+                "amplitude+polar": "-amp-polar"}
 """Run-folder tags: "ckanio-frame-v4", "ckanio-amp-v4-nll", "ckanio-polar-v4-speed-heading"; --framed-polar MODEL: the
 polar head inside the canonical frame; --device-polar MODEL: inside the device's heading frame; --twist pdr: PDR
-along the device's heading (its twist) instead of its y axis."""
+along the device's heading (its twist) instead of its y axis; --amplitude-polar MODEL: the polar head reading windows
+with the step amplitude taken out."""
 
 
 def method_losses(model: str, wrapper: str | None, first: str, losses: tuple[str, ...]) -> tuple[str, ...]:
@@ -141,6 +123,15 @@ def train(run: Path, *args: str) -> None:
 def sh(*args: str) -> None:
     print("  $ workbench " + " ".join(args), flush=True)
     subprocess.run([*WORKBENCH, *args, "--quiet"], check=True, cwd=ROOT)
+
+
+def infer_real(work: Path, run: Path, tag: str, kind: str = "oxiod", fusion: float | None = None) -> Path:
+    """``run`` inferred on the real walks read as ``kind`` (with --heading-fusion ``fusion``), once: TAG-KIND[-fusedT]."""
+    out = work / (f"{tag}-{kind}" + (f"-fused{fusion:g}" if fusion else ""))
+    if not (out / "metrics.json").exists():
+        sh("infer", str(run), "--data", f"{kind}:{REAL}", *(["--heading-fusion", f"{fusion:g}"] if fusion else []),
+           "--out", str(out))
+    return out
 
 
 def per_walk(run: Path) -> dict:
@@ -204,11 +195,12 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                    walks_n: int = 30, epochs: int | None = None, grid: tuple[float, ...] = (),
                    val_windows: int | None = None, amplitude: tuple[str, ...] = (), polar: tuple[str, ...] = (),
                    framed_polar: tuple[str, ...] = (), wrapped: dict[str, tuple[str, ...]] | None = None,
-                   fusion: float | None = None) -> dict:
+                   fusion: float | None = None, compass: bool = False) -> dict:
     """``walks_n`` synthetic walks of 120 s per world; ``epochs`` (None: DEMO_EPOCHS) of the demo preset; ``grid``:
     each learned method's LR chosen by ``tune_lr`` on seed 0 and used by every seed (empty: the preset's 1e-3);
     ``wrapped``: more wrapped variants, {WRAPPER_ARGS key: models}; ``fusion``: every learned method also scored with
-    its speeds along the phone's heading (``workbench infer --heading-fusion``), a row "... + heading fusion 15 s"."""
+    its speeds along the phone's heading (``workbench infer --heading-fusion``), a row "... + heading fusion 15 s";
+    ``compass``: every method (PDR too) also scored on ``oxiod-mag``, rows "... (compass orientation)"."""
     from ckanio.data.synthetic.generate import write_dataset
     results, epochs = {}, epochs or DEMO_EPOCHS
     for world in worlds:
@@ -222,6 +214,7 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
             for loss in method_losses(model, wrapper, models[0], losses):
                 name = model + (f" + {wrapper}" if wrapper else "") + ("" if loss == "mse" else f" {loss}")
                 walks, rig_walks, fused_walks, synth, fused_synth, t0 = {}, {}, {}, {}, {}, time.monotonic()
+                compass_walks, compass_fused = {}, {}
                 base = (f"{model}{WRAPPER_TAGS.get(wrapper, '')}-{world}" + ("" if loss == "mse" else f"-{loss}")
                         + walks_suffix(walks_n))
                 args = ["--data", f"synthetic:{data}", "--model", loss_model(model, loss), "--preset", "demo",
@@ -236,17 +229,12 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                     print(f"{name} / {world}: lr {lr:g} by the rule ({tuning})", flush=True)
                 for seed in ((0,) if model == "pdr" else seeds):
                     tag = base + ("" if seed == 0 else f"-s{seed}")
-                    run, real = work / tag, work / f"{tag}-oxiod"
+                    run = work / tag
                     train(run, *args, *budget, "--seed", str(seed))
-                    if not (real / "metrics.json").exists():
-                        sh("infer", str(run), "--data", f"oxiod:{REAL}", "--out", str(real))
+                    real = infer_real(work, run, tag)
                     walks[str(seed)] = per_walk(real)
                     if fusion and model != "pdr":
-                        fused = work / f"{tag}-oxiod-fused{fusion:g}"
-                        if not (fused / "metrics.json").exists():
-                            sh("infer", str(run), "--data", f"oxiod:{REAL}", "--heading-fusion", f"{fusion:g}", "--out",
-                               str(fused))
-                        fused_walks[str(seed)] = per_walk(fused)
+                        fused_walks[str(seed)] = per_walk(infer_real(work, run, tag, fusion=fusion))
                         ev = run / "evaluations" / f"torch__test-split__fusion{fusion:g}s"   # its synthetic test walks
                         if not (ev / "metrics.json").exists():
                             sh("eval", str(run), "--backend", "torch", "--heading-fusion", f"{fusion:g}")
@@ -254,10 +242,11 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                     synth[str(seed)] = json.loads((run / "metrics.json").read_text())["mean"]
                     results.setdefault("standing still", {"walks": standing_still(real)})
                     if rig and world == worlds[-1] and model != "pdr":  # the Vicon rig's drift-free orientation: an upper bound
-                        rig = work / f"{tag}-oxiod-rig"
-                        if not (rig / "metrics.json").exists():
-                            sh("infer", str(run), "--data", f"oxiod-rig:{REAL}", "--out", str(rig))
-                        rig_walks[str(seed)] = per_walk(rig)
+                        rig_walks[str(seed)] = per_walk(infer_real(work, run, tag, "oxiod-rig"))
+                    if compass:  # CoreMotion's with its yaw drift read from the magnetometer (oxiod-mag)
+                        compass_walks[str(seed)] = per_walk(infer_real(work, run, tag, "oxiod-mag"))
+                        if fusion and model != "pdr":
+                            compass_fused[str(seed)] = per_walk(infer_real(work, run, tag, "oxiod-mag", fusion))
                     print(f"{name} / {world} s{seed}: " + ", ".join(f"{w} {r['path_ratio']:.2f}"
                                                                     for w, r in walks[str(seed)].items()), flush=True)
                 row = {"walks": seed_mean(walks), "seconds": time.monotonic() - t0,
@@ -274,6 +263,11 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                         "walks": seed_mean(fused_walks), "heading_fusion_s": fusion, "synthetic_test": {
                             k: float(np.mean([m[k] for m in fused_synth.values()])) for k in fused_synth["0"]},
                         **({"seeds": fused_walks} if len(fused_walks) > 1 else {})}
+                for label, rows in ((f"{name} / synthetic {world}", compass_walks),
+                                    (f"{name} + heading fusion {fusion:g} s / synthetic {world}", compass_fused)):
+                    if rows:
+                        results[f"{label} (compass orientation)"] = {
+                            "walks": seed_mean(rows), **({"seeds": rows} if len(rows) > 1 else {})}
     return results
 
 
@@ -331,9 +325,13 @@ def main() -> int:
     p.add_argument("--framed-polar", nargs="*", default=[], help="models also run with head polar in the canonical frame")
     p.add_argument("--device", nargs="*", default=[], help="models also run in the device's heading frame")
     p.add_argument("--device-polar", nargs="*", default=[], help="models also run with head polar in the device's frame")
+    p.add_argument("--amplitude-polar", nargs="*", default=[],
+                   help="models also run with head polar on amplitude-normalised windows")
     p.add_argument("--twist", nargs="*", default=[], help="pdr also run along the device's heading (heading twist)")
     p.add_argument("--heading-fusion", type=float, default=None,
                    help="also score every learned method with its speeds along the phone's heading (time constant, s)")
+    p.add_argument("--compass", action="store_true",
+                   help="also score every method on oxiod-mag: CoreMotion's with its yaw drift read from the magnetometer")
     p.add_argument("--walks", type=int, default=30, help="synthetic walks of 120 s per world")
     p.add_argument("--epochs", type=int, default=None, help="epochs of 10,000 windows (default: 4, the round-two table's)")
     p.add_argument("--tune-lr", type=float, nargs="*", default=[],
@@ -363,7 +361,8 @@ def main() -> int:
                              tuple(a.framed), a.walks, a.epochs, tuple(a.tune_lr), a.val_windows, tuple(a.amplitude),
                              tuple(a.polar), tuple(a.framed_polar),
                              {"device": tuple(a.device), "device+polar": tuple(a.device_polar),
-                              "heading twist": tuple(a.twist)}, a.heading_fusion)
+                              "heading twist": tuple(a.twist), "amplitude+polar": tuple(a.amplitude_polar)},
+                             a.heading_fusion, a.compass)
     if a.finetune:
         results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds), a.walks))
     for methods in earlier:

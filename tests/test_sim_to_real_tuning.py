@@ -112,3 +112,20 @@ def test_worlds_name_a_version_and_optionally_the_hand_only():
     assert hand.placements == ("handheld",) and hand.version == 4
     with pytest.raises(ValueError, match="'v4-pocket'"):
         sim_to_real.world_config("v4-pocket")
+
+
+def test_real_walks_are_inferred_once_per_orientation_and_fusion(tmp_path, monkeypatch):
+    calls = []
+    monkeypatch.setattr(sim_to_real, "sh", lambda *a: calls.append(a))
+    run = tmp_path / "ckanio-amp-polar-v6-speed-heading"
+    out = sim_to_real.infer_real(tmp_path, run, run.name, "oxiod-mag", 15.0)
+    assert out == tmp_path / f"{run.name}-oxiod-mag-fused15"
+    assert calls == [("infer", str(run), "--data", f"oxiod-mag:{sim_to_real.REAL}", "--heading-fusion", "15",
+                      "--out", str(out))]
+    assert sim_to_real.infer_real(tmp_path, run, run.name) == tmp_path / f"{run.name}-oxiod"  # the default kind
+    (out / "metrics.json").parent.mkdir(parents=True)
+    (out / "metrics.json").write_text("{}")
+    sim_to_real.infer_real(tmp_path, run, run.name, "oxiod-mag", 15.0)  # there already: not run again
+    assert len(calls) == 2
+    # --amplitude-polar MODEL: the polar head reading amplitude-normalised windows
+    assert sim_to_real.WRAPPER_ARGS["amplitude+polar"] == ("--model-args", "amplitude", "normalized", "head", "polar")
