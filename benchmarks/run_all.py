@@ -69,6 +69,7 @@ SEPARATE = {
     "realism": "needs ../shared/data/oxiod_handheld; a minute: the generator versions against real walks",
     "sim_to_real": "about 2 hours: models trained on synthetic walks scored on real phone walks",
     "speed_cues": "needs ../shared/data/oxiod_handheld; a minute: where the real walks' cadence and amplitude lie",
+    "turn_slowing": "needs runs trained on a v6+ world; about 20 s a run: can a model read a walker's turn slowing",
     "study_converged": "about 3 hours: the study to convergence",
     "frame_study": "about 40 min per column on 2 cores, after the study to convergence (its cells are the baseline)",
     "frame_study_round2": "about 1.5 h on 2 cores: the frame on synth-unseen and the plain models without yaw augmentation",
