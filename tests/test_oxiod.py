@@ -109,30 +109,27 @@ def test_reader_reads_the_layout_in_both_orientations(layout):
     assert load_dataset(str(layout))[0].meta["format"] == "oxiod"  # a bare path is detected
 
 
-def test_coremotion_orientation_keeps_its_drift_and_the_rig_one_does_not(tmp_path):
-    imu, vi, R_true, *_ = _walk(6000, drift_deg_s=0.5)
+def _drifting(tmp_path, n: int, kind: str):
+    """A walk whose CoreMotion attitude drifts 0.5 deg/s, read as ``oxiod`` and as ``kind``, and yaw_err_deg(seq, k):
+    |yaw| (deg) of a sequence's orientation at row k against the true one."""
+    imu, vi, R_true, *_ = _walk(n, drift_deg_s=0.5)
     path = _write(tmp_path / "ox", "handheld/data1", 2, imu, vi)
-    cm, rig = read_oxiod(path, tmp_path / "ox"), read_oxiod(path, tmp_path / "ox", kind="oxiod-rig")
     truth = W_TRUE @ R_true
 
     def yaw_err_deg(seq, k):
         R = quat_to_matrix(seq.q_world_device[k]) @ truth[k].T
         return abs(np.degrees(np.arctan2(R[1, 0], R[0, 0])))
+    return read_oxiod(path, tmp_path / "ox"), read_oxiod(path, tmp_path / "ox", kind=kind), yaw_err_deg
 
+
+def test_coremotion_orientation_keeps_its_drift_and_the_rig_one_does_not(tmp_path):
+    cm, rig, yaw_err_deg = _drifting(tmp_path, 6000, "oxiod-rig")
     assert yaw_err_deg(cm, 500) < 6 and yaw_err_deg(cm, 5999) > 15  # aligned at the start, then drifts
     assert max(yaw_err_deg(rig, 500), yaw_err_deg(rig, 5999)) < 1.0
 
 
 def test_the_magnetometer_takes_coremotions_steady_drift_out(tmp_path):
-    imu, vi, R_true, *_ = _walk(12000, drift_deg_s=0.5)
-    path = _write(tmp_path / "ox", "handheld/data1", 2, imu, vi)
-    cm, mag = read_oxiod(path, tmp_path / "ox"), read_oxiod(path, tmp_path / "ox", kind="oxiod-mag")
-    truth = W_TRUE @ R_true
-
-    def yaw_err_deg(seq, k):
-        R = quat_to_matrix(seq.q_world_device[k]) @ truth[k].T
-        return abs(np.degrees(np.arctan2(R[1, 0], R[0, 0])))
-
+    cm, mag, yaw_err_deg = _drifting(tmp_path, 12000, "oxiod-mag")
     assert yaw_err_deg(cm, 11999) > 50  # 0.5 deg/s for two minutes
     # the rate's prior (zero, worth compass.PRIOR_S of field) holds the first half-minute back, then it settles
     assert max(yaw_err_deg(mag, k) for k in range(0, 12000, 500)) < 10 and yaw_err_deg(mag, 11999) < 2

@@ -19,12 +19,14 @@ Per sample k of one walk (time t_k s from its first sample):
     R'_k     = Rz(-d_k) R_k                             the corrected attitude
 
 Causal (d_k reads samples 0..k and the reference seconds; the alignment reads the same seconds) and one-parameter
-(the drift model: a constant rate, not a compass). The model is ours, chosen on the four OxIOD walks (the only
+(the prior's weight; the drift model is a constant rate, not a compass). The model is ours, chosen on the four OxIOD walks (the only
 walks here with a magnetometer) before any model was scored on it, so its figures there are not out of sample
-(docs/walking-short.md, round eight): indoors the field's azimuth is disturbed
-by 10-40 deg from place to place, so a compass that follows it (a low-pass of e_k) trades a slow drift for a fast
-wander, while a rate fitted over the whole walk so far averages the places out. CoreMotion's yaw drifts -0.62 deg/s
-against Vicon on OxIOD's handheld/data1 imu2 (the rate read here: -0.68) and within +-0.1 deg/s on the other three.
+(docs/speed-without-the-hand.md): indoors the field's azimuth is disturbed by tens
+of degrees from place to place, so a compass that follows it (a low-pass of e_k) trades a slow drift for a fast
+wander, while a rate fitted over the whole walk so far averages the places out. On the four walks
+(benchmarks/device_heading.json) CoreMotion's heading drifts against the walking direction at 0.65, 0.21, -0.10 and
+0.03 deg/s; the rates read here by each walk's end are -0.72, -0.15, +0.25 and +0.05 (the attitude's turn, the
+opposite sign): right on user 1's walks, a drift that is not there on user 2's first.
 """
 
 from __future__ import annotations
