@@ -57,6 +57,7 @@ SEPARATE = {
     "analyze_speed": "needs a matrix column of finished runs (--column); about 10 s once they exist",
     "device_heading": "a study of the data, not speed (about 20 s): the walking direction against the phone's heading",
     "design_choices": "12 minutes of training: the design-choice variants",
+    "fusion_time": "needs trained runs; about 1.5 min a run: the heading fusion's time constant, chosen on unseen synthetic walks",
     "gait_phase": "a study of the data, not speed (about 30 s): the gait's forward-vertical phase, real and synthetic",
     "health_cost": "about 5 minutes: the training-health record's cost",
     "heading_probe": "about 8 minutes of training on two synthetic worlds: where the real walks' distance goes",

@@ -1,0 +1,122 @@
+"""The heading fusion's time constant T, chosen on synthetic walks the runs never saw, then read on the real walks.
+
+Heading fusion (ckanio/eval/heading_fusion.py) walks a model's speeds along the phone's own heading, turned by a hold
+its directions give over about T seconds; T = 15 s was set by design (round six). Once a model's speeds are close
+(round eight: the polar head on amplitude-normalised windows), what is left of the real walks' ATE is mostly the
+hold's wander, and T sets it. This script picks T by a rule that does not look at the real walks:
+
+    for each T of --times (s; "inf": the hold is the mean over the whole walk so far)
+        each run: ``workbench infer RUN --data synthetic:FRESH --heading-fusion T``   FRESH: --walks hand-held walks
+                                                                                   of 120 s of the runs' generator
+                                                                                   version, seed 1 (unseen)
+    T* = argmin over T of the runs' mean yaw-aligned ATE on FRESH
+    the real walks: ``workbench infer RUN --data oxiod:REAL --heading-fusion T`` for every T, reported beside it
+
+    python benchmarks/fusion_time.py --runs RUN ... [--times 5 15 50 150 inf] [--walks 12]
+        [--out benchmarks/fusion_time.json]                  # about 1.5 min a run on 2 cores
+
+Writes per T the synthetic and real yaw-aligned ATE and path ratio (run means and per run), T*, and the machine.
+Needs ../shared/data/oxiod_handheld for the real rows (without it, only the synthetic ones).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine import stamp  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
+KEYS = ("ate_yaw_aligned_m", "path_ratio")
+
+
+def workbench(*args: str) -> None:
+    subprocess.run([sys.executable, "-m", "workbench", *args, "--quiet"], check=True, cwd=ROOT,
+                   stdout=subprocess.DEVNULL)
+
+
+def means(metrics: Path) -> dict:
+    """{key: mean over the folder's sequences} of an eval/infer folder's metrics.json."""
+    m = json.loads(metrics.read_text())["mean"]
+    return {k: float(m[k]) for k in KEYS}
+
+
+def choose(rows: dict[str, dict[str, dict]]) -> str:
+    """The T (a key of ``rows``: {T: {run: {key: x}}}) of the lowest run-mean synthetic yaw-aligned ATE."""
+    return min(rows, key=lambda T: np.mean([r["ate_yaw_aligned_m"] for r in rows[T].values()]))
+
+
+def generator_version(run: Path) -> int:
+    """The generator version of the synthetic walks a run trained on (their manifest, synthetic.json)."""
+    from ckanio.data.synthetic.generate import MANIFEST
+    spec = json.loads((run / "config.json").read_text())["data"]["spec"]
+    root = Path(spec.split(":", 1)[-1])
+    return int(json.loads((root / MANIFEST).read_text())["generator_version"])
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--runs", type=Path, nargs="+", required=True)
+    p.add_argument("--times", nargs="+", default=["5", "15", "50", "150", "inf"])
+    p.add_argument("--walks", type=int, default=12)
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "fusion_time.json")
+    a = p.parse_args()
+    from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+    try:
+        times = [float(t) for t in a.times]
+        if not all(t > 0 for t in times):
+            raise ValueError("every time constant must be positive")
+        versions = {generator_version(r) for r in a.runs}
+    except (ValueError, OSError, KeyError) as e:
+        print(f"fusion_time: {e}", file=sys.stderr)
+        return 2
+    if len(versions) != 1:
+        print(f"--runs: trained on generator versions {sorted(versions)}; one version per call", file=sys.stderr)
+        return 2
+    version, t0 = versions.pop(), time.monotonic()
+    synthetic: dict[str, dict] = {}
+    real: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory(prefix="ckanio-fusion-time-") as tmp:
+        fresh = write_dataset(Path(tmp) / "fresh", a.walks, 1,
+                              SynthConfig.of(version, duration_s=120.0, placements=("handheld",)))
+        for t_s, T in zip(a.times, times):
+            synthetic[t_s], real[t_s] = {}, {}
+            for run in a.runs:
+                ev = Path(tmp) / f"{run.name}-fresh-{t_s}"
+                workbench("infer", str(run), "--data", f"synthetic:{fresh}", "--heading-fusion", f"{T:g}", "--out", str(ev))
+                synthetic[t_s][run.name] = means(ev / "metrics.json")
+                if REAL.is_dir():
+                    inf = Path(tmp) / f"{run.name}-real-{t_s}"
+                    workbench("infer", str(run), "--data", f"oxiod:{REAL}", "--heading-fusion", f"{T:g}", "--out", str(inf))
+                    real[t_s][run.name] = {"mean": means(inf / "metrics.json"), "walks": {
+                        r["sequence"]: {k: float(r[k]) for k in KEYS} for r in _rows(inf / "metrics.csv")}}
+            print(f"T {t_s} s: synthetic ATE {np.mean([r['ate_yaw_aligned_m'] for r in synthetic[t_s].values()]):.2f} m"
+                  + (f", real ATE {np.mean([r['mean']['ate_yaw_aligned_m'] for r in real[t_s].values()]):.2f} m"
+                     if real[t_s] else ""), flush=True)
+    best = choose(synthetic)
+    out = {"date": time.strftime("%Y-%m-%d"), "version": version, "fresh_walks": a.walks, "times_s": a.times,
+           "synthetic": synthetic, "real": real, "chosen_s": best, "seconds": round(time.monotonic() - t0, 1),
+           "rule": "the lowest run-mean yaw-aligned ATE on the fresh synthetic walks"}
+    print(f"chosen on the synthetic walks: T = {best} s" + ("" if math.isfinite(float(best)) else " (the whole walk)"))
+    a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
+    return 0
+
+
+def _rows(csv_path: Path) -> list[dict]:
+    import csv
+    with open(csv_path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
