@@ -92,7 +92,7 @@ def lever_out(seq, lever_m: float, axis: str):
 
 TRANSFORMS = {**{name: (lambda seq, a=a, g=g: scaled(seq, a, g)) for name, (a, g) in PROBES.items()},
               "turn out of the gyro": turn_out, "acc x 1.5 in turns": acc_in_turns, "lever out": lever_out}
-"""Every probe: name -> seq -> the changed seq."""
+"""Every probe: name -> (seq, what it needs of the walk) -> the changed seq ("lever out" needs lever_m and axis)."""
 
 
 def scaled(seq, a: float, g: float):
@@ -133,10 +133,11 @@ def probe(run: Path, names: list[str]) -> dict:
            "loss": cfg["train"].get("loss", "mse"), "walks": {}, "turn_quotient": {}}
     for s in walks:
         out["walks"][s.name], out["turn_quotient"][s.name] = {}, {}
+        # what a probe needs of the walk beyond the walk itself: the lever's length and axis
+        extra = {"lever out": {"lever_m": levers[s.name]["lever_m"], "axis": levers[s.name]["forward_axis"]}
+                 } if "lever out" in names else {}
         for name in names:
-            changed = (lever_out(s, levers[s.name]["lever_m"], levers[s.name]["forward_axis"]) if name == "lever out"
-                       else TRANSFORMS[name](s))
-            ratio, turns = distance_and_turns(model, s, changed, wc)
+            ratio, turns = distance_and_turns(model, s, TRANSFORMS[name](s, **extra.get(name, {})), wc)
             out["walks"][s.name][name] = ratio
             if turns:
                 out["turn_quotient"][s.name][name] = turns["model_quotient"]

@@ -72,6 +72,7 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "fusion_time.json")
     a = p.parse_args()
     from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+    from ckanio.storage.run_folder import read_metrics
     try:
         times = [float(t) for t in a.times]
         if not all(t > 0 for t in times):
@@ -99,7 +100,7 @@ def main() -> int:
                     inf = Path(tmp) / f"{run.name}-real-{t_s}"
                     workbench("infer", str(run), "--data", f"oxiod:{REAL}", "--heading-fusion", f"{T:g}", "--out", str(inf))
                     real[t_s][run.name] = {"mean": means(inf / "metrics.json"), "walks": {
-                        r["sequence"]: {k: float(r[k]) for k in KEYS} for r in _rows(inf / "metrics.csv")}}
+                        r["sequence"]: {k: r[k] for k in KEYS} for r in read_metrics(inf)}}
             print(f"T {t_s} s: synthetic ATE {np.mean([r['ate_yaw_aligned_m'] for r in synthetic[t_s].values()]):.2f} m"
                   + (f", real ATE {np.mean([r['mean']['ate_yaw_aligned_m'] for r in real[t_s].values()]):.2f} m"
                      if real[t_s] else ""), flush=True)
@@ -110,12 +111,6 @@ def main() -> int:
     print(f"chosen on the synthetic walks: T = {best} s" + ("" if math.isfinite(float(best)) else " (the whole walk)"))
     a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
     return 0
-
-
-def _rows(csv_path: Path) -> list[dict]:
-    import csv
-    with open(csv_path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 if __name__ == "__main__":

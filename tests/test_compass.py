@@ -8,16 +8,10 @@ import numpy as np
 import pytest
 
 from ckanio.data import compass
+from ckanio.utils.geometry import rot_x, rot_z
 
 RATE = 100.0
 FIELD = np.array([15.0, 4.0, -37.0])  # uT, the drift-free world
-
-
-def _rot_x(a):
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros((len(a), 3, 3))
-    R[:, 0, 0], R[:, 1, 1], R[:, 1, 2], R[:, 2, 1], R[:, 2, 2] = 1, c, -s, s, c
-    return R
 
 
 def _walk(seconds=180.0, drift_deg_s=0.4, seed=0, patches=()):
@@ -26,14 +20,14 @@ def _walk(seconds=180.0, drift_deg_s=0.4, seed=0, patches=()):
     and turned by 70 deg (a steel door)."""
     rng = np.random.default_rng(seed)
     t = np.arange(int(seconds * RATE)) / RATE
-    R_true = compass.rot_z(0.3 * t + 0.5 * np.sin(0.05 * t)) @ _rot_x(0.4 + 0.2 * np.sin(2 * np.pi * 1.4 * t))
+    R_true = rot_z(0.3 * t + 0.5 * np.sin(0.05 * t)) @ rot_x(0.4 + 0.2 * np.sin(2 * np.pi * 1.4 * t))
     field = np.broadcast_to(FIELD, (len(t), 3)).copy()
     for a, b in patches:
         k = (t >= a) & (t < b)
-        field[k] = 1.6 * np.einsum("ij,nj->ni", compass.rot_z(np.array([np.radians(70)]))[0], field[k])
+        field[k] = 1.6 * np.einsum("ij,nj->ni", rot_z(np.array([np.radians(70)]))[0], field[k])
     mag = np.einsum("nji,nj->ni", R_true, field) + rng.normal(0, 0.8, (len(t), 3))
     drift = np.radians(drift_deg_s) * t
-    return compass.rot_z(drift) @ R_true, mag, drift
+    return rot_z(drift) @ R_true, mag, drift
 
 
 def test_a_steady_drift_is_read_and_taken_out():

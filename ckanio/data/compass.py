@@ -33,6 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ckanio.utils.geometry import rot_z
+
 GATE = 0.2
 """Samples whose field strength is off the reference's median by more than this fraction are not read."""
 PRIOR_S = 30.0
@@ -79,17 +81,9 @@ def drift_rate(R_world_device: np.ndarray, mag_device: np.ndarray, rate_hz: floa
     return b * tau, b
 
 
-def rot_z(angle: np.ndarray) -> np.ndarray:
-    """(N,) rad -> (N, 3, 3) rotations about z."""
-    c, s = np.cos(angle), np.sin(angle)
-    R = np.zeros((len(angle), 3, 3))
-    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
-    return R
-
-
 def corrected(R_world_device: np.ndarray, drift: np.ndarray) -> np.ndarray:
     """Rz(-d_k) R_k: the attitude with its yaw drift taken out."""
     return rot_z(-np.asarray(drift)) @ np.asarray(R_world_device)
 
 
-__all__ = ["GATE", "PRIOR_S", "corrected", "drift_rate", "field_drift", "rot_z"]
+__all__ = ["GATE", "PRIOR_S", "corrected", "drift_rate", "field_drift"]

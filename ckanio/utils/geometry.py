@@ -148,3 +148,21 @@ def quat_slerp(t_query: np.ndarray, t: np.ndarray, q: np.ndarray) -> np.ndarray:
     q1 = np.where(np.sum(q0 * q1, -1, keepdims=True) < 0, -q1, q1)  # shortest arc
     delta = quat_to_rotvec(quat_mul(quat_conj(q0), q1))
     return quat_mul(q0, quat_from_rotvec(delta * u))
+
+
+def rot_x(a: np.ndarray) -> np.ndarray:
+    """(N,) rad -> (N, 3, 3) rotation matrices about x."""
+    c, s, z, o = np.cos(a), np.sin(a), np.zeros_like(a), np.ones_like(a)
+    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+
+
+def rot_y(a: np.ndarray) -> np.ndarray:
+    """(N,) rad -> (N, 3, 3) rotation matrices about y."""
+    c, s, z, o = np.cos(a), np.sin(a), np.zeros_like(a), np.ones_like(a)
+    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+
+
+def rot_z(a: np.ndarray) -> np.ndarray:
+    """(N,) rad -> (N, 3, 3) rotation matrices about z."""
+    c, s, z, o = np.cos(a), np.sin(a), np.zeros_like(a), np.ones_like(a)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)

@@ -48,6 +48,9 @@ from ckanio.utils.geometry import (
     quat_normalize,
     quat_to_matrix,
     quat_to_rotvec,
+    rot_x,
+    rot_y,
+    rot_z,
 )
 
 RATE_HZ = 100.0
@@ -111,24 +114,9 @@ def _read_table(path: Path, columns: int) -> np.ndarray:
     return data
 
 
-def _rot_x(a: np.ndarray) -> np.ndarray:
-    c, s, z, o = np.cos(a), np.sin(a), np.zeros_like(a), np.ones_like(a)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
-
-
-def _rot_y(a: np.ndarray) -> np.ndarray:
-    c, s, z, o = np.cos(a), np.sin(a), np.zeros_like(a), np.ones_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
-
-
-def _rot_z(a: np.ndarray) -> np.ndarray:
-    c, s, z, o = np.cos(a), np.sin(a), np.zeros_like(a), np.ones_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
-
-
 def coremotion_matrix(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """(N,) x3 rad -> (N, 3, 3) device-to-world rotations R = Rz(yaw) Rx(pitch) Ry(roll)."""
-    return _rot_z(yaw) @ _rot_x(pitch) @ _rot_y(roll)
+    return rot_z(yaw) @ rot_x(pitch) @ rot_y(roll)
 
 
 def gravity_residual(R_cm: np.ndarray, gravity_g: np.ndarray) -> float:
