@@ -5,7 +5,8 @@ its directions give over about T seconds; T = 15 s was set by design (round six)
 (round eight: the polar head on amplitude-normalised windows), what is left of the real walks' ATE is mostly the
 hold's wander, and T sets it. This script picks T by a rule that does not look at the real walks:
 
-    for each T of --times (s; "inf": the hold is the mean over the whole walk so far)
+    for each T of --times (s; "inf": the hold is the mean over the whole walk so far; "walk": one hold per walk,
+                           the mean over all of it, offline)
         each run: ``workbench infer RUN --data synthetic:FRESH --heading-fusion T``   FRESH: --walks hand-held walks
                                                                                    of 120 s of the runs' generator
                                                                                    version, seed 1 (unseen)
@@ -15,7 +16,8 @@ hold's wander, and T sets it. This script picks T by a rule that does not look a
     python benchmarks/fusion_time.py --runs RUN ... [--times 5 15 50 150 inf] [--walks 12]
         [--out benchmarks/fusion_time.json]                  # about 1.5 min a run on 2 cores
 
-Writes per T the synthetic and real yaw-aligned ATE and path ratio (run means and per run), T*, and the machine.
+Writes per T the synthetic and real yaw-aligned ATE and path ratio (per run; the real walks also per walk), the runs'
+mean yaw-aligned ATE per T, T*, and the machine.
 Needs ../shared/data/oxiod_handheld for the real rows (without it, only the synthetic ones).
 """
 
@@ -72,11 +74,12 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "fusion_time.json")
     a = p.parse_args()
     from ckanio.data.synthetic.generate import SynthConfig, write_dataset
+    from ckanio.eval.heading_fusion import WALK, hold_name, parse_hold
     from ckanio.storage.run_folder import read_metrics
     try:
-        times = [float(t) for t in a.times]
-        if not all(t > 0 for t in times):
-            raise ValueError("every time constant must be positive")
+        times = [parse_hold(t) for t in a.times]
+        if not all(t == WALK or t > 0 for t in times):
+            raise ValueError("every time constant must be positive (or 'walk')")
         versions = {generator_version(r) for r in a.runs}
     except (ValueError, OSError, KeyError) as e:
         print(f"fusion_time: {e}", file=sys.stderr)
@@ -94,21 +97,28 @@ def main() -> int:
             synthetic[t_s], real[t_s] = {}, {}
             for run in a.runs:
                 ev = Path(tmp) / f"{run.name}-fresh-{t_s}"
-                workbench("infer", str(run), "--data", f"synthetic:{fresh}", "--heading-fusion", f"{T:g}", "--out", str(ev))
+                workbench("infer", str(run), "--data", f"synthetic:{fresh}", "--heading-fusion", hold_name(T), "--out", str(ev))
                 synthetic[t_s][run.name] = means(ev / "metrics.json")
                 if REAL.is_dir():
                     inf = Path(tmp) / f"{run.name}-real-{t_s}"
-                    workbench("infer", str(run), "--data", f"oxiod:{REAL}", "--heading-fusion", f"{T:g}", "--out", str(inf))
+                    workbench("infer", str(run), "--data", f"oxiod:{REAL}", "--heading-fusion", hold_name(T), "--out", str(inf))
                     real[t_s][run.name] = {"mean": means(inf / "metrics.json"), "walks": {
                         r["sequence"]: {k: r[k] for k in KEYS} for r in read_metrics(inf)}}
-            print(f"T {t_s} s: synthetic ATE {np.mean([r['ate_yaw_aligned_m'] for r in synthetic[t_s].values()]):.2f} m"
+            print(("one hold per walk" if T == WALK else f"T {t_s} s")
+                  + f": synthetic ATE {np.mean([r['ate_yaw_aligned_m'] for r in synthetic[t_s].values()]):.2f} m"
                   + (f", real ATE {np.mean([r['mean']['ate_yaw_aligned_m'] for r in real[t_s].values()]):.2f} m"
                      if real[t_s] else ""), flush=True)
     best = choose(synthetic)
+    run_means = {"synthetic": {t: float(np.mean([r["ate_yaw_aligned_m"] for r in rows.values()]))
+                               for t, rows in synthetic.items()},
+                 "real": {t: float(np.mean([r["mean"]["ate_yaw_aligned_m"] for r in rows.values()]))
+                          for t, rows in real.items() if rows}}
     out = {"date": time.strftime("%Y-%m-%d"), "version": version, "fresh_walks": a.walks, "times_s": a.times,
-           "synthetic": synthetic, "real": real, "chosen_s": best, "seconds": round(time.monotonic() - t0, 1),
+           "synthetic": synthetic, "real": real, "run_mean_ate_yaw_aligned_m": run_means, "chosen_s": best,
+           "seconds": round(time.monotonic() - t0, 1),
            "rule": "the lowest run-mean yaw-aligned ATE on the fresh synthetic walks"}
-    print(f"chosen on the synthetic walks: T = {best} s" + ("" if math.isfinite(float(best)) else " (the whole walk)"))
+    print("chosen on the synthetic walks: " + ("one hold per walk" if best == WALK else f"T = {best} s"
+                                               + ("" if math.isfinite(float(best)) else " (the whole walk so far)")))
     a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
     return 0
 

@@ -37,16 +37,17 @@ import argparse
 import json
 import subprocess
 import sys
-import sys as _sys
 import time
 from pathlib import Path
-from pathlib import Path as _Path
 
 import numpy as np
 
-_sys.path.insert(0, str(_Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
-from sim_to_real_report import comparisons, table  # noqa: E402,F401  (the JSON's comparisons and table)
+from sim_to_real_report import comparisons, fusion_label, table  # noqa: E402,F401  (the JSON's comparisons, table)
+
+from ckanio.engine.execute import evaluation_name  # noqa: E402
+from ckanio.eval.heading_fusion import hold_name, parse_hold  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
@@ -125,11 +126,11 @@ def sh(*args: str) -> None:
     subprocess.run([*WORKBENCH, *args, "--quiet"], check=True, cwd=ROOT)
 
 
-def infer_real(work: Path, run: Path, tag: str, kind: str = "oxiod", fusion: float | None = None) -> Path:
+def infer_real(work: Path, run: Path, tag: str, kind: str = "oxiod", fusion: float | str | None = None) -> Path:
     """``run`` inferred on the real walks read as ``kind`` (with --heading-fusion ``fusion``), once: TAG-KIND[-fusedT]."""
-    out = work / (f"{tag}-{kind}" + (f"-fused{fusion:g}" if fusion else ""))
+    out = work / (f"{tag}-{kind}" + (f"-fused{hold_name(fusion)}" if fusion else ""))
     if not (out / "metrics.json").exists():
-        sh("infer", str(run), "--data", f"{kind}:{REAL}", *(["--heading-fusion", f"{fusion:g}"] if fusion else []),
+        sh("infer", str(run), "--data", f"{kind}:{REAL}", *(["--heading-fusion", hold_name(fusion)] if fusion else []),
            "--out", str(out))
     return out
 
@@ -195,11 +196,11 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                    walks_n: int = 30, epochs: int | None = None, grid: tuple[float, ...] = (),
                    val_windows: int | None = None, amplitude: tuple[str, ...] = (), polar: tuple[str, ...] = (),
                    framed_polar: tuple[str, ...] = (), wrapped: dict[str, tuple[str, ...]] | None = None,
-                   fusion: float | None = None, compass: bool = False) -> dict:
+                   fusion: float | str | None = None, compass: bool = False) -> dict:
     """``walks_n`` synthetic walks of 120 s per world; ``epochs`` (None: DEMO_EPOCHS) of the demo preset; ``grid``:
     each learned method's LR chosen by ``tune_lr`` on seed 0 and used by every seed (empty: the preset's 1e-3);
     ``wrapped``: more wrapped variants, {WRAPPER_ARGS key: models}; ``fusion``: every learned method also scored with
-    its speeds along the phone's heading (``workbench infer --heading-fusion``), a row "... + heading fusion 15 s";
+    its speeds along the phone's heading (``workbench infer --heading-fusion``), a row "... + heading fusion 15 s" (or "... + heading fusion walk" for one hold per walk);
     ``compass``: every method (PDR too) also scored on ``oxiod-mag``, rows "... (compass orientation)"."""
     from ckanio.data.synthetic.generate import write_dataset
     results, epochs = {}, epochs or DEMO_EPOCHS
@@ -235,9 +236,9 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                     walks[str(seed)] = per_walk(real)
                     if fusion and model != "pdr":
                         fused_walks[str(seed)] = per_walk(infer_real(work, run, tag, fusion=fusion))
-                        ev = run / "evaluations" / f"torch__test-split__fusion{fusion:g}s"   # its synthetic test walks
+                        ev = run / "evaluations" / evaluation_name("torch", None, fusion)   # its synthetic test walks
                         if not (ev / "metrics.json").exists():
-                            sh("eval", str(run), "--backend", "torch", "--heading-fusion", f"{fusion:g}")
+                            sh("eval", str(run), "--backend", "torch", "--heading-fusion", hold_name(fusion))
                         fused_synth[str(seed)] = json.loads((ev / "metrics.json").read_text())["mean"]
                     synth[str(seed)] = json.loads((run / "metrics.json").read_text())["mean"]
                     results.setdefault("standing still", {"walks": standing_still(real)})
@@ -259,12 +260,12 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                 if rig_walks:
                     results[f"{name} / synthetic {world} (rig orientation)"] = {"walks": seed_mean(rig_walks)}
                 if fused_walks:
-                    results[f"{name} + heading fusion {fusion:g} s / synthetic {world}"] = {
+                    results[f"{name} + {fusion_label(fusion)} / synthetic {world}"] = {
                         "walks": seed_mean(fused_walks), "heading_fusion_s": fusion, "synthetic_test": {
                             k: float(np.mean([m[k] for m in fused_synth.values()])) for k in fused_synth["0"]},
                         **({"seeds": fused_walks} if len(fused_walks) > 1 else {})}
                 for label, rows in ((f"{name} / synthetic {world}", compass_walks),
-                                    (f"{name} + heading fusion {fusion:g} s / synthetic {world}", compass_fused)):
+                                    (f"{name} + {fusion_label(fusion)} / synthetic {world}", compass_fused)):
                     if rows:
                         results[f"{label} (compass orientation)"] = {
                             "walks": seed_mean(rows), **({"seeds": rows} if len(rows) > 1 else {})}
@@ -328,8 +329,9 @@ def main() -> int:
     p.add_argument("--amplitude-polar", nargs="*", default=[],
                    help="models also run with head polar on amplitude-normalised windows")
     p.add_argument("--twist", nargs="*", default=[], help="pdr also run along the device's heading (heading twist)")
-    p.add_argument("--heading-fusion", type=float, default=None,
-                   help="also score every learned method with its speeds along the phone's heading (time constant, s)")
+    p.add_argument("--heading-fusion", type=parse_hold, default=None,
+                   help="also score every learned method with its speeds along the phone's heading (the hold's time "
+                        "constant, s, or 'walk': one hold per walk)")
     p.add_argument("--compass", action="store_true",
                    help="also score every method on oxiod-mag: CoreMotion's with its yaw drift read from the magnetometer")
     p.add_argument("--walks", type=int, default=30, help="synthetic walks of 120 s per world")

@@ -5,6 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ckanio.eval.heading_fusion import WALK
+
+
+def fusion_label(fusion: float | str) -> str:
+    """A fused row's method, after the model's: "heading fusion 15 s" or "heading fusion, one hold per walk"."""
+    return "heading fusion, one hold per walk" if fusion == WALK else f"heading fusion {fusion:g} s"
+
 
 def comparisons(methods: dict) -> list[dict]:
     """Every method trained over several seeds against standing still, PDR's closed forms (seed-free: their one

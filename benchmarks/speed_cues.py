@@ -41,7 +41,8 @@ the run's trajectory, of its window speeds along the true directions, and of the
     python benchmarks/speed_cues.py [--version 4] [--walks 30] [--runs RUN ...] [--heading-fusion T]
                                                                         # a minute, +10 s a run, 2 cores
 
-``--heading-fusion T`` reads each run's real walks from its inference with heading fusion (RUN-oxiod-fused<T>).
+``--heading-fusion T`` reads each run's real walks from its inference with heading fusion (RUN-oxiod-fused<T>; T may be
+"walk": one hold per walk).
 
 Writes benchmarks/speed_cues.json. Needs ../shared/data/oxiod_handheld. Diagnosis for issue "Real phones, round two"
 (docs/real-walks.md, "Round four").
@@ -61,6 +62,9 @@ import numpy as np
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
+from sim_to_real_report import fusion_label  # noqa: E402
+
+from ckanio.eval.heading_fusion import hold_name, parse_hold  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
@@ -247,14 +251,14 @@ def ate_split(predictions: dict, window: int) -> dict:
     return out
 
 
-def run_turns(run: Path, fusion_s: float | None = None) -> dict:
+def run_turns(run: Path, fusion_s: float | str | None = None) -> dict:
     """One run's rows (module doc, ``--runs``): the distance ratio by turn rate on the real walks (RUN-oxiod, and
     RUN-oxiod-rig where it exists) and on its synthetic test walks, the latter by placement, and its real path and speed
     ratios; with ``fusion_s`` the real walks' rows from its inference with heading fusion (RUN-oxiod-fused<T>)
     instead."""
     from ckanio.storage.run_folder import read_config, read_predictions, run_data
     window = int(read_config(run)["windows"]["window"])
-    real_dir = run.parent / (f"{run.name}-oxiod" + ("" if fusion_s is None else f"-fused{fusion_s:g}"))
+    real_dir = run.parent / (f"{run.name}-oxiod" + ("" if fusion_s is None else f"-fused{hold_name(fusion_s)}"))
     real = read_predictions(real_dir)
     out = {user: by_turn(real, window, walks) for user, walks in USERS.items()}
     out["real speed ratio"] = speed_ratio(real)
@@ -277,7 +281,7 @@ def main() -> int:
     p.add_argument("--version", type=int, default=4, help="the synthetic generator version")
     p.add_argument("--walks", type=int, default=30, help="synthetic walks of 120 s (seed 0: the demo's world)")
     p.add_argument("--runs", type=Path, nargs="*", default=[], help="trained runs, each with RUN-oxiod beside it")
-    p.add_argument("--heading-fusion", type=float, default=None,
+    p.add_argument("--heading-fusion", type=parse_hold, default=None,
                    help="read each run's real walks from its inference with heading fusion T s (RUN-oxiod-fused<T>)")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "speed_cues.json")
     a = p.parse_args()
@@ -307,7 +311,7 @@ def main() -> int:
     res["speed_by_turn"]["world"] = world_speed
     res["runs"] = {r.name: run_turns(r, a.heading_fusion) for r in a.runs}
     if a.heading_fusion is not None:
-        res["real walks read"] = f"RUN-oxiod-fused{a.heading_fusion:g} (heading fusion {a.heading_fusion:g} s)"
+        res["real walks read"] = f"RUN-oxiod-fused{hold_name(a.heading_fusion)} ({fusion_label(a.heading_fusion)})"
     (a.out).write_text(json.dumps(stamp(res), indent=1) + "\n")
     for name, r in res["walks"].items():
         print(f"{name}: {r['speed_m_s']:.2f} m/s, {r['step_hz']:.2f} Hz (world {r['world_step_hz_median']:.2f}, "

@@ -22,3 +22,12 @@ def test_bad_time_constants_and_runs_are_refused(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(sys, "argv", ["fusion_time.py", "--runs", str(tmp_path / "nope"), "--times", "15"])
     assert fusion_time.main() == 2  # no config.json there
     assert list(tmp_path.iterdir()) == []
+
+
+def test_walk_is_a_setting_and_a_word_that_is_not_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sys, "argv", ["fusion_time.py", "--runs", str(tmp_path), "--times", "15", "hand"])
+    assert fusion_time.main() == 2
+    assert "hand" in capsys.readouterr().err
+    monkeypatch.setattr(sys, "argv", ["fusion_time.py", "--runs", str(tmp_path), "--times", "15", "walk"])
+    assert fusion_time.main() == 2   # "walk" parses; the folder is no run (no config.json): refused after it
+    assert "config.json" in capsys.readouterr().err

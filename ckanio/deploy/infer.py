@@ -32,7 +32,7 @@ from ckanio.eval.evaluate import (
     trivial_baselines,
     write_results,
 )
-from ckanio.eval.heading_fusion import check_time_constant
+from ckanio.eval.heading_fusion import Hold, check_time_constant
 from ckanio.storage.atomic import atomic_text, atomic_write_bytes, atomic_write_json
 from ckanio.storage.ownership import check_output_dir, claim_dir
 from ckanio.storage.run_folder import CHECKPOINT, CONFIG, load_model, read_config
@@ -46,7 +46,7 @@ def _backend(run: Path, model, name: str, n_batches: int, batch: int) -> tuple[B
 
 
 def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet: bool = False,
-                  heading_fusion_s: float | None = None) -> dict:
+                  heading_fusion_s: Hold | None = None) -> dict:
     """Predict every sequence of ``data`` with the run's best model into the run-like folder ``out``;
     ``heading_fusion_s``: walk its speeds along the phone's heading (ckanio/eval/heading_fusion.py), recorded in the
     folder's config.json (``inference.heading_fusion_s``: another method, ckanio/study/identity.py)."""
@@ -84,7 +84,7 @@ def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet:
 
 
 def score_walks(run: Path, data: str, names: list[str] | None = None,
-                heading_fusion_s: float | None = None) -> list[dict]:
+                heading_fusion_s: Hold | None = None) -> list[dict]:
     """The run's best model on some walks of ``data``, in memory: per walk its name, duration and metrics,
     with standing still's (zero velocity) beside them as ``zero_velocity``; with ``heading_fusion_s`` also the metrics
     of its speeds along the phone's heading as ``heading_fusion`` (ckanio/eval/heading_fusion.py; the same model
@@ -109,14 +109,14 @@ def score_walks(run: Path, data: str, names: list[str] | None = None,
 
 def infer_stream(run: Path, samples: Iterable, out_csv: Path | None = None, backend: str = "torch",
                  quiet: bool = False, on_estimate: Callable | None = None, where: str = "stream",
-                 heading_fusion_s: float | None = None) -> int:
+                 heading_fusion_s: Hold | None = None) -> int:
     """Run the streaming estimator over ``samples`` ((t, gyro, acc, q) tuples, e.g. read_imu_csv) in bounded
     memory: each window's estimate is written as it comes (t, v..., p... rows to ``<out_csv>.tmp``, renamed onto
     ``out_csv`` at the end, removed if the stream fails) and handed to ``on_estimate``; nothing is kept. The stream
     follows the run's rate rule (ckanio/deploy/stream_rate.py: resampled up, refused above the run's rate; ``where``
     names the stream in that error); ``heading_fusion_s``: the speeds along the phone's heading, causally as in batch
     (ckanio/eval/heading_fusion.py HoldFilter). Returns the number of window estimates."""
-    check_time_constant(heading_fusion_s)
+    check_time_constant(heading_fusion_s, stream=True)
     run = Path(run)
     config = read_config(run)
     cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))

@@ -31,7 +31,7 @@ from ckanio.eval.evaluate import (
     trivial_baselines,
     write_results,
 )
-from ckanio.eval.heading_fusion import check_time_constant
+from ckanio.eval.heading_fusion import WALK, Hold, check_time_constant, hold_name
 from ckanio.explain import attention_stats
 from ckanio.storage.atomic import atomic_write_json
 from ckanio.storage.ownership import claim_dir
@@ -128,11 +128,12 @@ def mean_speed(windows: WindowSet) -> float:
     return float(np.mean(np.linalg.norm(windows.targets[:, :2], axis=1)))
 
 
-def evaluation_name(backend: str, data: str | None, heading_fusion_s: float | None = None) -> str:
+def evaluation_name(backend: str, data: str | None, heading_fusion_s: Hold | None = None) -> str:
     """RUN/evaluations/<name>: the backend, and the data ("test-split" for the run's own walks, else the dataset's
     folder name and a short hash of its identity, so two datasets of one folder name never share a folder); with heading
-    fusion a suffix "__fusion<T>s" (another method's scores, never in the same folder as the model's own)."""
-    suffix = "" if heading_fusion_s is None else f"__fusion{heading_fusion_s:g}s"
+    fusion a suffix "__fusion<T>s" or "__fusionwalk" (another method's scores, never in the same folder as the model's own)."""
+    suffix = "" if heading_fusion_s is None else (f"__fusion{hold_name(heading_fusion_s)}"
+                                                  + ("" if heading_fusion_s == WALK else "s"))
     if not data:
         return f"{backend}__test-split{suffix}"
     import hashlib
@@ -145,7 +146,7 @@ def evaluation_name(backend: str, data: str | None, heading_fusion_s: float | No
 
 def evaluate_run(run_dir: Path, sequences=None, quiet: bool = False, device: str = "auto",
                  data: str | None = None, backend: str = "auto", into_run: bool = False,
-                 heading_fusion_s: float | None = None) -> dict:
+                 heading_fusion_s: Hold | None = None) -> dict:
     """Score the best checkpoint of a run on its test split (read from config.json when not given).
     ``data`` reads the test walks from another dataset spec (a dataset that moved since training);
     ``backend`` is one of ckanio.deploy.backends.BACKENDS. Writes a new evaluation folder

@@ -49,10 +49,10 @@ def per_sequence_windows(sequences: Sequence[ImuSequence], cfg: WindowConfig) ->
 
 def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: WindowConfig,
                    device: str = "auto", quiet: bool = False, windows: list[WindowSet] | None = None,
-                   backend=None, heading_fusion_s: float | None = None) -> list[dict]:
+                   backend=None, heading_fusion_s: float | str | None = None) -> list[dict]:
     """One result dict per sequence (see ``sequence_result``), in the given order; ``backend``
     (ckanio.deploy.backends.Backend) runs the model compiled or in ONNX Runtime. ``heading_fusion_s``: the model's
-    speeds walked along the phone's heading, turned by the hold with this time constant (ckanio/eval/heading_fusion.py);
+    speeds walked along the phone's heading, turned by the hold with this time constant (s) or one hold for the walk ("walk"; ckanio/eval/heading_fusion.py);
     the result then keeps the model's own velocities as ``v_model`` and the hold as ``heading_hold``."""
     dev = pick_device(device)
     model.to(dev)

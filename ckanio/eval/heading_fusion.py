@@ -25,6 +25,17 @@ but unbiased: over some seconds its mean against the phone's heading finds the h
 The phone's heading gives the turns, the model the hold and the speed. A closed form with one parameter, T; our
 choice, no paper in Table 1 does it. T = 15 s by design (a placement is kept 15-45 s in the synthetic worlds); the
 real walks' figures for 5, 15 and 50 s are in the doc, not used to pick it.
+
+One hold for the whole walk (``--heading-fusion walk``; offline, so ``--stream`` refuses it):
+
+    h       = arg sum_k s_k exp(i (theta_k - psi_k))      the same speed-weighted circular mean, over every window
+    v'_k,xy = s_k (cos(psi_k + h), sin(psi_k + h))
+
+For a walk in one grip (OxIOD's hand-held walks: the phone held in the hand throughout) the hold is one angle, and a
+constant turn of every velocity turns the trajectory about its start point: the yaw-aligned ATE of this form is that
+of the speeds along the phone's heading with any constant hold, the heading PDR along the twist walks (its hold is the
+alignment's). So beside PDR along the twist it compares speeds alone. A walk whose grip changes needs the causal hold
+(round nine, docs/one-hold-per-walk.md).
 """
 
 from __future__ import annotations
@@ -34,14 +45,35 @@ import numpy as np
 from ckanio.utils.geometry import device_heading
 
 DEFAULT_TAU_S = 15.0
+WALK = "walk"
+"""``--heading-fusion walk``: one hold for the whole walk (module doc)."""
+
+Hold = float | str
+"""A hold's setting: its time constant T in seconds (causal), or WALK."""
 
 
-def check_time_constant(tau_s: float | None) -> None:
-    """UsageError unless ``tau_s`` is None (no fusion) or a positive time constant in seconds: what every command
-    taking ``--heading-fusion`` checks before it reads or writes anything."""
-    if tau_s is not None and not tau_s > 0:
-        from ckanio.utils.errors import UsageError
-        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, got {tau_s!r}")
+def check_time_constant(tau_s: Hold | None, stream: bool = False) -> None:
+    """UsageError unless ``tau_s`` is None (no fusion), a positive time constant in seconds or WALK (not for
+    ``stream``: it needs the whole walk): what every command taking ``--heading-fusion`` checks before it reads or
+    writes anything."""
+    from ckanio.utils.errors import UsageError
+    if tau_s == WALK:
+        if stream:
+            raise UsageError("--heading-fusion walk needs the whole walk; --stream runs the causal hold: give a time "
+                             "constant in seconds (15 is the documented choice)")
+        return
+    if tau_s is not None and not (isinstance(tau_s, (int, float)) and tau_s > 0):
+        raise UsageError(f"--heading-fusion must be a positive time constant in seconds or 'walk', got {tau_s!r}")
+
+
+def parse_hold(text: str) -> Hold:
+    """``--heading-fusion``'s text -> WALK or the time constant (s; "inf" too); ValueError for anything else."""
+    return WALK if text == WALK else float(text)
+
+
+def hold_name(tau_s: Hold) -> str:
+    """How a setting is written in folder names and labels: "15", "inf", "walk"."""
+    return WALK if tau_s == WALK else f"{tau_s:g}"
 
 
 def window_mean_direction(unit: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
@@ -63,7 +95,7 @@ class HoldFilter:
     filter run over a walk."""
 
     def __init__(self, tau_s: float = DEFAULT_TAU_S) -> None:
-        if not tau_s > 0:
+        if tau_s == WALK or not tau_s > 0:
             raise ValueError(f"the hold's time constant must be positive, got {tau_s!r} s")
         self.tau_s, self.acc, self.hold, self.t_last = float(tau_s), 0j, 0.0, None
 
@@ -82,12 +114,26 @@ class HoldFilter:
         return out, self.hold
 
 
-def fuse_heading(v: np.ndarray, psi: np.ndarray, tau: np.ndarray, tau_s: float = DEFAULT_TAU_S
+def walk_hold(v: np.ndarray, psi: np.ndarray) -> float:
+    """rad: one hold for a whole walk, the speed-weighted circular mean of the model's directions (from window
+    velocities ``v`` (K, D >= 2)) against the phone's headings ``psi`` (K,) rad; 0 when no window moves."""
+    v = np.asarray(v, dtype=np.float64)
+    acc = np.sum(np.hypot(v[:, 0], v[:, 1]) * np.exp(1j * (np.arctan2(v[:, 1], v[:, 0]) - np.asarray(psi))))
+    return float(np.angle(acc)) if abs(acc) > 0 else 0.0
+
+
+def fuse_heading(v: np.ndarray, psi: np.ndarray, tau: np.ndarray, tau_s: Hold = DEFAULT_TAU_S
                  ) -> tuple[np.ndarray, np.ndarray]:
     """The model's window velocities ``v`` (K, D >= 2) along the phone's headings ``psi`` (K,) rad, turned by the
-    hold (module doc), for windows at times ``tau`` (K,) s. Returns (v' (K, D), the hold h (K,) rad)."""
-    f = HoldFilter(tau_s)
+    hold (module doc: causal with time constant ``tau_s`` s, or one for the walk with WALK), for windows at times
+    ``tau`` (K,) s. Returns (v' (K, D), the hold h (K,) rad)."""
     v = np.asarray(v, dtype=np.float64)
+    if tau_s == WALK:
+        h, speed = walk_hold(v, psi), np.hypot(v[:, 0], v[:, 1])
+        out = v.copy()
+        out[:, 0], out[:, 1] = speed * np.cos(psi + h), speed * np.sin(psi + h)
+        return out, np.full(len(v), h)
+    f = HoldFilter(tau_s)
     out, hold = v.copy(), np.zeros(len(v))
     for k in range(len(v)):
         out[k], hold[k] = f.step(v[k], float(psi[k]), float(tau[k]))
