@@ -6,7 +6,7 @@ its directions give over about T seconds; T = 15 s was set by design (round six)
 hold's wander, and T sets it. This script picks T by a rule that does not look at the real walks:
 
     for each T of --times (s; "inf": the hold is the mean over the whole walk so far; "walk": one hold per walk,
-                           the mean over all of it, offline)
+                           the mean over all of it, offline; "live": inf's hold turning the positions as well)
         each run: ``workbench infer RUN --data synthetic:FRESH --heading-fusion T``   FRESH: --walks hand-held walks
                                                                                    of 120 s of the runs' generator
                                                                                    version, seed 1 (unseen)
@@ -36,6 +36,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402
+from sim_to_real_report import fusion_label  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
@@ -74,12 +75,12 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "fusion_time.json")
     a = p.parse_args()
     from ckanio.data.synthetic.generate import SynthConfig, write_dataset
-    from ckanio.eval.heading_fusion import WALK, hold_name, parse_hold
+    from ckanio.eval.heading_fusion import WORDS, hold_name, parse_hold
     from ckanio.storage.run_folder import read_metrics
     try:
         times = [parse_hold(t) for t in a.times]
-        if not all(t == WALK or t > 0 for t in times):
-            raise ValueError("every time constant must be positive (or 'walk')")
+        if not all(t in WORDS or t > 0 for t in times):
+            raise ValueError("every time constant must be positive (or 'walk' or 'live')")
         versions = {generator_version(r) for r in a.runs}
     except (ValueError, OSError, KeyError) as e:
         print(f"fusion_time: {e}", file=sys.stderr)
@@ -104,7 +105,7 @@ def main() -> int:
                     workbench("infer", str(run), "--data", f"oxiod:{REAL}", "--heading-fusion", hold_name(T), "--out", str(inf))
                     real[t_s][run.name] = {"mean": means(inf / "metrics.json"), "walks": {
                         r["sequence"]: {k: r[k] for k in KEYS} for r in read_metrics(inf)}}
-            print(("one hold per walk" if T == WALK else f"T {t_s} s")
+            print((fusion_label(T) if T in WORDS else f"T {t_s} s")
                   + f": synthetic ATE {np.mean([r['ate_yaw_aligned_m'] for r in synthetic[t_s].values()]):.2f} m"
                   + (f", real ATE {np.mean([r['mean']['ate_yaw_aligned_m'] for r in real[t_s].values()]):.2f} m"
                      if real[t_s] else ""), flush=True)
@@ -117,7 +118,7 @@ def main() -> int:
            "synthetic": synthetic, "real": real, "run_mean_ate_yaw_aligned_m": run_means, "chosen_s": best,
            "seconds": round(time.monotonic() - t0, 1),
            "rule": "the lowest run-mean yaw-aligned ATE on the fresh synthetic walks"}
-    print("chosen on the synthetic walks: " + ("one hold per walk" if best == WALK else f"T = {best} s"
+    print("chosen on the synthetic walks: " + (fusion_label(best) if best in WORDS else f"T = {best} s"
                                                + ("" if math.isfinite(float(best)) else " (the whole walk so far)")))
     a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
     return 0

@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ckanio.eval.heading_fusion import WALK
+from ckanio.eval.heading_fusion import LIVE, WALK
 
 
 def fusion_label(fusion: float | str) -> str:
-    """A fused row's method, after the model's: "heading fusion 15 s" or "heading fusion, one hold per walk"."""
-    return "heading fusion, one hold per walk" if fusion == WALK else f"heading fusion {fusion:g} s"
+    """A fused row's method, after the model's: "heading fusion 15 s", "heading fusion, one hold per walk" or
+    "heading fusion, live hold"."""
+    if fusion == WALK:
+        return "heading fusion, one hold per walk"
+    return "heading fusion, live hold" if fusion == LIVE else f"heading fusion {fusion:g} s"
 
 
 def comparisons(methods: dict) -> list[dict]:

@@ -64,7 +64,7 @@ _sys.path.insert(0, str(_Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 from sim_to_real_report import fusion_label  # noqa: E402
 
-from ckanio.eval.heading_fusion import hold_name, parse_hold  # noqa: E402
+from ckanio.eval.heading_fusion import LIVE, hold_name, parse_hold  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
@@ -230,9 +230,10 @@ def speed_ratio(predictions: dict) -> dict:
             for name, r in predictions.items()}
 
 
-def ate_split(predictions: dict, window: int) -> dict:
+def ate_split(predictions: dict, window: int, live: bool = False) -> dict:
     """{walk: yaw-aligned ATE (m) of the model's trajectory, of its window speeds along the true directions, and of
-    the true speeds along its directions} (module doc, "real ATE split"): which half of the estimate costs the ATE."""
+    the true speeds along its directions} (module doc, "real ATE split"): which half of the estimate costs the ATE.
+    ``live``: the predictions are the live hold's (their positions turned by ``heading_hold``, as the run's)."""
     from ckanio.eval.integrate import integrate_velocity
     from ckanio.eval.metrics import trajectory_metrics
     def unit(x: np.ndarray) -> np.ndarray:
@@ -245,7 +246,8 @@ def ate_split(predictions: dict, window: int) -> dict:
         row = {}
         for label, vel in (("model", v), ("its speed, true heading", np.linalg.norm(v, axis=1)[:, None] * unit(g)),
                            ("true speed, its heading", np.linalg.norm(g, axis=1)[:, None] * unit(v))):
-            _, pos = integrate_velocity(t, starts, window, vel, r["p_gt"][0])
+            hold = r["heading_hold"] if live and label != "its speed, true heading" else None
+            _, pos = integrate_velocity(t, starts, window, vel, r["p_gt"][0], hold)
             row[label] = trajectory_metrics(pos, r["p_gt"], rate)["ate_yaw_aligned_m"]
         out[name] = row
     return out
@@ -262,7 +264,7 @@ def run_turns(run: Path, fusion_s: float | str | None = None) -> dict:
     real = read_predictions(real_dir)
     out = {user: by_turn(real, window, walks) for user, walks in USERS.items()}
     out["real speed ratio"] = speed_ratio(real)
-    out["real ATE split"] = ate_split(real, window)
+    out["real ATE split"] = ate_split(real, window, fusion_s == LIVE)
     rig = run.parent / f"{run.name}-oxiod-rig"
     if fusion_s is None and (rig / "metrics.json").exists():  # the rig rows are unfused: not mixed in
         real = read_predictions(rig)

@@ -2,7 +2,8 @@
 speed-weighted circular mean written out independently, the speeds and the vertical are kept, and its yaw-aligned ATE
 is that of the speeds along the phone's heading with any constant hold (the trajectory turned about its start);
 a grip that changes is what the causal hold is for; through the CLI it is recorded, named, scored into its own
-folder, and refused by the stream with exit 2 and nothing written."""
+folder, and refused by the stream with exit 2 and nothing written. Its causal form, the live hold (``live``): the
+positions against a loop written out, causal, ending where one hold per walk ends, and streamed as in batch."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import json
 import numpy as np
 import pytest
 
-from ckanio.eval.heading_fusion import WALK, HoldFilter, fuse_heading, hold_name, parse_hold, walk_hold
+from ckanio.eval.heading_fusion import LIVE, WALK, HoldFilter, fuse_heading, hold_name, parse_hold, walk_hold
 from ckanio.eval.integrate import integrate_velocity
 from ckanio.eval.metrics import trajectory_metrics
 
@@ -76,6 +77,7 @@ def test_a_changing_grip_needs_the_causal_hold():
 
 def test_the_setting_s_text_and_name_and_the_filter_refuses_it():
     assert parse_hold("walk") == WALK and parse_hold("15") == 15.0 and parse_hold("inf") == float("inf")
+    assert parse_hold("live") == LIVE and hold_name(LIVE) == "live"
     assert hold_name(WALK) == "walk" and hold_name(15.0) == "15" and hold_name(float("inf")) == "inf"
     with pytest.raises(ValueError):
         parse_hold("hand")
@@ -114,3 +116,64 @@ def test_infer_and_eval_record_it_and_the_stream_refuses_it(tiny_run, tiny_datas
     assert main(["eval", str(run), "--backend", "torch", "--heading-fusion", "walk", "--quiet"]) == 0
     ev = run / "evaluations" / "torch__test-split__fusionwalk"
     assert json.loads((ev / "evaluation.json").read_text())["heading_fusion_s"] == "walk"
+
+
+def _live_walk(k: int = 2000, seed: int = 3):
+    v, psi, tau = _planted(k, np.radians(40), seed=seed)
+    n = k * 10 + 200
+    return v, psi, tau, np.arange(n) / 200.0, np.arange(k) * 10
+
+
+def test_the_live_positions_are_the_walk_so_far_turned_by_its_hold():
+    v, psi, tau, t, starts = _live_walk()
+    live, h = fuse_heading(v, psi, tau, LIVE)
+    inf, h_inf = fuse_heading(v, psi, tau, float("inf"))
+    np.testing.assert_array_equal(live, inf)
+    np.testing.assert_array_equal(h, h_inf)                        # the hold of the walk so far
+    p0 = np.array([1.0, -2.0, 0.5])
+    frames, pos = integrate_velocity(t, starts, 200, live, p0, live_hold=h)
+    knots = pos[starts - starts[0]]
+    # written out: the walk so far along the phone's heading (hold 0), turned about the start by h_k
+    q, want = p0.copy(), [p0.copy()]
+    speed = np.hypot(v[:, 0], v[:, 1])
+    u = np.stack([speed * np.cos(psi), speed * np.sin(psi), live[:, 2]], 1)
+    for k in range(1, len(v)):
+        q = q + 0.5 * (u[k] + u[k - 1]) * (tau[k] - tau[k - 1])
+        d = q - p0
+        c, s = np.cos(h[k]), np.sin(h[k])
+        want.append(p0 + np.array([c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]]))
+    np.testing.assert_allclose(knots, np.array(want), atol=1e-9)
+    walk, _ = fuse_heading(v, psi, tau, WALK)                     # where one hold per walk ends
+    np.testing.assert_allclose(pos[-1], integrate_velocity(t, starts, 200, walk, p0)[1][-1], atol=1e-9)
+    assert np.abs(pos[len(pos) // 2] - integrate_velocity(t, starts, 200, walk, p0)[1][len(pos) // 2]).max() > 1e-3
+    w = v.copy()
+    w[1500:] = -w[1500:]                                           # the future reversed: the past as it was
+    live2, h2 = fuse_heading(w, psi, tau, LIVE)
+    pos2 = integrate_velocity(t, starts, 200, live2, p0, live_hold=h2)[1]
+    np.testing.assert_array_equal(pos2[:(1500 - 1) * 10], pos[:(1500 - 1) * 10])
+
+
+def test_the_live_hold_streams_as_in_batch(tiny_run, tiny_dataset, tmp_path):
+    import csv
+
+    from ckanio.data.dataset import load_dataset
+    from ckanio.deploy.streaming import write_imu_csv
+    from ckanio.storage.run_folder import read_config, read_predictions
+    from workbench.cli import main
+    out = tmp_path / "live"
+    assert main(["infer", str(tiny_run), "--data", f"ronin:{tiny_dataset}", "--out", str(out),
+                 "--heading-fusion", "live", "--quiet"]) == 0
+    assert read_config(out)["inference"]["heading_fusion_s"] == "live"
+    f = read_predictions(out)
+    name = sorted(f)[0]
+    seq = next(x for x in load_dataset(f"ronin:{tiny_dataset}") if x.name == name)
+    imu, streamed = write_imu_csv(seq, tmp_path / "imu.csv"), tmp_path / "live.csv"
+    assert main(["infer", str(tiny_run), "--stream", str(imu), "--heading-fusion", "live", "--out", str(streamed),
+                 "--quiet"]) == 0
+    rows = list(csv.DictReader(streamed.open()))
+    p = np.array([[float(r["x"]), float(r["y"])] for r in rows])
+    starts = f[name]["window_start"]
+    batch = f[name]["p_pred"][starts - starts[0], :2]
+    assert len(p) >= len(batch) > 3
+    np.testing.assert_allclose(p[:len(batch)], batch - batch[0], atol=1e-3)
+    assert np.abs(batch - batch[0]).max() > 0.1                   # it moved: the comparison means something

@@ -29,7 +29,7 @@ import torch
 
 from ckanio.data.windows import input_channels
 from ckanio.utils.errors import DataError
-from ckanio.utils.geometry import GRAVITY_M_S2, device_heading, quat_rotate
+from ckanio.utils.geometry import GRAVITY_M_S2, device_heading, quat_rotate, turn_xy
 
 CSV_COLUMNS = ("t", "gx", "gy", "gz", "ax", "ay", "az", "qw", "qx", "qy", "qz")
 
@@ -55,9 +55,11 @@ class StreamingOdometry:
         self.ring = np.zeros((self.size, input_channels(forward_axis, device_heading)), np.float32)
         self.times = np.zeros(window, np.float64)   # the last `window` timestamps (for the centre time)
         self.fusion = None                          # heading fusion (ckanio/eval/heading_fusion.py): the filter and
+        self.live = False                           # the live hold: positions turned by it (ckanio/eval/integrate.py)
         if heading_fusion_s is not None:            # the phone's heading over the last `window + 1` samples
-            from ckanio.eval.heading_fusion import HoldFilter
+            from ckanio.eval.heading_fusion import LIVE, HoldFilter
             self.fusion, self.headings = HoldFilter(heading_fusion_s), np.zeros((window + 1, 2), np.float64)
+            self.live = heading_fusion_s == LIVE
         self.count = 0                              # samples seen
         self.p0 = p0
         self.p: np.ndarray | None = None
@@ -95,16 +97,21 @@ class StreamingOdometry:
         x = torch.from_numpy(np.ascontiguousarray(self._input(start)))[None]
         v = (self.backend(x) if self.backend is not None else self.model(x)).numpy()[0].astype(np.float64)
         t_centre = float(self.times[(start + self.window // 2) % self.window])
+        hold = 0.0
         if self.fusion is not None:  # the window's own samples, start .. start + window - 1 (its heading, as in batch)
             h = self.headings[(start + np.arange(self.window)) % (self.window + 1)].sum(axis=0)
-            v, _ = self.fusion.step(v, float(np.arctan2(h[1], h[0])), t_centre)
+            v, hold = self.fusion.step(v, float(np.arctan2(h[1], h[0])), t_centre)
+        u = turn_xy(v, -hold) if self.live else v      # integrated: the live hold taken out (ckanio/eval/integrate.py)
         if self.p is None:
-            self.p = np.zeros(len(v)) if self.p0 is None else np.asarray(self.p0, np.float64)[:len(v)].copy()
+            self.start = np.zeros(len(v)) if self.p0 is None else np.asarray(self.p0, np.float64)[:len(v)].copy()
+            self.p = self.start.copy()
         else:
-            t_prev, v_prev = self.last
-            self.p = self.p + 0.5 * (v + v_prev) * (t_centre - t_prev)
-        self.last = (t_centre, v)
-        return Estimate(t_centre, v, self.p.copy())
+            t_prev, u_prev = self.last
+            self.p = self.p + 0.5 * (u + u_prev) * (t_centre - t_prev)
+        self.last = (t_centre, u)
+        shown = self.start + turn_xy(self.p - self.start, hold) if self.live else self.p
+        return Estimate(t_centre, v, shown.copy())
+
 
 
 def read_imu_csv(path: str | Path) -> Iterator[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:

@@ -25,13 +25,16 @@ from ckanio.utils.device import pick_device
 from ckanio.utils.progress import Progress
 
 
-def sequence_result(seq: ImuSequence, windows: WindowSet, v_pred: np.ndarray) -> dict:
-    """Integrate one sequence's predicted window velocities and score the trajectory."""
+def sequence_result(seq: ImuSequence, windows: WindowSet, v_pred: np.ndarray, live_hold: np.ndarray | None = None
+                    ) -> dict:
+    """Integrate one sequence's predicted window velocities and score the trajectory; ``live_hold`` (K,) rad: the
+    positions as a phone shows them (heading fusion's LIVE, ckanio/eval/integrate.py)."""
     cfg = windows.cfg
     d = cfg.target_dim
     starts = windows.local_starts(0)
     centres = window_centres(starts, cfg.window)
-    frames, p_pred = integrate_velocity(seq.t, starts, cfg.window, v_pred.astype(np.float64), seq.p_world[centres[0], :d])
+    frames, p_pred = integrate_velocity(seq.t, starts, cfg.window, v_pred.astype(np.float64), seq.p_world[centres[0], :d],
+                                        live_hold)
     p_gt = seq.p_world[frames, :d]
     return {
         "name": seq.name, "t": seq.t[frames], "p_gt": p_gt, "p_pred": p_pred,
@@ -52,22 +55,23 @@ def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: Wind
                    backend=None, heading_fusion_s: float | str | None = None) -> list[dict]:
     """One result dict per sequence (see ``sequence_result``), in the given order; ``backend``
     (ckanio.deploy.backends.Backend) runs the model compiled or in ONNX Runtime. ``heading_fusion_s``: the model's
-    speeds walked along the phone's heading, turned by the hold with this time constant (s) or one hold for the walk ("walk"; ckanio/eval/heading_fusion.py);
-    the result then keeps the model's own velocities as ``v_model`` and the hold as ``heading_hold``."""
+    speeds walked along the phone's heading, turned by the hold with this time constant (s), one hold for the walk
+    ("walk") or the live hold ("live"; ckanio/eval/heading_fusion.py); the result then keeps the model's own velocities as ``v_model`` and the hold as ``heading_hold``."""
     dev = pick_device(device)
     model.to(dev)
     bar = Progress("evaluate", len(sequences), "seq", quiet)
     out = []
     for i, (seq, ws) in enumerate(zip(sequences, windows or per_sequence_windows(sequences, cfg))):
         v, frames = predict_with_frames(model, ws, device=dev, backend=backend)
-        raw = hold = None
+        raw = hold = live = None
         if heading_fusion_s is not None:
-            from ckanio.eval.heading_fusion import fuse_heading, window_phone_heading
+            from ckanio.eval.heading_fusion import LIVE, fuse_heading, window_phone_heading
             starts = ws.local_starts(0)
             raw = v
             v, hold = fuse_heading(v, window_phone_heading(seq.q_world_device, starts, cfg.window),
                                    seq.t[window_centres(starts, cfg.window)], heading_fusion_s)
-        result = sequence_result(seq, ws, v)
+            live = hold if heading_fusion_s == LIVE else None
+        result = sequence_result(seq, ws, v, live)
         if raw is not None:
             result["v_model"], result["heading_hold"] = raw.astype(np.float64), hold
         if frames is not None:  # a model in the canonical frame: its heading per window (ckanio/explain/frame_heading.py)

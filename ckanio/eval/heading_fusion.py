@@ -36,6 +36,11 @@ constant turn of every velocity turns the trajectory about its start point: the 
 of the speeds along the phone's heading with any constant hold, the heading PDR along the twist walks (its hold is the
 alignment's). So beside PDR along the twist it compares speeds alone. A walk whose grip changes needs the causal hold
 (round nine, docs/one-hold-per-walk.md).
+
+Its causal form, the live hold (``--heading-fusion live``; ``--stream`` runs it): h_k the hold of the walk so far (the
+causal hold with T = inf), v'_k as above with h_k, and each position the walk so far along the phone's heading
+turned about the start by h_k (ckanio/eval/integrate.py, ``live_hold``): the position a phone shows as it walks, not
+the integral of v'. Its last position is one hold per walk's.
 """
 
 from __future__ import annotations
@@ -47,33 +52,38 @@ from ckanio.utils.geometry import device_heading
 DEFAULT_TAU_S = 15.0
 WALK = "walk"
 """``--heading-fusion walk``: one hold for the whole walk (module doc)."""
+LIVE = "live"
+"""``--heading-fusion live``: the hold of the walk so far, the positions turned by it (module doc)."""
+WORDS = (WALK, LIVE)
 
 Hold = float | str
-"""A hold's setting: its time constant T in seconds (causal), or WALK."""
+"""A hold's setting: its time constant T in seconds (causal), WALK or LIVE."""
 
 
 def check_time_constant(tau_s: Hold | None, stream: bool = False) -> None:
-    """UsageError unless ``tau_s`` is None (no fusion), a positive time constant in seconds or WALK (not for
+    """UsageError unless ``tau_s`` is None (no fusion), a positive time constant in seconds, LIVE or WALK (not for
     ``stream``: it needs the whole walk): what every command taking ``--heading-fusion`` checks before it reads or
     writes anything."""
     from ckanio.utils.errors import UsageError
+    if tau_s == LIVE:
+        return
     if tau_s == WALK:
         if stream:
             raise UsageError("--heading-fusion walk needs the whole walk; --stream runs the causal hold: give a time "
                              "constant in seconds (15 is the documented choice)")
         return
     if tau_s is not None and not (isinstance(tau_s, (int, float)) and tau_s > 0):
-        raise UsageError(f"--heading-fusion must be a positive time constant in seconds or 'walk', got {tau_s!r}")
+        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, 'live' or 'walk', got {tau_s!r}")
 
 
 def parse_hold(text: str) -> Hold:
-    """``--heading-fusion``'s text -> WALK or the time constant (s; "inf" too); ValueError for anything else."""
-    return WALK if text == WALK else float(text)
+    """``--heading-fusion``'s text -> WALK, LIVE or the time constant (s; "inf" too); ValueError for anything else."""
+    return text if text in WORDS else float(text)
 
 
 def hold_name(tau_s: Hold) -> str:
-    """How a setting is written in folder names and labels: "15", "inf", "walk"."""
-    return WALK if tau_s == WALK else f"{tau_s:g}"
+    """How a setting is written in folder names and labels: "15", "inf", "walk", "live"."""
+    return tau_s if tau_s in WORDS else f"{tau_s:g}"
 
 
 def window_mean_direction(unit: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
@@ -95,6 +105,7 @@ class HoldFilter:
     filter run over a walk."""
 
     def __init__(self, tau_s: float = DEFAULT_TAU_S) -> None:
+        tau_s = np.inf if tau_s == LIVE else tau_s                # the live hold: the walk so far's
         if tau_s == WALK or not tau_s > 0:
             raise ValueError(f"the hold's time constant must be positive, got {tau_s!r} s")
         self.tau_s, self.acc, self.hold, self.t_last = float(tau_s), 0j, 0.0, None
@@ -125,8 +136,9 @@ def walk_hold(v: np.ndarray, psi: np.ndarray) -> float:
 def fuse_heading(v: np.ndarray, psi: np.ndarray, tau: np.ndarray, tau_s: Hold = DEFAULT_TAU_S
                  ) -> tuple[np.ndarray, np.ndarray]:
     """The model's window velocities ``v`` (K, D >= 2) along the phone's headings ``psi`` (K,) rad, turned by the
-    hold (module doc: causal with time constant ``tau_s`` s, or one for the walk with WALK), for windows at times
-    ``tau`` (K,) s. Returns (v' (K, D), the hold h (K,) rad)."""
+    hold (module doc: causal with time constant ``tau_s`` s, one for the walk with WALK, the walk so far's with LIVE:
+    then integrate with ``live_hold=h``), for windows at times ``tau`` (K,) s. Returns (v' (K, D), the hold h (K,)
+    rad)."""
     v = np.asarray(v, dtype=np.float64)
     if tau_s == WALK:
         h, speed = walk_hold(v, psi), np.hypot(v[:, 0], v[:, 1])

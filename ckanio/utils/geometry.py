@@ -162,6 +162,14 @@ def rot_y(a: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
 
 
+def turn_xy(x: np.ndarray, angle) -> np.ndarray:
+    """Vectors ``x`` (..., D >= 2) turned about z by ``angle`` rad (a scalar or (...,)): x and y rotated, the rest kept."""
+    x = np.asarray(x, dtype=np.float64)
+    out, c, s = x.copy(), np.cos(angle), np.sin(angle)
+    out[..., 0], out[..., 1] = c * x[..., 0] - s * x[..., 1], s * x[..., 0] + c * x[..., 1]
+    return out
+
+
 def rot_z(a: np.ndarray) -> np.ndarray:
     """(N,) rad -> (N, 3, 3) rotation matrices about z."""
     c, s, z, o = np.cos(a), np.sin(a), np.zeros_like(a), np.ones_like(a)
