@@ -98,11 +98,13 @@ def main() -> int:
             synthetic[t_s], real[t_s] = {}, {}
             for run in a.runs:
                 ev = Path(tmp) / f"{run.name}-fresh-{t_s}"
-                workbench("infer", str(run), "--data", f"synthetic:{fresh}", "--heading-fusion", hold_name(T), "--out", str(ev))
+                workbench("infer", str(run), "--data", f"synthetic:{fresh}", "--heading-fusion", hold_name(T),
+                          "--out", str(ev))
                 synthetic[t_s][run.name] = means(ev / "metrics.json")
                 if REAL.is_dir():
                     inf = Path(tmp) / f"{run.name}-real-{t_s}"
-                    workbench("infer", str(run), "--data", f"oxiod:{REAL}", "--heading-fusion", hold_name(T), "--out", str(inf))
+                    workbench("infer", str(run), "--data", f"oxiod:{REAL}", "--heading-fusion", hold_name(T),
+                              "--out", str(inf))
                     real[t_s][run.name] = {"mean": means(inf / "metrics.json"), "walks": {
                         r["sequence"]: {k: r[k] for k in KEYS} for r in read_metrics(inf)}}
             print((fusion_label(T) if T in WORDS else f"T {t_s} s")

@@ -200,7 +200,8 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
     """``walks_n`` synthetic walks of 120 s per world; ``epochs`` (None: DEMO_EPOCHS) of the demo preset; ``grid``:
     each learned method's LR chosen by ``tune_lr`` on seed 0 and used by every seed (empty: the preset's 1e-3);
     ``wrapped``: more wrapped variants, {WRAPPER_ARGS key: models}; ``fusion``: every learned method also scored with
-    its speeds along the phone's heading (``workbench infer --heading-fusion``), a row "... + heading fusion 15 s" (or "... + heading fusion walk" for one hold per walk);
+    its speeds along the phone's heading (``workbench infer --heading-fusion``), a row "... + heading fusion 15 s"
+    (", one hold per walk" / ", live hold" for walk / live);
     ``compass``: every method (PDR too) also scored on ``oxiod-mag``, rows "... (compass orientation)"."""
     from ckanio.data.synthetic.generate import write_dataset
     results, epochs = {}, epochs or DEMO_EPOCHS

@@ -113,7 +113,6 @@ class StreamingOdometry:
         return Estimate(t_centre, v, shown.copy())
 
 
-
 def read_imu_csv(path: str | Path) -> Iterator[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
     """Yield (t, gyro, acc, q) row by row from an IMU CSV (see module doc); DataError on bad rows."""
     path = Path(path)

@@ -33,8 +33,8 @@ def sequence_result(seq: ImuSequence, windows: WindowSet, v_pred: np.ndarray, li
     d = cfg.target_dim
     starts = windows.local_starts(0)
     centres = window_centres(starts, cfg.window)
-    frames, p_pred = integrate_velocity(seq.t, starts, cfg.window, v_pred.astype(np.float64), seq.p_world[centres[0], :d],
-                                        live_hold)
+    frames, p_pred = integrate_velocity(seq.t, starts, cfg.window, v_pred.astype(np.float64),
+                                        seq.p_world[centres[0], :d], live_hold)
     p_gt = seq.p_world[frames, :d]
     return {
         "name": seq.name, "t": seq.t[frames], "p_gt": p_gt, "p_pred": p_pred,
@@ -56,7 +56,8 @@ def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: Wind
     """One result dict per sequence (see ``sequence_result``), in the given order; ``backend``
     (ckanio.deploy.backends.Backend) runs the model compiled or in ONNX Runtime. ``heading_fusion_s``: the model's
     speeds walked along the phone's heading, turned by the hold with this time constant (s), one hold for the walk
-    ("walk") or the live hold ("live"; ckanio/eval/heading_fusion.py); the result then keeps the model's own velocities as ``v_model`` and the hold as ``heading_hold``."""
+    ("walk") or the live hold ("live"; ckanio/eval/heading_fusion.py); the result then keeps the model's own
+    velocities as ``v_model`` and the hold as ``heading_hold``."""
     dev = pick_device(device)
     model.to(dev)
     bar = Progress("evaluate", len(sequences), "seq", quiet)

@@ -73,7 +73,8 @@ def check_time_constant(tau_s: Hold | None, stream: bool = False) -> None:
                              "constant in seconds (15 is the documented choice)")
         return
     if tau_s is not None and not (isinstance(tau_s, (int, float)) and tau_s > 0):
-        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, 'live' or 'walk', got {tau_s!r}")
+        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, 'live' or 'walk', "
+                         f"got {tau_s!r}")
 
 
 def parse_hold(text: str) -> Hold:

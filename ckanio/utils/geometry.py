@@ -163,7 +163,8 @@ def rot_y(a: np.ndarray) -> np.ndarray:
 
 
 def turn_xy(x: np.ndarray, angle) -> np.ndarray:
-    """Vectors ``x`` (..., D >= 2) turned about z by ``angle`` rad (a scalar or (...,)): x and y rotated, the rest kept."""
+    """Vectors ``x`` (..., D >= 2) turned about z by ``angle`` rad (a scalar or (...,)): x and y rotated, the rest
+    kept."""
     x = np.asarray(x, dtype=np.float64)
     out, c, s = x.copy(), np.cos(angle), np.sin(angle)
     out[..., 0], out[..., 1] = c * x[..., 0] - s * x[..., 1], s * x[..., 0] + c * x[..., 1]
