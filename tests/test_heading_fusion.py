@@ -106,15 +106,10 @@ def test_infer_records_it_compare_names_it_and_the_stream_refuses_it(tiny_run, t
                  "--heading-fusion", "-1", "--quiet"]) == 2
     assert not (tmp_path / "bad").exists()
     # causal, so the stream runs it: a walk streamed sample by sample gives the batch's fused velocities
-    import csv as csv_module
-
     from ckanio.data.dataset import load_dataset
-    from ckanio.deploy.streaming import write_imu_csv
+    from streamed import streamed_rows
     seq = next(x for x in load_dataset(f"ronin:{tiny_dataset}") if x.name == name)
-    imu, out = write_imu_csv(seq, tmp_path / "imu.csv"), tmp_path / "fused.csv"
-    assert main(["infer", str(tiny_run), "--stream", str(imu), "--heading-fusion", "15", "--out", str(out),
-                 "--quiet"]) == 0
-    rows = list(csv_module.DictReader(out.open()))
+    rows = streamed_rows(tiny_run, seq, tmp_path, "15")
     v = np.array([[float(r["vx"]), float(r["vy"])] for r in rows])
     batch = f[name]["v_pred"][:, :2]
     assert len(v) >= len(batch) > 3

@@ -154,11 +154,9 @@ def test_the_live_positions_are_the_walk_so_far_turned_by_its_hold():
 
 
 def test_the_live_hold_streams_as_in_batch(tiny_run, tiny_dataset, tmp_path):
-    import csv
-
     from ckanio.data.dataset import load_dataset
-    from ckanio.deploy.streaming import write_imu_csv
     from ckanio.storage.run_folder import read_config, read_predictions
+    from streamed import streamed_rows
     from workbench.cli import main
     out = tmp_path / "live"
     assert main(["infer", str(tiny_run), "--data", f"ronin:{tiny_dataset}", "--out", str(out),
@@ -167,10 +165,7 @@ def test_the_live_hold_streams_as_in_batch(tiny_run, tiny_dataset, tmp_path):
     f = read_predictions(out)
     name = sorted(f)[0]
     seq = next(x for x in load_dataset(f"ronin:{tiny_dataset}") if x.name == name)
-    imu, streamed = write_imu_csv(seq, tmp_path / "imu.csv"), tmp_path / "live.csv"
-    assert main(["infer", str(tiny_run), "--stream", str(imu), "--heading-fusion", "live", "--out", str(streamed),
-                 "--quiet"]) == 0
-    rows = list(csv.DictReader(streamed.open()))
+    rows = streamed_rows(tiny_run, seq, tmp_path, "live")
     p = np.array([[float(r["x"]), float(r["y"])] for r in rows])
     starts = f[name]["window_start"]
     batch = f[name]["p_pred"][starts - starts[0], :2]
