@@ -6,10 +6,13 @@ its directions give over about T seconds; T = 15 s was set by design (round six)
 hold's wander, and T sets it. This script picks T by a rule that does not look at the real walks:
 
     for each T of --times (s; "inf": the hold is the mean over the whole walk so far; "walk": one hold per walk,
-                           the mean over all of it, offline; "live": inf's hold turning the positions as well)
+                           the mean over all of it, offline; "live": inf's hold turning the positions as well;
+                           "grip": one hold per grip, offline)
         each run: ``workbench infer RUN --data synthetic:FRESH --heading-fusion T``   FRESH: --walks hand-held walks
                                                                                    of 120 s of the runs' generator
-                                                                                   version, seed 1 (unseen)
+                                                                                   version, seed 1 (unseen; --mixed:
+                                                                                   in the world's own placements,
+                                                                                   which change grip)
     T* = argmin over T of the runs' mean yaw-aligned ATE on FRESH
     the real walks: ``workbench infer RUN --data oxiod:REAL --heading-fusion T`` for every T, reported beside it
 
@@ -72,6 +75,9 @@ def main() -> int:
     p.add_argument("--runs", type=Path, nargs="+", required=True)
     p.add_argument("--times", nargs="+", default=["5", "15", "50", "150", "inf"])
     p.add_argument("--walks", type=int, default=12)
+    p.add_argument("--mixed", action="store_true",
+                   help="fresh walks in the world's own placements (the phone put elsewhere every 15-45 s), "
+                        "not hand-held")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "fusion_time.json")
     a = p.parse_args()
     from ckanio.data.synthetic.generate import SynthConfig, write_dataset
@@ -92,8 +98,8 @@ def main() -> int:
     synthetic: dict[str, dict] = {}
     real: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="ckanio-fusion-time-") as tmp:
-        fresh = write_dataset(Path(tmp) / "fresh", a.walks, 1,
-                              SynthConfig.of(version, duration_s=120.0, placements=("handheld",)))
+        fresh = write_dataset(Path(tmp) / "fresh", a.walks, 1, SynthConfig.of(
+            version, duration_s=120.0, **({} if a.mixed else {"placements": ("handheld",)})))
         for t_s, T in zip(a.times, times):
             synthetic[t_s], real[t_s] = {}, {}
             for run in a.runs:
@@ -117,6 +123,7 @@ def main() -> int:
                  "real": {t: float(np.mean([r["mean"]["ate_yaw_aligned_m"] for r in rows.values()]))
                           for t, rows in real.items() if rows}}
     out = {"date": time.strftime("%Y-%m-%d"), "version": version, "fresh_walks": a.walks, "times_s": a.times,
+           "fresh_placements": "the world's own (mixed)" if a.mixed else "handheld",
            "synthetic": synthetic, "real": real, "run_mean_ate_yaw_aligned_m": run_means, "chosen_s": best,
            "seconds": round(time.monotonic() - t0, 1),
            "rule": "the lowest run-mean yaw-aligned ATE on the fresh synthetic walks"}

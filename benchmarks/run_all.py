@@ -59,6 +59,7 @@ SEPARATE = {
     "design_choices": "12 minutes of training: the design-choice variants",
     "fusion_time": "needs trained runs; about 1.5 min a run: the heading fusion's time constant, chosen on unseen synthetic walks",
     "gait_phase": "a study of the data, not speed (about 30 s): the gait's forward-vertical phase, real and synthetic",
+    "grip_changes": "a study of the data, not speed (about 30 s): the phone's tilt in one grip and at a change",
     "health_cost": "about 5 minutes: the training-health record's cost",
     "heading_probe": "about 8 minutes of training on two synthetic worlds: where the real walks' distance goes",
     "int8_accuracy": "needs trained runs (a study's) to score through int8",

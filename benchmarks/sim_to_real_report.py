@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ckanio.eval.heading_fusion import LIVE, WALK
+from ckanio.eval.heading_fusion import GRIP, LIVE, WALK
 
 
 def fusion_label(fusion: float | str) -> str:
     """A fused row's method, after the model's: "heading fusion 15 s", "heading fusion, one hold per walk" or
-    "heading fusion, live hold"."""
-    if fusion == WALK:
-        return "heading fusion, one hold per walk"
+    "heading fusion, live hold" (", one hold per grip")."""
+    if fusion in (WALK, GRIP):
+        return f"heading fusion, one hold per {fusion}"
     return "heading fusion, live hold" if fusion == LIVE else f"heading fusion {fusion:g} s"
 
 

@@ -131,7 +131,7 @@ def mean_speed(windows: WindowSet) -> float:
 def evaluation_name(backend: str, data: str | None, heading_fusion_s: Hold | None = None) -> str:
     """RUN/evaluations/<name>: the backend, and the data ("test-split" for the run's own walks, else the dataset's
     folder name and a short hash of its identity, so two datasets of one folder name never share a folder); with heading
-    fusion a suffix "__fusion<T>s", "__fusionwalk" or "__fusionlive" (another method's scores, never in the same
+    fusion a suffix "__fusion<T>s" or "__fusion<word>" (walk, live, grip; another method's scores, never in the same
     folder as the model's own)."""
     suffix = "" if heading_fusion_s is None else (f"__fusion{hold_name(heading_fusion_s)}"
                                                   + ("" if heading_fusion_s in WORDS else "s"))

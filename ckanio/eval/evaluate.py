@@ -56,8 +56,8 @@ def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: Wind
     """One result dict per sequence (see ``sequence_result``), in the given order; ``backend``
     (ckanio.deploy.backends.Backend) runs the model compiled or in ONNX Runtime. ``heading_fusion_s``: the model's
     speeds walked along the phone's heading, turned by the hold with this time constant (s), one hold for the walk
-    ("walk") or the live hold ("live"; ckanio/eval/heading_fusion.py); the result then keeps the model's own
-    velocities as ``v_model`` and the hold as ``heading_hold``."""
+    ("walk"), one per grip ("grip") or the live hold ("live"; ckanio/eval/heading_fusion.py); the result then keeps
+    the model's own velocities as ``v_model`` and the hold as ``heading_hold``."""
     dev = pick_device(device)
     model.to(dev)
     bar = Progress("evaluate", len(sequences), "seq", quiet)
@@ -66,11 +66,15 @@ def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: Wind
         v, frames = predict_with_frames(model, ws, device=dev, backend=backend)
         raw = hold = live = None
         if heading_fusion_s is not None:
-            from ckanio.eval.heading_fusion import LIVE, fuse_heading, window_phone_heading
+            from ckanio.eval.grip import grip_segments
+            from ckanio.eval.heading_fusion import GRIP, LIVE, fuse_heading, window_phone_heading
             starts = ws.local_starts(0)
+            tau = seq.t[window_centres(starts, cfg.window)]
             raw = v
-            v, hold = fuse_heading(v, window_phone_heading(seq.q_world_device, starts, cfg.window),
-                                   seq.t[window_centres(starts, cfg.window)], heading_fusion_s)
+            segments = (grip_segments(seq.q_world_device, starts, cfg.window, tau) if heading_fusion_s == GRIP
+                        else None)
+            v, hold = fuse_heading(v, window_phone_heading(seq.q_world_device, starts, cfg.window), tau,
+                                   heading_fusion_s, segments)
             live = hold if heading_fusion_s == LIVE else None
         result = sequence_result(seq, ws, v, live)
         if raw is not None:

@@ -41,6 +41,9 @@ Its causal form, the live hold (``--heading-fusion live``; ``--stream`` runs it)
 causal hold with T = inf), v'_k as above with h_k, and each position the walk so far along the phone's heading
 turned about the start by h_k (ckanio/eval/integrate.py, ``live_hold``): the position a phone shows as it walks, not
 the integral of v'. Its last position is one hold per walk's.
+
+One hold per grip (``--heading-fusion grip``; offline, as WALK): the walk cut where the phone's tilt jumps
+(ckanio/eval/grip.py), and one hold per piece, WALK's mean over the piece's windows. On a walk in one grip it is WALK.
 """
 
 from __future__ import annotations
@@ -54,36 +57,41 @@ WALK = "walk"
 """``--heading-fusion walk``: one hold for the whole walk (module doc)."""
 LIVE = "live"
 """``--heading-fusion live``: the hold of the walk so far, the positions turned by it (module doc)."""
-WORDS = (WALK, LIVE)
+GRIP = "grip"
+"""``--heading-fusion grip``: one hold per grip, the walk cut where the phone's tilt jumps (module doc)."""
+WORDS = (WALK, LIVE, GRIP)
+OFFLINE = (WALK, GRIP)
+"""The settings that read the whole walk (``--stream`` refuses them)."""
 
 Hold = float | str
 """A hold's setting: its time constant T in seconds (causal), WALK or LIVE."""
 
 
 def check_time_constant(tau_s: Hold | None, stream: bool = False) -> None:
-    """UsageError unless ``tau_s`` is None (no fusion), a positive time constant in seconds, LIVE or WALK (not for
-    ``stream``: it needs the whole walk): what every command taking ``--heading-fusion`` checks before it reads or
-    writes anything."""
+    """UsageError unless ``tau_s`` is None (no fusion), a positive time constant in seconds, LIVE, WALK or GRIP (not
+    the last two for ``stream``: they need the whole walk): what every command taking ``--heading-fusion`` checks
+    before it reads or writes anything."""
     from ckanio.utils.errors import UsageError
     if tau_s == LIVE:
         return
-    if tau_s == WALK:
+    if tau_s in OFFLINE:
         if stream:
-            raise UsageError("--heading-fusion walk needs the whole walk; --stream runs the causal hold: give a time "
-                             "constant in seconds (15 is the documented choice)")
+            raise UsageError(f"--heading-fusion {tau_s} needs the whole walk; --stream runs the causal holds: live, or "
+                             "a time constant in seconds (15 is the documented choice)")
         return
     if tau_s is not None and not (isinstance(tau_s, (int, float)) and tau_s > 0):
-        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, 'live' or 'walk', "
+        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, 'live', 'walk' or 'grip', "
                          f"got {tau_s!r}")
 
 
 def parse_hold(text: str) -> Hold:
-    """``--heading-fusion``'s text -> WALK, LIVE or the time constant (s; "inf" too); ValueError for anything else."""
+    """``--heading-fusion``'s text -> WALK, LIVE, GRIP or the time constant (s; "inf" too); ValueError for anything
+    else."""
     return text if text in WORDS else float(text)
 
 
 def hold_name(tau_s: Hold) -> str:
-    """How a setting is written in folder names and labels: "15", "inf", "walk", "live"."""
+    """How a setting is written in folder names and labels: "15", "inf", "walk", "live", "grip"."""
     return tau_s if tau_s in WORDS else f"{tau_s:g}"
 
 
@@ -107,7 +115,7 @@ class HoldFilter:
 
     def __init__(self, tau_s: float = DEFAULT_TAU_S) -> None:
         tau_s = np.inf if tau_s == LIVE else tau_s                # the live hold: the walk so far's
-        if tau_s == WALK or not tau_s > 0:
+        if tau_s in OFFLINE or not tau_s > 0:
             raise ValueError(f"the hold's time constant must be positive, got {tau_s!r} s")
         self.tau_s, self.acc, self.hold, self.t_last = float(tau_s), 0j, 0.0, None
 
@@ -134,18 +142,23 @@ def walk_hold(v: np.ndarray, psi: np.ndarray) -> float:
     return float(np.angle(acc)) if abs(acc) > 0 else 0.0
 
 
-def fuse_heading(v: np.ndarray, psi: np.ndarray, tau: np.ndarray, tau_s: Hold = DEFAULT_TAU_S
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def fuse_heading(v: np.ndarray, psi: np.ndarray, tau: np.ndarray, tau_s: Hold = DEFAULT_TAU_S,
+                 segments: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The model's window velocities ``v`` (K, D >= 2) along the phone's headings ``psi`` (K,) rad, turned by the
-    hold (module doc: causal with time constant ``tau_s`` s, one for the walk with WALK, the walk so far's with LIVE:
-    then integrate with ``live_hold=h``), for windows at times ``tau`` (K,) s. Returns (v' (K, D), the hold h (K,)
-    rad)."""
-    v = np.asarray(v, dtype=np.float64)
-    if tau_s == WALK:
-        h, speed = walk_hold(v, psi), np.hypot(v[:, 0], v[:, 1])
-        out = v.copy()
+    hold (module doc: causal with time constant ``tau_s`` s, one for the walk with WALK, one per grip with GRIP and
+    ``segments`` (K,) (ckanio/eval/grip.py grip_segments), the walk so far's with LIVE: then integrate with
+    ``live_hold=h``), for windows at times ``tau`` (K,) s. Returns (v' (K, D), the hold h (K,) rad)."""
+    v, psi = np.asarray(v, dtype=np.float64), np.asarray(psi, dtype=np.float64)
+    if tau_s in OFFLINE:
+        if tau_s == GRIP and segments is None:
+            raise ValueError("one hold per grip needs the walk's grip segments (ckanio/eval/grip.py)")
+        segments = np.zeros(len(v), np.int64) if tau_s == WALK else np.asarray(segments)
+        h = np.zeros(len(v))
+        for j in np.unique(segments):
+            h[segments == j] = walk_hold(v[segments == j], psi[segments == j])
+        speed, out = np.hypot(v[:, 0], v[:, 1]), v.copy()
         out[:, 0], out[:, 1] = speed * np.cos(psi + h), speed * np.sin(psi + h)
-        return out, np.full(len(v), h)
+        return out, h
     f = HoldFilter(tau_s)
     out, hold = v.copy(), np.zeros(len(v))
     for k in range(len(v)):
