@@ -16,7 +16,7 @@ hold's wander, and T sets it. This script picks T by a rule that does not look a
     T* = argmin over T of the runs' mean yaw-aligned ATE on FRESH
     the real walks: ``workbench infer RUN --data oxiod:REAL --heading-fusion T`` for every T, reported beside it
 
-    python benchmarks/fusion_time.py --runs RUN ... [--times 5 15 50 150 inf] [--walks 12]
+    python benchmarks/fusion_time.py --runs RUN ... [--times 5 15 50 150 inf] [--walks 12] [--mixed]
         [--out benchmarks/fusion_time.json]                  # about 1.5 min a run on 2 cores
 
 Writes per T the synthetic and real yaw-aligned ATE and path ratio (per run; the real walks also per walk), the runs'
@@ -86,7 +86,7 @@ def main() -> int:
     try:
         times = [parse_hold(t) for t in a.times]
         if not all(t in WORDS or t > 0 for t in times):
-            raise ValueError("every time constant must be positive (or 'walk' or 'live')")
+            raise ValueError(f"every time constant must be positive (or one of {', '.join(WORDS)})")
         versions = {generator_version(r) for r in a.runs}
     except (ValueError, OSError, KeyError) as e:
         print(f"fusion_time: {e}", file=sys.stderr)

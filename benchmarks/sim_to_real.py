@@ -201,7 +201,7 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
     each learned method's LR chosen by ``tune_lr`` on seed 0 and used by every seed (empty: the preset's 1e-3);
     ``wrapped``: more wrapped variants, {WRAPPER_ARGS key: models}; ``fusion``: every learned method also scored with
     its speeds along the phone's heading (``workbench infer --heading-fusion``), a row "... + heading fusion 15 s"
-    (", one hold per walk" / ", live hold" for walk / live);
+    (sim_to_real_report.fusion_label: ", one hold per walk", ", live hold", ", one hold per grip");
     ``compass``: every method (PDR too) also scored on ``oxiod-mag``, rows "... (compass orientation)"."""
     from ckanio.data.synthetic.generate import write_dataset
     results, epochs = {}, epochs or DEMO_EPOCHS
@@ -332,7 +332,7 @@ def main() -> int:
     p.add_argument("--twist", nargs="*", default=[], help="pdr also run along the device's heading (heading twist)")
     p.add_argument("--heading-fusion", type=parse_hold, default=None,
                    help="also score every learned method with its speeds along the phone's heading (the hold's time "
-                        "constant, s, or 'walk': one hold per walk)")
+                        "constant, s, or walk, live, grip: ckanio/eval/heading_fusion.py)")
     p.add_argument("--compass", action="store_true",
                    help="also score every method on oxiod-mag: CoreMotion's with its yaw drift read from the magnetometer")
     p.add_argument("--walks", type=int, default=30, help="synthetic walks of 120 s per world")

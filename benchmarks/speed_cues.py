@@ -42,7 +42,7 @@ the run's trajectory, of its window speeds along the true directions, and of the
                                                                         # a minute, +10 s a run, 2 cores
 
 ``--heading-fusion T`` reads each run's real walks from its inference with heading fusion (RUN-oxiod-fused<T>; T may be
-"walk": one hold per walk).
+walk, live or grip, ckanio/eval/heading_fusion.py).
 
 Writes benchmarks/speed_cues.json. Needs ../shared/data/oxiod_handheld. Diagnosis for issue "Real phones, round two"
 (docs/real-walks.md, "Round four").

@@ -47,7 +47,7 @@ class Estimate:
 class StreamingOdometry:
     def __init__(self, model: torch.nn.Module, window: int = 200, stride: int = 10, history: int = 1,
                  remove_gravity: bool = False, p0=None, backend=None, forward_axis: bool = False,
-                 device_heading: bool = False, heading_fusion_s: float | None = None) -> None:
+                 device_heading: bool = False, heading_fusion_s: float | str | None = None) -> None:
         self.model, self.window, self.stride, self.history = model.eval(), window, stride, history
         self.remove_gravity, self.backend, self.forward_axis = remove_gravity, backend, forward_axis
         self.device_heading = device_heading
