@@ -72,13 +72,15 @@ SEPARATE = {
     "sim_to_real": "about 2 hours: models trained on synthetic walks scored on real phone walks",
     "speed_cues": "needs ../shared/data/oxiod_handheld; a minute: where the real walks' cadence and amplitude lie",
     "turn_slowing": "needs runs trained on a v6+ world; about 20 s a run: can a model read a walker's turn slowing",
+    "window_choice": "needs sim_to_real's runs at several --windows; about 15 s a run: a method's window, chosen "
+                     "on unseen synthetic walks",
     "study_converged": "about 3 hours: the study to convergence",
     "frame_study": "about 40 min per column on 2 cores, after the study to convergence (its cells are the baseline)",
     "frame_study_round2": "about 1.5 h on 2 cores: the frame on synth-unseen and the plain models without yaw augmentation",
 }
 """Benchmark scripts run_all.py does not run by default, and why (``--with NAME`` runs one). Every script in
 benchmarks/ is in NAMES or here (tests/test_speed.py)."""
-HELPERS = ("machine", "fake_runs", "run_all", "sim_to_real_report")
+HELPERS = ("machine", "fake_runs", "run_all", "sim_to_real_methods", "sim_to_real_report")
 """Modules in benchmarks/ that are not benchmarks."""
 
 

@@ -44,6 +44,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
+from sim_to_real_methods import (  # noqa: E402,F401  (what a method is: its options, label and run tag)
+    WRAPPER_ARGS, WRAPPER_TAGS, loss_args, loss_model, method_losses, window_arg, window_args, window_label,
+    window_tag)
 from sim_to_real_report import comparisons, fusion_label, table  # noqa: E402,F401  (the JSON's comparisons, table)
 
 from ckanio.engine.execute import evaluation_name  # noqa: E402
@@ -58,55 +61,6 @@ KEYS = ("path_ratio", "ate_yaw_aligned_m", "ate_m", "rte_m")
 DEMO_EPOCHS = 4
 """On top of ``--preset demo``: the epochs the round-two table was measured at (the preset's epochs were 4 then, 6 since
 2026-12-17), so that the command still writes that table."""
-FRAME_ARGS = ("--model-args", "frame", "canonical", "frame_hidden", "16", "frame_pool", "4")
-"""--framed MODEL: the model in EqNIO's learned canonical frame, as benchmarks/frame_study.py wraps it."""
-
-
-AMPLITUDE_ARGS = ("--model-args", "amplitude", "normalized")
-"""--amplitude MODEL: the model reading windows with the step amplitude taken out (ckanio/models/amplitude.py)."""
-POLAR_ARGS = ("--model-args", "head", "polar")
-"""--polar MODEL: the model's velocity output split into a speed and a direction (ckanio/models/polar.py)."""
-DEVICE_ARGS = ("--model-args", "frame", "device")
-"""--device MODEL: the model in the device's heading frame (ckanio/models/device_frame.py)."""
-WRAPPER_ARGS = {"frame": FRAME_ARGS, "amplitude": AMPLITUDE_ARGS, "polar": POLAR_ARGS,
-                "frame+polar": FRAME_ARGS + POLAR_ARGS[1:], "device": DEVICE_ARGS,
-                "device+polar": DEVICE_ARGS + POLAR_ARGS[1:], "heading twist": ("--model-args", "heading", "twist"),
-                "amplitude+polar": AMPLITUDE_ARGS + POLAR_ARGS[1:]}
-WRAPPER_TAGS = {"frame": "-frame", "amplitude": "-amp", "polar": "-polar", "frame+polar": "-frame-polar",
-                "device": "-device", "device+polar": "-device-polar", "heading twist": "-twist",
-                "amplitude+polar": "-amp-polar"}
-"""Run-folder tags: "ckanio-frame-v4", "ckanio-amp-v4-nll", "ckanio-polar-v4-speed-heading"; --framed-polar MODEL: the
-polar head inside the canonical frame; --device-polar MODEL: inside the device's heading frame; --twist pdr: PDR
-along the device's heading (its twist) instead of its y axis; --amplitude-polar MODEL: the polar head reading windows
-with the step amplitude taken out."""
-
-
-def method_losses(model: str, wrapper: str | None, first: str, losses: tuple[str, ...]) -> tuple[str, ...]:
-    """The losses a variant trains with: every --losses for the first model and for the amplitude-normalised and polar
-    variants (the loss comparisons), MSE for the other models, the frame (as frame_study.py) and PDR's closed form.
-    The NLL needs a sigma output, which the polar head has not: its polar variant skips it."""
-    if model == "pdr" or wrapper == "frame" or (wrapper is None and model != first):
-        return ("mse",)
-    return tuple(x for x in losses if not ("polar" in (wrapper or "") and x.startswith("nll")))
-
-
-def loss_args(loss: str) -> list[str]:
-    """The train options of a --losses entry: a TrainConfig loss, or "nll-warmupN" (TLIO's recipe: the Gaussian NLL
-    after N epochs of MSE)."""
-    if loss.startswith("nll-warmup"):
-        return ["--loss", "nll", "--nll-warmup-epochs", str(int(loss[len("nll-warmup"):]))]
-    return ["--loss", loss]
-
-
-def loss_model(model: str, loss: str) -> str:
-    """The registered model a loss trains: "nll" needs a sigma output, so CKANIO's NLL runs train ckanio-sigma
-    (CKANIO with a log-sigma output beside its head's last layer: the same network otherwise)."""
-    from ckanio.models.registry import model_info, sigma_variant
-    if loss.startswith("nll") and "nll" not in model_info(model).losses:
-        return sigma_variant(model) or model
-    return model
-
-
 def matmul_peak_gflops() -> float:
     """The fp32 matmul peak as benchmarks/throughput.py measures it (this script runs from benchmarks/)."""
     import torch
@@ -196,13 +150,16 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                    walks_n: int = 30, epochs: int | None = None, grid: tuple[float, ...] = (),
                    val_windows: int | None = None, amplitude: tuple[str, ...] = (), polar: tuple[str, ...] = (),
                    framed_polar: tuple[str, ...] = (), wrapped: dict[str, tuple[str, ...]] | None = None,
-                   fusion: float | str | None = None, compass: bool = False) -> dict:
+                   fusion: float | str | None = None, compass: bool = False,
+                   windows: tuple[int | None, ...] = (None,)) -> dict:
     """``walks_n`` synthetic walks of 120 s per world; ``epochs`` (None: DEMO_EPOCHS) of the demo preset; ``grid``:
     each learned method's LR chosen by ``tune_lr`` on seed 0 and used by every seed (empty: the preset's 1e-3);
     ``wrapped``: more wrapped variants, {WRAPPER_ARGS key: models}; ``fusion``: every learned method also scored with
     its speeds along the phone's heading (``workbench infer --heading-fusion``), a row "... + heading fusion 15 s"
     (sim_to_real_report.fusion_label: ", one hold per walk", ", live hold", ", one hold per grip");
-    ``compass``: every method (PDR too) also scored on ``oxiod-mag``, rows "... (compass orientation)"."""
+    ``compass``: every method (PDR too) also scored on ``oxiod-mag``, rows "... (compass orientation)";
+    ``windows``: every learned method trained at each window (samples; None: the preset's), rows
+    "..., 2-s window / ..." (sim_to_real_methods.py)."""
     from ckanio.data.synthetic.generate import write_dataset
     results, epochs = {}, epochs or DEMO_EPOCHS
     for world in worlds:
@@ -212,64 +169,67 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
         # the wrapped runs (frame, amplitude-normalised, polar head, polar head in the frame) after the first model's
         variants[1:1] = [(m, w) for w, ms in (("frame", framed), ("amplitude", amplitude), ("polar", polar),
                                              ("frame+polar", framed_polar), *(wrapped or {}).items()) for m in ms]
-        for model, wrapper in variants:
-            for loss in method_losses(model, wrapper, models[0], losses):
-                name = model + (f" + {wrapper}" if wrapper else "") + ("" if loss == "mse" else f" {loss}")
-                walks, rig_walks, fused_walks, synth, fused_synth, t0 = {}, {}, {}, {}, {}, time.monotonic()
-                compass_walks, compass_fused = {}, {}
-                base = (f"{model}{WRAPPER_TAGS.get(wrapper, '')}-{world}" + ("" if loss == "mse" else f"-{loss}")
-                        + walks_suffix(walks_n))
-                args = ["--data", f"synthetic:{data}", "--model", loss_model(model, loss), "--preset", "demo",
-                        *loss_args(loss), *WRAPPER_ARGS.get(wrapper, ()),
-                        *(["--val-windows", str(val_windows)] if val_windows else [])]
-                # pdr: K in closed form, one short pass
-                budget = ["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else ["--epochs", str(epochs)]
-                lr = tuning = None
-                if grid and model != "pdr":
-                    lr, tuning = tune_lr(work, base, args + ["--seed", "0"], grid, epochs)
-                    budget += ["--lr", f"{lr:g}"]
-                    print(f"{name} / {world}: lr {lr:g} by the rule ({tuning})", flush=True)
-                for seed in ((0,) if model == "pdr" else seeds):
-                    tag = base + ("" if seed == 0 else f"-s{seed}")
-                    run = work / tag
-                    train(run, *args, *budget, "--seed", str(seed))
-                    real = infer_real(work, run, tag)
-                    walks[str(seed)] = per_walk(real)
+        for model, wrapper, loss, window in [(m, w, x, n) for m, w in variants
+                                             for x in method_losses(m, w, models[0], losses)
+                                             for n in ((None,) if m == "pdr" else windows)]:
+            name = (model + (f" + {wrapper}" if wrapper else "") + ("" if loss == "mse" else f" {loss}")
+                    + window_label(window))
+            walks, rig_walks, fused_walks, synth, fused_synth, t0 = {}, {}, {}, {}, {}, time.monotonic()
+            compass_walks, compass_fused = {}, {}
+            base = (f"{model}{WRAPPER_TAGS.get(wrapper, '')}-{world}" + ("" if loss == "mse" else f"-{loss}")
+                    + walks_suffix(walks_n) + window_tag(window))
+            args = ["--data", f"synthetic:{data}", "--model", loss_model(model, loss), "--preset", "demo",
+                    *loss_args(loss), *WRAPPER_ARGS.get(wrapper, ()), *window_args(window),
+                    *(["--val-windows", str(val_windows)] if val_windows else [])]
+            # pdr: K in closed form, one short pass
+            budget = ["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else ["--epochs", str(epochs)]
+            lr = tuning = None
+            if grid and model != "pdr":
+                lr, tuning = tune_lr(work, base, args + ["--seed", "0"], grid, epochs)
+                budget += ["--lr", f"{lr:g}"]
+                print(f"{name} / {world}: lr {lr:g} by the rule ({tuning})", flush=True)
+            for seed in ((0,) if model == "pdr" else seeds):
+                tag = base + ("" if seed == 0 else f"-s{seed}")
+                run = work / tag
+                train(run, *args, *budget, "--seed", str(seed))
+                real = infer_real(work, run, tag)
+                walks[str(seed)] = per_walk(real)
+                if fusion and model != "pdr":
+                    fused_walks[str(seed)] = per_walk(infer_real(work, run, tag, fusion=fusion))
+                    ev = run / "evaluations" / evaluation_name("torch", None, fusion)   # its synthetic test walks
+                    if not (ev / "metrics.json").exists():
+                        sh("eval", str(run), "--backend", "torch", "--heading-fusion", hold_name(fusion))
+                    fused_synth[str(seed)] = json.loads((ev / "metrics.json").read_text())["mean"]
+                synth[str(seed)] = json.loads((run / "metrics.json").read_text())["mean"]
+                results.setdefault("standing still", {"walks": standing_still(real)})
+                if rig and world == worlds[-1] and model != "pdr":  # the Vicon rig's drift-free orientation: an upper bound
+                    rig_walks[str(seed)] = per_walk(infer_real(work, run, tag, "oxiod-rig"))
+                if compass:  # CoreMotion's with its yaw drift read from the magnetometer (oxiod-mag)
+                    compass_walks[str(seed)] = per_walk(infer_real(work, run, tag, "oxiod-mag"))
                     if fusion and model != "pdr":
-                        fused_walks[str(seed)] = per_walk(infer_real(work, run, tag, fusion=fusion))
-                        ev = run / "evaluations" / evaluation_name("torch", None, fusion)   # its synthetic test walks
-                        if not (ev / "metrics.json").exists():
-                            sh("eval", str(run), "--backend", "torch", "--heading-fusion", hold_name(fusion))
-                        fused_synth[str(seed)] = json.loads((ev / "metrics.json").read_text())["mean"]
-                    synth[str(seed)] = json.loads((run / "metrics.json").read_text())["mean"]
-                    results.setdefault("standing still", {"walks": standing_still(real)})
-                    if rig and world == worlds[-1] and model != "pdr":  # the Vicon rig's drift-free orientation: an upper bound
-                        rig_walks[str(seed)] = per_walk(infer_real(work, run, tag, "oxiod-rig"))
-                    if compass:  # CoreMotion's with its yaw drift read from the magnetometer (oxiod-mag)
-                        compass_walks[str(seed)] = per_walk(infer_real(work, run, tag, "oxiod-mag"))
-                        if fusion and model != "pdr":
-                            compass_fused[str(seed)] = per_walk(infer_real(work, run, tag, "oxiod-mag", fusion))
-                    print(f"{name} / {world} s{seed}: " + ", ".join(f"{w} {r['path_ratio']:.2f}"
-                                                                    for w, r in walks[str(seed)].items()), flush=True)
-                row = {"walks": seed_mean(walks), "seconds": time.monotonic() - t0,
-                       "synthetic_test": {k: float(np.mean([m[k] for m in synth.values()])) for k in synth["0"]}}
-                if len(walks) > 1:
-                    row["seeds"] = walks
-                if lr is not None:
-                    row["lr"], row["tuning"] = lr, tuning
-                results[f"{name} / synthetic {world}"] = row
-                if rig_walks:
-                    results[f"{name} / synthetic {world} (rig orientation)"] = {"walks": seed_mean(rig_walks)}
-                if fused_walks:
-                    results[f"{name} + {fusion_label(fusion)} / synthetic {world}"] = {
-                        "walks": seed_mean(fused_walks), "heading_fusion_s": fusion, "synthetic_test": {
-                            k: float(np.mean([m[k] for m in fused_synth.values()])) for k in fused_synth["0"]},
-                        **({"seeds": fused_walks} if len(fused_walks) > 1 else {})}
-                for label, rows in ((f"{name} / synthetic {world}", compass_walks),
-                                    (f"{name} + {fusion_label(fusion)} / synthetic {world}", compass_fused)):
-                    if rows:
-                        results[f"{label} (compass orientation)"] = {
-                            "walks": seed_mean(rows), **({"seeds": rows} if len(rows) > 1 else {})}
+                        compass_fused[str(seed)] = per_walk(infer_real(work, run, tag, "oxiod-mag", fusion))
+                print(f"{name} / {world} s{seed}: " + ", ".join(f"{w} {r['path_ratio']:.2f}"
+                                                                for w, r in walks[str(seed)].items()), flush=True)
+            row = {"walks": seed_mean(walks), "seconds": time.monotonic() - t0,
+                   "synthetic_test": {k: float(np.mean([m[k] for m in synth.values()])) for k in synth["0"]}}
+            if len(walks) > 1:
+                row["seeds"] = walks
+            if lr is not None:
+                row["lr"], row["tuning"] = lr, tuning
+            results[f"{name} / synthetic {world}"] = row
+            if rig_walks:
+                results[f"{name} / synthetic {world} (rig orientation)"] = {"walks": seed_mean(rig_walks)}
+            if fused_walks:
+                results[f"{name} + {fusion_label(fusion)} / synthetic {world}"] = {
+                    "walks": seed_mean(fused_walks), "heading_fusion_s": fusion, "synthetic_test": {
+                        k: float(np.mean([m[k] for m in fused_synth.values()])) for k in fused_synth["0"]},
+                    **({"seeds": fused_walks} if len(fused_walks) > 1 else {})}
+            fused_name = f"{name} + {fusion_label(fusion)}" if fusion else ""   # rows only where fused
+            for label, rows in ((f"{name} / synthetic {world}", compass_walks),
+                                (f"{fused_name} / synthetic {world}", compass_fused)):
+                if rows:
+                    results[f"{label} (compass orientation)"] = {
+                        "walks": seed_mean(rows), **({"seeds": rows} if len(rows) > 1 else {})}
     return results
 
 
@@ -335,6 +295,9 @@ def main() -> int:
                         "constant, s, or walk, live, grip: ckanio/eval/heading_fusion.py)")
     p.add_argument("--compass", action="store_true",
                    help="also score every method on oxiod-mag: CoreMotion's with its yaw drift read from the magnetometer")
+    p.add_argument("--windows", type=window_arg, nargs="+", default=[None],
+                   help="every learned method trained at each window, samples at 200 Hz (default: the preset's 200, "
+                        "1 s): a setting of the method, its rows \"..., 2-s window\"")
     p.add_argument("--walks", type=int, default=30, help="synthetic walks of 120 s per world")
     p.add_argument("--epochs", type=int, default=None, help="epochs of 10,000 windows (default: 4, the round-two table's)")
     p.add_argument("--tune-lr", type=float, nargs="*", default=[],
@@ -365,7 +328,7 @@ def main() -> int:
                              tuple(a.polar), tuple(a.framed_polar),
                              {"device": tuple(a.device), "device+polar": tuple(a.device_polar),
                               "heading twist": tuple(a.twist), "amplitude+polar": tuple(a.amplitude_polar)},
-                             a.heading_fusion, a.compass)
+                             a.heading_fusion, a.compass, tuple(a.windows))
     if a.finetune:
         results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds), a.walks))
     for methods in earlier:

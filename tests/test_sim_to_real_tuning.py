@@ -129,3 +129,40 @@ def test_real_walks_are_inferred_once_per_orientation_and_fusion(tmp_path, monke
     assert len(calls) == 2
     # --amplitude-polar MODEL: the polar head reading amplitude-normalised windows
     assert sim_to_real.WRAPPER_ARGS["amplitude+polar"] == ("--model-args", "amplitude", "normalized", "head", "polar")
+
+
+def test_a_window_is_a_setting_of_the_method_with_its_own_rows_and_runs(tmp_path, monkeypatch):
+    """--windows: each learned method trained at each window (its option, ", 2-s window" in its row, "-w400" in its run
+    folder); the preset's 200 samples keep the labels and folders earlier JSONs and runs have; PDR trains once."""
+    import argparse
+    assert sim_to_real.window_arg("400") == 400 and sim_to_real.window_arg("200") is None
+    for bad in ("4x", "-400", "4"):
+        with pytest.raises(argparse.ArgumentTypeError, match=repr(bad)):
+            sim_to_real.window_arg(bad)
+    assert (sim_to_real.window_args(None), sim_to_real.window_label(None), sim_to_real.window_tag(None)) == ([], "", "")
+    assert sim_to_real.window_args(800) == ["--window", "800"]
+    assert sim_to_real.window_label(400) == ", 2-s window" and sim_to_real.window_label(300) == ", 1.5-s window"
+    assert sim_to_real.window_tag(400) == "-w400"
+    trained = []
+
+    def fake_train(run: Path, *args: str) -> None:
+        trained.append((run.name, args))
+    monkeypatch.setattr(sim_to_real, "train", fake_train)
+    monkeypatch.setattr(sim_to_real, "infer_real", lambda work, run, tag, *a, **k: run)
+    monkeypatch.setattr(sim_to_real, "per_walk", lambda run: {"w1": {"path_ratio": 1.0, "ate_yaw_aligned_m": 1.0}})
+    still = {"w1": {"path_ratio": 0.0, "ate_yaw_aligned_m": 2.0}}
+    monkeypatch.setattr(sim_to_real, "standing_still", lambda run: still)
+    monkeypatch.setattr(sim_to_real.json, "loads", lambda text: {"mean": {"ate_m": 1.0}})
+    monkeypatch.setattr(Path, "read_text", lambda self: "{}")
+    monkeypatch.setattr("ckanio.data.synthetic.generate.write_dataset", lambda *a, **k: None)
+    rows = sim_to_real.synthetic_runs(tmp_path, ["pdr"], ["v6"], ("speed-heading",), (0, 1), rig=False,
+                                      wrapped={"amplitude+polar": ("ckanio",)}, windows=(None, 400))
+    assert sorted(r for r, _ in trained) == sorted([
+        "pdr-v6", "ckanio-amp-polar-v6-speed-heading", "ckanio-amp-polar-v6-speed-heading-s1",
+        "ckanio-amp-polar-v6-speed-heading-w400", "ckanio-amp-polar-v6-speed-heading-w400-s1"])
+    for run, args in trained:
+        assert ("--window" in args) == run.startswith("ckanio-amp-polar-v6-speed-heading-w400")
+        if "--window" in args:
+            assert args[args.index("--window") + 1] == "400"
+    assert {"ckanio + amplitude+polar speed-heading / synthetic v6",
+            "ckanio + amplitude+polar speed-heading, 2-s window / synthetic v6", "pdr / synthetic v6"} <= set(rows)
