@@ -36,7 +36,9 @@ walks per placement, with the correlation of predicted and true speed over those
 its own world, placement by placement?). "real path ratio": the run's path ratio per real walk (RUN-oxiod); "real
 speed ratio": sum |v^| / sum |v| over all its windows (the window speeds alone: a direction that jitters from
 window to window walks a shorter path at the same speeds); "real ATE split": per real walk the yaw-aligned ATE of
-the run's trajectory, of its window speeds along the true directions, and of the true speeds along its directions.
+the run's trajectory, of its window speeds along the true directions, and of the true speeds along its directions;
+"real speed tracking": per real walk, its windows' estimated and true speeds averaged over blocks of 10 s, their
+correlation and slope (does the estimate follow the walker from one 10 s to the next?).
 
     python benchmarks/speed_cues.py [--version 4] [--walks 30] [--runs RUN ...] [--heading-fusion T]
                                                                         # a minute, +10 s a run, 2 cores
@@ -230,6 +232,26 @@ def speed_ratio(predictions: dict) -> dict:
             for name, r in predictions.items()}
 
 
+BLOCK_S = 10.0
+"""The blocks of "real speed tracking": does the estimate follow a walk's speed from one 10 s to the next?"""
+
+
+def speed_tracking(predictions: dict, block_s: float = BLOCK_S) -> dict:
+    """{walk: {corr, slope, blocks}}: the walk cut into blocks of ``block_s`` by window time, each block's mean
+    estimated against its mean true speed: their correlation and the least-squares slope (1: every change followed,
+    0: one speed throughout); module doc, "real speed tracking"."""
+    out = {}
+    for name, r in predictions.items():
+        block = np.floor((r["t_window"] - r["t_window"][0]) / block_s).astype(int)
+        n = np.bincount(block)
+        keep = n >= 0.9 * np.max(n)                       # whole blocks only (the last is cut short)
+        est = np.bincount(block, np.linalg.norm(r["v_pred"], axis=1))[keep] / n[keep]
+        true = np.bincount(block, np.linalg.norm(r["v_gt"], axis=1))[keep] / n[keep]
+        out[name] = {"corr": float(np.corrcoef(est, true)[0, 1]), "slope": float(np.polyfit(true, est, 1)[0]),
+                     "blocks": int(keep.sum())}
+    return out
+
+
 def ate_split(predictions: dict, window: int, live: bool = False) -> dict:
     """{walk: yaw-aligned ATE (m) of the model's trajectory, of its window speeds along the true directions, and of
     the true speeds along its directions} (module doc, "real ATE split"): which half of the estimate costs the ATE.
@@ -264,6 +286,7 @@ def run_turns(run: Path, fusion_s: float | str | None = None) -> dict:
     real = read_predictions(real_dir)
     out = {user: by_turn(real, window, walks) for user, walks in USERS.items()}
     out["real speed ratio"] = speed_ratio(real)
+    out["real speed tracking"] = speed_tracking(real)
     out["real ATE split"] = ate_split(real, window, fusion_s == LIVE)
     rig = run.parent / f"{run.name}-oxiod-rig"
     if fusion_s is None and (rig / "metrics.json").exists():  # the rig rows are unfused: not mixed in
@@ -325,7 +348,9 @@ def main() -> int:
               f"{r['gyro_rms_straight_rad_s']:.2f} (percentile {r['gyro_rms_straight_percentile']:.0f})")
     for run, rows in res["runs"].items():
         print(f"{run} real path ratio: " + ", ".join(f"{w} {x:.2f}" for w, x in rows["real path ratio"].items()))
-        for part, bins in ((k, v) for k, v in rows.items() if k not in ("real path ratio", "real speed ratio", "real ATE split")):
+        print(f"{run} real speed tracking ({BLOCK_S:g}-s blocks, corr / slope): " + ", ".join(
+            f"{w} {x['corr']:.2f} / {x['slope']:.2f}" for w, x in rows["real speed tracking"].items()))
+        for part, bins in ((k, v) for k, v in rows.items() if not k.startswith("real ")):
             print(f"{run} {part}: " + ", ".join(f"{b} {x['ratio']:.2f} ({x['windows']}"
                                                 + (f", corr {x['speed_corr']:.2f})" if "speed_corr" in x else ")")
                                                 for b, x in bins.items()))

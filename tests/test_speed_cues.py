@@ -95,3 +95,20 @@ def test_speed_by_turn_reads_a_walker_who_halves_their_speed_in_a_fast_turn():
     first, last = (got[speed_cues.bin_label(*b)] for b in (speed_cues.SPEED_TURN_BINS[0], speed_cues.SPEED_TURN_BINS[-1]))
     assert first["windows"] == 10 and first["speed_m_s"] == pytest.approx(0.8) and first["ratio_to_straight"] == 1.0
     assert last["windows"] == 10 and last["ratio_to_straight"] == pytest.approx(0.5)
+
+
+def test_speed_tracking_reads_the_slope_and_correlation_of_10_s_blocks():
+    """Planted: a walker alternating 0.6 and 1.0 m/s every 10 s; an estimate that follows every change (slope 1), one
+    that follows half of each change (0.5) and one speed throughout (0); the last, short block is left out."""
+    t = np.arange(0, 95, 0.05)                                    # 20 windows a second, 9.5 blocks of 10 s
+    speed = np.where(np.floor(t / 10) % 2 == 0, 0.6, 1.0)
+    v = np.stack([speed, np.zeros_like(t)], 1)
+    rng = np.random.default_rng(0)
+    jitter = rng.normal(0, 0.05, len(t))                          # window noise averages out within a block
+    est = {"follows": speed + jitter, "half": 0.8 + 0.5 * (speed - 0.8) + jitter, "flat": 0.8 + jitter}
+    got = speed_cues.speed_tracking({k: {"t_window": t, "v_gt": v, "v_pred": np.stack([e, 0 * e], 1)}
+                                     for k, e in est.items()})
+    assert {r["blocks"] for r in got.values()} == {9}
+    assert got["follows"]["slope"] == pytest.approx(1.0, abs=0.03) and got["follows"]["corr"] > 0.99
+    assert got["half"]["slope"] == pytest.approx(0.5, abs=0.03) and got["half"]["corr"] > 0.98
+    assert abs(got["flat"]["slope"]) < 0.03 and abs(got["flat"]["corr"]) < 0.5
