@@ -16,8 +16,13 @@ the best rotation about the start), rte_m, and the same for standing still (the 
         --losses mse speed-heading --seeds 0 1 2 --finetune --no-rig --out benchmarks/sim_to_real_v4.json
 
     # every later table (the study's budget, the NLL, the hand-only world, the four losses, the polar head, the
-    # heading fusion, generators v5-v8, the compass orientation): the commands above each table in
-    # docs/real-walks.md and docs/walking-short.md
+    # heading fusion, generators v5-v8, the compass orientation, the windows): the commands above each table in
+    # docs/real-walks.md, docs/walking-short.md and the later rounds' pages (docs/README.md)
+
+    # a method's window as a setting (round ten): each learned method at 1, 2 and 4 s, rows "..., 2-s window";
+    # benchmarks/window_choice.py then chooses among them on unseen synthetic walks
+    python benchmarks/sim_to_real.py --worlds v6 --models pdr --twist pdr --amplitude-polar ckanio \
+        --losses speed-heading --seeds 0 1 2 --finetune --no-rig --heading-fusion walk --windows 200 400 800
 
 With several seeds a method's "walks" hold the seed mean of each figure and "seeds" each seed's. The losses are
 compared on the first model (the same model and budget, each loss: "ckanio speed-heading / synthetic v4"), and on it
