@@ -1,4 +1,4 @@
-"""A method's window, chosen on synthetic walks its runs never saw, then read on the real walks.
+"""A method's window, chosen on synthetic walks its runs never saw (its real-walk rows are sim_to_real.py's).
 
 The amplitude-normalised model (ckanio/models/amplitude.py) has no step amplitude to read its speed from: what is left
 is the gait's timing and shape, and a 1-s window holds one or two steps of it (round ten, docs/one-hold-per-walk.md).
@@ -75,10 +75,13 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "window_choice.json")
     a = p.parse_args()
     from ckanio.data.synthetic.generate import SynthConfig, write_dataset
-    from ckanio.eval.heading_fusion import hold_name, parse_hold
+    from ckanio.eval.heading_fusion import WORDS, hold_name, parse_hold
     from ckanio.storage.run_folder import read_metrics
     try:
-        hold = hold_name(parse_hold(a.hold))
+        try:
+            hold = hold_name(parse_hold(a.hold))
+        except ValueError:
+            raise ValueError(f"--hold {a.hold!r}: a time constant in seconds or one of {', '.join(WORDS)}") from None
         windows = {w: window_arg(w) for w in a.windows}
         runs = {w: [a.work / run_name(a.tag, n, s) for s in a.seeds] for w, n in windows.items()}
         missing = [str(r) for rs in runs.values() for r in rs if not (r / "metrics.json").exists()]

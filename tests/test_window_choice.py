@@ -46,6 +46,10 @@ def test_untrained_windows_and_bad_windows_are_refused_and_nothing_is_written(tm
                                       "--out", str(out)])
     assert window_choice.main() == 2
     assert "'2x'" in capsys.readouterr().err
+    monkeypatch.setattr(sys, "argv", ["window_choice.py", "--tag", "t", "--work", str(tmp_path), "--hold", "hand",
+                                      "--out", str(out)])
+    assert window_choice.main() == 2
+    assert "--hold 'hand': a time constant in seconds or one of walk, live, grip" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
 
 
