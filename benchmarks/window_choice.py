@@ -14,11 +14,13 @@ fusion_time.py picks the heading fusion's hold:
     and, paired over the fresh walks x seeds (ckanio/study/stats.py), every window against W*
 
     python benchmarks/window_choice.py --tag ckanio-amp-polar-v6-speed-heading --windows 200 400 800 \
-        --seeds 0 1 2 3 4 [--hold walk] [--walks 12] [--work sessions/_sim_to_real] [--out benchmarks/window_choice.json]
+        --seeds 0 1 2 3 4 [--hold walk] [--walks 12] [--work sessions/_sim_to_real] \
+        [--out benchmarks/window_choice.json]
         # about 15 s a run on 2 cores
 
-Writes per window each seed's per-walk figures on FRESH (yaw-aligned ATE, path ratio), their means, W*, the
-comparisons against W*, and the machine. The real walks' rows are sim_to_real.py's (same runs).
+Writes per window each seed's per-walk figures on FRESH (yaw-aligned ATE, path ratio, and speed_cues.py's speed
+tracking: the correlation and slope of 10-s block speeds, estimated against true), their means, W*, the comparisons
+against W*, and the machine. The real walks' rows are sim_to_real.py's (same runs).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from fusion_time import generator_version  # noqa: E402  (the runs' generator version, from their data's manifest)
 from machine import stamp  # noqa: E402
 from sim_to_real_methods import window_arg, window_tag  # noqa: E402  (the run folders' names)
+from speed_cues import speed_tracking  # noqa: E402  (10-s blocks: does the estimate follow the walker?)
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = ("ate_yaw_aligned_m", "path_ratio")
@@ -76,7 +79,7 @@ def main() -> int:
     a = p.parse_args()
     from ckanio.data.synthetic.generate import SynthConfig, write_dataset
     from ckanio.eval.heading_fusion import WORDS, hold_name, parse_hold
-    from ckanio.storage.run_folder import read_metrics
+    from ckanio.storage.run_folder import read_metrics, read_predictions
     try:
         try:
             hold = hold_name(parse_hold(a.hold))
@@ -106,7 +109,10 @@ def main() -> int:
                 subprocess.run([sys.executable, "-m", "workbench", "infer", str(run), "--data", f"synthetic:{fresh}",
                                 "--heading-fusion", hold, "--out", str(ev), "--quiet"], check=True, cwd=ROOT,
                                stdout=subprocess.DEVNULL)
-                rows[w][str(seed)] = {r["sequence"]: {k: float(r[k]) for k in KEYS} for r in read_metrics(ev)}
+                tracking = speed_tracking(read_predictions(ev))
+                rows[w][str(seed)] = {r["sequence"]: {**{k: float(r[k]) for k in KEYS},
+                                                      **{f"speed_tracking_{k}": tracking[r["sequence"]][k]
+                                                         for k in ("corr", "slope")}} for r in read_metrics(ev)}
             walks = sorted(rows[w][str(a.seeds[0])])
             ate[w] = np.array([[rows[w][str(s)][x]["ate_yaw_aligned_m"] for x in walks] for s in a.seeds])
             print(f"window {w}: synthetic ATE {ate[w].mean():.2f} m over {len(walks)} fresh walks x "
@@ -117,11 +123,15 @@ def main() -> int:
            "mean_ate_yaw_aligned_m": {w: float(x.mean()) for w, x in ate.items()},
            "mean_path_ratio": {w: float(np.mean([[r["path_ratio"] for r in s.values()] for s in rows[w].values()]))
                                for w in rows},
+           "mean_speed_tracking": {w: {k: float(np.mean([[r[f"speed_tracking_{k}"] for r in s.values()]
+                                                          for s in rows[w].values()])) for k in ("corr", "slope")}
+                                   for w in rows},
            "chosen": best, "against_chosen": against_best(ate, best), "seconds": round(time.monotonic() - t0, 1),
            "rule": "the lowest mean yaw-aligned ATE over the fresh synthetic walks x seeds"}
     print(f"chosen on the synthetic walks: window {best}")
     for c in out["against_chosen"]:
-        print(f"  window {c['window']} / {best}: {c['ratio']:.2f} [{c['ci_low']:.2f}, {c['ci_high']:.2f}] {c['verdict']}")
+        print(f"  window {c['window']} / {best}: {c['ratio']:.2f} [{c['ci_low']:.2f}, {c['ci_high']:.2f}] "
+              f"{c['verdict']}")
     a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
     return 0
 

@@ -71,6 +71,8 @@ def test_one_pass_end_to_end_scores_each_window_on_the_same_fresh_walks(tiny_run
     for w in ("200", "400"):
         cell = d["fresh"][w]["0"][walks[0][0]]
         assert d["mean_ate_yaw_aligned_m"][w] == pytest.approx(cell["ate_yaw_aligned_m"])
+        assert d["mean_speed_tracking"][w]["slope"] == pytest.approx(cell["speed_tracking_slope"])
+        assert -1.0 <= cell["speed_tracking_corr"] <= 1.0
     assert d["mean_ate_yaw_aligned_m"]["200"] == pytest.approx(d["mean_ate_yaw_aligned_m"]["400"])  # one network
     c = d["against_chosen"][0]                                           # the same network: 1 [1, 1]
     assert d["chosen"] in ("200", "400") and (c["ratio"], c["ci_low"], c["ci_high"]) == pytest.approx((1, 1, 1))
