@@ -50,8 +50,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 from sim_to_real_methods import (  # noqa: E402,F401  (what a method is: its options, label and run tag)
-    WRAPPER_ARGS, WRAPPER_TAGS, loss_args, loss_model, method_losses, window_arg, window_args, window_label,
-    window_tag)
+    WRAPPER_ARGS, WRAPPER_TAGS, inference_tag, loss_args, loss_model, method_losses, window_arg, window_args,
+    window_label, window_tag)
 from sim_to_real_report import comparisons, fusion_label, table  # noqa: E402,F401  (the JSON's comparisons, table)
 
 from ckanio.engine.execute import evaluation_name  # noqa: E402
@@ -87,7 +87,7 @@ def sh(*args: str) -> None:
 
 def infer_real(work: Path, run: Path, tag: str, kind: str = "oxiod", fusion: float | str | None = None) -> Path:
     """``run`` inferred on the real walks read as ``kind`` (with --heading-fusion ``fusion``), once: TAG-KIND[-fusedT]."""
-    out = work / (f"{tag}-{kind}" + (f"-fused{hold_name(fusion)}" if fusion else ""))
+    out = work / inference_tag(tag, kind, fusion)
     if not (out / "metrics.json").exists():
         sh("infer", str(run), "--data", f"{kind}:{REAL}", *(["--heading-fusion", hold_name(fusion)] if fusion else []),
            "--out", str(out))
@@ -224,12 +224,12 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
             results[f"{name} / synthetic {world}"] = row
             if rig_walks:
                 results[f"{name} / synthetic {world} (rig orientation)"] = {"walks": seed_mean(rig_walks)}
+            fused_name = f"{name} + {fusion_label(fusion)}" if fusion else ""   # rows only where fused
             if fused_walks:
-                results[f"{name} + {fusion_label(fusion)} / synthetic {world}"] = {
+                results[f"{fused_name} / synthetic {world}"] = {
                     "walks": seed_mean(fused_walks), "heading_fusion_s": fusion, "synthetic_test": {
                         k: float(np.mean([m[k] for m in fused_synth.values()])) for k in fused_synth["0"]},
                     **({"seeds": fused_walks} if len(fused_walks) > 1 else {})}
-            fused_name = f"{name} + {fusion_label(fusion)}" if fusion else ""   # rows only where fused
             for label, rows in ((f"{name} / synthetic {world}", compass_walks),
                                 (f"{fused_name} / synthetic {world}", compass_fused)):
                 if rows:

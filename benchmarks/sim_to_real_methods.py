@@ -61,6 +61,13 @@ def loss_model(model: str, loss: str) -> str:
     return model
 
 
+def inference_tag(tag: str, kind: str = "oxiod", fusion: float | str | None = None) -> str:
+    """The folder a run TAG's inference on the real walks read as ``kind`` goes to: "TAG-oxiod", "TAG-oxiod-mag",
+    "TAG-oxiod-fused15", "TAG-oxiod-fusedwalk" (``fusion``: the --heading-fusion setting)."""
+    from ckanio.eval.heading_fusion import hold_name
+    return f"{tag}-{kind}" + (f"-fused{hold_name(fusion)}" if fusion else "")
+
+
 RATE_HZ = 200.0
 """The synthetic worlds' sample rate: a window of N samples spans N / 200 s."""
 

@@ -64,9 +64,10 @@ import numpy as np
 
 _sys.path.insert(0, str(_Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
+from sim_to_real_methods import inference_tag  # noqa: E402  (sim_to_real.py's inference folders)
 from sim_to_real_report import fusion_label  # noqa: E402
 
-from ckanio.eval.heading_fusion import LIVE, hold_name, parse_hold  # noqa: E402
+from ckanio.eval.heading_fusion import LIVE, parse_hold  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
@@ -282,13 +283,13 @@ def run_turns(run: Path, fusion_s: float | str | None = None) -> dict:
     instead."""
     from ckanio.storage.run_folder import read_config, read_predictions, run_data
     window = int(read_config(run)["windows"]["window"])
-    real_dir = run.parent / (f"{run.name}-oxiod" + ("" if fusion_s is None else f"-fused{hold_name(fusion_s)}"))
+    real_dir = run.parent / inference_tag(run.name, fusion=fusion_s)
     real = read_predictions(real_dir)
     out = {user: by_turn(real, window, walks) for user, walks in USERS.items()}
     out["real speed ratio"] = speed_ratio(real)
     out["real speed tracking"] = speed_tracking(real)
     out["real ATE split"] = ate_split(real, window, fusion_s == LIVE)
-    rig = run.parent / f"{run.name}-oxiod-rig"
+    rig = run.parent / inference_tag(run.name, "oxiod-rig")
     if fusion_s is None and (rig / "metrics.json").exists():  # the rig rows are unfused: not mixed in
         real = read_predictions(rig)
         out.update({f"{user} (rig)": by_turn(real, window, walks) for user, walks in USERS.items()})
@@ -336,7 +337,7 @@ def main() -> int:
     res["speed_by_turn"]["world"] = world_speed
     res["runs"] = {r.name: run_turns(r, a.heading_fusion) for r in a.runs}
     if a.heading_fusion is not None:
-        res["real walks read"] = f"RUN-oxiod-fused{hold_name(a.heading_fusion)} ({fusion_label(a.heading_fusion)})"
+        res["real walks read"] = f"{inference_tag('RUN', fusion=a.heading_fusion)} ({fusion_label(a.heading_fusion)})"
     (a.out).write_text(json.dumps(stamp(res), indent=1) + "\n")
     for name, r in res["walks"].items():
         print(f"{name}: {r['speed_m_s']:.2f} m/s, {r['step_hz']:.2f} Hz (world {r['world_step_hz_median']:.2f}, "

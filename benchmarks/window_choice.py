@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import tempfile
 import time
@@ -36,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from fusion_time import generator_version  # noqa: E402  (the runs' generator version, from their data's manifest)
+from fusion_time import generator_version, workbench  # noqa: E402  (the runs' generator version; the CLI, quiet)
 from machine import stamp  # noqa: E402
 from sim_to_real_methods import window_arg, window_tag  # noqa: E402  (the run folders' names)
 from speed_cues import speed_tracking  # noqa: E402  (10-s blocks: does the estimate follow the walker?)
@@ -106,9 +105,7 @@ def main() -> int:
             rows[w] = {}
             for seed, run in zip(a.seeds, rs):
                 ev = Path(tmp) / f"{run.name}-fresh"
-                subprocess.run([sys.executable, "-m", "workbench", "infer", str(run), "--data", f"synthetic:{fresh}",
-                                "--heading-fusion", hold, "--out", str(ev), "--quiet"], check=True, cwd=ROOT,
-                               stdout=subprocess.DEVNULL)
+                workbench("infer", str(run), "--data", f"synthetic:{fresh}", "--heading-fusion", hold, "--out", str(ev))
                 tracking = speed_tracking(read_predictions(ev))
                 rows[w][str(seed)] = {r["sequence"]: {**{k: float(r[k]) for k in KEYS},
                                                       **{f"speed_tracking_{k}": tracking[r["sequence"]][k]

@@ -28,6 +28,7 @@ import numpy as np
 import torch
 
 from ckanio.data.windows import input_channels
+from ckanio.eval.heading_fusion import Hold
 from ckanio.utils.errors import DataError
 from ckanio.utils.geometry import GRAVITY_M_S2, device_heading, quat_rotate, turn_xy
 
@@ -47,7 +48,7 @@ class Estimate:
 class StreamingOdometry:
     def __init__(self, model: torch.nn.Module, window: int = 200, stride: int = 10, history: int = 1,
                  remove_gravity: bool = False, p0=None, backend=None, forward_axis: bool = False,
-                 device_heading: bool = False, heading_fusion_s: float | str | None = None) -> None:
+                 device_heading: bool = False, heading_fusion_s: Hold | None = None) -> None:
         self.model, self.window, self.stride, self.history = model.eval(), window, stride, history
         self.remove_gravity, self.backend, self.forward_axis = remove_gravity, backend, forward_axis
         self.device_heading = device_heading

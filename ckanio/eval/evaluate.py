@@ -16,6 +16,7 @@ import torch.nn as nn
 
 from ckanio.data.sequence import ImuSequence
 from ckanio.data.windows import WindowConfig, WindowSet
+from ckanio.eval.heading_fusion import Hold
 from ckanio.eval.integrate import integrate_velocity, window_centres
 from ckanio.eval.metrics import CONVENTIONS, trajectory_metrics
 from ckanio.eval.predict import predict_with_frames
@@ -52,7 +53,7 @@ def per_sequence_windows(sequences: Sequence[ImuSequence], cfg: WindowConfig) ->
 
 def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: WindowConfig,
                    device: str = "auto", quiet: bool = False, windows: list[WindowSet] | None = None,
-                   backend=None, heading_fusion_s: float | str | None = None) -> list[dict]:
+                   backend=None, heading_fusion_s: Hold | None = None) -> list[dict]:
     """One result dict per sequence (see ``sequence_result``), in the given order; ``backend``
     (ckanio.deploy.backends.Backend) runs the model compiled or in ONNX Runtime. ``heading_fusion_s``: the model's
     speeds walked along the phone's heading, turned by the hold with this time constant (s), one hold for the walk

@@ -64,7 +64,7 @@ OFFLINE = (WALK, GRIP)
 """The settings that read the whole walk (``--stream`` refuses them)."""
 
 Hold = float | str
-"""A hold's setting: its time constant T in seconds (causal), WALK or LIVE."""
+"""A hold's setting: its time constant T in seconds (causal), WALK, LIVE or GRIP."""
 
 
 def check_time_constant(tau_s: Hold | None, stream: bool = False) -> None:
@@ -129,9 +129,15 @@ class HoldFilter:
         self.acc = decay * self.acc + speed * np.exp(1j * (np.arctan2(v[1], v[0]) - psi))
         if abs(self.acc) > 0:  # no speed yet: the phone's heading as it is
             self.hold = float(np.angle(self.acc))
-        out = v.copy()
-        out[0], out[1] = speed * np.cos(psi + self.hold), speed * np.sin(psi + self.hold)
-        return out, self.hold
+        return along_heading(v, psi, self.hold), self.hold
+
+
+def along_heading(v: np.ndarray, psi, h) -> np.ndarray:
+    """v' (module doc): window velocities ``v`` (..., D >= 2) at their own speeds along the phone's headings ``psi``
+    turned by the holds ``h`` (rad; scalars or (...,)); the rest of each vector as it is."""
+    speed, out = np.hypot(v[..., 0], v[..., 1]), np.array(v, dtype=np.float64)
+    out[..., 0], out[..., 1] = speed * np.cos(psi + h), speed * np.sin(psi + h)
+    return out
 
 
 def walk_hold(v: np.ndarray, psi: np.ndarray) -> float:
@@ -156,9 +162,7 @@ def fuse_heading(v: np.ndarray, psi: np.ndarray, tau: np.ndarray, tau_s: Hold = 
         h = np.zeros(len(v))
         for j in np.unique(segments):
             h[segments == j] = walk_hold(v[segments == j], psi[segments == j])
-        speed, out = np.hypot(v[:, 0], v[:, 1]), v.copy()
-        out[:, 0], out[:, 1] = speed * np.cos(psi + h), speed * np.sin(psi + h)
-        return out, h
+        return along_heading(v, psi, h), h
     f = HoldFilter(tau_s)
     out, hold = v.copy(), np.zeros(len(v))
     for k in range(len(v)):
