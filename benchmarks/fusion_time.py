@@ -7,7 +7,8 @@ hold's wander, and T sets it. This script picks T by a rule that does not look a
 
     for each T of --times (s; "inf": the hold is the mean over the whole walk so far; "walk": one hold per walk,
                            the mean over all of it, offline; "live": inf's hold turning the positions as well;
-                           "grip": one hold per grip, offline)
+                           "grip": one hold per grip, offline; "live-grip": live's hold started again at each
+                           grip change, causal)
         each run: ``workbench infer RUN --data synthetic:FRESH --heading-fusion T``   FRESH: --walks hand-held walks
                                                                                    of 120 s of the runs' generator
                                                                                    version, seed 1 (unseen; --mixed:

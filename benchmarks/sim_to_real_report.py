@@ -5,14 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ckanio.eval.heading_fusion import GRIP, LIVE, WALK
+from ckanio.eval.heading_fusion import GRIP, LIVE, LIVE_GRIP, WALK
 
 
 def fusion_label(fusion: float | str) -> str:
     """A fused row's method, after the model's: "heading fusion 15 s", "heading fusion, one hold per walk" or
-    "heading fusion, live hold" (", one hold per grip")."""
+    "heading fusion, live hold" (", one hold per grip", ", live hold per grip")."""
     if fusion in (WALK, GRIP):
         return f"heading fusion, one hold per {fusion}"
+    if fusion == LIVE_GRIP:
+        return "heading fusion, live hold per grip"
     return "heading fusion, live hold" if fusion == LIVE else f"heading fusion {fusion:g} s"
 
 

@@ -30,7 +30,7 @@ import torch
 from ckanio.data.windows import input_channels
 from ckanio.eval.heading_fusion import Hold
 from ckanio.utils.errors import DataError
-from ckanio.utils.geometry import GRAVITY_M_S2, device_heading, quat_rotate, turn_xy
+from ckanio.utils.geometry import GRAVITY_M_S2, device_heading, quat_conj, quat_rotate, turn_xy
 
 CSV_COLUMNS = ("t", "gx", "gy", "gz", "ax", "ay", "az", "qw", "qx", "qy", "qz")
 
@@ -57,9 +57,13 @@ class StreamingOdometry:
         self.times = np.zeros(window, np.float64)   # the last `window` timestamps (for the centre time)
         self.fusion = None                          # heading fusion (ckanio/eval/heading_fusion.py): the filter and
         self.live = False                           # the live hold: positions turned by it (ckanio/eval/integrate.py)
-        if heading_fusion_s is not None:            # the phone's heading over the last `window + 1` samples
-            from ckanio.eval.heading_fusion import LIVE, HoldFilter
-            self.fusion, self.headings = HoldFilter(heading_fusion_s), np.zeros((window + 1, 2), np.float64)
+        self.grip = False                           # the live hold per grip (ckanio/eval/grip_hold.py): its positions
+        if heading_fusion_s is not None:            # the phone's heading (and up) over the last `window + 1` samples
+            from ckanio.eval.grip_hold import GripHoldFilter
+            from ckanio.eval.heading_fusion import LIVE, LIVE_GRIP, HoldFilter
+            self.grip = heading_fusion_s == LIVE_GRIP
+            self.fusion = GripHoldFilter() if self.grip else HoldFilter(heading_fusion_s)
+            self.headings = np.zeros((window + 1, 5 if self.grip else 2), np.float64)
             self.live = heading_fusion_s == LIVE
         self.count = 0                              # samples seen
         self.p0 = p0
@@ -80,7 +84,10 @@ class StreamingOdometry:
         self.ring[self.count % self.size] = row
         self.times[self.count % self.window] = t
         if self.fusion is not None:
-            self.headings[self.count % (self.window + 1)] = device_heading(q)[0, :2]
+            row = device_heading(q)[0, :2]
+            if self.grip:
+                row = np.concatenate([row, quat_rotate(quat_conj(q), np.array([[0.0, 0.0, 1.0]]))[0]])
+            self.headings[self.count % (self.window + 1)] = row
         self.count += 1
         start = self.count - self.window - 1     # batch windows start at s with s + W < N: one sample beyond
         if start < 0 or start % self.stride:
@@ -98,10 +105,14 @@ class StreamingOdometry:
         x = torch.from_numpy(np.ascontiguousarray(self._input(start)))[None]
         v = (self.backend(x) if self.backend is not None else self.model(x)).numpy()[0].astype(np.float64)
         t_centre = float(self.times[(start + self.window // 2) % self.window])
-        hold = 0.0
+        hold, shown_xy = 0.0, None
         if self.fusion is not None:  # the window's own samples, start .. start + window - 1 (its heading, as in batch)
             h = self.headings[(start + np.arange(self.window)) % (self.window + 1)].sum(axis=0)
-            v, hold = self.fusion.step(v, float(np.arctan2(h[1], h[0])), t_centre)
+            if self.grip:
+                v, hold, shown_xy = self.fusion.step(v, float(np.arctan2(h[1], h[0])), t_centre,
+                                                     h[2:] / max(float(np.linalg.norm(h[2:])), 1e-12))
+            else:
+                v, hold = self.fusion.step(v, float(np.arctan2(h[1], h[0])), t_centre)
         u = turn_xy(v, -hold) if self.live else v      # integrated: the live hold taken out (ckanio/eval/integrate.py)
         if self.p is None:
             self.start = np.zeros(len(v)) if self.p0 is None else np.asarray(self.p0, np.float64)[:len(v)].copy()
@@ -110,8 +121,10 @@ class StreamingOdometry:
             t_prev, u_prev = self.last
             self.p = self.p + 0.5 * (u + u_prev) * (t_centre - t_prev)
         self.last = (t_centre, u)
-        shown = self.start + turn_xy(self.p - self.start, hold) if self.live else self.p
-        return Estimate(t_centre, v, shown.copy())
+        shown = self.start + turn_xy(self.p - self.start, hold) if self.live else self.p.copy()
+        if shown_xy is not None:
+            shown[:2] = self.start[:2] + shown_xy
+        return Estimate(t_centre, v, shown)
 
 
 def read_imu_csv(path: str | Path) -> Iterator[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:

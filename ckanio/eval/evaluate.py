@@ -26,16 +26,17 @@ from ckanio.utils.device import pick_device
 from ckanio.utils.progress import Progress
 
 
-def sequence_result(seq: ImuSequence, windows: WindowSet, v_pred: np.ndarray, live_hold: np.ndarray | None = None
-                    ) -> dict:
+def sequence_result(seq: ImuSequence, windows: WindowSet, v_pred: np.ndarray, live_hold: np.ndarray | None = None,
+                    shown_xy: np.ndarray | None = None) -> dict:
     """Integrate one sequence's predicted window velocities and score the trajectory; ``live_hold`` (K,) rad: the
-    positions as a phone shows them (heading fusion's LIVE, ckanio/eval/integrate.py)."""
+    positions as a phone shows them (heading fusion's LIVE, ckanio/eval/integrate.py); ``shown_xy`` (K, 2) m: the
+    knots' x, y as the live hold per grip shows them (ckanio/eval/grip_hold.py)."""
     cfg = windows.cfg
     d = cfg.target_dim
     starts = windows.local_starts(0)
     centres = window_centres(starts, cfg.window)
     frames, p_pred = integrate_velocity(seq.t, starts, cfg.window, v_pred.astype(np.float64),
-                                        seq.p_world[centres[0], :d], live_hold)
+                                        seq.p_world[centres[0], :d], live_hold, shown_xy)
     p_gt = seq.p_world[frames, :d]
     return {
         "name": seq.name, "t": seq.t[frames], "p_gt": p_gt, "p_pred": p_pred,
@@ -57,7 +58,8 @@ def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: Wind
     """One result dict per sequence (see ``sequence_result``), in the given order; ``backend``
     (ckanio.deploy.backends.Backend) runs the model compiled or in ONNX Runtime. ``heading_fusion_s``: the model's
     speeds walked along the phone's heading, turned by the hold with this time constant (s), one hold for the walk
-    ("walk"), one per grip ("grip") or the live hold ("live"; ckanio/eval/heading_fusion.py); the result then keeps
+    ("walk"), one per grip ("grip"), the live hold ("live"; ckanio/eval/heading_fusion.py) or the live hold per grip
+    ("live-grip"; ckanio/eval/grip_hold.py); the result then keeps
     the model's own velocities as ``v_model`` and the hold as ``heading_hold``."""
     dev = pick_device(device)
     model.to(dev)
@@ -65,19 +67,23 @@ def evaluate_model(model: nn.Module, sequences: Sequence[ImuSequence], cfg: Wind
     out = []
     for i, (seq, ws) in enumerate(zip(sequences, windows or per_sequence_windows(sequences, cfg))):
         v, frames = predict_with_frames(model, ws, device=dev, backend=backend)
-        raw = hold = live = None
+        raw = hold = live = shown = None
         if heading_fusion_s is not None:
             from ckanio.eval.grip import grip_segments
-            from ckanio.eval.heading_fusion import GRIP, LIVE, fuse_heading, window_phone_heading
+            from ckanio.eval.grip_hold import live_grip_walk
+            from ckanio.eval.heading_fusion import GRIP, LIVE, LIVE_GRIP, fuse_heading, window_phone_heading
             starts = ws.local_starts(0)
             tau = seq.t[window_centres(starts, cfg.window)]
             raw = v
-            segments = (grip_segments(seq.q_world_device, starts, cfg.window, tau) if heading_fusion_s == GRIP
-                        else None)
-            v, hold = fuse_heading(v, window_phone_heading(seq.q_world_device, starts, cfg.window), tau,
-                                   heading_fusion_s, segments)
+            if heading_fusion_s == LIVE_GRIP:
+                v, hold, shown, _ = live_grip_walk(v, seq.q_world_device, starts, cfg.window, tau)
+            else:
+                segments = (grip_segments(seq.q_world_device, starts, cfg.window, tau) if heading_fusion_s == GRIP
+                            else None)
+                v, hold = fuse_heading(v, window_phone_heading(seq.q_world_device, starts, cfg.window), tau,
+                                       heading_fusion_s, segments)
             live = hold if heading_fusion_s == LIVE else None
-        result = sequence_result(seq, ws, v, live)
+        result = sequence_result(seq, ws, v, live, shown)
         if raw is not None:
             result["v_model"], result["heading_hold"] = raw.astype(np.float64), hold
         if frames is not None:  # a model in the canonical frame: its heading per window (ckanio/explain/frame_heading.py)

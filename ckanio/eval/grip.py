@@ -27,13 +27,22 @@ THRESHOLD_DEG = 30.0
 HALF_S = 2.0
 
 
+def device_up(q_world_device: np.ndarray) -> np.ndarray:
+    """(N, 3): the world's up seen from the device, R^T z, for orientations ``q_world_device`` (N, 4)."""
+    return quat_rotate(quat_conj(np.asarray(q_world_device, np.float64)), np.array([[0.0, 0.0, 1.0]]))
+
+
+def window_up(q_world_device: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
+    """(K, 3) unit: u_k of the module doc, the mean of ``device_up`` over each window [s_k, s_k + window)."""
+    c = np.concatenate([np.zeros((1, 3)), np.cumsum(device_up(q_world_device), axis=0)])
+    u = c[np.asarray(starts) + window] - c[np.asarray(starts)]
+    return u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
+
+
 def tilt_change(q_world_device: np.ndarray, starts: np.ndarray, window: int, tau: np.ndarray) -> np.ndarray:
     """(K,) deg: a_k of the module doc, for windows starting at ``starts`` (K,) of ``window`` samples, centred at
     ``tau`` (K,) s, on a walk with orientation ``q_world_device`` (N, 4)."""
-    up = quat_rotate(quat_conj(np.asarray(q_world_device, np.float64)), np.array([[0.0, 0.0, 1.0]]))
-    c = np.concatenate([np.zeros((1, 3)), np.cumsum(up, axis=0)])
-    u = c[np.asarray(starts) + window] - c[np.asarray(starts)]
-    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
+    u = window_up(q_world_device, starts, window)
     cu = np.concatenate([np.zeros((1, 3)), np.cumsum(u, axis=0)])
     tau = np.asarray(tau, np.float64)
     lo, hi = np.searchsorted(tau, tau - HALF_S), np.searchsorted(tau, tau + HALF_S)

@@ -44,6 +44,8 @@ the integral of v'. Its last position is one hold per walk's.
 
 One hold per grip (``--heading-fusion grip``; offline, as WALK): the walk cut where the phone's tilt jumps
 (ckanio/eval/grip.py), and one hold per piece, WALK's mean over the piece's windows. On a walk in one grip it is WALK.
+Its causal form (``--heading-fusion live-grip``; ``--stream`` runs it) is ckanio/eval/grip_hold.py: the live hold,
+started again at each grip change, seen 4 s late; on a walk in one grip it is LIVE, and its last position GRIP's.
 """
 
 from __future__ import annotations
@@ -59,39 +61,42 @@ LIVE = "live"
 """``--heading-fusion live``: the hold of the walk so far, the positions turned by it (module doc)."""
 GRIP = "grip"
 """``--heading-fusion grip``: one hold per grip, the walk cut where the phone's tilt jumps (module doc)."""
-WORDS = (WALK, LIVE, GRIP)
+LIVE_GRIP = "live-grip"
+"""``--heading-fusion live-grip``: the live hold started again at each grip change seen as the walk goes
+(ckanio/eval/grip_hold.py)."""
+WORDS = (WALK, LIVE, GRIP, LIVE_GRIP)
 OFFLINE = (WALK, GRIP)
 """The settings that read the whole walk (``--stream`` refuses them)."""
 
 Hold = float | str
-"""A hold's setting: its time constant T in seconds (causal), WALK, LIVE or GRIP."""
+"""A hold's setting: its time constant T in seconds (causal), WALK, LIVE, GRIP or LIVE_GRIP."""
 
 
 def check_time_constant(tau_s: Hold | None, stream: bool = False) -> None:
-    """UsageError unless ``tau_s`` is None (no fusion), a positive time constant in seconds, LIVE, WALK or GRIP (not
-    the last two for ``stream``: they need the whole walk): what every command taking ``--heading-fusion`` checks
-    before it reads or writes anything."""
+    """UsageError unless ``tau_s`` is None (no fusion), a positive time constant in seconds, LIVE, LIVE_GRIP, WALK or
+    GRIP (not the last two for ``stream``: they need the whole walk): what every command taking ``--heading-fusion``
+    checks before it reads or writes anything."""
     from ckanio.utils.errors import UsageError
-    if tau_s == LIVE:
+    if tau_s in (LIVE, LIVE_GRIP):
         return
     if tau_s in OFFLINE:
         if stream:
-            raise UsageError(f"--heading-fusion {tau_s} needs the whole walk; --stream runs the causal holds: live, or "
-                             "a time constant in seconds (15 is the documented choice)")
+            raise UsageError(f"--heading-fusion {tau_s} needs the whole walk; --stream runs the causal holds: live, "
+                             "live-grip, or a time constant in seconds (15 is the documented choice)")
         return
     if tau_s is not None and not (isinstance(tau_s, (int, float)) and tau_s > 0):
-        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, 'live', 'walk' or 'grip', "
-                         f"got {tau_s!r}")
+        raise UsageError(f"--heading-fusion must be a positive time constant in seconds, 'live', 'live-grip', 'walk' "
+                         f"or 'grip', got {tau_s!r}")
 
 
 def parse_hold(text: str) -> Hold:
-    """``--heading-fusion``'s text -> WALK, LIVE, GRIP or the time constant (s; "inf" too); ValueError for anything
-    else."""
+    """``--heading-fusion``'s text -> WALK, LIVE, GRIP, LIVE_GRIP or the time constant (s; "inf" too); ValueError for
+    anything else."""
     return text if text in WORDS else float(text)
 
 
 def hold_name(tau_s: Hold) -> str:
-    """How a setting is written in folder names and labels: "15", "inf", "walk", "live", "grip"."""
+    """How a setting is written in folder names and labels: "15", "inf", "walk", "live", "grip", "live-grip"."""
     return tau_s if tau_s in WORDS else f"{tau_s:g}"
 
 
@@ -115,7 +120,7 @@ class HoldFilter:
 
     def __init__(self, tau_s: float = DEFAULT_TAU_S) -> None:
         tau_s = np.inf if tau_s == LIVE else tau_s                # the live hold: the walk so far's
-        if tau_s in OFFLINE or not tau_s > 0:
+        if tau_s in OFFLINE or tau_s == LIVE_GRIP or not tau_s > 0:   # live-grip: grip_hold.GripHoldFilter
             raise ValueError(f"the hold's time constant must be positive, got {tau_s!r} s")
         self.tau_s, self.acc, self.hold, self.t_last = float(tau_s), 0j, 0.0, None
 
@@ -155,6 +160,8 @@ def fuse_heading(v: np.ndarray, psi: np.ndarray, tau: np.ndarray, tau_s: Hold = 
     ``segments`` (K,) (ckanio/eval/grip.py grip_segments), the walk so far's with LIVE: then integrate with
     ``live_hold=h``), for windows at times ``tau`` (K,) s. Returns (v' (K, D), the hold h (K,) rad)."""
     v, psi = np.asarray(v, dtype=np.float64), np.asarray(psi, dtype=np.float64)
+    if tau_s == LIVE_GRIP:
+        raise ValueError("the live hold per grip reads the phone's tilt too: ckanio/eval/grip_hold.py live_grip_walk")
     if tau_s in OFFLINE:
         if tau_s == GRIP and segments is None:
             raise ValueError("one hold per grip needs the walk's grip segments (ckanio/eval/grip.py)")

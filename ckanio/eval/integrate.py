@@ -30,12 +30,15 @@ def window_centres(starts: np.ndarray, window: int) -> np.ndarray:
 
 
 def integrate_velocity(t: np.ndarray, starts: np.ndarray, window: int, v: np.ndarray,
-                       p_start: np.ndarray, live_hold: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                       p_start: np.ndarray, live_hold: np.ndarray | None = None,
+                       shown_xy: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Integrate window velocities (K, D) into per-frame positions.
 
     t: (N,) s, every frame of the sequence; starts: (K,) window start frames, increasing;
     p_start: (D,) position at the first window's centre; live_hold: (K,) rad, the knots as a phone shows them
-    (module doc). Returns (frames (M,), positions (M, D)) for frames c_0 .. c_{K-1}."""
+    (module doc); shown_xy: (K, 2) m from the start, the knots' x, y as given (the live hold per grip,
+    ckanio/eval/grip_hold.py; the rest integrated). Returns (frames (M,), positions (M, D)) for frames
+    c_0 .. c_{K-1}."""
     centres = window_centres(starts, window)
     tau = t[centres]
     if live_hold is None:
@@ -43,6 +46,8 @@ def integrate_velocity(t: np.ndarray, starts: np.ndarray, window: int, v: np.nda
     else:
         h = np.asarray(live_hold, dtype=np.float64)
         knots = p_start + turn_xy(cumulative_trapezoid(turn_xy(v, -h), tau), h)
+    if shown_xy is not None:
+        knots[:, :2] = p_start[:2] + np.asarray(shown_xy, dtype=np.float64)
     frames = np.arange(centres[0], centres[-1] + 1)
     pos = np.stack([np.interp(t[frames], tau, knots[:, d]) for d in range(v.shape[1])], axis=1)
     return frames, pos

@@ -28,10 +28,11 @@ class EvalArgs:
     onnxruntime-int8 (both after `export --format onnx`; int8 is not exact: this is how to measure its ATE change)."""
     device: str = "auto"
     """auto, cpu or cuda."""
-    heading_fusion: float | Literal["walk", "live", "grip"] | None = None
+    heading_fusion: float | Literal["walk", "live", "grip", "live-grip"] | None = None
     """Score the model's speeds along the phone's own heading, turned by the hold its directions give over this many
-    seconds, by one hold for each walk ("walk") or grip ("grip") or by the live hold ("live"; as `infer
-    --heading-fusion`, ckanio/eval/heading_fusion.py); the folder's name ends in __fusion<T>s or __fusion<word>."""
+    seconds, by one hold for each walk ("walk") or grip ("grip"), by the live hold ("live") or the live hold per grip
+    ("live-grip"; as `infer --heading-fusion`, ckanio/eval/heading_fusion.py); the folder's name ends in
+    __fusion<T>s or __fusion<word>."""
     quiet: bool = False
     """No progress output."""
 
@@ -196,12 +197,14 @@ class InferArgs:
     """auto, torch, compiled, onnxruntime, onnxruntime-int8 (both after `export --format onnx`; int8 is not exact)."""
     out: Path | None = None
     """Output folder (--data) or CSV (--stream)."""
-    heading_fusion: float | Literal["walk", "live", "grip"] | None = None
+    heading_fusion: float | Literal["walk", "live", "grip", "live-grip"] | None = None
     """Walk the model's speeds along the phone's own heading, turned by the hold its directions give over this many
     seconds (ckanio/eval/heading_fusion.py; 15 is the documented choice; causal, so --stream runs it too), by
     one hold for each walk ("walk": a walk in one grip; not with --stream) or each grip ("grip": the walk cut where
-    the phone's tilt jumps; not with --stream), or by the live hold ("live": the hold of the walk so far, each
-    position the walk so far turned by it; --stream runs it). Off: the model's directions."""
+    the phone's tilt jumps; not with --stream), by the live hold ("live": the hold of the walk so far, each
+    position the walk so far turned by it; --stream runs it) or the live hold per grip ("live-grip": the live hold
+    started again where the tilt jumps, seen 4 s late; ckanio/eval/grip_hold.py; --stream runs it). Off: the
+    model's directions."""
     quiet: bool = False
     """No progress output."""
 
