@@ -20,8 +20,9 @@ hold's wander, and T sets it. This script picks T by a rule that does not look a
     python benchmarks/fusion_time.py --runs RUN ... [--times 5 15 50 150 inf] [--walks 12] [--mixed]
         [--out benchmarks/fusion_time.json]                  # about 1.5 min a run on 2 cores
 
-Writes per T the synthetic and real yaw-aligned ATE and path ratio (per run; the real walks also per walk), the runs'
-mean yaw-aligned ATE per T, T*, and the machine.
+Writes per T the synthetic and real yaw-aligned ATE and path ratio (per run; the real walks also per walk, the fresh
+walks' ATE too), the runs' mean yaw-aligned ATE per T, T*, every other T against T* paired over the fresh walks x
+runs, the same among the causal settings alone (not walk, grip: what a phone that streams can use), and the machine.
 Needs ../shared/data/oxiod_handheld for the real rows (without it, only the synthetic ones).
 """
 
@@ -63,6 +64,25 @@ def choose(rows: dict[str, dict[str, dict]]) -> str:
     return min(rows, key=lambda T: np.mean([r["ate_yaw_aligned_m"] for r in rows[T].values()]))
 
 
+def against_best(ate: dict[str, np.ndarray], best: str, key: str = "setting") -> list[dict]:
+    """Every other setting's ATE (a key of ``ate``: {setting: (seeds or runs, walks) yaw-aligned ATE}) against
+    ``best``'s, paired over the same walks and seeds (ckanio/study/stats.py's crossed interval; a tie holds 1)."""
+    from ckanio.study.stats import paired_ratio
+    out = []
+    for w, a in ate.items():
+        if w != best:
+            c = paired_ratio(a, ate[best])
+            out.append({key: w, "baseline": best, "ratio": c.ratio, "ci_low": c.ci_low, "ci_high": c.ci_high,
+                        "verdict": c.verdict, "n_walks": c.n_walks, "n_seeds": c.n_seeds_a})
+    return out
+
+
+def causal_settings(times: list[str]) -> list[str]:
+    """The settings of ``times`` (--times' words) that a stream can run: all but the offline holds (walk, grip)."""
+    from ckanio.eval.heading_fusion import OFFLINE, parse_hold
+    return [t for t in times if parse_hold(t) not in OFFLINE]
+
+
 def generator_version(run: Path) -> int:
     """The generator version of the synthetic walks a run trained on (their manifest, synthetic.json)."""
     from ckanio.data.synthetic.generate import MANIFEST
@@ -98,16 +118,18 @@ def main() -> int:
     version, t0 = versions.pop(), time.monotonic()
     synthetic: dict[str, dict] = {}
     real: dict[str, dict] = {}
+    fresh_walks: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="ckanio-fusion-time-") as tmp:
         fresh = write_dataset(Path(tmp) / "fresh", a.walks, 1, SynthConfig.of(
             version, duration_s=120.0, **({} if a.mixed else {"placements": ("handheld",)})))
         for t_s, T in zip(a.times, times):
-            synthetic[t_s], real[t_s] = {}, {}
+            synthetic[t_s], real[t_s], fresh_walks[t_s] = {}, {}, {}
             for run in a.runs:
                 ev = Path(tmp) / f"{run.name}-fresh-{t_s}"
                 workbench("infer", str(run), "--data", f"synthetic:{fresh}", "--heading-fusion", hold_name(T),
                           "--out", str(ev))
                 synthetic[t_s][run.name] = means(ev / "metrics.json")
+                fresh_walks[t_s][run.name] = {r["sequence"]: float(r["ate_yaw_aligned_m"]) for r in read_metrics(ev)}
                 if REAL.is_dir():
                     inf = Path(tmp) / f"{run.name}-real-{t_s}"
                     workbench("infer", str(run), "--data", f"oxiod:{REAL}", "--heading-fusion", hold_name(T),
@@ -119,6 +141,10 @@ def main() -> int:
                   + (f", real ATE {np.mean([r['mean']['ate_yaw_aligned_m'] for r in real[t_s].values()]):.2f} m"
                      if real[t_s] else ""), flush=True)
     best = choose(synthetic)
+    causal = causal_settings(a.times)
+    best_causal = choose({t: synthetic[t] for t in causal}) if causal else None
+    walks = sorted(next(iter(next(iter(fresh_walks.values())).values())))
+    ate = {t: np.array([[rows[run][w] for w in walks] for run in sorted(rows)]) for t, rows in fresh_walks.items()}
     run_means = {"synthetic": {t: float(np.mean([r["ate_yaw_aligned_m"] for r in rows.values()]))
                                for t, rows in synthetic.items()},
                  "real": {t: float(np.mean([r["mean"]["ate_yaw_aligned_m"] for r in rows.values()]))
@@ -126,10 +152,17 @@ def main() -> int:
     out = {"date": time.strftime("%Y-%m-%d"), "version": version, "fresh_walks": a.walks, "times_s": a.times,
            "fresh_placements": "the world's own (mixed)" if a.mixed else "handheld",
            "synthetic": synthetic, "real": real, "run_mean_ate_yaw_aligned_m": run_means, "chosen_s": best,
+           "against_chosen": against_best(ate, best), "fresh_walks_ate_yaw_aligned_m": fresh_walks,
+           "causal_chosen_s": best_causal,
+           "against_causal_chosen": against_best({t: ate[t] for t in causal}, best_causal) if causal else [],
            "seconds": round(time.monotonic() - t0, 1),
            "rule": "the lowest run-mean yaw-aligned ATE on the fresh synthetic walks"}
     print("chosen on the synthetic walks: " + (fusion_label(best) if best in WORDS else f"T = {best} s"
                                                + ("" if math.isfinite(float(best)) else " (the whole walk so far)")))
+    for label, rows in (("chosen", out["against_chosen"]), ("the causal holds' choice", out["against_causal_chosen"])):
+        for c in rows:
+            print(f"  {c['setting']} against {label} {c['baseline']}: {c['ratio']:.2f} [{c['ci_low']:.2f}, "
+                  f"{c['ci_high']:.2f}] {c['verdict']}")
     a.out.write_text(json.dumps(stamp(out), indent=1) + "\n")
     return 0
 

@@ -38,7 +38,9 @@ speed ratio": sum |v^| / sum |v| over all its windows (the window speeds alone: 
 window to window walks a shorter path at the same speeds); "real ATE split": per real walk the yaw-aligned ATE of
 the run's trajectory, of its window speeds along the true directions, and of the true speeds along its directions;
 "real speed tracking": per real walk, its windows' estimated and true speeds averaged over blocks of 10 s, their
-correlation and slope (does the estimate follow the walker from one 10 s to the next?).
+correlation and slope (does the estimate follow the walker from one 10 s to the next?), the slope's 95 % t interval,
+the spread (std) of the true block speeds it is read over, the blocks' RMS and mean error (a slope read over a narrow
+spread of speeds is loose: the interval says how loose).
 
     python benchmarks/speed_cues.py [--version 4] [--walks 30] [--runs RUN ...] [--heading-fusion T]
                                                                         # a minute, +10 s a run, 2 cores
@@ -67,7 +69,7 @@ from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 from sim_to_real_methods import inference_tag  # noqa: E402  (sim_to_real.py's inference folders)
 from sim_to_real_report import fusion_label  # noqa: E402
 
-from ckanio.eval.heading_fusion import LIVE, parse_hold  # noqa: E402
+from ckanio.eval.heading_fusion import LIVE, LIVE_GRIP, parse_hold  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "data" / "oxiod_handheld"
@@ -237,10 +239,23 @@ BLOCK_S = 10.0
 """The blocks of "real speed tracking": does the estimate follow a walk's speed from one 10 s to the next?"""
 
 
+def slope_interval(x: np.ndarray, y: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
+    """(slope, low, high): the least-squares slope of ``y`` on ``x`` and its t interval (n - 2 degrees of freedom,
+    the residuals' spread over the spread of x): how well so few blocks over so narrow a range of speeds pin it."""
+    from ckanio.study.stats import t_quantile
+    b, a = np.polyfit(x, y, 1)
+    n = len(x)
+    se = np.sqrt(np.sum((y - a - b * x) ** 2) / (n - 2) / np.sum((x - x.mean()) ** 2))
+    half = t_quantile(0.5 + level / 2, n - 2) * se
+    return float(b), float(b - half), float(b + half)
+
+
 def speed_tracking(predictions: dict, block_s: float = BLOCK_S) -> dict:
-    """{walk: {corr, slope, blocks}}: the walk cut into blocks of ``block_s`` by window time, each block's mean
-    estimated against its mean true speed: their correlation and the least-squares slope (1: every change followed,
-    0: one speed throughout); module doc, "real speed tracking"."""
+    """{walk: {corr, slope, slope_ci95, true_std_m_s, rmse_m_s, bias_m_s, blocks}}: the walk cut into blocks of
+    ``block_s`` by window time, each block's mean estimated against its mean true speed: their correlation, the
+    least-squares slope (1: every change followed, 0: one speed throughout) with its 95 % interval, the spread of the
+    true block speeds it is read over, the blocks' RMS error and their mean error; module doc, "real speed
+    tracking"."""
     out = {}
     for name, r in predictions.items():
         block = np.floor((r["t_window"] - r["t_window"][0]) / block_s).astype(int)
@@ -248,7 +263,10 @@ def speed_tracking(predictions: dict, block_s: float = BLOCK_S) -> dict:
         keep = n >= 0.9 * np.max(n)                       # whole blocks only (the last is cut short)
         est = np.bincount(block, np.linalg.norm(r["v_pred"], axis=1))[keep] / n[keep]
         true = np.bincount(block, np.linalg.norm(r["v_gt"], axis=1))[keep] / n[keep]
-        out[name] = {"corr": float(np.corrcoef(est, true)[0, 1]), "slope": float(np.polyfit(true, est, 1)[0]),
+        slope, lo, hi = slope_interval(true, est)
+        out[name] = {"corr": float(np.corrcoef(est, true)[0, 1]), "slope": slope, "slope_ci95": [lo, hi],
+                     "true_std_m_s": float(np.std(true)), "rmse_m_s": float(np.sqrt(np.mean((est - true) ** 2))),
+                     "bias_m_s": float(np.mean(est - true)),
                      "blocks": int(keep.sum())}
     return out
 
@@ -311,6 +329,10 @@ def main() -> int:
                    help="read each run's real walks from its inference with heading fusion T s (RUN-oxiod-fused<T>)")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "speed_cues.json")
     a = p.parse_args()
+    if a.heading_fusion == LIVE_GRIP:
+        print("--heading-fusion live-grip: the ATE split does not read its shown positions; use live or grip",
+              file=sys.stderr)
+        return 2
     if not REAL.is_dir():
         print(f"{REAL}: not found (the four OxIOD walks); nothing was run", file=sys.stderr)
         return 2

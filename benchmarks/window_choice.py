@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from fusion_time import generator_version, workbench  # noqa: E402  (the runs' generator version; the CLI, quiet)
+from fusion_time import against_best, generator_version, workbench  # noqa: E402  (paired; the version; the CLI)
 from machine import stamp  # noqa: E402
 from sim_to_real_methods import window_arg, window_tag  # noqa: E402  (the run folders' names)
 from speed_cues import speed_tracking  # noqa: E402  (10-s blocks: does the estimate follow the walker?)
@@ -52,18 +52,6 @@ def run_name(tag: str, window: int | None, seed: int) -> str:
 def choose(ate: dict[str, np.ndarray]) -> str:
     """The window (a key of ``ate``: {window: (seeds, walks) yaw-aligned ATE}) of the lowest mean."""
     return min(ate, key=lambda w: float(np.mean(ate[w])))
-
-
-def against_best(ate: dict[str, np.ndarray], best: str) -> list[dict]:
-    """Every other window's ATE against ``best``'s, paired over the same walks and seeds."""
-    from ckanio.study.stats import paired_ratio
-    out = []
-    for w, a in ate.items():
-        if w != best:
-            c = paired_ratio(a, ate[best])
-            out.append({"window": w, "baseline": best, "ratio": c.ratio, "ci_low": c.ci_low, "ci_high": c.ci_high,
-                        "verdict": c.verdict, "n_walks": c.n_walks, "n_seeds": c.n_seeds_a})
-    return out
 
 
 def main() -> int:
@@ -123,7 +111,7 @@ def main() -> int:
            "mean_speed_tracking": {w: {k: float(np.mean([[r[f"speed_tracking_{k}"] for r in s.values()]
                                                           for s in rows[w].values()])) for k in ("corr", "slope")}
                                    for w in rows},
-           "chosen": best, "against_chosen": against_best(ate, best), "seconds": round(time.monotonic() - t0, 1),
+           "chosen": best, "against_chosen": against_best(ate, best, "window"), "seconds": round(time.monotonic() - t0, 1),
            "rule": "the lowest mean yaw-aligned ATE over the fresh synthetic walks x seeds"}
     print(f"chosen on the synthetic walks: window {best}")
     for c in out["against_chosen"]:

@@ -31,3 +31,21 @@ def test_walk_is_a_setting_and_a_word_that_is_not_is_refused(tmp_path, monkeypat
     monkeypatch.setattr(sys, "argv", ["fusion_time.py", "--runs", str(tmp_path), "--times", "15", "walk"])
     assert fusion_time.main() == 2   # "walk" parses; the folder is no run (no config.json): refused after it
     assert "config.json" in capsys.readouterr().err
+
+
+def test_the_causal_choice_leaves_the_offline_holds_out_and_each_setting_is_paired_against_it():
+    """Planted fresh walks x runs: the offline hold (grip) lowest, the causal live-grip at 1.04x of it and live at
+    2x; among the causal settings live-grip is chosen, live a loss against it with its interval above 1."""
+    import numpy as np
+    assert fusion_time.causal_settings(["15", "walk", "inf", "grip", "live", "live-grip"]) == [
+        "15", "inf", "live", "live-grip"]
+    rng = np.random.default_rng(0)
+    base = rng.uniform(1.0, 4.0, (3, 12)) * rng.lognormal(0, 0.05, (3, 12))
+    ate = {"grip": base, "live-grip": base * 1.04 * rng.lognormal(0, 0.02, base.shape),
+           "live": base * 2.0 * rng.lognormal(0, 0.1, base.shape)}
+    causal = {t: ate[t] for t in fusion_time.causal_settings(list(ate))}
+    best = min(causal, key=lambda t: causal[t].mean())
+    assert best == "live-grip"
+    rows = {c["setting"]: c for c in fusion_time.against_best(causal, best)}
+    assert set(rows) == {"live"} and rows["live"]["verdict"] == "loss" and rows["live"]["ci_low"] > 1.5
+    assert {c["setting"] for c in fusion_time.against_best(ate, "grip")} == {"live-grip", "live"}

@@ -112,3 +112,26 @@ def test_speed_tracking_reads_the_slope_and_correlation_of_10_s_blocks():
     assert got["follows"]["slope"] == pytest.approx(1.0, abs=0.03) and got["follows"]["corr"] > 0.99
     assert got["half"]["slope"] == pytest.approx(0.5, abs=0.03) and got["half"]["corr"] > 0.98
     assert abs(got["flat"]["slope"]) < 0.03 and abs(got["flat"]["corr"]) < 0.5
+
+
+def test_the_tracking_slopes_interval_covers_a_planted_slope_and_says_what_it_is_read_over():
+    """Planted: 400 walks of 20 blocks, true block speeds over a narrow spread (std 0.07 m/s, user 2's) and an
+    estimate following half of each change plus block noise: the 95 % interval holds 0.5 in 93-97 % of them, and is
+    wide (over a spread as narrow as that, 20 blocks cannot tell 0.5 from much); the spread and RMS error written."""
+    rng = np.random.default_rng(1)
+    hits, widths = 0, []
+    for _ in range(400):
+        true = 0.8 + 0.07 * rng.standard_normal(20)
+        est = 0.8 + 0.5 * (true - 0.8) + 0.05 * rng.standard_normal(20)
+        b, lo, hi = speed_cues.slope_interval(true, est)
+        assert lo < b < hi
+        hits += lo <= 0.5 <= hi
+        widths.append(hi - lo)
+    assert 0.93 <= hits / 400 <= 0.97 and 0.5 < np.median(widths) < 1.5
+    t = np.arange(0, 95, 0.05)
+    speed = np.where(np.floor(t / 10) % 2 == 0, 0.6, 1.0)
+    got = speed_cues.speed_tracking({"w": {"t_window": t, "v_gt": np.stack([speed, 0 * t], 1),
+                                           "v_pred": np.stack([speed + 0.1, 0 * t], 1)}})["w"]
+    assert got["true_std_m_s"] == pytest.approx(np.std([0.6, 1.0] * 4 + [0.6]), abs=1e-9)
+    assert got["rmse_m_s"] == pytest.approx(0.1, abs=1e-9) == got["bias_m_s"]   # an offset: followed, 0.1 m/s off
+    assert got["slope_ci95"][0] - 1e-9 <= 1.0 <= got["slope_ci95"][1] + 1e-9

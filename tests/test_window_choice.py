@@ -28,7 +28,7 @@ def test_the_lowest_mean_over_walks_and_seeds_wins_and_the_others_are_paired_aga
            "800": 0.9 * walk * np.exp(seed + rng.normal(0, 0.05, (5, 12)))}
     ate["800"][0, 0] = 0.01                              # the best single cell is not the best mean
     assert window_choice.choose(ate) == "400"
-    rows = {c["window"]: c for c in window_choice.against_best(ate, "400")}
+    rows = {c["window"]: c for c in window_choice.against_best(ate, "400", "window")}
     assert set(rows) == {"200", "800"} and all(c["baseline"] == "400" for c in rows.values())
     assert rows["200"]["ratio"] == pytest.approx(ate["200"].mean() / ate["400"].mean())
     assert rows["200"]["verdict"] == "loss" and rows["200"]["ci_low"] > 1.0     # 1.25x, well outside the noise
