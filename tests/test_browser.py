@@ -155,3 +155,17 @@ def test_a_framed_run_s_evaluation_with_its_canonical_frame_in_the_browser(chrom
         page.get_by_text("canonical frame (thin arrows along its walk", exact=False).first.wait_for(timeout=30_000)
         page.wait_for_timeout(2000)
         _not_blank(page.screenshot(path=str(tmp_path / "frame.png")))
+
+
+def test_a_heading_fused_run_shows_its_hold(chromium, tiny_run, tiny_dataset, tmp_path):
+    """An inference with heading fusion in the browser workbench: the page says how far its hold is from the right
+    one and draws the hold plot (a rendered, not blank, page)."""
+    from workbench.cli import main
+    out = tmp_path / "fused"
+    assert main(["infer", str(tiny_run), "--data", f"ronin:{tiny_dataset}", "--out", str(out),
+                 "--heading-fusion", "live-grip", "--quiet"]) == 0
+    with viewer_page([out]) as (app, page):
+        page.get_by_text("walked by heading fusion", exact=False).first.wait_for(timeout=30_000)
+        page.get_by_text("heading hold (deg)", exact=False).first.wait_for(timeout=30_000)
+        page.wait_for_timeout(2000)
+        _not_blank(page.screenshot(path=str(tmp_path / "hold.png")))

@@ -175,3 +175,16 @@ def fuse_heading(v: np.ndarray, psi: np.ndarray, tau: np.ndarray, tau_s: Hold = 
     for k in range(len(v)):
         out[k], hold[k] = f.step(v[k], float(psi[k]), float(tau[k]))
     return out, hold
+
+
+def true_hold(v_fused: np.ndarray, hold: np.ndarray, v_gt: np.ndarray, min_speed_m_s: float = 0.2) -> np.ndarray:
+    """(K,) rad: the hold that was right, the true walking direction against the phone's heading, per window, from
+    what a fused run keeps (predictions.h5: the fused velocities ``v_fused`` (K, D >= 2), its holds ``hold`` (K,) rad,
+    the true velocities ``v_gt`` (K, D)): psi_k = arg v'_k - h_k (module doc), so arg v_gt,k - psi_k; wrapped to
+    within pi of h_k (a curve of the two draws no false jumps); NaN where the fused or the true speed is under
+    ``min_speed_m_s`` (no direction to read)."""
+    v, g, h = np.asarray(v_fused, np.float64), np.asarray(v_gt, np.float64), np.asarray(hold, np.float64)
+    psi = np.arctan2(v[:, 1], v[:, 0]) - h
+    off = np.angle(np.exp(1j * (np.arctan2(g[:, 1], g[:, 0]) - psi - h)))      # the truth minus the hold, wrapped
+    ok = (np.hypot(v[:, 0], v[:, 1]) >= min_speed_m_s) & (np.hypot(g[:, 0], g[:, 1]) >= min_speed_m_s)
+    return np.where(ok, h + off, np.nan)

@@ -51,6 +51,24 @@ def velocity_figure(seq, visible: set[str]) -> go.Figure:
     return fig
 
 
+def hold_figure(seq, visible: set[str]) -> go.Figure:
+    """A heading-fused run's hold against the one that was right, per window (deg; heading_fusion.true_hold): where
+    they part, the walk turns away from the truth."""
+    fig = go.Figure()
+    keep = run_view.decimate(len(seq.t_window), 1000)
+    tw = seq.t_window[keep]
+    for tr in seq.tracks:
+        if tr.label in visible and tr.hold is not None:
+            fig.add_trace(go.Scatter(x=tw, y=np.degrees(tr.right_hold[keep]), name=f"right hold for {tr.label}",
+                                     mode="lines", line=dict(color=hex_color(GT_COLOR), width=1)))
+            fig.add_trace(go.Scatter(x=tw, y=np.degrees(tr.hold[keep]), name=f"hold {tr.label}", mode="lines",
+                                     line=dict(color=hex_color(tr.color), width=2)))
+    fig.update_layout(title="heading hold (deg): the run's and the right one", **LAYOUT)
+    fig.update_xaxes(title_text="time (s)")
+    fig.update_yaxes(title_text="hold (deg)")
+    return fig
+
+
 def activation_figure(run: run_view.RunView, layer_name: str, channel: int, epoch: int | None = None) -> go.Figure:
     """One input channel of one ChebyKAN layer: learned phi(x) (mean over outputs, 10-90 % band),
     its basis contributions c_i T_i(tanh x), the activation at initialisation and, with ``epoch``

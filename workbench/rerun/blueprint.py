@@ -1,5 +1,5 @@
 """The layout embedded in every recording: one tab per test sequence (3-D scene, top-down view,
-error and PDE plots, velocity, IMU, metrics), then one tab per model (Chebyshev activation
+error and PDE plots, velocity (and a heading-fused run's hold), IMU, metrics), then one tab per model (Chebyshev activation
 shapes, EKSA maps, training health), all models side by side in the same views."""
 
 from __future__ import annotations
@@ -10,14 +10,19 @@ MAX_SEQUENCE_TABS = 12
 """More sequences than this stay in the recording but get no tab of their own."""
 
 
-def _sequence_tab(rrb, seq: str):
+def _sequence_tab(rrb, seq: str, fused: bool = False):
+    """``fused``: a run walked by heading fusion is among them: its hold beside the velocity."""
+    velocity = rrb.TimeSeriesView(origin=f"/{seq}/velocity", name="velocity GT vs predicted (m/s)")
+    if fused:
+        velocity = rrb.Tabs(velocity, rrb.TimeSeriesView(origin=f"/{seq}/hold",
+                                                         name="heading hold (deg): the run's and the right one"))
     return rrb.Horizontal(
         rrb.Vertical(rrb.Spatial3DView(origin=f"/{seq}/world", name="3-D (world, z up)"),
                      rrb.Spatial2DView(origin=f"/{seq}/topdown", name="top-down (x right, y up)")),
         rrb.Vertical(rrb.TimeSeriesView(origin=f"/{seq}/error", name="position error (m)"),
                      rrb.TimeSeriesView(origin=f"/{seq}/pde_time", name="PDE over time (m/m)"),
                      rrb.BarChartView(origin=f"/{seq}/pde_distance", name="PDE (%) over distance (m)")),
-        rrb.Vertical(rrb.TimeSeriesView(origin=f"/{seq}/velocity", name="velocity GT vs predicted (m/s)"),
+        rrb.Vertical(velocity,
                      rrb.Tabs(rrb.TimeSeriesView(origin=f"/{seq}/imu/device", name="raw IMU (device frame)"),
                               rrb.TimeSeriesView(origin=f"/{seq}/imu/world", name="model input (world frame)")),
                      rrb.Horizontal(rrb.TextDocumentView(origin=f"/{seq}/metrics", name="metrics"),
@@ -59,7 +64,8 @@ def _model_tab(rrb, label: str, run, seqs: list[str]):
 def build_blueprint(seqs: list[str], labels: list[str], runs):
     import rerun.blueprint as rrb
 
-    tabs = [_sequence_tab(rrb, s) for s in seqs[:MAX_SEQUENCE_TABS]]
+    tabs = [_sequence_tab(rrb, s, any("heading_hold" in run.predictions.get(s, {}) for run in runs))
+            for s in seqs[:MAX_SEQUENCE_TABS]]
     tabs += [_model_tab(rrb, label, run, seqs) for label, run in zip(labels, runs)
              if chebykan_layers(run.model) or getattr(run, "health", None) is not None]
     return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(state="expanded"), collapse_panels=False)

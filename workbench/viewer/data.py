@@ -34,6 +34,8 @@ class ModelTrack:
     metrics: dict[str, float]
     frame_heading: np.ndarray | None = None  # (K,) rad, a model in the canonical frame: its first axis per window
     frame: str = "canonical"  # which frame: "canonical" (learned) or "device" (the phone's heading)
+    hold: np.ndarray | None = None        # (K,) rad, a heading-fused run: the hold it walked by
+    right_hold: np.ndarray | None = None  # (K,) rad, the hold that was right (heading_fusion.true_hold; NaN standing)
 
 
 @dataclass
@@ -101,9 +103,14 @@ class ViewerData:
             curves = run_view.sequence_curves(pred)
             distance = curves["distance_m"] if distance is None else distance  # along the shared GT
             pde = np.where(curves["distance_m"] >= 5.0, curves["pde"], np.nan)
+            hold = right = None
+            if "heading_hold" in pred:  # heading fusion (workbench infer --heading-fusion)
+                from ckanio.eval.heading_fusion import true_hold
+                hold = np.asarray(pred["heading_hold"], np.float64)
+                right = true_hold(pred["v_pred"], hold, pred["v_gt"])
             tracks.append(ModelTrack(label, color, run_view.as_xyz(pred["p_pred"]), curves["error_m"], pde, pred["v_pred"],
                                      run.metrics[name], pred.get("frame_heading"),
-                                     str(run.config["model"].get("args", {}).get("frame", "canonical"))))
+                                     str(run.config["model"].get("args", {}).get("frame", "canonical")), hold, right))
         return SequenceData(
             name=name, t=first["t"], p_gt=run_view.as_xyz(first["p_gt"]),
             distance_m=distance, t_window=first["t_window"], v_gt=first["v_gt"],

@@ -80,6 +80,8 @@ class WorkbenchSession:
             self.pde_time_plot = gui.add_plotly(plots.pde_figure(self._seq(), set(), "time"), aspect=1.6)
             self.pde_dist_plot = gui.add_plotly(plots.pde_figure(self._seq(), set(), "distance"), aspect=1.6)
             self.vel_plot = gui.add_plotly(plots.velocity_figure(self._seq(), set()), aspect=1.2)
+            fused = any(tr.hold is not None for sq in data.sequences.values() for tr in sq.tracks)
+            self.hold_plot = gui.add_plotly(plots.hold_figure(self._seq(), set()), aspect=1.6) if fused else None
             self._imu_fig = plots.imu_window_figure(np.zeros(2), np.zeros((2, 6)))
             self.imu_plot = gui.add_plotly(self._imu_fig, aspect=1.0)
             self.attribution = AttributionPanel(self)
@@ -214,6 +216,8 @@ class WorkbenchSession:
         self.pde_time_plot.figure = plots.pde_figure(seq, visible, "time")
         self.pde_dist_plot.figure = plots.pde_figure(seq, visible, "distance")
         self.vel_plot.figure = plots.velocity_figure(seq, visible)
+        if self.hold_plot is not None:
+            self.hold_plot.figure = plots.hold_figure(seq, visible)
         self.drift.redraw()
 
     def _update_metrics(self) -> None:
@@ -234,6 +238,14 @@ class WorkbenchSession:
                 training.append(f"{tr.label}: {kind}thin arrows along its walk; the truth's arrows: the "
                                 f"walking direction): its first axis {f['mean_offset_deg']:+.0f}° from the walking "
                                 f"direction on average, spread {f['spread_deg']:.0f}° about it on this walk")
+        for tr in seq.tracks:
+            if tr.hold is not None:
+                off = np.degrees(np.abs(np.angle(np.exp(1j * (tr.hold - tr.right_hold)))))
+                off = off[np.isfinite(off)]
+                if off.size:
+                    training.append(f"{tr.label}: walked by heading fusion; its hold is {np.median(off):.0f}° "
+                                    f"from the right one (median; 90 % of windows within {np.percentile(off, 90):.0f}°) "
+                                    "on this walk: the plot 'heading hold'")
         if self.data.evaluation:
             backends = sorted({str(r.summary.get("backend", "torch")) for r in self.data.runs})
             training.insert(0, f"scores from each run's evaluations/{self.data.evaluation}/ (workbench eval, backend "
