@@ -69,3 +69,20 @@ def grip_segments(q_world_device: np.ndarray, starts: np.ndarray, window: int, t
     for c in cuts:
         segment[c:] += 1
     return segment
+
+
+def hold_change(v_model: np.ndarray, psi: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """(K,) deg: the tilt change's halves applied to the hold instead of the tilt: the angle between the
+    speed-weighted mean of the model's direction against the phone's heading (heading_fusion.py's terms
+    s_k exp(i (theta_k - psi_k)), from window velocities ``v_model`` (K, D >= 2) and headings ``psi`` (K,) rad) over
+    [tau_k - HALF_S, tau_k) and over [tau_k, tau_k + HALF_S); 0 where either side is shorter or holds no speed. A
+    measurement (benchmarks/grip_changes.py --run): whether the model's own directions show a grip change that the
+    tilt does not; no cut reads it."""
+    v, tau = np.asarray(v_model, np.float64), np.asarray(tau, np.float64)
+    z = np.hypot(v[:, 0], v[:, 1]) * np.exp(1j * (np.arctan2(v[:, 1], v[:, 0]) - np.asarray(psi)))
+    c = np.concatenate([[0j], np.cumsum(z)])
+    lo, hi = np.searchsorted(tau, tau - HALF_S), np.searchsorted(tau, tau + HALF_S)
+    k = np.arange(len(tau))
+    before, after = c[k] - c[lo], c[hi] - c[k]
+    ok = (tau - HALF_S >= tau[0]) & (tau + HALF_S <= tau[-1]) & (np.abs(before) > 0) & (np.abs(after) > 0)
+    return np.where(ok, np.degrees(np.abs(np.angle(after * np.conj(np.where(ok, before, 1.0))))), 0.0)
