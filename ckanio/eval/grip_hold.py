@@ -63,7 +63,7 @@ class GripHoldFilter:
         self.threshold_deg, self.half_s = float(threshold_deg), float(half_s)
         self.recent: deque[_Window] = deque()
         self.k, self.tau0, self.hold = -1, None, 0.0
-        self.a, self.d, self.qb, self.last_cut_tau = 0j, 0j, 0j, -np.inf
+        self.anchor, self.half_step, self.qb, self.last_cut_tau = 0j, 0j, 0j, -np.inf   # A, D, Q_b (module doc)
         self.cuts: list[int] = []
         self.declared: list[int] = []
 
@@ -89,12 +89,12 @@ class GripHoldFilter:
         w = self.recent[-1]
         if abs(w.cum) > 0:
             self.hold = float(np.angle(w.cum))
-        shown = self.a + np.exp(1j * self.hold) * (self.d + w.q - self.qb)
+        shown = self.anchor + np.exp(1j * self.hold) * (self.half_step + w.q - self.qb)
         return along_heading(v, psi, self.hold), self.hold, np.array([shown.real, shown.imag])
 
     def _tilt_changes(self, t: float) -> None:
         """a_j for every window whose 2 s after are now complete (module doc; grip.tilt_change's sums)."""
-        for j, w in enumerate(self.recent):
+        for w in self.recent:
             if w.a is not None or w.tau + self.half_s > t:
                 continue
             if w.tau - self.half_s < self.tau0:
@@ -123,10 +123,10 @@ class GripHoldFilter:
         i = windows.index(w)
         last = windows[i - 1]                               # the closed grip's last window
         closed = float(np.angle(last.cum)) if abs(last.cum) > 0 else self.hold
-        end = self.a + np.exp(1j * closed) * (self.d + last.q - self.qb)
+        end = self.anchor + np.exp(1j * closed) * (self.half_step + last.q - self.qb)
         dt = w.tau - last.tau
-        self.a = end + np.exp(1j * closed) * last.u * dt / 2
-        self.d, self.qb = w.u * dt / 2, w.q
+        self.anchor = end + np.exp(1j * closed) * last.u * dt / 2
+        self.half_step, self.qb = w.u * dt / 2, w.q
         for x in windows[i:]:
             x.cum -= last.cum
         self.cuts.append(w.index)
