@@ -94,6 +94,7 @@ def hold_rows(run: Path, data: str, tmp: Path, tag: str) -> dict:
     import subprocess
     from ckanio.data.dataset import load_dataset
     from ckanio.eval.grip import hold_change, tilt_change
+    from ckanio.eval.heading_fusion import fused_phone_heading
     from ckanio.storage.run_folder import read_config, read_predictions
     out_dir = tmp / f"infer-{tag}"
     subprocess.run([sys.executable, "-m", "workbench", "infer", str(run), "--data", data, "--heading-fusion", "walk",
@@ -102,7 +103,7 @@ def hold_rows(run: Path, data: str, tmp: Path, tag: str) -> dict:
     window = int(read_config(run)["windows"]["window"])
     rows = {}
     for name, p in read_predictions(out_dir).items():
-        psi = np.arctan2(p["v_pred"][:, 1], p["v_pred"][:, 0]) - p["heading_hold"]
+        psi = fused_phone_heading(p["v_pred"], p["heading_hold"])
         rows[name] = (hold_change(p["v_model"], psi, p["t_window"]), p["t_window"],
                       tilt_change(seqs[name].q_world_device, p["window_start"], window, p["t_window"]), seqs[name])
     return rows

@@ -200,6 +200,16 @@ def _evaluate_in_memory(path: Path, config: dict, model) -> tuple[dict, dict, di
     return predictions, metrics, {"in_progress": True, "best_epoch": epoch}
 
 
+def holds(pred: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+    """A heading-fused run's (hold it walked by, the right one) per window (K,) rad (ckanio/eval/heading_fusion.py
+    true_hold), or None for a run without fusion."""
+    if "heading_hold" not in pred:
+        return None
+    from ckanio.eval.heading_fusion import true_hold
+    h = np.asarray(pred["heading_hold"], np.float64)
+    return h, true_hold(pred["v_pred"], h, pred["v_gt"])
+
+
 FRAME_ARROWS = 40
 """Heading arrows drawn along a walk: about this many, at every K/40-th window centre."""
 

@@ -28,9 +28,10 @@ import numpy as np
 import torch
 
 from ckanio.data.windows import input_channels
+from ckanio.eval.grip import device_up
 from ckanio.eval.heading_fusion import Hold
 from ckanio.utils.errors import DataError
-from ckanio.utils.geometry import GRAVITY_M_S2, device_heading, quat_conj, quat_rotate, turn_xy
+from ckanio.utils.geometry import GRAVITY_M_S2, device_heading, quat_rotate, turn_xy
 
 CSV_COLUMNS = ("t", "gx", "gy", "gz", "ax", "ay", "az", "qw", "qx", "qy", "qz")
 
@@ -86,7 +87,7 @@ class StreamingOdometry:
         if self.fusion is not None:
             row = device_heading(q)[0, :2]
             if self.grip:
-                row = np.concatenate([row, quat_rotate(quat_conj(q), np.array([[0.0, 0.0, 1.0]]))[0]])
+                row = np.concatenate([row, device_up(q)[0]])
             self.headings[self.count % (self.window + 1)] = row
         self.count += 1
         start = self.count - self.window - 1     # batch windows start at s with s + W < N: one sample beyond

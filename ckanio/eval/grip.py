@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ckanio.eval.heading_fusion import hold_terms
 from ckanio.utils.geometry import quat_conj, quat_rotate
 
 THRESHOLD_DEG = 30.0
@@ -78,9 +79,8 @@ def hold_change(v_model: np.ndarray, psi: np.ndarray, tau: np.ndarray) -> np.nda
     [tau_k - HALF_S, tau_k) and over [tau_k, tau_k + HALF_S); 0 where either side is shorter or holds no speed. A
     measurement (benchmarks/grip_changes.py --run): whether the model's own directions show a grip change that the
     tilt does not; no cut reads it."""
-    v, tau = np.asarray(v_model, np.float64), np.asarray(tau, np.float64)
-    z = np.hypot(v[:, 0], v[:, 1]) * np.exp(1j * (np.arctan2(v[:, 1], v[:, 0]) - np.asarray(psi)))
-    c = np.concatenate([[0j], np.cumsum(z)])
+    tau = np.asarray(tau, np.float64)
+    c = np.concatenate([[0j], np.cumsum(hold_terms(v_model, psi))])
     lo, hi = np.searchsorted(tau, tau - HALF_S), np.searchsorted(tau, tau + HALF_S)
     k = np.arange(len(tau))
     before, after = c[k] - c[lo], c[hi] - c[k]

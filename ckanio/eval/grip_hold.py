@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ckanio.eval.grip import HALF_S, THRESHOLD_DEG, window_up
-from ckanio.eval.heading_fusion import along_heading, window_phone_heading
+from ckanio.eval.heading_fusion import along_heading, hold_terms, window_phone_heading
 
 
 @dataclass
@@ -51,7 +51,6 @@ class _Window:
     u: complex              # U: the speed along the phone's heading
     q: complex              # Q
     a: float | None = None  # the tilt change, once known
-    decided: bool = False
 
 
 class GripHoldFilter:
@@ -62,6 +61,8 @@ class GripHoldFilter:
     def __init__(self, threshold_deg: float = THRESHOLD_DEG, half_s: float = HALF_S) -> None:
         self.threshold_deg, self.half_s = float(threshold_deg), float(half_s)
         self.recent: deque[_Window] = deque()
+        self.awaiting_tilt: deque[_Window] = deque()      # windows whose 2 s after have not all come
+        self.awaiting_decision: deque[_Window] = deque()  # windows whose neighbourhood's tilt changes are not known
         self.k, self.tau0, self.hold = -1, None, 0.0
         self.anchor, self.half_step, self.qb, self.last_cut_tau = 0j, 0j, 0j, -np.inf   # A, D, Q_b (module doc)
         self.cuts: list[int] = []
@@ -79,9 +80,12 @@ class GripHoldFilter:
         u = speed * np.exp(1j * psi)
         prev = self.recent[-1] if self.recent else None
         q = 0j if prev is None else prev.q + 0.5 * (prev.u + u) * (t - prev.tau)
-        term = speed * np.exp(1j * (np.arctan2(v[1], v[0]) - psi))
+        term = complex(hold_terms(v, psi))
         cum = term + (prev.cum if prev is not None else 0j)  # a cut is declared later, never at a window's arrival
-        self.recent.append(_Window(self.k, float(t), np.asarray(up, np.float64), term, cum, u, q))
+        w = _Window(self.k, float(t), np.asarray(up, np.float64), term, cum, u, q)
+        self.recent.append(w)
+        self.awaiting_tilt.append(w)
+        self.awaiting_decision.append(w)
         self._tilt_changes(float(t))
         self._decide(float(t))
         while self.recent[0].tau < t - 3 * self.half_s - 1.0:
@@ -94,9 +98,8 @@ class GripHoldFilter:
 
     def _tilt_changes(self, t: float) -> None:
         """a_j for every window whose 2 s after are now complete (module doc; grip.tilt_change's sums)."""
-        for w in self.recent:
-            if w.a is not None or w.tau + self.half_s > t:
-                continue
+        while self.awaiting_tilt and self.awaiting_tilt[0].tau + self.half_s <= t:
+            w = self.awaiting_tilt.popleft()
             if w.tau - self.half_s < self.tau0:
                 w.a = 0.0
                 continue
@@ -107,10 +110,8 @@ class GripHoldFilter:
 
     def _decide(self, t: float) -> None:
         """Declare the cuts whose neighbourhood is now known (module doc)."""
-        for w in list(self.recent):
-            if w.decided or w.tau + 2 * self.half_s > t:
-                continue
-            w.decided = True
+        while self.awaiting_decision and self.awaiting_decision[0].tau + 2 * self.half_s <= t:
+            w = self.awaiting_decision.popleft()
             if w.a is None or w.a <= self.threshold_deg or w.tau - self.last_cut_tau < 2 * self.half_s:
                 continue
             near = [x for x in self.recent if abs(x.tau - w.tau) <= self.half_s and x is not w]

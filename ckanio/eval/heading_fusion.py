@@ -128,10 +128,9 @@ class HoldFilter:
         """Window velocity ``v`` (D >= 2) m/s, the phone's heading ``psi`` rad over the window, its centre time ``t``
         s -> (v' (D,), the hold h rad)."""
         v = np.asarray(v, dtype=np.float64)
-        speed = float(np.hypot(v[0], v[1]))
         decay = 1.0 if self.t_last is None else float(np.exp(-(t - self.t_last) / self.tau_s))
         self.t_last = t
-        self.acc = decay * self.acc + speed * np.exp(1j * (np.arctan2(v[1], v[0]) - psi))
+        self.acc = decay * self.acc + complex(hold_terms(v, psi))
         if abs(self.acc) > 0:  # no speed yet: the phone's heading as it is
             self.hold = float(np.angle(self.acc))
         return along_heading(v, psi, self.hold), self.hold
@@ -145,11 +144,24 @@ def along_heading(v: np.ndarray, psi, h) -> np.ndarray:
     return out
 
 
+def hold_terms(v: np.ndarray, psi) -> np.ndarray:
+    """(...,) complex: s_k exp(i (theta_k - psi_k)) of the module doc, the terms every hold sums, for window
+    velocities ``v`` (..., D >= 2) and the phone's headings ``psi`` (...,) rad."""
+    v = np.asarray(v, dtype=np.float64)
+    return np.hypot(v[..., 0], v[..., 1]) * np.exp(1j * (np.arctan2(v[..., 1], v[..., 0]) - np.asarray(psi)))
+
+
+def fused_phone_heading(v_fused: np.ndarray, hold: np.ndarray) -> np.ndarray:
+    """(K,) rad: the phone's heading psi_k read back from what a fused run keeps (predictions.h5: the fused
+    velocities (K, D >= 2) and the holds (K,) rad), psi_k = arg v'_k - h_k (module doc)."""
+    v = np.asarray(v_fused, np.float64)
+    return np.arctan2(v[:, 1], v[:, 0]) - np.asarray(hold, np.float64)
+
+
 def walk_hold(v: np.ndarray, psi: np.ndarray) -> float:
     """rad: one hold for a whole walk, the speed-weighted circular mean of the model's directions (from window
     velocities ``v`` (K, D >= 2)) against the phone's headings ``psi`` (K,) rad; 0 when no window moves."""
-    v = np.asarray(v, dtype=np.float64)
-    acc = np.sum(np.hypot(v[:, 0], v[:, 1]) * np.exp(1j * (np.arctan2(v[:, 1], v[:, 0]) - np.asarray(psi))))
+    acc = np.sum(hold_terms(v, psi))
     return float(np.angle(acc)) if abs(acc) > 0 else 0.0
 
 
@@ -184,7 +196,7 @@ def true_hold(v_fused: np.ndarray, hold: np.ndarray, v_gt: np.ndarray, min_speed
     within pi of h_k (a curve of the two draws no false jumps); NaN where the fused or the true speed is under
     ``min_speed_m_s`` (no direction to read)."""
     v, g, h = np.asarray(v_fused, np.float64), np.asarray(v_gt, np.float64), np.asarray(hold, np.float64)
-    psi = np.arctan2(v[:, 1], v[:, 0]) - h
+    psi = fused_phone_heading(v, h)
     off = np.angle(np.exp(1j * (np.arctan2(g[:, 1], g[:, 0]) - psi - h)))      # the truth minus the hold, wrapped
     ok = (np.hypot(v[:, 0], v[:, 1]) >= min_speed_m_s) & (np.hypot(g[:, 0], g[:, 1]) >= min_speed_m_s)
     return np.where(ok, h + off, np.nan)

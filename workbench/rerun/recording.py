@@ -114,13 +114,11 @@ def _log_frame(s, seq: str, label: str, pred: dict, fw: np.ndarray, color) -> No
     _log_series(s, f"/{seq}/frame_offset/{label}", pred["t_window"], fw, offset, color, f"frame - walking {label}")
 
 
-def _log_hold(s, seq: str, label: str, pred: dict, fw: np.ndarray, color) -> None:
-    """/S/hold/M: a heading-fused run's hold (deg, the phone's angle to the walking direction it walked by) and
-    /S/hold/M/truth, the one that was right (ckanio/eval/heading_fusion.py true_hold); where they part, the
-    trajectory turns away from the truth."""
-    from ckanio.eval.heading_fusion import true_hold
-    h = np.asarray(pred["heading_hold"], np.float64)
-    right = true_hold(pred["v_pred"], h, pred["v_gt"])
+def _log_hold(s, seq: str, label: str, pred: dict, fw: np.ndarray, color,
+              h: np.ndarray, right: np.ndarray) -> None:
+    """/S/hold/M: a heading-fused run's hold ``h`` (deg, the phone's angle to the walking direction it walked by) and
+    /S/hold/M/truth, the one that was right (run_view.holds); where they part, the trajectory turns away from the
+    truth."""
     _log_series(s, f"/{seq}/hold/{label}", pred["t_window"], fw, np.degrees(h), color, f"hold {label}")
     _log_series(s, f"/{seq}/hold/{label}/truth", pred["t_window"], fw, np.degrees(right), GT_COLOR,
                 f"the right hold for {label}")
@@ -162,8 +160,9 @@ def _log_sequence(s, seq: str, runs: list[run_view.RunView], labels: list[str]) 
                         color, f"v{axis} {label}")
         if "frame_heading" in pred:  # a model in the canonical frame: its first axis along its walk, the offset
             _log_frame(s, seq, label, pred, fw, color)
-        if "heading_hold" in pred:   # heading fusion (workbench infer --heading-fusion): its hold and the right one
-            _log_hold(s, seq, label, pred, fw, color)
+        fused = run_view.holds(pred)  # heading fusion (workbench infer --heading-fusion): its hold and the right one
+        if fused is not None:
+            _log_hold(s, seq, label, pred, fw, color, *fused)
         m = run.metrics[seq]
         rows.append(f"| {label} | {m['ate_m']:.3f} | {m['rte_m']:.3f} | {m['pde']:.4f} | "
                     f"{m['ate_euclid_m']:.3f} | {m['rte_euclid_m']:.3f} |")

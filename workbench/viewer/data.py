@@ -103,11 +103,7 @@ class ViewerData:
             curves = run_view.sequence_curves(pred)
             distance = curves["distance_m"] if distance is None else distance  # along the shared GT
             pde = np.where(curves["distance_m"] >= 5.0, curves["pde"], np.nan)
-            hold = right = None
-            if "heading_hold" in pred:  # heading fusion (workbench infer --heading-fusion)
-                from ckanio.eval.heading_fusion import true_hold
-                hold = np.asarray(pred["heading_hold"], np.float64)
-                right = true_hold(pred["v_pred"], hold, pred["v_gt"])
+            hold, right = run_view.holds(pred) or (None, None)  # heading fusion (workbench infer --heading-fusion)
             tracks.append(ModelTrack(label, color, run_view.as_xyz(pred["p_pred"]), curves["error_m"], pde, pred["v_pred"],
                                      run.metrics[name], pred.get("frame_heading"),
                                      str(run.config["model"].get("args", {}).get("frame", "canonical")), hold, right))
