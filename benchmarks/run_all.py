@@ -44,9 +44,26 @@ def demo_wall_time() -> dict:
                            capture_output=True, text=True, cwd=HERE.parent)
         wall = time.perf_counter() - t0
         summary = json.loads((Path(tmp) / "demo" / "metrics.json").read_text()) if r.returncode == 0 else {}
+        real = demo_real_walks(Path(tmp) / "demo") if r.returncode == 0 else None
     print(f"workbench demo --no-view (fresh data): {wall:.0f} s", flush=True)
     return {"wall_seconds": wall, "returncode": r.returncode, "mean": summary.get("mean"),
-            "baselines": summary.get("baselines")}
+            "baselines": summary.get("baselines"), "real_walks": real}
+
+
+def demo_real_walks(run: Path) -> dict | None:
+    """What the demo's real-walk lines print, per walk (the same scoring, ckanio.deploy.infer.score_walks): its own
+    directions, its speeds along the phone's heading at the demo's hold, standing still's; None without ../shared."""
+    from ckanio.config.demo import DEMO_HOLD
+    from ckanio.data.dataset import DataSpec
+    from ckanio.deploy.infer import score_walks
+    from workbench.cli.train import REAL_DATA
+    if not Path(DataSpec.parse(REAL_DATA).path).is_dir():
+        return None
+    keys = ("path_ratio", "ate_yaw_aligned_m")
+    return {"heading_fusion": DEMO_HOLD, "walks": {
+        r["name"]: {"model": {k: r["metrics"][k] for k in keys}, "fused": {k: r["heading_fusion"][k] for k in keys},
+                    "standing_still_ate_yaw_aligned_m": r["zero_velocity"]["ate_yaw_aligned_m"]}
+        for r in score_walks(run, REAL_DATA, None, heading_fusion_s=DEMO_HOLD)}}
 
 
 NAMES = ("attention_scaling", "throughput", "compile_payoff", "inference", "kan_layout", "shared_prefix", "infer_hour",

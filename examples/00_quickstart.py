@@ -1,43 +1,40 @@
 """Quickstart: the demo's job through the library API.
 
 Shows the whole data flow in a dozen lines: generate (an explicit step; an identical dataset is
-reused) the synthetic pedestrian walks in the RoNIN layout, train CKANIO, integrate its velocities into trajectories on held-out
+reused) the synthetic pedestrian walks in the RoNIN layout, train CKANIO with the demo's method, integrate its velocities into trajectories on held-out
 sequences, score them (ATE/RTE in RoNIN's element-wise convention, PDE), and read the run folder
-back. Run it as ``python examples/00_quickstart.py`` (about 4 minutes on 2 cores) or with
+back. Run it as ``python examples/00_quickstart.py`` (about 3 minutes on 2 cores) or with
 ``--tiny`` for a seconds-long smoke run.
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
-from ckanio import (
-    ExperimentConfig,
-    SyntheticSpec,
-    TrainConfig,
-    WindowConfig,
-    run_experiment,
-    write_dataset,
-)
+from ckanio import SyntheticSpec, run_experiment, write_dataset
+from ckanio.config.demo import DEMO_MODEL_ARGS, DEMO_SYNTHETIC_VERSION, demo_experiment
+from ckanio.config.presets import train_preset
 from ckanio.data.synthetic.generate import SynthConfig
 from ckanio.storage.run_folder import load_model, read_predictions
 
 
 def main(out: Path = Path("sessions/quickstart"), tiny: bool = False) -> dict:
-    """Train and evaluate CKANIO on synthetic data; returns the metrics summary."""
+    """Train and evaluate CKANIO with the demo's method (ckanio/config/demo.py) on synthetic data; returns the metrics
+    summary."""
+    cfg = demo_experiment(train_preset("demo"))        # the demo's loss and window under its preset's budget
+    model_args = dict(DEMO_MODEL_ARGS)                 # the step amplitude taken out, a speed-and-direction head
     if tiny:
-        synthetic = SyntheticSpec(n_sequences=5, seed=0, duration_s=20.0)
-        model_args = {"channels": [8, 16, 16], "head_hidden": 32}
-        train = TrainConfig(epochs=1, lr=1e-3, batch_size=64)
+        synthetic = SyntheticSpec(n_sequences=5, seed=0, duration_s=20.0, version=DEMO_SYNTHETIC_VERSION)
+        model_args |= {"channels": [8, 16, 16], "head_hidden": 32}
+        cfg = replace(cfg, train=replace(cfg.train, epochs=1, batch_size=64, windows_per_epoch=None))
     else:
-        synthetic = SyntheticSpec(n_sequences=30, seed=0, duration_s=120.0)
-        model_args = {}
-        train = TrainConfig(epochs=6, lr=1e-3, windows_per_epoch=20_000)
+        synthetic = SyntheticSpec(n_sequences=30, seed=0, duration_s=120.0, version=DEMO_SYNTHETIC_VERSION)
     root = out.parent / "_data" / synthetic.folder_name()
-    write_dataset(root, synthetic.n_sequences, synthetic.seed, SynthConfig(duration_s=synthetic.duration_s))
-    cfg = ExperimentConfig(data=f"synthetic:{root}", model="ckanio", model_args=model_args, windows=WindowConfig(),
-                           train=train)
+    write_dataset(root, synthetic.n_sequences, synthetic.seed,
+                  SynthConfig.of(synthetic.version, duration_s=synthetic.duration_s))
+    cfg = replace(cfg, data=f"synthetic:{root}", model="ckanio", model_args=model_args)
     summary = run_experiment(cfg, out)
 
     model = load_model(out)                      # rebuilt from checkpoint.pt alone

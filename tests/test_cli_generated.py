@@ -48,6 +48,8 @@ def help_text(capsys, command: str, *extra: str) -> str:
 def shown(v) -> str:
     if isinstance(v, (dict, tuple, list)) and not v:
         return ""
+    if v == "":  # tyro quotes an empty string
+        return "''"
     return str(v)
 
 
@@ -103,6 +105,24 @@ def test_presets_are_deltas_on_the_dataclass_defaults():
     assert cli_config.parse("demo", []).experiment.train.epochs == PRESETS["demo"]["epochs"]
     t = cli_config.parse("reproduce", ["--out", "x", "--preset", "reduced", "--epochs", "2"]).train
     assert t.epochs == 2 and t.lr == PRESETS["reduced"]["lr"]  # a given option overrides the preset
+
+
+def test_the_demo_trains_its_method_under_the_demo_preset_and_train_keeps_the_plain_defaults():
+    """ckanio/config/demo.py: the demo's loss, window, wrappers and world; a given option wins; the preset is its budget."""
+    from ckanio.config.demo import DEMO_MODEL_ARGS, with_demo_model_args
+    a = cli_config.parse("demo", [])
+    cfg = with_demo_model_args(a.experiment)
+    assert (cfg.train.loss, cfg.windows.window, a.synthetic.version) == ("speed-heading", 400, 6)
+    assert cfg.model_args == DEMO_MODEL_ARGS == {"amplitude": "normalized", "head": "polar"}
+    assert {k: getattr(cfg.train, k) for k in PRESETS["demo"]} == PRESETS["demo"]
+    b = cli_config.parse("demo", ["--preset", "reduced", "--loss", "mse", "--window", "200", "--model-args", "head",
+                                  "vector", "channels", "[8,16,16]"])
+    cfg = with_demo_model_args(b.experiment)
+    assert (cfg.train.loss, cfg.windows.window, cfg.train.epochs) == ("mse", 200, PRESETS["reduced"]["epochs"])
+    assert cfg.model_args == {"amplitude": "normalized", "head": "vector", "channels": [8, 16, 16]}
+    assert cli_config.parse("demo", ["--preset", "standard"]).experiment.train.loss == "speed-heading"
+    t = cli_config.parse("train", [])
+    assert (t.experiment.train.loss, t.experiment.windows.window, t.experiment.model_args) == ("mse", 200, {})
 
 
 def test_model_args_take_json_values():

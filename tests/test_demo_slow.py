@@ -20,6 +20,11 @@ def test_demo_end_to_end(tmp_path):
     # the trained model must beat standing still by a wide margin (measured: 1.8 m vs 20 m ATE)
     assert summary["mean"]["ate_m"] < 0.5 * summary["baselines"]["zero_velocity"]["ate_m"]
     assert "wall time" in r.stdout
-    # one line on a real phone walk: its distance ratio where ../shared is beside the checkout, else why not
-    line = next(x for x in r.stdout.splitlines() if x.startswith("real phone walk"))
-    assert ("x the distance" in line) == (ROOT.parent / "shared" / "data" / "oxiod_handheld").is_dir(), line
+    # a line per real phone walk (the four OxIOD walks) where ../shared is beside the checkout, else one saying why not
+    lines = [x for x in r.stdout.splitlines() if x.startswith("real phone walk ")]   # one per walk, after a heading
+    if (ROOT.parent / "shared" / "data" / "oxiod_handheld").is_dir():
+        assert len(lines) == 4 and all("x the distance" in x for x in lines), lines
+    else:
+        assert not lines and any(x.startswith("real phone walk:") and "absent" in x for x in r.stdout.splitlines())
+    config = json.loads((tmp_path / "demo" / "config.json").read_text())   # the demo's method (ckanio/config/demo.py)
+    assert config["model"]["args"]["head"] == "polar" and config["windows"]["window"] == 400

@@ -166,10 +166,12 @@ def test_v4_covers_every_real_walkers_acc_std_and_v3_misses_the_steady_one(reali
     assert out[3][1]["acc_std_walks_outside"] >= 2, out[3][1]["acc_std_band_m_s2"]
 
 
-def test_the_default_data_is_the_folder_the_demo_generates():
+def test_the_default_data_is_the_folder_data_synth_writes():
     from ckanio.config.experiment import ExperimentConfig
     from ckanio.data.synthetic.generate import SyntheticSpec
+    from workbench.cli import parse
     assert ExperimentConfig.data == f"synthetic:sessions/_data/{SyntheticSpec().folder_name()}"
+    assert parse("data", ["synth", "--out", "x"]).command.version == SyntheticSpec().version == 4
 
 
 def test_the_demo_refuses_an_unknown_generator_version(tmp_path, capsys):

@@ -116,19 +116,28 @@ def test_infer_records_it_compare_names_it_and_the_stream_refuses_it(tiny_run, t
     np.testing.assert_allclose(v[:len(batch)], batch, atol=1e-4)
 
 
-def test_score_walks_and_the_demo_s_real_walk_line_give_both_from_one_pass(tiny_run):
+def test_score_walks_and_the_demo_s_real_walk_lines_give_both_from_one_pass(tiny_run):
     from ckanio.data.dataset import DataSpec
     from ckanio.deploy.infer import score_walks
-    from workbench.cli.train import REAL_DATA, real_walk_line
+    from workbench.cli.train import REAL_DATA, real_walk_lines
     if not Path(DataSpec.parse(REAL_DATA).path).is_dir():
         pytest.skip("../shared/data/oxiod_handheld is absent")
     walk = ["handheld_data1_imu3"]
     plain, both = score_walks(tiny_run, REAL_DATA, walk)[0], score_walks(tiny_run, REAL_DATA, walk, 15.0)[0]
     assert both["metrics"] == plain["metrics"] and "heading_fusion" not in plain   # the model's own, unchanged
     assert both["heading_fusion"]["ate_yaw_aligned_m"] != plain["metrics"]["ate_yaw_aligned_m"]
-    line = real_walk_line(tiny_run, REAL_DATA, walk[0])
-    assert "x the distance" in line and "along the phone's heading (--heading-fusion 15)" in line, line
-    assert f"{both['heading_fusion']['ate_yaw_aligned_m']:.1f} m" in line.split("heading-fusion 15)")[1]
+    text = real_walk_lines(tiny_run, REAL_DATA, walk[0], 15.0)
+    assert "(--heading-fusion 15)" in text.splitlines()[1], text
+    line = [x for x in text.splitlines() if x.startswith("real phone walk ")]
+    assert len(line) == 1 and walk[0] in line[0] and "x the distance" in line[0], text
+    assert f"heading {both['heading_fusion']['path_ratio']:.2f} x, {both['heading_fusion']['ate_yaw_aligned_m']:.1f} m" in line[0]
+    assert f"standing still: {both['zero_velocity']['ate_yaw_aligned_m']:.1f} m" in line[0]
+    every = real_walk_lines(tiny_run, REAL_DATA, "")                   # the demo's default: every walk, one hold each
+    names = [r["name"] for r in score_walks(tiny_run, REAL_DATA, None, "walk")]
+    rows = [x for x in every.splitlines() if x.startswith("real phone walk ")]
+    assert len(rows) == len(names) == 4 and all(n in r for n, r in zip(names, rows)) and "(--heading-fusion walk)" in every
+    hint = every.splitlines()[-1]                                      # the command that writes them for the viewer
+    assert hint.startswith("to look at them: workbench infer ") and f"--data {REAL_DATA} --heading-fusion walk" in hint
 
 
 def test_eval_scores_the_test_split_fused_into_its_own_folder(tiny_run, tmp_path):

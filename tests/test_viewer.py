@@ -106,6 +106,18 @@ def test_plots_hold_the_right_data(app):
     np.testing.assert_allclose(np.asarray(heat[0].z).sum(1), 1.0, rtol=1e-4)
 
 
+def test_the_metrics_table_shows_the_yaw_aligned_ate_the_demo_prints(app):
+    server, data, s = app
+    seq = s._seq()
+    text = s.metrics_md.content
+    assert "| ATE yaw |" in text and "after the best rotation about the start point" in text
+    for tr in seq.tracks:                      # this walk's row, then the split's mean, each with its own figure
+        assert f"| {tr.label} |" in text and f"| {tr.metrics['ate_yaw_aligned_m']:.2f} |" in text
+    mean = np.mean([x.tracks[0].metrics["ate_yaw_aligned_m"] for x in data.sequences.values()])
+    assert data.split_means()[data.labels[0]]["ate_yaw_aligned_m"] == pytest.approx(mean)
+    assert text.count(f"| {mean:.2f} |") >= 1
+
+
 def test_sort_by_metric_worst_first(app):
     server, data, s = app
     s.sort_dd.value = "ate_m"

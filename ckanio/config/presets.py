@@ -26,6 +26,8 @@ PRESETS: dict[str, dict] = {
     # 4 epochs until 2026-12-17 (generator v2's world: 0.35x standing still's ATE); on generator v4's world, which
     # loops like the real walks, 4 epochs reached 0.49x and 6 reach 0.37x (docs/real-walks.md). The former 6 x 20,000
     # at batch 512 took 509 s at a 125 GFLOP/s peak (2026-12-16)
+    # Since 2026-12-24 the demo trains its method (ckanio/config/demo.py: 2-s windows) under it: 158 s at a 121 GFLOP/s
+    # peak, 0.35x standing still's synthetic ATE (docs/the-demo-on-real-walks.md)
     "demo": {"epochs": 6, "lr": 1e-3, "windows_per_epoch": 10_000, "batch_size": 128, "lr_schedule": "cosine"},
 }
 PRESET_NAMES = tuple(PRESETS)

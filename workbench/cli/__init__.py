@@ -49,15 +49,15 @@ PRESET_COMMANDS = ("train", "demo", "reproduce")
 
 
 def defaults(command: str, preset: str | None = None) -> Any:
-    """The default instance of a preset command: the dataclass defaults plus the preset's deltas."""
+    """The default instance of a preset command: the dataclass defaults plus the preset's deltas (on the command's own
+    training settings: the demo's loss is its method's, ckanio/config/demo.py, under any preset's budget)."""
     cls = COMMANDS[command]
     base = cls()
     name = preset or base.preset
     parsing.check_preset(command, name)
-    train = train_preset(name)
     if cls is ReproduceArgs:
-        return replace(base, preset=name, train=train)
-    return replace(base, preset=name, experiment=replace(base.experiment, train=train))
+        return replace(base, preset=name, train=train_preset(name, base.train))
+    return replace(base, preset=name, experiment=replace(base.experiment, train=train_preset(name, base.experiment.train)))
 
 
 def parse_argv(argv: list[str]) -> Any:

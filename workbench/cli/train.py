@@ -13,6 +13,7 @@ from typing import Annotated
 
 import tyro
 
+from ckanio.config.demo import DEMO_HOLD, DEMO_SYNTHETIC_VERSION, demo_experiment, with_demo_model_args
 from ckanio.config.experiment import ExperimentConfig
 from ckanio.data.synthetic.generate import SyntheticSpec
 from ckanio.utils.errors import UsageError
@@ -77,35 +78,47 @@ REAL_DATA = f"oxiod:{Path(__file__).resolve().parents[2].parent / 'shared' / 'da
 """The OxIOD handheld walks, where a checkout sits beside ../shared (the project's real-walk data)."""
 
 
-def real_walk_line(run: Path, data: str, walk: str) -> str:
-    """One line: the demo's model on a real phone walk (path length ratio, yaw-aligned ATE, standing still's; and the
-    same with its speeds along the phone's heading, ``workbench infer --heading-fusion 15``)."""
+def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HOLD) -> str:
+    """The demo's model on the real phone walks of ``data`` (``walk``: one of them; "": every one), a line each:
+    the path length ratio and yaw-aligned ATE of its own directions, standing still's ATE, and the same with its
+    speeds along the phone's heading (``workbench infer --heading-fusion HOLD``; one model pass)."""
     if not data:
         return ""
     from ckanio.data.dataset import DataSpec
     from ckanio.deploy.infer import score_walks
-    from ckanio.eval.heading_fusion import DEFAULT_TAU_S
+    from ckanio.eval.heading_fusion import hold_name
     from ckanio.utils.errors import CkanioError
 
     if not Path(DataSpec.parse(data).path).exists():
         return f"\nreal phone walk: {DataSpec.parse(data).path} is absent, so the demo cannot try one (see docs/real-walks.md)"
     try:
-        r = score_walks(run, data, [walk] if walk else None, heading_fusion_s=DEFAULT_TAU_S)[0]
+        rows = score_walks(run, data, [walk] if walk else None, heading_fusion_s=hold)
     except CkanioError as e:
         return f"\nreal phone walk: not tried ({e})"
-    m, z, f = r["metrics"], r["zero_velocity"], r["heading_fusion"]
-    return (f"\nreal phone walk ({r['name']}, {r['duration_s']:.0f} s, {m['path_length_m']:.0f} m): the estimate walks "
-            f"{m['path_ratio']:.2f} x the distance; ATE after the best yaw {m['ate_yaw_aligned_m']:.1f} m "
-            f"(standing still: {z['ate_yaw_aligned_m']:.1f} m); along the phone's heading (--heading-fusion "
-            f"{DEFAULT_TAU_S:g}) {f['path_ratio']:.2f} x and {f['ate_yaw_aligned_m']:.1f} m")
+    lines = [f"\nreal phone walks ({DataSpec.parse(data).path}; never trained on): the distance walked / the true one and "
+             f"the ATE after the best yaw, of the model's own directions and of its speeds along the phone's heading "
+             f"(--heading-fusion {hold_name(hold)})"]
+    for r in rows:
+        m, z, f = r["metrics"], r["zero_velocity"], r["heading_fusion"]
+        lines.append(f"real phone walk {r['name']} ({r['duration_s']:.0f} s, {m['path_length_m']:.0f} m): "
+                     f"{m['path_ratio']:.2f} x the distance, ATE {m['ate_yaw_aligned_m']:.1f} m; along the phone's "
+                     f"heading {f['path_ratio']:.2f} x, {f['ate_yaw_aligned_m']:.1f} m "
+                     f"(standing still: {z['ate_yaw_aligned_m']:.1f} m)")
+    out = f"{run}-{DataSpec.parse(data).kind}-fused{hold_name(hold)}"
+    lines.append(f"to look at them: workbench infer {run} --data {data} --heading-fusion {hold_name(hold)} --out {out} "
+                 f"&& workbench view {out}")
+    return "\n".join(lines)
 
 
 @dataclass
 class DemoArgs:
-    """Generate (or reuse) synthetic pedestrian walks under sessions/_data/, train CKANIO briefly, evaluate it on
-    held-out walks, print the metrics and open the browser workbench."""
-    experiment: Annotated[ExperimentConfig, Flat] = field(default_factory=ExperimentConfig)
-    synthetic: SyntheticSpec = field(default_factory=SyntheticSpec)
+    """Generate (or reuse) synthetic pedestrian walks under sessions/_data/ (generator v6), train CKANIO briefly (the
+    demo's method: step amplitude taken out, a speed-and-direction head, the speed-heading loss, 2-s windows;
+    ckanio/config/demo.py; model arguments given add to its wrappers, ``amplitude raw head vector`` giving the
+    published model), evaluate it on held-out walks, try it on the real phone walks beside the checkout, print the metrics and
+    open the browser workbench."""
+    experiment: Annotated[ExperimentConfig, Flat] = field(default_factory=demo_experiment)
+    synthetic: SyntheticSpec = field(default_factory=lambda: SyntheticSpec(version=DEMO_SYNTHETIC_VERSION))
     preset: Preset = "demo"
     """Start from a named set of training settings (paper, reduced, standard, demo); options given here override it."""
     out: Path | None = None
@@ -123,8 +136,8 @@ class DemoArgs:
     real_data: str = REAL_DATA
     """Real phone walks to try the trained model on at the end, KIND:PATH (a line says so when they are absent;
     "" to skip)."""
-    real_walk: str = "handheld_data1_imu2"
-    """The walk of --real-data to try ("" for its first)."""
+    real_walk: str = ""
+    """The walk of --real-data to try ("": every one)."""
 
     def __call__(self) -> int:
         """The explicit generation step into a folder the project owns, then an ordinary run."""
@@ -142,7 +155,7 @@ class DemoArgs:
         from workbench.cli.common import serve_viser
         from workbench.reports.tables import format_run
 
-        cfg = self.experiment
+        cfg = with_demo_model_args(self.experiment)
         if cfg.data == ExperimentConfig.data:  # the default: a cache folder named after the walks it holds
             cfg = replace(cfg, data=f"synthetic:{DEFAULT_SESSIONS / '_data' / self.synthetic.folder_name()}")
         spec = DataSpec.parse(cfg.data)
@@ -163,7 +176,7 @@ class DemoArgs:
         run_experiment(cfg, run, resume=self.resume, quiet=self.quiet)
         print(format_run(run))
         print(health_lines(run))
-        print(real_walk_line(run, self.real_data, self.real_walk))
+        print(real_walk_lines(run, self.real_data, self.real_walk))
         print(f"\nrun folder: {run}   wall time: {time.monotonic() - t0:.0f} s")
         if self.view:
             return serve_viser([run], self.host, self.port)

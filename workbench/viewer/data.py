@@ -127,4 +127,6 @@ class ViewerData:
         for k, label in enumerate(self.labels):
             rows = [s.tracks[k].metrics for s in self.sequences.values()]
             out[label] = {m: float(np.mean([r[m] for r in rows])) for m in ("ate_m", "rte_m", "pde", "ate_euclid_m", "rte_euclid_m")}
+            if all(r.get("ate_yaw_aligned_m") is not None for r in rows):  # runs before 2026-12-17 lack it
+                out[label]["ate_yaw_aligned_m"] = float(np.mean([r["ate_yaw_aligned_m"] for r in rows]))
         return out

@@ -222,9 +222,10 @@ class WorkbenchSession:
 
     def _update_metrics(self) -> None:
         seq = self._seq()
-        head = "| model | ATE | RTE | PDE | ATE eucl. | RTE eucl. |\n|---|---|---|---|---|---|\n"
+        head = "| model | ATE | RTE | PDE | ATE eucl. | RTE eucl. | ATE yaw |\n|---|---|---|---|---|---|---|\n"
+        yaw = lambda m: "—" if m.get("ate_yaw_aligned_m") is None else f"{m['ate_yaw_aligned_m']:.2f}"  # noqa: E731
         row = lambda label, m: (f"| {label} | {m['ate_m']:.2f} | {m['rte_m']:.2f} | {100 * m['pde']:.1f} % | "  # noqa: E731
-                                f"{m['ate_euclid_m']:.2f} | {m['rte_euclid_m']:.2f} |")
+                                f"{m['ate_euclid_m']:.2f} | {m['rte_euclid_m']:.2f} | {yaw(m)} |")
         this = "\n".join(row(tr.label, tr.metrics) for tr in seq.tracks)
         split = "\n".join(row(label, m) for label, m in self.data.split_means().items())
         training = [f"{label} is still training: shown with its best checkpoint so far (epoch "
@@ -253,7 +254,8 @@ class WorkbenchSession:
         self.metrics_md.content = ("".join(f"*{t}*\n\n" for t in training) +
                                    f"**{seq.name}**\n\n{head}{this}\n\n**whole test split ({len(self.data.sequences)} "
                                    f"sequences, mean)**\n\n{head}{split}\n\nATE/RTE in m: RoNIN element-wise RMSE; "
-                                   f"'eucl.': Euclidean RMSE (√2 × in 2-D). PDE: final drift / path length.")
+                                   f"'eucl.': Euclidean RMSE (√2 × in 2-D). PDE: final drift / path length. 'ATE yaw': ATE after the best "
+                                   f"rotation about the start point (the demo's real-walk lines; the paths are drawn unrotated).")
 
     def set_time(self, time_s: float) -> None:
         """Move every marker (and heading frame) to ``time_s`` and highlight the IMU window there."""
