@@ -116,7 +116,7 @@ def test_infer_records_it_compare_names_it_and_the_stream_refuses_it(tiny_run, t
     np.testing.assert_allclose(v[:len(batch)], batch, atol=1e-4)
 
 
-def test_score_walks_and_the_demo_s_real_walk_lines_give_both_from_one_pass(tiny_run):
+def test_score_walks_and_the_demo_s_real_walk_lines_give_both_from_one_pass(tiny_run, capsys):
     from ckanio.data.dataset import DataSpec
     from ckanio.deploy.infer import score_walks
     from workbench.cli.train import REAL_DATA, real_walk_lines
@@ -126,7 +126,9 @@ def test_score_walks_and_the_demo_s_real_walk_lines_give_both_from_one_pass(tiny
     plain, both = score_walks(tiny_run, REAL_DATA, walk)[0], score_walks(tiny_run, REAL_DATA, walk, 15.0)[0]
     assert both["metrics"] == plain["metrics"] and "heading_fusion" not in plain   # the model's own, unchanged
     assert both["heading_fusion"]["ate_yaw_aligned_m"] != plain["metrics"]["ate_yaw_aligned_m"]
-    text = real_walk_lines(tiny_run, REAL_DATA, walk[0], 15.0)
+    text = real_walk_lines(tiny_run, REAL_DATA, walk[0], 15.0, quiet=False)
+    shown = capsys.readouterr()                # long work shows progress: what it reads (then the walks' bar, past 1 s)
+    assert f"reading the real phone walks of {DataSpec.parse(REAL_DATA).path} ({walk[0]})" in shown.out
     assert "(--heading-fusion 15)" in text.splitlines()[1], text
     line = [x for x in text.splitlines() if x.startswith("real phone walk ")]
     assert len(line) == 1 and walk[0] in line[0] and "x the distance" in line[0], text

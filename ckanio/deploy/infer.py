@@ -84,18 +84,18 @@ def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet:
 
 
 def score_walks(run: Path, data: str, names: list[str] | None = None,
-                heading_fusion_s: Hold | None = None) -> list[dict]:
+                heading_fusion_s: Hold | None = None, quiet: bool = True) -> list[dict]:
     """The run's best model on some walks of ``data``, in memory: per walk its name, duration and metrics,
     with standing still's (zero velocity) beside them as ``zero_velocity``; with ``heading_fusion_s`` also the metrics
     of its speeds along the phone's heading as ``heading_fusion`` (ckanio/eval/heading_fusion.py; the same model
-    pass). Writes nothing."""
+    pass); ``quiet=False`` shows the walks' progress. Writes nothing."""
     run = Path(run)
     config = read_config(run)
     cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))
     model = load_model(run, CHECKPOINT)
     sequences = load_dataset(data, names=names, rate_hz=cfg.windows.rate_hz)
     windows = per_sequence_windows(sequences, cfg.windows)
-    results = evaluate_model(model, sequences, cfg.windows, device="cpu", quiet=True, windows=windows,
+    results = evaluate_model(model, sequences, cfg.windows, device="cpu", quiet=quiet, windows=windows,
                              heading_fusion_s=heading_fusion_s)
     out = []
     for seq, w, r in zip(sequences, windows, results):

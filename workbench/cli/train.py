@@ -78,10 +78,11 @@ REAL_DATA = f"oxiod:{Path(__file__).resolve().parents[2].parent / 'shared' / 'da
 """The OxIOD handheld walks, where a checkout sits beside ../shared (the project's real-walk data)."""
 
 
-def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HOLD) -> str:
+def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HOLD, quiet: bool = True) -> str:
     """The demo's model on the real phone walks of ``data`` (``walk``: one of them; "": every one), a line each:
     the path length ratio and yaw-aligned ATE of its own directions, standing still's ATE, and the same with its
-    speeds along the phone's heading (``workbench infer --heading-fusion HOLD``; one model pass)."""
+    speeds along the phone's heading (``workbench infer --heading-fusion HOLD``; one model pass); ``quiet=False``
+    says what it reads and shows the walks' progress (about 20 s for the four OxIOD walks on 2 cores)."""
     if not data:
         return ""
     from ckanio.data.dataset import DataSpec
@@ -91,8 +92,10 @@ def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HO
 
     if not Path(DataSpec.parse(data).path).exists():
         return f"\nreal phone walk: {DataSpec.parse(data).path} is absent, so the demo cannot try one (see docs/real-walks.md)"
+    if not quiet:
+        print(f"\nreading the real phone walks of {DataSpec.parse(data).path} ({walk or 'every walk'})", flush=True)
     try:
-        rows = score_walks(run, data, [walk] if walk else None, heading_fusion_s=hold)
+        rows = score_walks(run, data, [walk] if walk else None, heading_fusion_s=hold, quiet=quiet)
     except CkanioError as e:
         return f"\nreal phone walk: not tried ({e})"
     lines = [f"\nreal phone walks ({DataSpec.parse(data).path}; never trained on): the distance walked / the true one and "
@@ -176,7 +179,7 @@ class DemoArgs:
         run_experiment(cfg, run, resume=self.resume, quiet=self.quiet)
         print(format_run(run))
         print(health_lines(run))
-        print(real_walk_lines(run, self.real_data, self.real_walk))
+        print(real_walk_lines(run, self.real_data, self.real_walk, quiet=self.quiet))
         print(f"\nrun folder: {run}   wall time: {time.monotonic() - t0:.0f} s")
         if self.view:
             return serve_viser([run], self.host, self.port)
