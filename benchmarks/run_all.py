@@ -71,6 +71,8 @@ NAMES = ("attention_scaling", "throughput", "compile_payoff", "inference", "kan_
          "recording_speed", "viewer_speed", "demo")
 SEPARATE = {
     "amplitude_probe": "needs trained runs (sim_to_real's); about 1.5 min per run: what a model reads its speed from",
+    "ate_scale": "needs inference folders of the real walks (workbench infer --data oxiod:...; --method NAME FOLDER...); "
+                 "about 3 s a folder: what the real walks' ATE rewards (a path scaled, the speeds along the true direction)",
     "analyze_speed": "needs a matrix column of finished runs (--column); about 10 s once they exist",
     "device_heading": "a study of the data, not speed (about 20 s): the walking direction against the phone's heading",
     "design_choices": "12 minutes of training: the design-choice variants",

@@ -1,0 +1,74 @@
+"""What the yaw-aligned ATE rewards on a walk: the trajectory's scale against its heading.
+
+A path integrated from window velocities is linear in them, so the path of the velocities times ``s`` is the path
+scaled by ``s`` about its start point, exactly:
+
+    p_s(t) = p(0) + s (p(t) - p(0))          (positions (M, 2), m; s = 0: standing still at the start)
+
+``ate_against_scale`` gives the yaw-aligned ATE (ckanio.eval.metrics: RoNIN element-wise, after the best rotation about
+the start point) of p_s for each ``s``. Where the heading is wrong, a path scaled below 1 can score lower than the
+right distance: the ATE then rewards walking short, and a lower ATE does not say the speeds are better.
+``along_true_direction`` takes the heading's part out: each window's estimated speed |v| along the true walking
+direction v_gt / |v_gt| (both (K, 2), m/s, in the world's horizontal axes), integrated as the evaluation integrates
+(ckanio.eval.integrate), so the ATE of that path reads the speeds alone. ``distance_error`` reads them without the walk's shape: the RMS over
+the windows of the distance walked so far, estimated against true (m); on a walk of loops the ATE folds an error of a
+whole lap back to nothing, this does not.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ckanio.eval.integrate import integrate_velocity, window_centres
+from ckanio.utils.arrays import cumulative_trapezoid
+from ckanio.eval.metrics import ate_elementwise, yaw_align
+
+MIN_TRUE_SPEED_M_S = 0.05
+"""A window whose true horizontal speed is below this (standing) has no walking direction: its speed is walked along
+the last direction that had one (the first such direction before it)."""
+
+
+def scaled(p: np.ndarray, s: float) -> np.ndarray:
+    """``p`` (M, D) scaled by ``s`` about its first point."""
+    p = np.asarray(p, dtype=np.float64)
+    return p[:1] + s * (p - p[:1])
+
+
+def ate_against_scale(p_est: np.ndarray, p_gt: np.ndarray, scales) -> np.ndarray:
+    """(S,) yaw-aligned ATE (m) of ``p_est`` scaled by each of ``scales`` about its start, against ``p_gt`` (M, 2)."""
+    gt = np.asarray(p_gt, dtype=np.float64)
+    return np.array([ate_elementwise(yaw_align(scaled(p_est, s), gt), gt) for s in scales])
+
+
+def true_directions(v_gt: np.ndarray) -> np.ndarray:
+    """(K, 2) unit walking directions of the true window velocities; a window slower than MIN_TRUE_SPEED_M_S takes
+    the last direction before it that had one (the first one found, before the walk's first step)."""
+    v = np.asarray(v_gt, dtype=np.float64)[:, :2]
+    speed = np.linalg.norm(v, axis=1)
+    moving = speed >= MIN_TRUE_SPEED_M_S
+    if not moving.any():
+        raise ValueError("no window of this walk moves: it has no walking direction")
+    idx = np.where(moving, np.arange(len(v)), -1)
+    idx = np.maximum.accumulate(idx)
+    idx[idx < 0] = np.argmax(moving)
+    return v[idx] / speed[idx, None]
+
+
+def along_true_direction(v_est: np.ndarray, v_gt: np.ndarray, t: np.ndarray, starts: np.ndarray, window: int,
+                         p_start: np.ndarray) -> np.ndarray:
+    """The path of the estimated speeds |v_est| along the true walking directions: (M, 2) positions for the frames the
+    evaluation integrates (``t`` (N,) s of every frame, ``starts`` (K,) window start frames, ``p_start`` (2,) the
+    position at the first window's centre)."""
+    speeds = np.linalg.norm(np.asarray(v_est, dtype=np.float64)[:, :2], axis=1)
+    _, p = integrate_velocity(np.asarray(t, dtype=np.float64), np.asarray(starts), window,
+                              speeds[:, None] * true_directions(v_gt), np.asarray(p_start, dtype=np.float64)[:2])
+    return p
+
+
+def distance_error(v_est: np.ndarray, v_gt: np.ndarray, t: np.ndarray, starts: np.ndarray, window: int) -> float:
+    """RMS (m) over the windows of D_est - D_gt, D the distance walked since the first window's centre: the trapezoid
+    integral of the window speeds |v| (K, 2) over the window centres' times."""
+    tau = np.asarray(t, dtype=np.float64)[window_centres(np.asarray(starts), window)]
+    d = [cumulative_trapezoid(np.linalg.norm(np.asarray(v, dtype=np.float64)[:, :2], axis=1)[:, None], tau)[:, 0]
+         for v in (v_est, v_gt)]
+    return float(np.sqrt(np.mean((d[0] - d[1]) ** 2)))
