@@ -24,33 +24,16 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402
 
-SCALES = tuple(round(0.1 * k, 1) for k in range(21))
-"""0, 0.1, ..., 2 (PDR walks 0.6 of user 1's distance: its right distance is at 1.6)."""
 COMPARED = ("true_direction_ate_m", "distance_rms_m", "ate_yaw_aligned_m")
 
 
-def folder_rows(folder: Path, scales=SCALES) -> dict:
-    """Per walk of one inference folder: the three ATE curves over ``scales``, their minima and the distance error."""
-    from ckanio.eval.ate_scale import along_true_direction, ate_against_scale, distance_error
+def folder_rows(folder: Path) -> dict:
+    """Per walk of one inference folder: ckanio.eval.ate_scale.walk_curves (the three ATE curves over SCALES, their
+    minima, the distance error)."""
+    from ckanio.eval.ate_scale import walk_curves
     from ckanio.storage.run_folder import read_config, read_predictions
     window = int(read_config(folder)["windows"]["window"])
-    out = {}
-    for name, r in read_predictions(folder).items():
-        args = (r["t_features"], r["window_start"], window)
-        paths = {"own": r["p_pred"][:, :2],
-                 "true_direction": along_true_direction(r["v_pred"], r["v_gt"], *args, r["p_pred"][0]),
-                 "truth": along_true_direction(r["v_gt"], r["v_gt"], *args, r["p_pred"][0])}
-        row = {"scales": list(scales)}
-        for key, p in paths.items():
-            curve = ate_against_scale(p, r["p_gt"][:, :2], scales)
-            row[key] = {"ate_m": curve.tolist(), "best_scale": float(scales[int(np.argmin(curve))]),
-                        "best_ate_m": float(curve.min())}
-        at_one = scales.index(1.0)
-        row["ate_yaw_aligned_m"] = row["own"]["ate_m"][at_one]
-        row["true_direction_ate_m"] = row["true_direction"]["ate_m"][at_one]
-        row["distance_rms_m"] = distance_error(r["v_pred"], r["v_gt"], *args)
-        out[name] = row
-    return out
+    return {name: walk_curves(r, window) for name, r in read_predictions(folder).items()}
 
 
 def walk_means(seeds: dict) -> dict:
@@ -113,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"{w} ATE {r['ate_yaw_aligned_m']:.2f} (best at s={r['own']['best_scale']:g}), along the true "
                 f"direction {r['true_direction_ate_m']:.2f} (best at s={r['true_direction']['best_scale']:g}), "
                 f"distance RMS {r['distance_rms_m']:.1f} m" for w, r in rows.items()), flush=True)
+    from ckanio.eval.ate_scale import SCALES
     result = {"scales": list(SCALES), "methods": {n: {"folders": f, "walks": walk_means(methods[n]), "seeds": methods[n]}
                                                    for n, *f in a.method},
               "comparisons": comparisons(methods)}

@@ -153,6 +153,13 @@ def test_analysis_of_runs_and_the_cli(tiny_run, resnet_run, tmp_path):
     first = verdicts(read_health(tiny_run))[0]
     assert "## Training health" in summary and f"**ckanio**: {first}" in summary and "<h2>Training health</h2>" in report
     assert first in res.stdout  # analyze prints the summary, verdicts included
+    # what the ATE rewards (ckanio/eval/ate_scale.py): at s = 1 each walk's own yaw-aligned ATE (metrics.csv)
+    import pandas as pd
+    own = pd.read_csv(tiny_run / "metrics.csv").set_index("sequence")["ate_yaw_aligned_m"]
+    mine = a.walks[a.walks["model"] == "ckanio"].set_index("walk")
+    np.testing.assert_allclose(mine["ate_yaw_m"], own[mine.index], rtol=1e-6)
+    assert (mine["ate_yaw_at_best_scale_m"] <= mine["ate_yaw_m"] + 1e-12).all() and mine["best_scale"].between(0, 2).all()
+    assert "## What the ATE rewards" in summary and "id='ate-scale'" in report
 
 
 def test_analyze_refuses_bad_input_with_one_line(tiny_run, tmp_path):

@@ -10,9 +10,12 @@ the start point) of p_s for each ``s``. Where the heading is wrong, a path scale
 right distance: the ATE then rewards walking short, and a lower ATE does not say the speeds are better.
 ``along_true_direction`` takes the heading's part out: each window's estimated speed |v| along the true walking
 direction v_gt / |v_gt| (both (K, 2), m/s, in the world's horizontal axes), integrated as the evaluation integrates
-(ckanio.eval.integrate), so the ATE of that path reads the speeds alone. ``distance_error`` reads them without the walk's shape: the RMS over
-the windows of the distance walked so far, estimated against true (m); on a walk of loops the ATE folds an error of a
-whole lap back to nothing, this does not.
+(ckanio.eval.integrate), so the ATE of that path reads the speeds alone. ckanio/explain/drift.py's "scale only"
+counterfactual is the same path on the moving windows; it leaves the standing windows' false motion out (this walks
+it along the last direction) and scores the error unrotated by its Euclidean RMS (this: the yaw-aligned ATE the
+tables print). ``distance_error`` reads the speeds without the walk's shape: the RMS over the windows of the distance
+walked so far, estimated against true (m); on a walk of loops the ATE folds an error of a whole lap back to nothing,
+this does not.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ from ckanio.eval.integrate import integrate_velocity, window_centres
 from ckanio.utils.arrays import cumulative_trapezoid
 from ckanio.eval.metrics import ate_elementwise, yaw_align
 
+SCALES = tuple(round(0.1 * k, 1) for k in range(21))
+"""The scales read: 0, 0.1, ..., 2 (PDR walks 0.6 of OxIOD user 1's distance: its right distance is at 1.6)."""
 MIN_TRUE_SPEED_M_S = 0.05
 """A window whose true horizontal speed is below this (standing) has no walking direction: its speed is walked along
 the last direction that had one (the first such direction before it)."""
@@ -72,3 +77,41 @@ def distance_error(v_est: np.ndarray, v_gt: np.ndarray, t: np.ndarray, starts: n
     d = [cumulative_trapezoid(np.linalg.norm(np.asarray(v, dtype=np.float64)[:, :2], axis=1)[:, None], tau)[:, 0]
          for v in (v_est, v_gt)]
     return float(np.sqrt(np.mean((d[0] - d[1]) ** 2)))
+
+
+def walk_curves(pred: dict, window: int, scales=SCALES) -> dict:
+    """One walk's predictions (predictions.h5: t_features, window_start, v_pred, v_gt, p_pred, p_gt): the yaw-aligned
+    ATE over ``scales`` of its path ("own"), of its speeds along the true direction ("true_direction") and of the true
+    velocities ("truth": what a pure distance error costs), each with the scale of its minimum; the ATE at s = 1 of the
+    first two (``ate_yaw_aligned_m``: the evaluation's own figure; ``true_direction_ate_m``) and the distance error."""
+    scales = list(scales)
+    args = (pred["t_features"], pred["window_start"], window)
+    gt = pred["p_gt"][:, :2]
+    paths = {"own": pred["p_pred"][:, :2],
+             "true_direction": along_true_direction(pred["v_pred"], pred["v_gt"], *args, pred["p_pred"][0]),
+             "truth": along_true_direction(pred["v_gt"], pred["v_gt"], *args, pred["p_pred"][0])}
+    row = {"scales": scales}
+    for key, p in paths.items():
+        curve = ate_against_scale(p, gt, scales)
+        row[key] = {"ate_m": curve.tolist(), "best_scale": float(scales[int(np.argmin(curve))]),
+                    "best_ate_m": float(curve.min())}
+    at_one = scales.index(1.0)
+    row["ate_yaw_aligned_m"] = row["own"]["ate_m"][at_one]
+    row["true_direction_ate_m"] = row["true_direction"]["ate_m"][at_one]
+    row["distance_rms_m"] = distance_error(pred["v_pred"], pred["v_gt"], *args)
+    return row
+
+
+def scale_summary(pred: dict, window: int) -> dict[str, float]:
+    """``walk_curves`` in one row (``workbench analyze``): the ATE as scored and at the best scale, that scale, the
+    same along the true direction, and the distance error; {} where the predictions lack what it needs (runs written
+    before window starts and every frame's time were kept) or the walk never moves."""
+    if not all(k in pred for k in ("t_features", "window_start", "v_pred", "v_gt", "p_pred", "p_gt")):
+        return {}
+    try:
+        r = walk_curves(pred, window)
+    except ValueError:
+        return {}
+    return {"ate_yaw_m": r["ate_yaw_aligned_m"], "best_scale": r["own"]["best_scale"],
+            "ate_yaw_at_best_scale_m": r["own"]["best_ate_m"], "true_direction_ate_m": r["true_direction_ate_m"],
+            "true_direction_best_scale": r["true_direction"]["best_scale"], "distance_rms_m": r["distance_rms_m"]}

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ckanio.eval.ate_scale import scale_summary
 from ckanio.explain.drift import STATIONARY_M_S, decompose, worst_segments
 from ckanio.explain.motion_context import walk_info, window_context
 from ckanio.storage.run_folder import (
@@ -138,7 +139,7 @@ def analyze(runs: list[Path], stationary_m_s: float = STATIONARY_M_S, evaluation
                                   "p_heading_m": np.linalg.norm(d.p_heading, axis=1), **ctx})
             model_windows.append(frame)
             walks.append({"model": label, "walk": walk, "ate_m": metrics.get(walk, {}).get("ate_m", np.nan),
-                          **d.summary()})
+                          **d.summary(), **scale_summary(p, int(config.get("windows", {}).get("window", 200)))})
             for start, end, mean in worst_segments(d.t, err, WORST_LENGTH_S, WORST_K):
                 worst.append({"model": label, "walk": walk, "start_s": start, "end_s": end, "error_m_s": mean})
         windows += model_windows
@@ -200,6 +201,18 @@ def summary_markdown(a: Analysis) -> str:
               "| model | walk | from (s) | to (s) | error (m/s) |", "|---|---|---|---|---|"]
     for r in a.worst.itertuples():
         lines.append(f"| {r.model} | {r.walk} | {r.start_s:.1f} | {r.end_s:.1f} | {r.error_m_s:.3f} |")
+    if "best_scale" in w:
+        lines += ["", "## What the ATE rewards (ckanio/eval/ate_scale.py)", "",
+                  "| model | walk | ATE after the best yaw (m) | at the best scale s (m) | s | its speeds along the true "
+                  "direction (m) | s | distance walked so far, RMS error (m) |", "|---|---|---|---|---|---|---|---|"]
+        for r in w.dropna(subset=["best_scale"]).itertuples():
+            lines.append(f"| {r.model} | {r.walk} | {r.ate_yaw_m:.2f} | {r.ate_yaw_at_best_scale_m:.2f} | "
+                         f"{r.best_scale:g} | {r.true_direction_ate_m:.2f} | {r.true_direction_best_scale:g} | "
+                         f"{r.distance_rms_m:.1f} |")
+        lines += ["", "The path scaled by s about its start (0: standing still; 1: as scored): a best s under 1 says the "
+                      "ATE rewards walking short on that walk, so a lower ATE there need not mean better speeds. "
+                      "Along the true direction: the model's speeds walked along the true walking direction (its "
+                      "heading taken out)."]
     lines += ["", "## Training health (RUN/health.h5; ckanio/explain/health.py)", ""]
     for m in a.models:
         lines += [f"- **{m}**: {v}" for v in a.health.get(m, ["no record"])]

@@ -135,7 +135,22 @@ def report_html(a: Analysis) -> str:
             f"<h1>Why it drifts</h1><p>{html.escape(', '.join(a.models))} on {a.walks['walk'].nunique()} test walks. "
             "Heading vs scale: ckanio/explain/drift.py (the velocity error split into the predicted speed with the true "
             "direction and the predicted direction with the true speed, each integrated alone).</p>"
-            f"{notes}{_health_html(a)}{_frame_html(a)}{''.join(parts)}{_worst_table(a)}</body></html>")
+            f"{notes}{_health_html(a)}{_frame_html(a)}{''.join(parts)}{_worst_table(a)}{_scale_html(a)}</body></html>")
+
+
+def _scale_html(a: Analysis) -> str:
+    """Per model and walk, what the ATE rewards (ckanio/eval/ate_scale.py): the path scaled about its start."""
+    if "best_scale" not in a.walks:
+        return ""
+    rows = "".join(f"<tr><td style='color:{_color(a, r.model)}'>{html.escape(r.model)}</td><td>{html.escape(r.walk)}"
+                   f"</td><td>{r.ate_yaw_m:.2f}</td><td>{r.ate_yaw_at_best_scale_m:.2f}</td><td>{r.best_scale:g}</td>"
+                   f"<td>{r.true_direction_ate_m:.2f}</td><td>{r.true_direction_best_scale:g}</td>"
+                   f"<td>{r.distance_rms_m:.1f}</td></tr>" for r in a.walks.dropna(subset=["best_scale"]).itertuples())
+    return ("<h2 id='ate-scale'>What the ATE rewards: the path scaled by s about its start</h2><table class='worst'>"
+            "<tr><th>model</th><th>walk</th><th>ATE after the best yaw (m)</th><th>at the best s (m)</th><th>s</th>"
+            "<th>its speeds along the true direction (m)</th><th>s</th><th>distance walked so far, RMS error (m)</th>"
+            f"</tr>{rows}</table><p class='note'>s = 0: standing still; 1: as scored. A best s under 1: the ATE rewards "
+            "walking short on that walk, so a lower ATE there need not mean better speeds (ckanio/eval/ate_scale.py).</p>")
 
 
 def _frame_html(a: Analysis) -> str:
