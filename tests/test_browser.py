@@ -56,6 +56,7 @@ def test_viser_page_connects_renders_and_checkbox_hides_line(chromium, two_runs,
             page.wait_for_timeout(3000)
             png = page.screenshot(path=str(tmp_path / "viser.png"))
             _not_blank(png)
+            assert page.get_by_text("ATE yaw", exact=True).count() >= 2   # the metrics tables' yaw-aligned column
             label = app.data.labels[0]
             assert session.lines[label].visible
             page.get_by_role("checkbox", name=label, exact=True).click()

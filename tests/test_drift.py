@@ -194,6 +194,7 @@ def test_the_report_draws_every_figure_in_chromium(tiny_run, resnet_run, tmp_pat
             assert page.locator(f"#plot-{n} .main-svg").count() >= 1, n
             assert page.locator(f"#plot-{n} .trace, #plot-{n} .scatterlayer path, #plot-{n} .barlayer path").count() > 0, n
         assert page.locator("table.worst tr").count() > 2
+        assert page.locator("#ate-scale").count() == 1 and page.get_by_text("What the ATE rewards").count() == 1
 
 
 @pytest.mark.shared
