@@ -53,23 +53,26 @@ def walk_means(seeds: dict) -> dict:
     return out
 
 
+def grid(rows: dict, key: str, walks: list[str], seeds: list[str]) -> np.ndarray:
+    """(seeds, walks) of ``key`` from a method's {seed: {walk: row}}; a one-folder method's row repeated."""
+    return np.array([[rows[s if len(rows) > 1 else next(iter(rows))][w][key] for w in walks] for s in seeds])
+
+
 def comparisons(methods: dict) -> list[dict]:
-    """Every method against every other, walks x seeds (a one-seed method's row repeated over the other's seeds)."""
+    """Every method of several seeds against every other of the same seeds or of one (repeated over them), walks x
+    seeds (ckanio/study/stats.py)."""
     from ckanio.study.stats import paired_ratio
     out = []
     for a, ra in methods.items():
+        if len(ra) < 2:
+            continue
+        seeds = sorted(ra)
         for b, rb in methods.items():
-            if a == b or len(ra) < 2:
+            if b == a or (len(rb) > 1 and sorted(rb) != seeds):
                 continue
             walks = sorted(set.intersection(*(set(x) for x in [*ra.values(), *rb.values()])))
-            seeds = sorted(ra)
             for key in COMPARED:
-                A = np.array([[ra[s][w][key] for w in walks] for s in seeds])
-                B = np.array([[rb[s if s in rb else sorted(rb)[0]][w][key] for w in walks] for s in seeds]) \
-                    if (len(rb) == 1 or sorted(rb) == seeds) else None
-                if B is None:
-                    continue
-                c = paired_ratio(A, B)
+                c = paired_ratio(grid(ra, key, walks, seeds), grid(rb, key, walks, seeds))
                 out.append({"method": a, "baseline": b, "metric": key, "ratio": c.ratio, "ci_low": c.ci_low,
                             "ci_high": c.ci_high, "verdict": c.verdict, "n_walks": c.n_walks, "n_seeds": c.n_seeds_a})
     return out

@@ -23,8 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 from ckanio.eval.integrate import integrate_velocity, window_centres
-from ckanio.utils.arrays import cumulative_trapezoid
 from ckanio.eval.metrics import ate_elementwise, yaw_align
+from ckanio.utils.arrays import cumulative_trapezoid
 
 SCALES = tuple(round(0.1 * k, 1) for k in range(21))
 """The scales read: 0, 0.1, ..., 2 (PDR walks 0.6 of OxIOD user 1's distance: its right distance is at 1.6)."""
@@ -79,17 +79,19 @@ def distance_error(v_est: np.ndarray, v_gt: np.ndarray, t: np.ndarray, starts: n
     return float(np.sqrt(np.mean((d[0] - d[1]) ** 2)))
 
 
-def walk_curves(pred: dict, window: int, scales=SCALES) -> dict:
+def walk_curves(pred: dict, window: int, scales=SCALES, truth: bool = True) -> dict:
     """One walk's predictions (predictions.h5: t_features, window_start, v_pred, v_gt, p_pred, p_gt): the yaw-aligned
-    ATE over ``scales`` of its path ("own"), of its speeds along the true direction ("true_direction") and of the true
-    velocities ("truth": what a pure distance error costs), each with the scale of its minimum; the ATE at s = 1 of the
-    first two (``ate_yaw_aligned_m``: the evaluation's own figure; ``true_direction_ate_m``) and the distance error."""
+    ATE over ``scales`` of its path ("own"), of its speeds along the true direction ("true_direction") and, with
+    ``truth``, of the true velocities ("truth": what a pure distance error costs), each with the scale of its minimum;
+    the ATE at s = 1 of the first two (``ate_yaw_aligned_m``: the evaluation's own figure; ``true_direction_ate_m``) and
+    the distance error."""
     scales = list(scales)
     args = (pred["t_features"], pred["window_start"], window)
     gt = pred["p_gt"][:, :2]
     paths = {"own": pred["p_pred"][:, :2],
-             "true_direction": along_true_direction(pred["v_pred"], pred["v_gt"], *args, pred["p_pred"][0]),
-             "truth": along_true_direction(pred["v_gt"], pred["v_gt"], *args, pred["p_pred"][0])}
+             "true_direction": along_true_direction(pred["v_pred"], pred["v_gt"], *args, pred["p_pred"][0])}
+    if truth:
+        paths["truth"] = along_true_direction(pred["v_gt"], pred["v_gt"], *args, pred["p_pred"][0])
     row = {"scales": scales}
     for key, p in paths.items():
         curve = ate_against_scale(p, gt, scales)
@@ -109,7 +111,7 @@ def scale_summary(pred: dict, window: int) -> dict[str, float]:
     if not all(k in pred for k in ("t_features", "window_start", "v_pred", "v_gt", "p_pred", "p_gt")):
         return {}
     try:
-        r = walk_curves(pred, window)
+        r = walk_curves(pred, window, truth=False)    # analyze shows no truth curve: not computed
     except ValueError:
         return {}
     return {"ate_yaw_m": r["ate_yaw_aligned_m"], "best_scale": r["own"]["best_scale"],

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ckanio.data.windows import WindowConfig
 from ckanio.eval.ate_scale import scale_summary
 from ckanio.explain.drift import STATIONARY_M_S, decompose, worst_segments
 from ckanio.explain.motion_context import walk_info, window_context
@@ -125,6 +126,7 @@ def analyze(runs: list[Path], stationary_m_s: float = STATIONARY_M_S, evaluation
             frame_vs_walk[label] = offset_summary(np.concatenate([heading_offsets(p["v_gt"], p["frame_heading"], stationary_m_s)
                                                           for p in preds.values()]))
         model_windows = []
+        window = int(config.get("windows", {}).get("window", WindowConfig().window))
         for walk, p in preds.items():
             if walk not in info_cache:
                 info_cache[walk] = walk_info(spec, walk) if spec else None
@@ -139,7 +141,7 @@ def analyze(runs: list[Path], stationary_m_s: float = STATIONARY_M_S, evaluation
                                   "p_heading_m": np.linalg.norm(d.p_heading, axis=1), **ctx})
             model_windows.append(frame)
             walks.append({"model": label, "walk": walk, "ate_m": metrics.get(walk, {}).get("ate_m", np.nan),
-                          **d.summary(), **scale_summary(p, int(config.get("windows", {}).get("window", 200)))})
+                          **d.summary(), **scale_summary(p, window)})
             for start, end, mean in worst_segments(d.t, err, WORST_LENGTH_S, WORST_K):
                 worst.append({"model": label, "walk": walk, "start_s": start, "end_s": end, "error_m_s": mean})
         windows += model_windows

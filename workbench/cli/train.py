@@ -90,15 +90,16 @@ def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HO
     from ckanio.eval.heading_fusion import hold_name
     from ckanio.utils.errors import CkanioError
 
-    if not Path(DataSpec.parse(data).path).exists():
-        return f"\nreal phone walk: {DataSpec.parse(data).path} is absent, so the demo cannot try one (see docs/real-walks.md)"
+    spec = DataSpec.parse(data)
+    if not Path(spec.path).exists():
+        return f"\nreal phone walk: {spec.path} is absent, so the demo cannot try one (see docs/real-walks.md)"
     if not quiet:
-        print(f"\nreading the real phone walks of {DataSpec.parse(data).path} ({walk or 'every walk'})", flush=True)
+        print(f"\nreading the real phone walks of {spec.path} ({walk or 'every walk'})", flush=True)
     try:
         rows = score_walks(run, data, [walk] if walk else None, heading_fusion_s=hold, quiet=quiet)
     except CkanioError as e:
         return f"\nreal phone walk: not tried ({e})"
-    lines = [f"\nreal phone walks ({DataSpec.parse(data).path}; never trained on): the distance walked / the true one and "
+    lines = [f"\nreal phone walks ({spec.path}; never trained on): the distance walked / the true one and "
              f"the ATE after the best yaw, of the model's own directions and of its speeds along the phone's heading "
              f"(--heading-fusion {hold_name(hold)})"]
     for r in rows:
@@ -107,7 +108,7 @@ def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HO
                      f"{m['path_ratio']:.2f} x the distance, ATE {m['ate_yaw_aligned_m']:.1f} m; along the phone's "
                      f"heading {f['path_ratio']:.2f} x, {f['ate_yaw_aligned_m']:.1f} m "
                      f"(standing still: {z['ate_yaw_aligned_m']:.1f} m)")
-    out = f"{run}-{DataSpec.parse(data).kind}-fused{hold_name(hold)}"
+    out = f"{run}-{spec.kind}-fused{hold_name(hold)}"
     lines.append(f"to look at them: workbench infer {run} --data {data} --heading-fusion {hold_name(hold)} --out {out} "
                  f"&& workbench view {out}")
     return "\n".join(lines)
