@@ -216,7 +216,7 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                 print(f"{name} / {world} s{seed}: " + ", ".join(f"{w} {r['path_ratio']:.2f}"
                                                                 for w, r in walks[str(seed)].items()), flush=True)
             row = {"walks": seed_mean(walks), "seconds": time.monotonic() - t0,
-                   "synthetic_test": {k: float(np.mean([m[k] for m in synth.values()])) for k in synth["0"]}}
+                   "synthetic_test": {k: float(np.mean([m[k] for m in synth.values()])) for k in next(iter(synth.values()))}}
             if len(walks) > 1:
                 row["seeds"] = walks
             if lr is not None:
@@ -228,7 +228,7 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
             if fused_walks:
                 results[f"{fused_name} / synthetic {world}"] = {
                     "walks": seed_mean(fused_walks), "heading_fusion_s": fusion, "synthetic_test": {
-                        k: float(np.mean([m[k] for m in fused_synth.values()])) for k in fused_synth["0"]},
+                        k: float(np.mean([m[k] for m in fused_synth.values()])) for k in next(iter(fused_synth.values()))},
                     **({"seeds": fused_walks} if len(fused_walks) > 1 else {})}
             for label, rows in ((f"{name} / synthetic {world}", compass_walks),
                                 (f"{fused_name} / synthetic {world}", compass_fused)):

@@ -215,6 +215,9 @@ def check_request(cfg: ExperimentConfig, run_dir: Path, resume: bool = False):
     Returns the request with the model's window history filled in, the model, its args, its info and,
     on resume, the run's recorded config."""
     info = model_info(cfg.model)
+    if info.built_from_runs:
+        raise UsageError(f"model {cfg.model} is built from trained runs, not trained: "
+                         "workbench ensemble RUN RUN ... --out DIR")
     check_windows(cfg.windows)
     check_train(cfg.train, info)
     model, args = build_model(cfg)

@@ -4,6 +4,7 @@ Importing this package registers every built-in model."""
 
 from ckanio.models import (  # noqa: F401  (registration)
     ckanio,
+    ensemble,
     imunet,
     pdr,
     rnin,

@@ -54,6 +54,9 @@ class ModelInfo:
     """What the model reads: "imu" (world-frame gyro and acc, 6 channels); "forward_axis" adds the device's y
     axis in the world frame (3 more channels, ``WindowConfig.forward_axis``); "rate": the factory takes the
     run's sample rate as ``rate_hz``."""
+    built_from_runs: bool = False
+    """Built from trained runs, never trained itself (the seed ensemble, ckanio/models/ensemble.py): ``list_models()``
+    leaves it out, so training, the matrix and the per-model tests see only trainable models."""
 
 
 _REGISTRY: dict[str, ModelInfo] = {}
@@ -63,7 +66,8 @@ def register_model(name: str, *, display: str | None = None, group: str = "extra
                    outputs: tuple[str, ...] = ("velocity",), losses: tuple[str, ...] = ("mse",),
                    protocols: tuple[str, ...] = ("window",), cost_rank: int = 50,
                    original_protocol: dict | None = None, table_order: int = 1000,
-                   inputs: tuple[str, ...] = ("imu",)) -> Callable[[Callable[..., nn.Module]], Callable[..., nn.Module]]:
+                   inputs: tuple[str, ...] = ("imu",),
+                   built_from_runs: bool = False) -> Callable[[Callable[..., nn.Module]], Callable[..., nn.Module]]:
     if group not in GROUPS:
         raise ValueError(f"model '{name}': group must be one of {GROUPS}")
     if "nll" in losses and "sigma" not in outputs:
@@ -76,7 +80,7 @@ def register_model(name: str, *, display: str | None = None, group: str = "extra
             raise ValueError(f"model '{name}' is already registered")
         _REGISTRY[name] = ModelInfo(name, factory, display or name, group, tuple(outputs), tuple(losses),
                                     tuple(protocols), cost_rank, dict(original_protocol or {}), table_order,
-                                    tuple(inputs))
+                                    tuple(inputs), built_from_runs)
         return factory
     return deco
 
@@ -142,9 +146,11 @@ def create_model(name: str, **kwargs) -> nn.Module:
     return model
 
 
-def list_models(group: str | None = None) -> list[str]:
-    """Registered names (of one group), in Table 1's row order."""
-    infos = [i for i in _REGISTRY.values() if group is None or i.group == group]
+def list_models(group: str | None = None, built_from_runs: bool = False) -> list[str]:
+    """Registered trainable names (of one group), in Table 1's row order; ``built_from_runs`` adds the models built
+    from trained runs (the seed ensemble)."""
+    infos = [i for i in _REGISTRY.values()
+             if (group is None or i.group == group) and (built_from_runs or not i.built_from_runs)]
     return [i.name for i in sorted(infos, key=lambda i: (i.table_order, i.name))]
 
 

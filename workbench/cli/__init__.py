@@ -13,6 +13,7 @@ dataclass (its fields are its options, their docstrings the help) whose ``__call
     workbench compare PATH [PATH ...]           methods on the same test walks, paired intervals
     workbench export RUN --format tum|csv|onnx  trajectories for evo, or the model for ONNX Runtime
     workbench infer RUN --data|--stream ...     trajectories from new IMU data
+    workbench ensemble RUN RUN ... --out DIR    a seed ensemble of trained runs, as a run folder
     workbench analyze RUN [RUN ...]             why runs drift (HTML report)
     workbench inspect RUN [--symbolic] [--prune]  inside the KAN
     torchrun --nproc_per_node N -m workbench train ...   training across processes
@@ -36,13 +37,13 @@ from workbench.cli.analyze import AnalyzeArgs
 from workbench.cli.data import DataArgs
 from workbench.cli.kan import InspectArgs
 from workbench.cli.matrix import CompareArgs, ReproduceArgs, TableArgs
-from workbench.cli.runs import EvalArgs, ExportArgs, InferArgs, RecordArgs, ViewArgs
+from workbench.cli.runs import EnsembleArgs, EvalArgs, ExportArgs, InferArgs, RecordArgs, ViewArgs
 from workbench.cli.train import DemoArgs, TrainArgs
 
 COMMANDS: dict[str, type] = {
     "demo": DemoArgs, "train": TrainArgs, "eval": EvalArgs, "record": RecordArgs, "view": ViewArgs, "data": DataArgs,
     "reproduce": ReproduceArgs, "table": TableArgs, "compare": CompareArgs, "export": ExportArgs, "infer": InferArgs,
-    "analyze": AnalyzeArgs, "inspect": InspectArgs,
+    "analyze": AnalyzeArgs, "inspect": InspectArgs, "ensemble": EnsembleArgs,
 }
 PRESET_COMMANDS = ("train", "demo", "reproduce")
 """The commands generated from the config dataclasses, whose defaults a ``--preset`` chooses."""

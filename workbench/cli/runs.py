@@ -227,3 +227,27 @@ class InferArgs:
         print(f"\nrun folder: {out} ({summary['backend']}, {summary['inference_seconds']:.1f} s); "
               f"open it with: workbench view {out}")
         return 0
+
+
+@dataclass
+class EnsembleArgs:
+    """Build a seed ensemble from trained runs of one method (their configurations differ in the seed only): a run
+    folder whose model gives the members' mean velocity (ckanio/models/ensemble.py), scored on their test split, that
+    infer, eval, view, record, analyze and compare read like any run."""
+    runs: tyro.conf.Positional[Annotated[tuple[Path, ...], tyro.conf.arg(metavar="RUN RUN [RUN ...]")]]
+    """Trained run folders, seeds of one method."""
+    out: Path | None = None
+    """Output folder (new or empty); default sessions/<time>-ensemble-<first run's name>."""
+    quiet: bool = False
+    """No progress output."""
+
+    def __call__(self) -> int:
+        from ckanio.engine.ensemble import build_ensemble
+        from workbench.reports.tables import format_run
+
+        out = self.out or DEFAULT_SESSIONS / f"{time.strftime('%Y%m%d-%H%M%S')}-ensemble-{self.runs[0].name}"
+        build_ensemble(list(self.runs), out, quiet=self.quiet)
+        print(format_run(out))
+        print(f"\nrun folder: {out} (a seed ensemble of {len(self.runs)} runs); on new walks: "
+              f"workbench infer {out} --data KIND:PATH; open it with: workbench view {out}")
+        return 0
