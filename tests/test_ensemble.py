@@ -164,6 +164,18 @@ def test_infer_and_the_viewer_read_it_as_a_run(ensemble_run, tiny_dataset, tmp_p
     here, there = read_predictions(out), read_predictions(ensemble_run)
     for name in test:                                     # the same walks through infer: the same velocities
         np.testing.assert_allclose(here[name]["v_pred"], there[name]["v_pred"], atol=1e-5)
+    import csv
+
+    from ckanio.data.dataset import load_dataset
+    from ckanio.deploy.infer import infer_stream
+    seq = next(s for s in load_dataset(f"ronin:{tiny_dataset}") if s.name == test[0])
+    stream = tmp_path / "stream.csv"                      # the stream's windows are the batch's (the run's stride)
+    infer_stream(ensemble_run, ((seq.t[i], seq.gyro[i], seq.acc[i], seq.q_world_device[i]) for i in range(seq.n)),
+                 stream, "torch", quiet=True)
+    v = np.array([[float(r["vx"]), float(r["vy"])] for r in csv.DictReader(stream.open())])
+    batch = there[test[0]]["v_pred"]
+    assert len(v) >= len(batch) > 3
+    np.testing.assert_allclose(v[:len(batch)], batch, atol=1e-4)
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         session = WorkbenchSession(ViewerData([ensemble_run]), server.gui, server.scene)
