@@ -14,8 +14,10 @@ form of the mean (the members' mean speed along the phone's heading, from their 
 not of the velocity vectors). Then, walks x replicates (ckanio/study/stats.py: seeds paired where the counts agree,
 else walks paired and seeds apart): the ensemble against PDR, standing still, one model and the speeds' mean; the
 speeds' mean against one model (the ensemble's gain without its shorter vectors); and on the members' synthetic test
-walks (each walk's ATE) the ensemble against one model. A replicate is 'below' a method of other seed counts where it
-is below that method's mean over its seeds on the walk. Prints progress; a few minutes per ensemble.
+walks (each walk's ATE) the ensemble against one model; ``--against NAME FOLDER...`` adds another method's inference
+folders (its seeds), compared with the ensemble on the same walks, seeds apart. A replicate is 'below' a method of
+other seed counts where it is below that method's mean over its seeds on the walk. Prints progress; a few minutes
+per ensemble.
 """
 
 from __future__ import annotations
@@ -101,12 +103,12 @@ def grid(rows: list[dict], walks: list[str], key: str) -> np.ndarray:
     return np.array([[r[w][key] for w in walks] for r in rows])
 
 
-def compare(name: str, a: np.ndarray, b: np.ndarray) -> dict:
+def compare(name: str, a: np.ndarray, b: np.ndarray, pair_seeds: bool = True) -> dict:
     """a / b over walks x seeds; a deterministic b of one row (PDR, standing still) repeated over a's seeds, as
-    benchmarks/sim_to_real_report.py does."""
+    benchmarks/sim_to_real_report.py does; ``pair_seeds=False`` for two methods whose seeds have nothing in common."""
     from ckanio.study.stats import paired_ratio
     b = np.repeat(b, len(a), 0) if len(b) == 1 else b
-    c = paired_ratio(a, b)
+    c = paired_ratio(a, b, pair_seeds=pair_seeds)
     return {"comparison": name, "ratio": c.ratio, "ci_low": c.ci_low, "ci_high": c.ci_high, "verdict": c.verdict,
             "n_walks": c.n_walks, "n_seeds": [c.n_seeds_a, c.n_seeds_b], "seeds_paired": bool(c.paired_seeds),
             "below_on_every_walk_and_replicate": bool((a < (b.mean(0) if len(b) != len(a) else b)).all())}
@@ -119,14 +121,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--pdr", type=Path, required=True, help="PDR along the twist: its inference folder on the walks")
     p.add_argument("--data", default="oxiod:../shared/data/oxiod_handheld")
     p.add_argument("--work", type=Path, required=True, help="where the ensembles go")
+    p.add_argument("--against", nargs="+", action="append", default=[], metavar=("NAME", "FOLDER"),
+                   help="another method: its name, then its inference folders on the walks (one per seed), compared "
+                        "with the ensemble on the same walks, seeds apart")
     p.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "seed_ensemble.json")
     a = p.parse_args(argv)
     if a.size < 2 or len(a.members) < 2 * a.size or len(a.members) % a.size:
-        print(f"--members must be a multiple (at least 2) of --size {a.size}, got {len(a.members)}; nothing was written",
-              file=sys.stderr)
+        print(f"--members must be a multiple (at least 2) of --size {a.size}, got {len(a.members)}; "
+              "nothing was written", file=sys.stderr)
         return 2
+    folders = [str(a.pdr), *(f for m in a.against for f in m[1:])]
     bad = [str(m) for m in a.members if not (m / "checkpoint.pt").is_file()] + \
-          ([str(a.pdr)] if not (a.pdr / "metrics.csv").is_file() else [])
+          [f for f in folders if not (Path(f) / "metrics.csv").is_file()] + [m[0] for m in a.against if len(m) < 2]
     if bad:
         print(f"not a trained run / an inference folder: {', '.join(bad)}; nothing was written", file=sys.stderr)
         return 2
@@ -145,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
         means.append(speed_mean(single_folders[g * a.size:(g + 1) * a.size]))
         synthetic.append(synthetic_ate(run))
         print(f"ensemble [{g}] of {', '.join(m.name for m in members)}: " + ", ".join(
-            f"{w} {r['path_ratio']:.2f} / {r['ate_yaw_aligned_m']:.2f} m" for w, r in ensembles[-1].items()), flush=True)
+            f"{w} {r['path_ratio']:.2f} / {r['ate_yaw_aligned_m']:.2f} m" for w, r in ensembles[-1].items()),
+            flush=True)
     pdr = walk_metrics(a.pdr)
     walks = sorted(set.intersection(*(set(r) for r in [*ensembles, *singles, pdr])))
     ate = "ate_yaw_aligned_m"
@@ -167,15 +174,18 @@ def main(argv: list[str] | None = None) -> int:
             "pdr along the twist": {"walks": pdr},
         },
         "walks_summary": {w: {
-            "ensemble_ate_m": float(e[:, i].mean()), "ensemble_ate_range_m": [float(e[:, i].min()), float(e[:, i].max())],
+            "ensemble_ate_m": float(e[:, i].mean()),
+            "ensemble_ate_range_m": [float(e[:, i].min()), float(e[:, i].max())],
             "ensemble_path_ratio_range": [min(r[w]["path_ratio"] for r in ensembles),
                                           max(r[w]["path_ratio"] for r in ensembles)],
             "members_minus_ensemble_path_ratio_range": [min(shorter[w]), max(shorter[w])],
-            "one_model_ate_m": float(s[:, i].mean()), "one_model_ate_range_m": [float(s[:, i].min()), float(s[:, i].max())],
+            "one_model_ate_m": float(s[:, i].mean()),
+            "one_model_ate_range_m": [float(s[:, i].min()), float(s[:, i].max())],
             "speed_mean_ate_m": float(m[:, i].mean()),
             "replicates_above_pdr": int((e[:, i] > pdr[w][ate]).sum()),
             "one_model_seeds_above_pdr": int((s[:, i] > pdr[w][ate]).sum()),
-            "pdr_ate_m": pdr[w][ate], "pdr_path_ratio": pdr[w]["path_ratio"], "standing_still_ate_m": float(still[0, i]),
+            "pdr_ate_m": pdr[w][ate], "pdr_path_ratio": pdr[w]["path_ratio"],
+            "standing_still_ate_m": float(still[0, i]),
         } for i, w in enumerate(walks)},
         "comparisons": [
             compare(f"ensemble of {a.size} / PDR along the twist", e, grid([pdr], walks, ate)),
@@ -187,6 +197,13 @@ def main(argv: list[str] | None = None) -> int:
                     single_synth),
         ],
     }
+    for name, *others in a.against:
+        rows = [walk_metrics(Path(f)) for f in others]
+        result["methods"][name] = {"folders": others, "seeds": rows,
+                                   "walks": {w: {k: float(np.mean([r[w][k] for r in rows])) for k in KEYS}
+                                             for w in walks}}
+        result["comparisons"].append(compare(f"ensemble of {a.size} / {name}", e, grid(rows, walks, ate),
+                                             pair_seeds=False))
     for c in result["comparisons"]:
         print(f"{c['comparison']}: {c['ratio']:.2f} [{c['ci_low']:.2f}, {c['ci_high']:.2f}] {c['verdict']}"
               f"{'; below on every walk and replicate' if c['below_on_every_walk_and_replicate'] else ''}")

@@ -204,8 +204,14 @@ def test_the_benchmark_builds_replicates_pairs_them_and_refuses_a_bad_grouping(s
     pdr = seed_ensemble.inferred(copies[0], data)          # any inference folder of the walks stands in for PDR here
     assert seed_ensemble.main(["--members", *map(str, members[:3]), "--size", "2", "--pdr", str(pdr), "--data", data,
                                "--work", str(work), "--out", str(out)]) == 2 and not out.exists()
+    assert seed_ensemble.main(["--members", *map(str, members[:2]), "--size", "2", "--pdr", str(pdr), "--data", data,
+                               "--work", str(work), "--out", str(out)]) == 2 and not out.exists()
     assert seed_ensemble.main(["--members", *map(str, members), "--size", "2", "--pdr", str(pdr), "--data", data,
-                               "--work", str(work), "--out", str(out)]) == 0
+                               "--work", str(work), "--against", "a stand-in", str(tmp_path / "nowhere"),
+                               "--out", str(out)]) == 2 and not out.exists()
+    assert seed_ensemble.main(["--members", *map(str, members), "--size", "2", "--pdr", str(pdr), "--data", data,
+                               "--work", str(work), "--against", "the copies alone", str(pdr), str(pdr),
+                               "--out", str(out)]) == 0
     r = json.loads(out.read_text())
     ens, one, means = (r["methods"][k] for k in ("ensemble of 2", "one model", "ensemble of 2, the speeds' mean"))
     first, second = ens["replicates"]
@@ -217,6 +223,10 @@ def test_the_benchmark_builds_replicates_pairs_them_and_refuses_a_bad_grouping(s
         assert means["replicates"][0][w]["path_ratio"] >= first[w]["path_ratio"] - 1e-9
         assert one["seeds"][0][w] == one["seeds"][2][w]     # a copy scores as its run
     names = [c["comparison"] for c in r["comparisons"]]
-    assert names[0] == "ensemble of 2 / PDR along the twist" and len(names) == 6
+    assert names[0] == "ensemble of 2 / PDR along the twist" and len(names) == 7
+    against = r["comparisons"][-1]                          # the same walks, the other method's seeds apart
+    assert against["comparison"] == "ensemble of 2 / the copies alone" and not against["seeds_paired"]
+    assert r["methods"]["the copies alone"]["walks"] == {w: {k: v for k, v in one["seeds"][2][w].items()
+                                                             if k != "standing_still_ate_m"} for w in r["walks"]}
     assert all(c["ci_low"] <= c["ratio"] <= c["ci_high"] for c in r["comparisons"])
     assert "matmul_peak_gflops" in json.dumps(r["machine"])

@@ -41,7 +41,8 @@ def check_members(runs: list[Path]) -> list[dict]:
         raise UsageError(f"an ensemble needs at least 2 runs, got {len(runs)}")
     resolved = [Path(r).resolve() for r in runs]
     if len(set(resolved)) < len(resolved):
-        raise UsageError("a run is named twice: " + ", ".join(str(r) for r in runs if resolved.count(Path(r).resolve()) > 1))
+        twice = [str(r) for r in runs if resolved.count(Path(r).resolve()) > 1]
+        raise UsageError(f"a run is named twice: {', '.join(twice)}")
     configs = [read_config(r) for r in runs]
     for run, config in zip(runs, configs):
         if config.get("inference"):
