@@ -230,3 +230,25 @@ def test_the_benchmark_builds_replicates_pairs_them_and_refuses_a_bad_grouping(s
                                                              if k != "standing_still_ate_m"} for w in r["walks"]}
     assert all(c["ci_low"] <= c["ratio"] <= c["ci_high"] for c in r["comparisons"])
     assert "matmul_peak_gflops" in json.dumps(r["machine"])
+
+
+def test_it_exports_to_onnx_and_runs_the_same():
+    pytest.importorskip("onnxruntime")
+    from ckanio.deploy.backends import Backend
+    from ckanio.deploy.onnx_export import onnx_bytes
+    ens = create_model("ensemble", members=members(2, head="polar")).eval()
+    b = Backend(ens, "onnxruntime", onnx_model=onnx_bytes(ens, 200))
+    x = torch.randn(8, 6, 200)
+    with torch.no_grad():
+        torch.testing.assert_close(b(x), ens(x), rtol=1e-4, atol=1e-5)
+
+
+def test_record_analyze_and_compare_read_it(ensemble_run, seed_runs, tmp_path, capsys):
+    from workbench.cli import main
+    assert main(["record", str(ensemble_run), "--out", str(tmp_path / "ens.rrd")]) == 0
+    assert (tmp_path / "ens.rrd").read_bytes()[:3] == b"RRF"
+    assert main(["analyze", str(ensemble_run), "--out", str(tmp_path / "why")]) == 0
+    assert "ensemble" in (tmp_path / "why" / "summary.md").read_text()
+    capsys.readouterr()
+    assert main(["compare", str(ensemble_run), *map(str, seed_runs)]) == 0
+    assert "ensemble" in capsys.readouterr().out

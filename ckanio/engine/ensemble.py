@@ -10,7 +10,7 @@ model twice). ``out`` holds
   "args"} per member]}, "n_parameters": their sum}) and an ``ensemble`` block naming each member's run, seed, best
   epoch and validation loss;
 - checkpoint.pt: the members' best checkpoints in one state dict (``members.<m>.``), so ``load_model`` rebuilds it
-  and ``workbench infer``, ``eval``, ``view``, ``record``, ``analyze`` and ``compare`` read it as a run;
+  and ``workbench infer``, ``eval``, ``export``, ``view``, ``record``, ``analyze`` and ``compare`` read it as a run;
 - metrics.csv / metrics.json / predictions.h5: the ensemble on the members' test split, as training's evaluation.
 
 No history.csv, health.h5 or snapshots: it was never trained. Written into a hidden sibling folder and renamed into

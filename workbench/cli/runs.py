@@ -233,7 +233,7 @@ class InferArgs:
 class EnsembleArgs:
     """Build a seed ensemble from trained runs of one method (their configurations differ in the seed only): a run
     folder whose model gives the members' mean velocity (ckanio/models/ensemble.py), scored on their test split, that
-    infer, eval, view, record, analyze and compare read like any run."""
+    infer, eval, export, view, record, analyze and compare read like any run."""
     runs: tyro.conf.Positional[Annotated[tuple[Path, ...], tyro.conf.arg(metavar="RUN RUN [RUN ...]")]]
     """Trained run folders, seeds of one method."""
     out: Path | None = None
