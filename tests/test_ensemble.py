@@ -128,6 +128,11 @@ def test_runs_that_are_not_seeds_of_one_method_are_refused_and_nothing_is_writte
     (inferred / "config.json").write_text(json.dumps({**cfg, "inference": {"source_run": "x"}}))
     with pytest.raises(RunError, match="inference folder"):
         build_ensemble([tiny_run, inferred], out, quiet=True)
+    theirs = tmp_path / ".tmp-ens2"                       # a run of the user's under the hidden name: never removed
+    shutil.copytree(seed_runs[1], theirs)
+    with pytest.raises(OutputError, match="nothing was deleted"):
+        build_ensemble(seed_runs, tmp_path / "ens2", quiet=True)
+    assert (theirs / "checkpoint.pt").is_file() and not (tmp_path / "ens2").exists()
     out.mkdir()
     (out / "mine.txt").write_text("a user's file")
     with pytest.raises(OutputError):

@@ -13,8 +13,9 @@ model twice). ``out`` holds
   and ``workbench infer``, ``eval``, ``export``, ``view``, ``record``, ``analyze`` and ``compare`` read it as a run;
 - metrics.csv / metrics.json / predictions.h5: the ensemble on the members' test split, as training's evaluation.
 
-No history.csv, health.h5 or snapshots: it was never trained. Written into a hidden sibling folder and renamed into
-place, so a failure leaves nothing under ``out``.
+No history.csv, health.h5 or snapshots: it was never trained. Written into a hidden sibling folder (``.tmp-<name>``,
+marked "partial": only such a folder of ours is ever removed), marked a run and renamed into place at the end, so a
+failure leaves nothing under ``out``.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ import numpy as np
 from ckanio.models.ensemble import NAME
 from ckanio.models.registry import create_model
 from ckanio.storage.atomic import atomic_torch_save, atomic_write_json
-from ckanio.storage.ownership import check_output_dir, claim_dir, is_owned, remove_owned
+from ckanio.storage.ownership import check_output_dir, claim_dir, is_owned, relabel, remove_owned
 from ckanio.storage.run_folder import CHECKPOINT, CONFIG, load_checkpoint, read_config, run_data_identity
 from ckanio.study.identity import differing, method_settings
 from ckanio.utils.errors import OutputError, RunError, UsageError
@@ -97,16 +98,17 @@ def build_ensemble(runs: list[Path], out: Path, quiet: bool = False) -> dict:
               "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     val = [float(k["val_loss"]) for k in ckpts if k.get("val_loss") is not None]
     tmp = out.with_name(f".tmp-{out.name}")
-    remove_owned(tmp, "run")  # our own leftover of a build that died (anything else: refused)
+    remove_owned(tmp, "partial")  # our own leftover of a build that died (anything else: refused)
     try:
-        claim_dir(tmp, "run")
+        claim_dir(tmp, "partial")
         atomic_write_json(tmp / CONFIG, config)
         atomic_torch_save(tmp / CHECKPOINT, {"model": NAME, "model_args": {"members": members},
                                              "state_dict": model.state_dict(), "epoch": None,
                                              "val_loss": float(np.mean(val)) if val else float("nan")})
         summary = evaluate_run(tmp, quiet=quiet, into_run=True)
+        relabel(tmp, "partial", "run")
         os.replace(tmp, out)  # onto an empty folder too (checked above): rename(2) replaces an empty directory
     finally:
-        if is_owned(tmp, "run"):
-            remove_owned(tmp, "run")
+        if is_owned(tmp, "partial"):
+            remove_owned(tmp, "partial")
     return {**summary, "written_to": str(out)}
