@@ -14,7 +14,9 @@ form of the mean (the members' mean speed along the phone's heading, from their 
 not of the velocity vectors). Then, walks x replicates (ckanio/study/stats.py: seeds paired where the counts agree,
 else walks paired and seeds apart): the ensemble against PDR, standing still, one model and the speeds' mean; the
 speeds' mean against one model (the ensemble's gain without its shorter vectors); and on the members' synthetic test
-walks (each walk's ATE) the ensemble against one model; ``--against NAME FOLDER...`` adds another method's inference
+walks (each walk's ATE) the ensemble against one model. The size curve: each walk's ATE of every ensemble size from
+1 to all the members, averaged over their subsets (recomputed from the members' folders, checked against the
+ensembles built); ``--against NAME FOLDER...`` adds another method's inference
 folders (its seeds), compared with the ensemble on the same walks, seeds apart. A replicate is 'below' a method of
 other seed counts where it is below that method's mean over its seeds on the walk. Prints progress; a few minutes
 per ensemble.
@@ -90,6 +92,46 @@ def speed_mean(folders: list[Path]) -> dict[str, dict]:
         pos = np.stack([np.interp(r["t"], r["t_window"], knots[:, d]) for d in range(2)], 1)
         m = trajectory_metrics(pos, r["p_gt"], 200.0)
         out[w] = {k: float(m[k]) for k in KEYS}
+    return out
+
+
+def mean_of(preds: list[dict], idx: tuple[int, ...]) -> dict[str, float]:
+    """{walk: yaw-aligned ATE} of the members ``idx``'s mean velocity walked with one hold per walk, from their fused
+    folders' own velocities (``v_model``; the phone's heading from the first's): what their ensemble scores, without
+    building it (main checks it against the built ones)."""
+    from ckanio.eval.heading_fusion import fuse_heading, fused_phone_heading
+    out = {}
+    for w, r in preds[idx[0]].items():
+        psi = fused_phone_heading(r["v_pred"], r["heading_hold"])
+        v, _ = fuse_heading(np.mean([preds[i][w]["v_model"] for i in idx], 0), psi, r["t_window"], "walk")
+        out[w] = integrated_ate(r, v)
+    return out
+
+
+def integrated_ate(r: dict, v: np.ndarray) -> float:
+    """The yaw-aligned ATE of window velocities ``v`` integrated as ckanio/eval/integrate.py does, on walk ``r``."""
+    from ckanio.eval.metrics import trajectory_metrics
+    from ckanio.utils.arrays import cumulative_trapezoid
+    knots = r["p_gt"][0] + cumulative_trapezoid(v, r["t_window"])
+    pos = np.stack([np.interp(r["t"], r["t_window"], knots[:, d]) for d in range(2)], 1)
+    return float(trajectory_metrics(pos, r["p_gt"], 200.0)["ate_yaw_aligned_m"])
+
+
+def size_curve(folders: list[Path], walks: list[str], most: int = 30) -> dict:
+    """Per ensemble size k = 1..M: each walk's ATE averaged over the k-member subsets of the M members (every subset,
+    or ``most`` drawn with seed 0 where there are more)."""
+    import itertools
+
+    from ckanio.storage.run_folder import read_predictions
+    preds = [read_predictions(f) for f in folders]
+    rng, out = np.random.default_rng(0), {}
+    for k in range(1, len(folders) + 1):
+        subsets = list(itertools.combinations(range(len(folders)), k))
+        if len(subsets) > most:
+            subsets = [subsets[i] for i in sorted(rng.choice(len(subsets), most, replace=False))]
+        rows = [mean_of(preds, c) for c in subsets]
+        per_walk = {w: float(np.mean([r[w] for r in rows])) for w in walks}
+        out[str(k)] = {"subsets": len(subsets), "walks": per_walk, "mean_ate_m": float(np.mean(list(per_walk.values())))}
     return out
 
 
@@ -197,6 +239,15 @@ def main(argv: list[str] | None = None) -> int:
                     single_synth),
         ],
     }
+    from ckanio.storage.run_folder import read_predictions
+    preds = [read_predictions(f) for f in single_folders]
+    check = max(abs(mean_of(preds, tuple(range(g * a.size, (g + 1) * a.size)))[w] - ensembles[g][w][ate])
+                for g in range(len(groups)) for w in walks)
+    result["size_curve"] = {"sizes": size_curve(single_folders, walks), "pdr_mean_ate_m": float(np.mean(
+        [pdr[w][ate] for w in walks])), "recomputed_minus_built_max_m": check}
+    print("ATE by ensemble size (mean over walks and subsets): " + ", ".join(
+        f"{k}: {v['mean_ate_m']:.2f}" for k, v in result["size_curve"]["sizes"].items())
+          + f" (PDR {result['size_curve']['pdr_mean_ate_m']:.2f}; recomputed against built: {check:.1e} m)")
     for name, *others in a.against:
         rows = [walk_metrics(Path(f)) for f in others]
         result["methods"][name] = {"folders": others, "seeds": rows,

@@ -227,6 +227,12 @@ def test_the_benchmark_builds_replicates_pairs_them_and_refuses_a_bad_grouping(s
     for w in r["walks"]:                                    # the vectors' mean is never longer than the speeds' mean
         assert means["replicates"][0][w]["path_ratio"] >= first[w]["path_ratio"] - 1e-9
         assert one["seeds"][0][w] == one["seeds"][2][w]     # a copy scores as its run
+    curve = r["size_curve"]                                 # size 1 is one model; the curve recomputes the built ones
+    assert curve["recomputed_minus_built_max_m"] < 1e-6 and list(curve["sizes"]) == ["1", "2", "3", "4"]
+    for w in r["walks"]:
+        want = np.mean([one["seeds"][k][w]["ate_yaw_aligned_m"] for k in range(4)])
+        assert curve["sizes"]["1"]["walks"][w] == pytest.approx(want, abs=1e-6)
+    assert [curve["sizes"][k]["subsets"] for k in "1234"] == [4, 6, 4, 1]
     names = [c["comparison"] for c in r["comparisons"]]
     assert names[0] == "ensemble of 2 / PDR along the twist" and len(names) == 7
     against = r["comparisons"][-1]                          # the same walks, the other method's seeds apart
