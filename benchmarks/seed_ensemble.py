@@ -79,19 +79,13 @@ def ensemble_of(members: list[Path], work: Path) -> Path:
 def speed_mean(folders: list[Path]) -> dict[str, dict]:
     """The other form: per walk the members' mean speed along the phone's heading (each member's fused folder keeps its
     own velocities and hold; one hold per walk makes the ATE blind to the hold, so the first member's is used)."""
-    from ckanio.eval.metrics import trajectory_metrics
     from ckanio.storage.run_folder import read_predictions
-    from ckanio.utils.arrays import cumulative_trapezoid
     preds = [read_predictions(f) for f in folders]
     out = {}
     for w, r in preds[0].items():
         psi = np.arctan2(r["v_pred"][:, 1], r["v_pred"][:, 0])  # the phone's heading turned by the hold
         speed = np.mean([np.hypot(p[w]["v_model"][:, 0], p[w]["v_model"][:, 1]) for p in preds], 0)
-        knots = r["p_gt"][0] + cumulative_trapezoid(np.stack([speed * np.cos(psi), speed * np.sin(psi)], 1),
-                                                    r["t_window"])
-        pos = np.stack([np.interp(r["t"], r["t_window"], knots[:, d]) for d in range(2)], 1)
-        m = trajectory_metrics(pos, r["p_gt"], 200.0)
-        out[w] = {k: float(m[k]) for k in KEYS}
+        out[w] = integrated(r, np.stack([speed * np.cos(psi), speed * np.sin(psi)], 1))
     return out
 
 
@@ -104,17 +98,19 @@ def mean_of(preds: list[dict], idx: tuple[int, ...]) -> dict[str, float]:
     for w, r in preds[idx[0]].items():
         psi = fused_phone_heading(r["v_pred"], r["heading_hold"])
         v, _ = fuse_heading(np.mean([preds[i][w]["v_model"] for i in idx], 0), psi, r["t_window"], "walk")
-        out[w] = integrated_ate(r, v)
+        out[w] = integrated(r, v)["ate_yaw_aligned_m"]
     return out
 
 
-def integrated_ate(r: dict, v: np.ndarray) -> float:
-    """The yaw-aligned ATE of window velocities ``v`` integrated as ckanio/eval/integrate.py does, on walk ``r``."""
+def integrated(r: dict, v: np.ndarray) -> dict[str, float]:
+    """{path_ratio, ate_yaw_aligned_m} of window velocities ``v`` (K, 2) integrated as ckanio/eval/integrate.py does
+    (from the start, trapezoids on the window centres, interpolated to the frames) on walk ``r`` of predictions.h5."""
     from ckanio.eval.metrics import trajectory_metrics
     from ckanio.utils.arrays import cumulative_trapezoid
     knots = r["p_gt"][0] + cumulative_trapezoid(v, r["t_window"])
     pos = np.stack([np.interp(r["t"], r["t_window"], knots[:, d]) for d in range(2)], 1)
-    return float(trajectory_metrics(pos, r["p_gt"], 200.0)["ate_yaw_aligned_m"])
+    m = trajectory_metrics(pos, r["p_gt"], 200.0)
+    return {k: float(m[k]) for k in KEYS}
 
 
 def size_curve(folders: list[Path], walks: list[str], most: int = 30) -> dict:
