@@ -184,6 +184,7 @@ def test_infer_and_the_viewer_read_it_as_a_run(ensemble_run, tiny_dataset, tmp_p
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         session = WorkbenchSession(ViewerData([ensemble_run]), server.gui, server.scene)
+        assert session.data.runs[0].name == "ensemble of 2"  # its name in the legend and the tables
         layers = session.kan_graph.layer_dd.options     # every member's layers, each named by its member
         assert any(n.startswith("members.0.") for n in layers) and any(n.startswith("members.1.") for n in layers)
         session.close()

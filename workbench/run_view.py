@@ -40,6 +40,13 @@ X_RANGE = (-3.0, 3.0)
 """Input range of the activation curves: past |x| = 3, tanh(x) > 0.995 and every T_n is flat."""
 
 
+def run_label(config: dict) -> str:
+    """A run's name in the viewer and recordings: its model's, a seed ensemble's with its size ("ensemble of 3")."""
+    model = config["model"]
+    members = (model.get("args") or {}).get("members")
+    return f"{model['name']} of {len(members)}" if model["name"] == "ensemble" and members else model["name"]
+
+
 @dataclass
 class RunView:
     path: Path
@@ -84,7 +91,7 @@ class RunView:
             summary = read_json(source / "metrics.json")
         from ckanio.explain.health import read_health
         from ckanio.explain.kan.snapshots import read_snapshots
-        return RunView(path, name or config["model"]["name"], config, model, init, predictions, metrics, summary,
+        return RunView(path, name or run_label(config), config, model, init, predictions, metrics, summary,
                        read_snapshots(path), read_health(path), read_history(path), evaluation)
 
     @property
