@@ -38,9 +38,9 @@ FUSED = "-oxiod-fusedwalk"
 KEYS = ("path_ratio", "ate_yaw_aligned_m")
 
 
-def walk_metrics(folder: Path) -> dict[str, dict]:
-    """{walk: {path_ratio, ate_yaw_aligned_m, standing_still_ate_m}} of an inference folder (its metrics.csv; standing
-    still from its predictions: the start held)."""
+def scored(folder: Path) -> tuple[dict[str, dict], dict[str, dict]]:
+    """An inference folder read once: ({walk: {path_ratio, ate_yaw_aligned_m, standing_still_ate_m}} from its
+    metrics.csv, standing still from its predictions (the start held); its predictions.h5)."""
     from ckanio.eval.metrics import trajectory_metrics
     from ckanio.storage.run_folder import read_metrics, read_predictions
     preds = read_predictions(folder)
@@ -49,7 +49,7 @@ def walk_metrics(folder: Path) -> dict[str, dict]:
         gt = preds[row["sequence"]]["p_gt"]
         still = trajectory_metrics(np.repeat(gt[:1], len(gt), 0), gt, 200.0)["ate_yaw_aligned_m"]
         out[row["sequence"]] = {**{k: float(row[k]) for k in KEYS}, "standing_still_ate_m": float(still)}
-    return out
+    return out, preds
 
 
 def inferred(run: Path, data: str) -> Path:
@@ -76,20 +76,18 @@ def ensemble_of(members: list[Path], work: Path) -> Path:
     return out
 
 
-def speed_mean(folders: list[Path]) -> dict[str, dict]:
+def speed_mean(preds: list[dict], window: int) -> dict[str, dict]:
     """The other form: per walk the members' mean speed along the phone's heading (each member's fused folder keeps its
     own velocities and hold; one hold per walk makes the ATE blind to the hold, so the first member's is used)."""
-    from ckanio.storage.run_folder import read_predictions
-    preds = [read_predictions(f) for f in folders]
     out = {}
     for w, r in preds[0].items():
         psi = np.arctan2(r["v_pred"][:, 1], r["v_pred"][:, 0])  # the phone's heading turned by the hold
         speed = np.mean([np.hypot(p[w]["v_model"][:, 0], p[w]["v_model"][:, 1]) for p in preds], 0)
-        out[w] = integrated(r, np.stack([speed * np.cos(psi), speed * np.sin(psi)], 1))
+        out[w] = integrated(r, np.stack([speed * np.cos(psi), speed * np.sin(psi)], 1), window)
     return out
 
 
-def mean_of(preds: list[dict], idx: tuple[int, ...]) -> dict[str, float]:
+def mean_of(preds: list[dict], idx: tuple[int, ...], window: int) -> dict[str, float]:
     """{walk: yaw-aligned ATE} of the members ``idx``'s mean velocity walked with one hold per walk, from their fused
     folders' own velocities (``v_model``; the phone's heading from the first's): what their ensemble scores, without
     building it (main checks it against the built ones)."""
@@ -98,34 +96,30 @@ def mean_of(preds: list[dict], idx: tuple[int, ...]) -> dict[str, float]:
     for w, r in preds[idx[0]].items():
         psi = fused_phone_heading(r["v_pred"], r["heading_hold"])
         v, _ = fuse_heading(np.mean([preds[i][w]["v_model"] for i in idx], 0), psi, r["t_window"], "walk")
-        out[w] = integrated(r, v)["ate_yaw_aligned_m"]
+        out[w] = integrated(r, v, window)["ate_yaw_aligned_m"]
     return out
 
 
-def integrated(r: dict, v: np.ndarray) -> dict[str, float]:
-    """{path_ratio, ate_yaw_aligned_m} of window velocities ``v`` (K, 2) integrated as ckanio/eval/integrate.py does
-    (from the start, trapezoids on the window centres, interpolated to the frames) on walk ``r`` of predictions.h5."""
+def integrated(r: dict, v: np.ndarray, window: int) -> dict[str, float]:
+    """{path_ratio, ate_yaw_aligned_m} of window velocities ``v`` (K, 2) integrated by the evaluation's own
+    ckanio/eval/integrate.py on walk ``r`` of predictions.h5 (its every frame's time and window starts)."""
+    from ckanio.eval.integrate import integrate_velocity
     from ckanio.eval.metrics import trajectory_metrics
-    from ckanio.utils.arrays import cumulative_trapezoid
-    knots = r["p_gt"][0] + cumulative_trapezoid(v, r["t_window"])
-    pos = np.stack([np.interp(r["t"], r["t_window"], knots[:, d]) for d in range(2)], 1)
+    _, pos = integrate_velocity(r["t_features"], r["window_start"], window, v, r["p_gt"][0])
     m = trajectory_metrics(pos, r["p_gt"], 200.0)
     return {k: float(m[k]) for k in KEYS}
 
 
-def size_curve(folders: list[Path], walks: list[str], most: int = 30) -> dict:
-    """Per ensemble size k = 1..M: each walk's ATE averaged over the k-member subsets of the M members (every subset,
-    or ``most`` drawn with seed 0 where there are more)."""
+def size_curve(preds: list[dict], walks: list[str], window: int, most: int = 30) -> dict:
+    """Per ensemble size k = 1..M: each walk's ATE averaged over the k-member subsets of the M members (their
+    predictions ``preds``; every subset, or ``most`` drawn with seed 0 where there are more)."""
     import itertools
-
-    from ckanio.storage.run_folder import read_predictions
-    preds = [read_predictions(f) for f in folders]
     rng, out = np.random.default_rng(0), {}
-    for k in range(1, len(folders) + 1):
-        subsets = list(itertools.combinations(range(len(folders)), k))
+    for k in range(1, len(preds) + 1):
+        subsets = list(itertools.combinations(range(len(preds)), k))
         if len(subsets) > most:
             subsets = [subsets[i] for i in sorted(rng.choice(len(subsets), most, replace=False))]
-        rows = [mean_of(preds, c) for c in subsets]
+        rows = [mean_of(preds, c, window) for c in subsets]
         per_walk = {w: float(np.mean([r[w] for r in rows])) for w in walks}
         out[str(k)] = {"subsets": len(subsets), "walks": per_walk, "mean_ate_m": float(np.mean(list(per_walk.values())))}
     return out
@@ -175,23 +169,27 @@ def main(argv: list[str] | None = None) -> int:
         print(f"not a trained run / an inference folder: {', '.join(bad)}; nothing was written", file=sys.stderr)
         return 2
     groups = [a.members[i:i + a.size] for i in range(0, len(a.members), a.size)]
-    singles, single_folders = [], []
+    singles, single_folders, preds = [], [], []
     for k, m in enumerate(a.members):
         single_folders.append(inferred(m, a.data))
-        singles.append(walk_metrics(single_folders[-1]))
+        rows, walk_preds = scored(single_folders[-1])
+        singles.append(rows)
+        preds.append(walk_preds)
         print(f"one model [{k}] {m.name}: " + ", ".join(f"{w} {r['path_ratio']:.2f} / {r['ate_yaw_aligned_m']:.2f} m"
                                                         for w, r in singles[-1].items()), flush=True)
+    from ckanio.storage.run_folder import read_config
+    window = int(read_config(single_folders[0])["windows"]["window"])   # one method's: every member's
     ensembles, folders, means, synthetic = [], [], [], []
     for g, members in enumerate(groups):
         run = ensemble_of(members, a.work)
         folders.append(inferred(run, a.data))
-        ensembles.append(walk_metrics(folders[-1]))
-        means.append(speed_mean(single_folders[g * a.size:(g + 1) * a.size]))
+        ensembles.append(scored(folders[-1])[0])
+        means.append(speed_mean(preds[g * a.size:(g + 1) * a.size], window))
         synthetic.append(synthetic_ate(run))
         print(f"ensemble [{g}] of {', '.join(m.name for m in members)}: " + ", ".join(
             f"{w} {r['path_ratio']:.2f} / {r['ate_yaw_aligned_m']:.2f} m" for w, r in ensembles[-1].items()),
             flush=True)
-    pdr = walk_metrics(a.pdr)
+    pdr = scored(a.pdr)[0]
     walks = sorted(set.intersection(*(set(r) for r in [*ensembles, *singles, pdr])))
     ate = "ate_yaw_aligned_m"
     shorter = {w: [float(np.mean([singles[g * a.size + k][w]["path_ratio"] for k in range(a.size)])
@@ -235,17 +233,15 @@ def main(argv: list[str] | None = None) -> int:
                     single_synth),
         ],
     }
-    from ckanio.storage.run_folder import read_predictions
-    preds = [read_predictions(f) for f in single_folders]
-    check = max(abs(mean_of(preds, tuple(range(g * a.size, (g + 1) * a.size)))[w] - ensembles[g][w][ate])
+    check = max(abs(mean_of(preds, tuple(range(g * a.size, (g + 1) * a.size)), window)[w] - ensembles[g][w][ate])
                 for g in range(len(groups)) for w in walks)
-    result["size_curve"] = {"sizes": size_curve(single_folders, walks), "pdr_mean_ate_m": float(np.mean(
+    result["size_curve"] = {"sizes": size_curve(preds, walks, window), "pdr_mean_ate_m": float(np.mean(
         [pdr[w][ate] for w in walks])), "recomputed_minus_built_max_m": check}
     print("ATE by ensemble size (mean over walks and subsets): " + ", ".join(
         f"{k}: {v['mean_ate_m']:.2f}" for k, v in result["size_curve"]["sizes"].items())
           + f" (PDR {result['size_curve']['pdr_mean_ate_m']:.2f}; recomputed against built: {check:.1e} m)")
     for name, *others in a.against:
-        rows = [walk_metrics(Path(f)) for f in others]
+        rows = [scored(Path(f))[0] for f in others]
         result["methods"][name] = {"folders": others, "seeds": rows,
                                    "walks": {w: {k: float(np.mean([r[w][k] for r in rows])) for k in KEYS}
                                              for w in walks}}

@@ -19,6 +19,7 @@ import torch
 
 from ckanio.eval.metrics import pde_curve, position_error
 from ckanio.explain.attribution import model_input
+from ckanio.models.ensemble import NAME as ENSEMBLE
 from ckanio.models.layers.chebykan import ChebyKANConv1d, chebyshev_basis
 from ckanio.storage.run_folder import (
     CHECKPOINT,
@@ -44,7 +45,7 @@ def run_label(config: dict) -> str:
     """A run's name in the viewer and recordings: its model's, a seed ensemble's with its size ("ensemble of 3")."""
     model = config["model"]
     members = (model.get("args") or {}).get("members")
-    return f"{model['name']} of {len(members)}" if model["name"] == "ensemble" and members else model["name"]
+    return f"{model['name']} of {len(members)}" if model["name"] == ENSEMBLE and members else model["name"]
 
 
 @dataclass

@@ -26,11 +26,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ckanio.models.ensemble import NAME
-from ckanio.models.registry import create_model
+from ckanio.models.ensemble import NAME, EnsembleModel
 from ckanio.storage.atomic import atomic_torch_save, atomic_write_json
 from ckanio.storage.ownership import check_output_dir, claim_dir, is_owned, relabel, remove_owned
-from ckanio.storage.run_folder import CHECKPOINT, CONFIG, load_checkpoint, read_config, run_data_identity
+from ckanio.storage.run_folder import (
+    CHECKPOINT,
+    CONFIG,
+    load_checkpoint,
+    model_from_checkpoint,
+    read_config,
+    run_data_identity,
+)
 from ckanio.study.identity import differing, method_settings
 from ckanio.utils.errors import OutputError, RunError, UsageError
 from ckanio.utils.progress import log
@@ -51,6 +57,7 @@ def check_members(runs: list[Path]) -> list[dict]:
         if config["model"]["name"] == NAME:
             raise RunError(run, "is an ensemble already; name its members instead")
     settings = [method_settings(c) for c in configs]
+    identity = run_data_identity(runs[0], configs[0])
     for i, s in enumerate(settings[1:], 1):
         diff = differing([settings[0], s])
         if diff:
@@ -59,7 +66,7 @@ def check_members(runs: list[Path]) -> list[dict]:
         if configs[i]["data"]["split"] != configs[0]["data"]["split"]:
             raise RunError(runs[i], f"has another split of its data than {runs[0]}: the ensemble's test walks "
                                     "must be every member's")
-        if run_data_identity(runs[i], configs[i]) != run_data_identity(runs[0], configs[0]):
+        if run_data_identity(runs[i], configs[i]) != identity:
             raise RunError(runs[i], f"was trained on other data than {runs[0]}")
     seeds = [c["seed"] for c in configs]
     twice = sorted({s for s in seeds if seeds.count(s) > 1})
@@ -81,14 +88,8 @@ def build_ensemble(runs: list[Path], out: Path, quiet: bool = False) -> dict:
         raise OutputError(out, "is not empty; an ensemble is written into a new or empty folder")
     configs = check_members(runs)
     ckpts = [load_checkpoint(r / CHECKPOINT) for r in runs]
+    model = EnsembleModel([model_from_checkpoint(c, r / CHECKPOINT) for c, r in zip(ckpts, runs)])
     members = [{"name": c["model"], "args": c["model_args"]} for c in ckpts]
-    model = create_model(NAME, members=members)
-    state = {f"members.{i}.{k}": v for i, c in enumerate(ckpts) for k, v in c["state_dict"].items()}
-    try:
-        model.load_state_dict(state)
-    except RuntimeError as e:
-        raise RunError(runs[0], f"its members' checkpoints do not rebuild the ensemble ({str(e).splitlines()[0]})") \
-            from None
     n_parameters = int(sum(p.numel() for p in model.parameters()))
     log(f"ensemble of {len(runs)} runs (seeds {', '.join(str(c['seed']) for c in configs)}): "
         f"{n_parameters:,} parameters", quiet)
