@@ -2,7 +2,7 @@
 realism` of the demo's world (30 walks of 120 s, seed 0) written by every generator version, beside the real walks,
 into benchmarks/realism.json (every distance of ckanio/data/realism.py, per version, and the summaries).
 
-    python benchmarks/realism.py [--versions 1 2 3]      # about a minute on 2 cores; needs ../shared/data/oxiod_handheld
+    python benchmarks/realism.py [--versions 1 2 3] [--out F]      # about a minute on 2 cores; needs ../shared/data/oxiod_handheld
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ HERE = Path(__file__).resolve().parent
 REAL = HERE.parent.parent / "shared" / "data" / "oxiod_handheld"
 
 
-def main(versions: list[int]) -> dict:
+def main(versions: list[int], out_json: Path = HERE / "realism.json") -> dict:
     if not REAL.is_dir():
         raise SystemExit(f"no real walks at {REAL}: nothing to measure against")
     wb = [sys.executable, "-m", "workbench"]
@@ -41,14 +41,16 @@ def main(versions: list[int]) -> dict:
         summary = json.loads((out / "summary.json").read_text())
     res = {"real": str(REAL.name), "world": "30 walks of 120 s, seed 0 (the demo's)", "versions": versions,
            "distances": summary.pop("distances"), "summaries": summary}
-    (HERE / "realism.json").write_text(json.dumps(stamp(res), indent=2) + "\n")
+    out_json.write_text(json.dumps(stamp(res), indent=2) + "\n")
     return res
 
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--versions", type=int, nargs="+", default=[1, 2, 3])
-    r = main(p.parse_args().versions)
+    p.add_argument("--out", type=Path, default=HERE / "realism.json")
+    a = p.parse_args()
+    r = main(a.versions, a.out)
     for label, d in r["distances"].items():
         if label != "reference":
             print(label, {k: round(v, 3) if isinstance(v, float) else v for k, v in d.items()})

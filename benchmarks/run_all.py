@@ -93,6 +93,8 @@ SEPARATE = {
     "sim_to_real": "about 2 hours: models trained on synthetic walks scored on real phone walks",
     "speed_cues": "needs ../shared/data/oxiod_handheld; a minute: where the real walks' cadence and amplitude lie",
     "turn_slowing": "needs runs trained on a v6+ world; about 20 s a run: can a model read a walker's turn slowing",
+    "within_walk_cues": "needs ../shared/data/oxiod_handheld; about 30 s: what a walker's speed follows within a walk "
+                        "(the step's amplitude or the cadence), real and synthetic",
     "window_choice": "needs sim_to_real's runs at several --windows; about 15 s a run: a method's window, chosen "
                      "on unseen synthetic walks",
     "study_converged": "about 3 hours: the study to convergence",

@@ -50,8 +50,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import stamp  # noqa: E402  (the machine, measured in the same run)
 from sim_to_real_methods import (  # noqa: E402,F401  (what a method is: its options, label and run tag)
-    WRAPPER_ARGS, WRAPPER_TAGS, inference_tag, loss_args, loss_model, method_losses, window_arg, window_args,
-    window_label, window_tag)
+    WRAPPER_ARGS, WRAPPER_TAGS, inference_tag, loss_args, loss_model, method_losses, walk_amplitude_wrapper, window_arg,
+    window_args, window_label, window_tag, wrapper_args, wrapper_tag)
 from sim_to_real_report import comparisons, fusion_label, table  # noqa: E402,F401  (the JSON's comparisons, table)
 
 from ckanio.engine.execute import evaluation_name  # noqa: E402
@@ -181,10 +181,10 @@ def synthetic_runs(work: Path, models: list[str], worlds: list[str], losses: tup
                     + window_label(window))
             walks, rig_walks, fused_walks, synth, fused_synth, t0 = {}, {}, {}, {}, {}, time.monotonic()
             compass_walks, compass_fused = {}, {}
-            base = (f"{model}{WRAPPER_TAGS.get(wrapper, '')}-{world}" + ("" if loss == "mse" else f"-{loss}")
+            base = (f"{model}{wrapper_tag(wrapper)}-{world}" + ("" if loss == "mse" else f"-{loss}")
                     + walks_suffix(walks_n) + window_tag(window))
             args = ["--data", f"synthetic:{data}", "--model", loss_model(model, loss), "--preset", "demo",
-                    *loss_args(loss), *WRAPPER_ARGS.get(wrapper, ()), *window_args(window),
+                    *loss_args(loss), *wrapper_args(wrapper), *window_args(window),
                     *(["--val-windows", str(val_windows)] if val_windows else [])]
             # pdr: K in closed form, one short pass
             budget = ["--epochs", "1", "--windows-per-epoch", "2000"] if model == "pdr" else ["--epochs", str(epochs)]
@@ -294,6 +294,11 @@ def main() -> int:
     p.add_argument("--device-polar", nargs="*", default=[], help="models also run with head polar in the device's frame")
     p.add_argument("--amplitude-polar", nargs="*", default=[],
                    help="models also run with head polar on amplitude-normalised windows")
+    p.add_argument("--walk-amplitude-polar", nargs="*", default=[],
+                   help="models also run with head polar, the walker's own amplitude over 30 s taken out")
+    p.add_argument("--walk-amplitude-horizon", type=float, default=30.0,
+                   help="the horizon of --walk-amplitude-polar, s (30: rows \"walk amplitude+polar\"; else \"walk "
+                        "amplitude N s+polar\")")
     p.add_argument("--twist", nargs="*", default=[], help="pdr also run along the device's heading (heading twist)")
     p.add_argument("--heading-fusion", type=parse_hold, default=None,
                    help="also score every learned method with its speeds along the phone's heading (the hold's time "
@@ -332,7 +337,8 @@ def main() -> int:
                              tuple(a.framed), a.walks, a.epochs, tuple(a.tune_lr), a.val_windows, tuple(a.amplitude),
                              tuple(a.polar), tuple(a.framed_polar),
                              {"device": tuple(a.device), "device+polar": tuple(a.device_polar),
-                              "heading twist": tuple(a.twist), "amplitude+polar": tuple(a.amplitude_polar)},
+                              "heading twist": tuple(a.twist), "amplitude+polar": tuple(a.amplitude_polar),
+                              walk_amplitude_wrapper(a.walk_amplitude_horizon): tuple(a.walk_amplitude_polar)},
                              a.heading_fusion, a.compass, tuple(a.windows))
     if a.finetune:
         results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds), a.walks))

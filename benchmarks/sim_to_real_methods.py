@@ -22,17 +22,42 @@ POLAR_ARGS = ("--model-args", "head", "polar")
 """--polar MODEL: the model's velocity output split into a speed and a direction (ckanio/models/polar.py)."""
 DEVICE_ARGS = ("--model-args", "frame", "device")
 """--device MODEL: the model in the device's heading frame (ckanio/models/device_frame.py)."""
+WALK_AMPLITUDE_ARGS = ("--amplitude-horizon-s", "30")
+"""--walk-amplitude-polar MODEL: the walker's own amplitude over the last 30 s taken out of the input, its changes
+kept (ckanio/data/walk_amplitude.py: an input treatment, so a windows setting, not a model argument)."""
 WRAPPER_ARGS = {"frame": FRAME_ARGS, "amplitude": AMPLITUDE_ARGS, "polar": POLAR_ARGS,
                 "frame+polar": FRAME_ARGS + POLAR_ARGS[1:], "device": DEVICE_ARGS,
                 "device+polar": DEVICE_ARGS + POLAR_ARGS[1:], "heading twist": ("--model-args", "heading", "twist"),
-                "amplitude+polar": AMPLITUDE_ARGS + POLAR_ARGS[1:]}
+                "amplitude+polar": AMPLITUDE_ARGS + POLAR_ARGS[1:],
+                "walk amplitude+polar": POLAR_ARGS + WALK_AMPLITUDE_ARGS}
 WRAPPER_TAGS = {"frame": "-frame", "amplitude": "-amp", "polar": "-polar", "frame+polar": "-frame-polar",
                 "device": "-device", "device+polar": "-device-polar", "heading twist": "-twist",
-                "amplitude+polar": "-amp-polar"}
+                "amplitude+polar": "-amp-polar", "walk amplitude+polar": "-walkamp-polar"}
 """Run-folder tags: "ckanio-frame-v4", "ckanio-amp-v4-nll", "ckanio-polar-v4-speed-heading"; --framed-polar MODEL: the
 polar head inside the canonical frame; --device-polar MODEL: inside the device's heading frame; --twist pdr: PDR
 along the device's heading (its twist) instead of its y axis; --amplitude-polar MODEL: the polar head reading windows
-with the step amplitude taken out."""
+with the step amplitude taken out; --walk-amplitude-polar MODEL: the polar head reading the walker's own amplitude
+out of a 30-s horizon."""
+
+
+def walk_amplitude_wrapper(horizon_s: float) -> str:
+    """The wrapper key of the polar head with the walker's amplitude over ``horizon_s`` taken out: "walk
+    amplitude+polar" at DEFAULT (30 s, the first measured), "walk amplitude 120 s+polar" at another horizon."""
+    return "walk amplitude+polar" if horizon_s == 30 else f"walk amplitude {horizon_s:g} s+polar"
+
+
+def wrapper_args(wrapper: str | None) -> tuple[str, ...]:
+    """The train options of a wrapper key (WRAPPER_ARGS, or a walk amplitude at another horizon)."""
+    if wrapper and wrapper.startswith("walk amplitude ") and wrapper.endswith(" s+polar"):
+        return POLAR_ARGS + ("--amplitude-horizon-s", wrapper[len("walk amplitude "):-len(" s+polar")])
+    return WRAPPER_ARGS.get(wrapper, ())
+
+
+def wrapper_tag(wrapper: str | None) -> str:
+    """The run-folder tag of a wrapper key: "-walkamp120-polar" for the walk amplitude over 120 s."""
+    if wrapper and wrapper.startswith("walk amplitude ") and wrapper.endswith(" s+polar"):
+        return f"-walkamp{wrapper[len('walk amplitude '):-len(' s+polar')]}-polar"
+    return WRAPPER_TAGS.get(wrapper, "")
 
 
 def method_losses(model: str, wrapper: str | None, first: str, losses: tuple[str, ...]) -> tuple[str, ...]:

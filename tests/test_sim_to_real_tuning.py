@@ -129,6 +129,13 @@ def test_real_walks_are_inferred_once_per_orientation_and_fusion(tmp_path, monke
     assert len(calls) == 2
     # --amplitude-polar MODEL: the polar head reading amplitude-normalised windows
     assert sim_to_real.WRAPPER_ARGS["amplitude+polar"] == ("--model-args", "amplitude", "normalized", "head", "polar")
+    # --walk-amplitude-polar MODEL [--walk-amplitude-horizon S]: the walker's amplitude out, an input setting
+    w30, w120 = (sim_to_real.walk_amplitude_wrapper(h) for h in (30.0, 120.0))
+    assert (w30, sim_to_real.wrapper_tag(w30)) == ("walk amplitude+polar", "-walkamp-polar")
+    assert sim_to_real.wrapper_args(w30) == ("--model-args", "head", "polar", "--amplitude-horizon-s", "30")
+    assert (w120, sim_to_real.wrapper_tag(w120)) == ("walk amplitude 120 s+polar", "-walkamp120-polar")
+    assert sim_to_real.wrapper_args(w120)[-2:] == ("--amplitude-horizon-s", "120")
+    assert sim_to_real.wrapper_args("frame") == sim_to_real.WRAPPER_ARGS["frame"] and sim_to_real.wrapper_args(None) == ()
 
 
 def test_a_window_is_a_setting_of_the_method_with_its_own_rows_and_runs(tmp_path, monkeypatch):

@@ -30,8 +30,8 @@ def test_a_version_1_dict_gets_version_1s_noise_not_todays():
     assert cfg.version == 1 and cfg.noise.gyro_noise_rad_s == 0.004 and cfg.noise.acc_noise_m_s2 == 0.04
     assert cfg.noise.vibration_acc_m_s2 == 0.0 and cfg.noise.vibration_gyro_rad_s == 0.0
     assert cfg.motion.speed_max_m_s == 1.6 and cfg == SynthConfig.v1(duration_s=60.0, motion=cfg.motion)
-    with pytest.raises(ValueError, match="unknown synthetic generator version 9"):
-        SynthConfig.from_dict({"version": 9})
+    with pytest.raises(ValueError, match="unknown synthetic generator version 99"):
+        SynthConfig.from_dict({"version": 99})
 
 
 @pytest.mark.parametrize("bench, column", sorted(STORED))

@@ -35,6 +35,10 @@ class WindowConfig:
     """2: horizontal velocity (vx, vy); 3: full 3-D velocity."""
     remove_gravity: bool = False
     """Subtract g from world-frame acc z (the paper's "w/o gravity" ablation)."""
+    amplitude_horizon_s: float | None = None
+    """Seconds: divide the acceleration's deviation from gravity by the walker's own RMS over the last this many
+    seconds (ckanio/data/walk_amplitude.py: the walker's amplitude out, its changes with speed kept; causal, so the
+    stream computes the same). None: as recorded."""
     frame_targets: Annotated[bool, tyro.conf.Suppress] = False
     """Set by the run plan from the protocol, not by users. Per-frame velocity targets (B, W, D) instead of the window mean (B, D): RoNIN's
     sequence-to-sequence protocol for its LSTM and TCN (``TrainConfig.protocol = "sequence"``)."""
@@ -89,7 +93,7 @@ class WindowSet:
         for k, seq in enumerate(sequences):
             require_window(seq, cfg.window)
             local = np.arange(0, seq.n - cfg.window, cfg.stride)
-            feats.append(seq.features(cfg.remove_gravity, cfg.forward_axis, cfg.device_heading))
+            feats.append(seq.features(cfg.remove_gravity, cfg.forward_axis, cfg.device_heading, cfg.amplitude_horizon_s))
             targets.append(window_targets(seq, cfg.window, cfg.target_dim)[local].astype(np.float32))
             if cfg.frame_targets:
                 frames.append(frame_velocity(seq, cfg.target_dim).astype(np.float32))

@@ -76,6 +76,10 @@ def export_onnx(run: Path, out_dir: Path) -> list[Path]:
     meta = {"model": cfg["model"]["name"], "model_args": cfg["model"]["args"], "opset": OPSET,
             "input": {"name": "imu", "shape": ["batch", channels, window], "dtype": "float32",
                       "meaning": "world-frame [gyro x,y,z rad/s, acc x,y,z m/s^2] of one window, time last; "
+                                 + (f"acc with the walker's own amplitude over the last "
+                                    f"{cfg['windows']['amplitude_horizon_s']:g} s taken out "
+                                    "(ckanio/data/walk_amplitude.py, before the window); "
+                                    if cfg["windows"].get("amplitude_horizon_s") else "")
                                  + ("then the device's y axis in the world frame; " if cfg["windows"].get("forward_axis")
                                     else "")
                                  + ("then the device's heading (geometry.device_heading); "

@@ -49,10 +49,15 @@ class Estimate:
 class StreamingOdometry:
     def __init__(self, model: torch.nn.Module, window: int = 200, stride: int = 10, history: int = 1,
                  remove_gravity: bool = False, p0=None, backend=None, forward_axis: bool = False,
-                 device_heading: bool = False, heading_fusion_s: Hold | None = None) -> None:
+                 device_heading: bool = False, heading_fusion_s: Hold | None = None,
+                 amplitude_horizon_s: float | None = None, rate_hz: float = 200.0) -> None:
         self.model, self.window, self.stride, self.history = model.eval(), window, stride, history
         self.remove_gravity, self.backend, self.forward_axis = remove_gravity, backend, forward_axis
         self.device_heading = device_heading
+        self.gain = None                            # the walker's amplitude out (ckanio/data/walk_amplitude.py)
+        if amplitude_horizon_s is not None:
+            from ckanio.data.walk_amplitude import RunningWalkGain
+            self.gain = RunningWalkGain(rate_hz, amplitude_horizon_s)
         self.size = history * window + 1          # a window is read one sample after it is full (as in batch)
         self.ring = np.zeros((self.size, input_channels(forward_axis, device_heading)), np.float32)
         self.times = np.zeros(window, np.float64)   # the last `window` timestamps (for the centre time)
@@ -75,6 +80,9 @@ class StreamingOdometry:
         """Add one sample; returns the estimates it completes (zero or one)."""
         q = np.asarray(q, np.float64)[None]
         parts = [quat_rotate(q, np.asarray(gyro, np.float64)[None])[0], quat_rotate(q, np.asarray(acc, np.float64)[None])[0]]
+        if self.gain is not None:
+            from ckanio.data.walk_amplitude import apply_gain
+            parts[1] = apply_gain(parts[1][None], np.array([self.gain.push(parts[1])]))[0]
         if self.forward_axis:
             parts.append(quat_rotate(q, np.array([[0.0, 1.0, 0.0]]))[0])
         if self.device_heading:

@@ -128,6 +128,13 @@ def check_windows(w: WindowConfig) -> None:
         raise UsageError(f"--stride must be a positive integer, got {w.stride!r}")
     if w.target_dim not in (2, 3):
         raise UsageError(f"--target-dim must be 2 or 3, got {w.target_dim!r}")
+    if w.amplitude_horizon_s is not None:
+        h = w.amplitude_horizon_s
+        if isinstance(h, bool) or not isinstance(h, (int, float)) or not h > 0 or h == float("inf"):
+            raise UsageError(f"--amplitude-horizon-s must be a positive number of seconds, got {h!r}")
+        if w.rate_hz is None:
+            raise UsageError("--amplitude-horizon-s needs one sample rate for all walks (its horizon is counted in "
+                             "samples, as the stream counts it): set --rate-hz")
 
 
 def build_model(cfg: ExperimentConfig) -> tuple[torch.nn.Module, dict]:

@@ -31,12 +31,11 @@ from __future__ import annotations
 import torch
 import torch.nn as nn
 
+from ckanio.data.walk_amplitude import FLOOR_M_S2, REF_M_S2  # noqa: F401  (declared there, shared with the walk form)
 from ckanio.models.wrapper import InnerModelWrapper
 
 AMPLITUDES = ("raw", "normalized")
 """``amplitude`` model argument: "raw" (the model as published) or "normalized" (this wrapper)."""
-REF_M_S2 = 1.5
-FLOOR_M_S2 = 0.3
 ACC = slice(3, 6)
 """The specific force's channels in every model's input (ckanio/data/windows.py: [gyro_world, acc_world, ...])."""
 _X_METHODS = ("forward_frames", "forward_with_sigma", "forward_with_cov", "nll_loss", "forward_with_frame", "frame",

@@ -118,7 +118,8 @@ class SyntheticSpec:
     """Generator version (ckanio/data/synthetic/versions.py): 4 the default (version 3 with steadier hands), 5 version 4
     with the surge in the inverted pendulum's phase (as the real walks'), 6 version 5 with walkers who slow in turns
     and keep stepping, 7 version 6 with a wider spread of hands, 8 version 6 with a wider spread of hands in
-    rotation, 3 the world first calibrated on the OxIOD walks, 2 the default before 2026-12-17."""
+    rotation, 9 version 6 with walkers who change speed by their step length more than their cadence, 3 the world
+    first calibrated on the OxIOD walks, 2 the default before 2026-12-17."""
 
     def folder_name(self, version: int | None = None) -> str:
         """A cache folder name that differs whenever the walks differ (so no cache is ever replaced); version 1's

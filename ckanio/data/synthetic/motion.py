@@ -217,9 +217,11 @@ def walker_motion(duration_s: float, rate_hz: float, cfg: MotionConfig, rng: np.
         walker = with_later_figures(walker, rng.spawn(1)[0], version)
         walked = speed * turn_slowing(turn_rate, walker.turn_slowing, rate_hz)
     if version >= 2:
+        cadence = None if walker is None or walker.cadence_exponent is None else (
+            walker.preferred_speed_m_s, walker.cadence_exponent)        # version 9 (walkers.py)
         body = _gait_v2(t, dt, speed, heading, walking, stature, rng, segments,
                         STEP_EXPONENT if version == 2 else STEP_EXPONENT_V3, pendulum_surge=version >= 5,
-                        walked=walked)
+                        walked=walked, cadence=cadence)
         return replace(body, walker=walker)
     personal = rng.uniform(-0.1, 0.1)  # each walker has their own cadence
     step_freq = 1.5 + 0.8 * np.clip((speed - 0.3) / 1.7, 0.0, 1.0) + personal
@@ -247,15 +249,23 @@ def turn_slowing(turn_rate: np.ndarray, c: float, rate_hz: float) -> np.ndarray:
 
 
 def _gait_v2(t, dt, speed, heading, walking, stature, rng, segments, step_exponent=STEP_EXPONENT,
-             pendulum_surge: bool = False, walked: np.ndarray | None = None) -> BodyMotion:
+             pendulum_surge: bool = False, walked: np.ndarray | None = None,
+             cadence: tuple[float, float] | None = None) -> BodyMotion:
     """Version 2's gait on top of the speed and heading profiles (module doc); version 3 passes its step exponent,
     version 5 ``pendulum_surge`` (the surge in the inverted pendulum's phase), version 6 ``walked``: the speed the
-    body goes at where it differs from the speed the gait keeps to (``speed``: cadence, step length, bounce)."""
+    body goes at where it differs from the speed the gait keeps to (``speed``: cadence, step length, bounce);
+    version 9 ``cadence`` = (v_pref, gamma): the cadence f_pref (v / v_pref)^gamma, f_pref the step exponent's
+    cadence at v_pref, and the step length v / f (walkers.py)."""
     walked = speed if walked is None else walked
     personal = rng.normal(1.0, 0.04)
     v_gait = np.maximum(speed, 0.35)  # cadence while slowing to a stop: the last steps, not infinitely long ones
     step_len = L_REF_M * (stature / 1.70) * v_gait ** step_exponent * personal
     step_freq = v_gait / step_len
+    if cadence is not None:
+        v_pref, gamma = cadence
+        f_pref = v_pref / (L_REF_M * (stature / 1.70) * v_pref ** step_exponent * personal)
+        step_freq = f_pref * (v_gait / v_pref) ** gamma
+        step_len = v_gait / step_freq
     step_phase = 2 * np.pi * cumulative_trapezoid(step_freq, dt=dt) + rng.uniform(0, 2 * np.pi)
     omega = 2 * np.pi * step_freq
     leg = 0.53 * stature

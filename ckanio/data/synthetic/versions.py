@@ -40,6 +40,9 @@ VERSION_CONFIGS[7] = {**VERSION_CONFIGS[6], "motion": dict(_MOTION_COMMON), "noi
 """Version 7 is version 6's configuration; its hands pass on a wider spread of the gait (walkers.py)."""
 VERSION_CONFIGS[8] = {**VERSION_CONFIGS[6], "motion": dict(_MOTION_COMMON), "noise": dict(VERSION_CONFIGS[6]["noise"])}
 """Version 8 is version 6's configuration; its hands spread wider in rotation (walkers.py)."""
+VERSION_CONFIGS[9] = {**VERSION_CONFIGS[6], "motion": dict(_MOTION_COMMON), "noise": dict(VERSION_CONFIGS[6]["noise"])}
+"""Version 9 is version 6's configuration; its walkers change speed by their step length more than their cadence
+(walkers.py)."""
 
 
 def complete(d: dict) -> dict:

@@ -54,6 +54,19 @@ bounds: its step-band |gyro| power is 0.30x the real walks' (the bound is within
 user 2's rocking; wider ranges that keep the bound (0.5-2: 0.58x, screened on 30 walks) leave user 1 at the
 3rd-11th percentile again. So v8 is a measurement, not a candidate default.
 
+Version 9 branches from version 6 (not 7 or 8): walkers who change their speed within a walk by their step length
+more than by their cadence. Versions 3-8 tie a walker's cadence to the speed of the moment (L ~ v^0.7, so f ~ v^0.3):
+inside one placement of a version 6 walk, 5-s blocks, the cadence follows the speed as closely as the bounce does
+(correlation 0.82 against 0.85, hand-held; benchmarks/within_walk_cues.json), while on the four OxIOD walks it hardly
+follows it (0.22-0.33) and the vertical bounce does (0.40-0.84; user 2 walks faster with longer steps at one cadence).
+A model trained where the cadence carries every change reads a walker who keeps it as one speed. Version 9's walker
+steps at f = f_pref (v / v_pref)^gamma, f_pref version 6's cadence at their preferred speed v_pref and gamma drawn
+U(CADENCE_EXPONENT) per walker (0: one cadence, the step length carries the whole change; version 6 is 0.3); the step
+length is v / f. Between walkers the cadence still rises with the preferred speed as in version 6. Drawn from version
+6's stream of its own, after the turn slowing (motion.py): version 9's walkers are version 6's with this figure added.
+Measured on the same 30 walks: its hand-held cadence follows the speed at 0.50, the bounce at 0.83 (v6 0.82 and 0.85;
+benchmarks/within_walk_cues_v9.json); its realism distances are v6's to a few per cent (benchmarks/realism_v9.json).
+
 Only the handheld placement reads posture, steadiness and transmissibility (the two users' data are handheld); the
 others follow version 2's geometry.
 """
@@ -78,6 +91,8 @@ HAND_SPREAD = (0.5, 2.0)
 """Version 7: the range of the log-uniform factor m on the hand's transmissibility (module doc)."""
 ROTATION_SPREAD = (0.35, 1.4)
 """Version 8: the range of the log-uniform factor r on the hand's rotation: its rocking and its shake (module doc)."""
+CADENCE_EXPONENT = (0.0, 0.15)
+"""Version 9: the range of a walker's gamma, f = f_pref (v / v_pref)^gamma within the walk (module doc)."""
 POSTURES = ("flat", "upright")
 
 
@@ -104,11 +119,14 @@ class Walker:
     rotation_spread: float | None = None
     """Version 8: the factor r on the hand's rotation, already in ``steadiness`` (the rocking) and read by the shake
     (placement.hand_rotation); None elsewhere."""
+    cadence_exponent: float | None = None
+    """Version 9: gamma, the walker's cadence within the walk f_pref (v / v_pref)^gamma (module doc); None elsewhere
+    (the cadence of versions 3-8 goes as v^0.3)."""
 
     def to_dict(self) -> dict:
         d = asdict(self)
         # older walkers are written as they were
-        for key in ("transmissibility", "turn_slowing", "hand_spread", "rotation_spread"):
+        for key in ("transmissibility", "turn_slowing", "hand_spread", "rotation_spread", "cadence_exponent"):
             if d[key] is None:
                 d.pop(key)
         return d
@@ -129,11 +147,13 @@ def draw_walker(rng: np.random.Generator, version: int = 3) -> Walker:
 def with_later_figures(walker: Walker, aux: np.random.Generator, version: int) -> Walker:
     """Version 6 on: ``walker`` with the figures drawn from the walk's stream of its own (``aux``, spawned off the
     walk's generator, which leaves that stream as it was): the turn slowing, then version 7's hand spread or
-    version 8's rotation spread (v8 branches from v6; module doc)."""
+    version 8's rotation spread or version 9's cadence exponent (v8 and v9 branch from v6; module doc)."""
     walker = replace(walker, turn_slowing=float(aux.uniform(*TURN_SLOWING)))
     if version == 7:
         m = float(np.exp(aux.uniform(*np.log(HAND_SPREAD))))
         return replace(walker, transmissibility=walker.transmissibility * m, hand_spread=m)
+    if version == 9:
+        return replace(walker, cadence_exponent=float(aux.uniform(*CADENCE_EXPONENT)))
     if version >= 8:
         r = float(np.exp(aux.uniform(*np.log(ROTATION_SPREAD))))
         return replace(walker, steadiness=walker.steadiness * r, rotation_spread=r)
