@@ -11,10 +11,12 @@ force a_w (ImuSequence.features) less its block mean d:
     amplitude_m_s2   RMS of |d| over the three axes (what ckanio/models/amplitude.py scales a window by)
     cadence_hz       the frequency of d_z's largest periodogram peak in 1.0-2.6 Hz (Hann window, zero-padded to
                      NFFT_S: 0.05-Hz bins)
+    turn_deg_s       |mean world-z gyro| over the block
 
 and over a walk's (or a placement segment's) blocks, the Pearson correlation of the speed with each cue. A cue whose
 correlation is high inside a walk can be read as that walker speeds up and slows down; a cue the walker keeps while
-changing speed (user 2's cadence) cannot. The world's figure is the median over its placement segments of at least
+changing speed (user 2's cadence) cannot. ``horizontal_vs_turn``: the horizontal RMS's correlation with the turn rate
+(does the phone's horizontal acceleration rise in the turns, whatever the speed?). The world's figure is the median over its placement segments of at least
 MIN_BLOCKS blocks, per placement.
 
     python benchmarks/within_walk_cues.py [--version 6] [--walks 30] [--block-s 5]      # about 30 s, 2 cores
@@ -50,7 +52,8 @@ def block_rows(seq, block_s: float = BLOCK_S) -> list[dict]:
     from ckanio.data.gait import placement_labels
     rate = seq.rate_hz
     n = int(round(block_s * rate))
-    acc = seq.features()[:, 3:6].astype(np.float64)
+    feats = seq.features().astype(np.float64)
+    acc = feats[:, 3:6]
     speed = np.linalg.norm(np.gradient(seq.p_world[:, :2], seq.t, axis=0), axis=1)
     labels = placement_labels(seq, seq.t)
     nfft = max(n, int(NFFT_S * rate))
@@ -67,19 +70,21 @@ def block_rows(seq, block_s: float = BLOCK_S) -> list[dict]:
                      "vertical_m_s2": float(d[:, 2].std()),
                      "horizontal_m_s2": float(np.sqrt(np.mean(np.sum(d[:, :2] ** 2, axis=1)))),
                      "amplitude_m_s2": float(np.sqrt(np.mean(np.sum(d ** 2, axis=1)))),
-                     "cadence_hz": float(freqs[band][np.argmax(power[band])])})
+                     "cadence_hz": float(freqs[band][np.argmax(power[band])]),
+                     "turn_deg_s": float(np.abs(np.degrees(feats[sl, 2].mean())))})
     return rows
 
 
 def correlations(rows: list[dict]) -> dict:
-    """The speed's correlation with each cue over ``rows`` (NaN where either does not vary), their count and the
-    speed's spread (std, m/s)."""
+    """The speed's correlation with each cue over ``rows`` (NaN where either does not vary), the horizontal RMS's
+    with the turn rate, their count and the speed's spread (std, m/s)."""
+    def corr(a: str, b: str) -> float:
+        x, y = (np.array([r[k] for r in rows]) for k in (a, b))
+        return float(np.corrcoef(x, y)[0, 1]) if len(rows) >= 3 and x.std() > 0 and y.std() > 0 else float("nan")
     speed = np.array([r["speed_m_s"] for r in rows])
     out = {"blocks": len(rows), "speed_std_m_s": float(speed.std()) if len(rows) else float("nan")}
-    for cue in CUES:
-        x = np.array([r[cue] for r in rows])
-        ok = len(rows) >= 3 and speed.std() > 0 and x.std() > 0
-        out[cue] = float(np.corrcoef(speed, x)[0, 1]) if ok else float("nan")
+    out.update({cue: corr("speed_m_s", cue) for cue in CUES})
+    out["horizontal_vs_turn"] = corr("horizontal_m_s2", "turn_deg_s")
     return out
 
 
@@ -102,7 +107,8 @@ def world_summary(sequences, block_s: float = BLOCK_S) -> dict:
         for seg in segments(block_rows(seq, block_s)):
             if len(seg) >= MIN_BLOCKS:
                 per.setdefault(seg[0]["placement"], []).append(correlations(seg))
-    return {p: {"segments": len(c), **{k: float(np.nanmedian([x[k] for x in c])) for k in ("speed_std_m_s", *CUES)}}
+    return {p: {"segments": len(c), **{k: float(np.nanmedian([x[k] for x in c]))
+                                              for k in ("speed_std_m_s", *CUES, "horizontal_vs_turn")}}
             for p, c in sorted(per.items())}
 
 

@@ -85,6 +85,7 @@ def test_within_walk_cues_read_a_planted_walk():
             assert c["cadence_hz"] > 0.9
         else:
             assert np.isnan(c["cadence_hz"]) or abs(c["cadence_hz"]) < 0.3   # one cadence: nothing to follow
+        assert np.isnan(c["horizontal_vs_turn"]) or abs(c["horizontal_vs_turn"]) < 0.3   # a straight walk
     rows = [{"placement": p, "speed_m_s": 1.0, **dict.fromkeys(within_walk_cues.CUES, 1.0)} for p in "aabba"]
     assert [len(s) for s in within_walk_cues.segments(rows)] == [2, 2, 1]
 
