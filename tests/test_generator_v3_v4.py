@@ -176,6 +176,6 @@ def test_the_default_data_is_the_folder_data_synth_writes():
 
 def test_the_demo_refuses_an_unknown_generator_version(tmp_path, capsys):
     from workbench.cli import main
-    assert main(["demo", "--synthetic.version", "9", "--no-view", "--out", str(tmp_path / "run")]) == 2
+    assert main(["demo", "--synthetic.version", "99", "--no-view", "--out", str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--synthetic.version" in err[0] and not (tmp_path / "run").exists()
