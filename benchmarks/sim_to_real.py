@@ -54,6 +54,7 @@ from sim_to_real_methods import (  # noqa: E402,F401  (what a method is: its opt
     window_args, window_label, window_tag, wrapper_args, wrapper_tag)
 from sim_to_real_report import comparisons, fusion_label, table  # noqa: E402,F401  (the JSON's comparisons, table)
 
+from ckanio.data.walk_amplitude import DEFAULT_HORIZON_S  # noqa: E402
 from ckanio.engine.execute import evaluation_name  # noqa: E402
 from ckanio.eval.heading_fusion import hold_name, parse_hold  # noqa: E402
 
@@ -296,7 +297,7 @@ def main() -> int:
                    help="models also run with head polar on amplitude-normalised windows")
     p.add_argument("--walk-amplitude-polar", nargs="*", default=[],
                    help="models also run with head polar, the walker's own amplitude over 30 s taken out")
-    p.add_argument("--walk-amplitude-horizon", type=float, default=30.0,
+    p.add_argument("--walk-amplitude-horizon", type=float, default=DEFAULT_HORIZON_S,
                    help="the horizon of --walk-amplitude-polar, s (30: rows \"walk amplitude+polar\"; else \"walk "
                         "amplitude N s+polar\")")
     p.add_argument("--twist", nargs="*", default=[], help="pdr also run along the device's heading (heading twist)")

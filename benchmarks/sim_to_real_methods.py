@@ -12,6 +12,8 @@ folders have.
 
 from __future__ import annotations
 
+from ckanio.data.walk_amplitude import DEFAULT_HORIZON_S  # the horizon the benchmarks train with
+
 FRAME_ARGS = ("--model-args", "frame", "canonical", "frame_hidden", "16", "frame_pool", "4")
 """--framed MODEL: the model in EqNIO's learned canonical frame, as benchmarks/frame_study.py wraps it."""
 
@@ -22,7 +24,7 @@ POLAR_ARGS = ("--model-args", "head", "polar")
 """--polar MODEL: the model's velocity output split into a speed and a direction (ckanio/models/polar.py)."""
 DEVICE_ARGS = ("--model-args", "frame", "device")
 """--device MODEL: the model in the device's heading frame (ckanio/models/device_frame.py)."""
-WALK_AMPLITUDE_ARGS = ("--amplitude-horizon-s", "30")
+WALK_AMPLITUDE_ARGS = ("--amplitude-horizon-s", f"{DEFAULT_HORIZON_S:g}")
 """--walk-amplitude-polar MODEL: the walker's own amplitude over the last 30 s taken out of the input, its changes
 kept (ckanio/data/walk_amplitude.py: an input treatment, so a windows setting, not a model argument)."""
 WRAPPER_ARGS = {"frame": FRAME_ARGS, "amplitude": AMPLITUDE_ARGS, "polar": POLAR_ARGS,
@@ -40,24 +42,33 @@ with the step amplitude taken out; --walk-amplitude-polar MODEL: the polar head 
 out of a 30-s horizon."""
 
 
+WALK_PREFIX, WALK_SUFFIX = "walk amplitude ", " s+polar"
+"""A walk amplitude at another horizon than DEFAULT_HORIZON_S: the wrapper key "walk amplitude 120 s+polar"."""
+
+
 def walk_amplitude_wrapper(horizon_s: float) -> str:
     """The wrapper key of the polar head with the walker's amplitude over ``horizon_s`` taken out: "walk
-    amplitude+polar" at DEFAULT (30 s, the first measured), "walk amplitude 120 s+polar" at another horizon."""
-    return "walk amplitude+polar" if horizon_s == 30 else f"walk amplitude {horizon_s:g} s+polar"
+    amplitude+polar" at DEFAULT_HORIZON_S (30 s, the first measured), "walk amplitude 120 s+polar" at another."""
+    return "walk amplitude+polar" if horizon_s == DEFAULT_HORIZON_S else f"{WALK_PREFIX}{horizon_s:g}{WALK_SUFFIX}"
+
+
+def _walk_horizon(wrapper: str | None) -> str | None:
+    """The horizon ("120") of a walk amplitude key at another horizon; None for every other key."""
+    if wrapper and wrapper.startswith(WALK_PREFIX) and wrapper.endswith(WALK_SUFFIX):
+        return wrapper[len(WALK_PREFIX):-len(WALK_SUFFIX)]
+    return None
 
 
 def wrapper_args(wrapper: str | None) -> tuple[str, ...]:
     """The train options of a wrapper key (WRAPPER_ARGS, or a walk amplitude at another horizon)."""
-    if wrapper and wrapper.startswith("walk amplitude ") and wrapper.endswith(" s+polar"):
-        return POLAR_ARGS + ("--amplitude-horizon-s", wrapper[len("walk amplitude "):-len(" s+polar")])
-    return WRAPPER_ARGS.get(wrapper, ())
+    horizon = _walk_horizon(wrapper)
+    return WRAPPER_ARGS.get(wrapper, ()) if horizon is None else POLAR_ARGS + ("--amplitude-horizon-s", horizon)
 
 
 def wrapper_tag(wrapper: str | None) -> str:
     """The run-folder tag of a wrapper key: "-walkamp120-polar" for the walk amplitude over 120 s."""
-    if wrapper and wrapper.startswith("walk amplitude ") and wrapper.endswith(" s+polar"):
-        return f"-walkamp{wrapper[len('walk amplitude '):-len(' s+polar')]}-polar"
-    return WRAPPER_TAGS.get(wrapper, "")
+    horizon = _walk_horizon(wrapper)
+    return WRAPPER_TAGS.get(wrapper, "") if horizon is None else f"-walkamp{horizon}-polar"
 
 
 def method_losses(model: str, wrapper: str | None, first: str, losses: tuple[str, ...]) -> tuple[str, ...]:

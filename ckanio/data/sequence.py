@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ckanio.data.walk_amplitude import walk_scaled
 from ckanio.utils.errors import DataError
 from ckanio.utils.geometry import GRAVITY_M_S2, device_heading, quat_rotate
 
@@ -67,7 +68,6 @@ class ImuSequence:
         gyro_w = quat_rotate(self.q_world_device, self.gyro)
         acc_w = quat_rotate(self.q_world_device, self.acc)
         if amplitude_horizon_s is not None:
-            from ckanio.data.walk_amplitude import walk_scaled
             acc_w = walk_scaled(acc_w, self.rate_hz, amplitude_horizon_s)
         if remove_gravity:
             acc_w[:, 2] -= GRAVITY_M_S2

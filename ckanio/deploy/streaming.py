@@ -27,6 +27,7 @@ from typing import Iterator
 import numpy as np
 import torch
 
+from ckanio.data.walk_amplitude import RunningWalkGain, apply_gain
 from ckanio.data.windows import input_channels
 from ckanio.eval.grip import device_up
 from ckanio.eval.heading_fusion import Hold
@@ -56,7 +57,6 @@ class StreamingOdometry:
         self.device_heading = device_heading
         self.gain = None                            # the walker's amplitude out (ckanio/data/walk_amplitude.py)
         if amplitude_horizon_s is not None:
-            from ckanio.data.walk_amplitude import RunningWalkGain
             self.gain = RunningWalkGain(rate_hz, amplitude_horizon_s)
         self.size = history * window + 1          # a window is read one sample after it is full (as in batch)
         self.ring = np.zeros((self.size, input_channels(forward_axis, device_heading)), np.float32)
@@ -81,7 +81,6 @@ class StreamingOdometry:
         q = np.asarray(q, np.float64)[None]
         parts = [quat_rotate(q, np.asarray(gyro, np.float64)[None])[0], quat_rotate(q, np.asarray(acc, np.float64)[None])[0]]
         if self.gain is not None:
-            from ckanio.data.walk_amplitude import apply_gain
             parts[1] = apply_gain(parts[1][None], np.array([self.gain.push(parts[1])]))[0]
         if self.forward_axis:
             parts.append(quat_rotate(q, np.array([[0.0, 1.0, 0.0]]))[0])
