@@ -300,6 +300,11 @@ def main() -> int:
     p.add_argument("--walk-amplitude-horizon", type=float, default=DEFAULT_HORIZON_S,
                    help="the horizon of --walk-amplitude-polar, s (30: rows \"walk amplitude+polar\"; else \"walk "
                         "amplitude N s+polar\")")
+    p.add_argument("--walk-bounce-polar", nargs="*", default=[],
+                   help="models also run with head polar, each window scaled to its bounce against the walker's "
+                        "(30 s)")
+    p.add_argument("--device-amplitude-polar", nargs="*", default=[],
+                   help="models also run with head polar on amplitude-normalised windows in the device's heading frame")
     p.add_argument("--twist", nargs="*", default=[], help="pdr also run along the device's heading (heading twist)")
     p.add_argument("--heading-fusion", type=parse_hold, default=None,
                    help="also score every learned method with its speeds along the phone's heading (the hold's time "
@@ -339,7 +344,9 @@ def main() -> int:
                              tuple(a.polar), tuple(a.framed_polar),
                              {"device": tuple(a.device), "device+polar": tuple(a.device_polar),
                               "heading twist": tuple(a.twist), "amplitude+polar": tuple(a.amplitude_polar),
-                              walk_amplitude_wrapper(a.walk_amplitude_horizon): tuple(a.walk_amplitude_polar)},
+                              walk_amplitude_wrapper(a.walk_amplitude_horizon): tuple(a.walk_amplitude_polar),
+                              "walk bounce+polar": tuple(a.walk_bounce_polar),
+                              "device amplitude+polar": tuple(a.device_amplitude_polar)},
                              a.heading_fusion, a.compass, tuple(a.windows))
     if a.finetune:
         results.update(finetune_runs(a.work, a.finetune, a.worlds[-1], tuple(a.seeds), a.walks))

@@ -27,19 +27,27 @@ DEVICE_ARGS = ("--model-args", "frame", "device")
 WALK_AMPLITUDE_ARGS = ("--amplitude-horizon-s", f"{DEFAULT_HORIZON_S:g}")
 """--walk-amplitude-polar MODEL: the walker's own amplitude over the last 30 s taken out of the input, its changes
 kept (ckanio/data/walk_amplitude.py: an input treatment, so a windows setting, not a model argument)."""
+WALK_BOUNCE_ARGS = ("--model-args", "amplitude", "bounce", "head", "polar", *WALK_AMPLITUDE_ARGS,
+                    "--amplitude-axes", "vertical")
+"""--walk-bounce-polar MODEL: the polar head reading each window's bounce against the walker's over the last 30 s
+(ckanio/models/amplitude.py ``bounce`` on ckanio/data/walk_amplitude.py's vertical form; round fifteen)."""
 WRAPPER_ARGS = {"frame": FRAME_ARGS, "amplitude": AMPLITUDE_ARGS, "polar": POLAR_ARGS,
                 "frame+polar": FRAME_ARGS + POLAR_ARGS[1:], "device": DEVICE_ARGS,
                 "device+polar": DEVICE_ARGS + POLAR_ARGS[1:], "heading twist": ("--model-args", "heading", "twist"),
                 "amplitude+polar": AMPLITUDE_ARGS + POLAR_ARGS[1:],
-                "walk amplitude+polar": POLAR_ARGS + WALK_AMPLITUDE_ARGS}
+                "walk amplitude+polar": POLAR_ARGS + WALK_AMPLITUDE_ARGS, "walk bounce+polar": WALK_BOUNCE_ARGS,
+                "device amplitude+polar": DEVICE_ARGS + AMPLITUDE_ARGS[1:] + POLAR_ARGS[1:]}
 WRAPPER_TAGS = {"frame": "-frame", "amplitude": "-amp", "polar": "-polar", "frame+polar": "-frame-polar",
                 "device": "-device", "device+polar": "-device-polar", "heading twist": "-twist",
-                "amplitude+polar": "-amp-polar", "walk amplitude+polar": "-walkamp-polar"}
+                "amplitude+polar": "-amp-polar", "walk amplitude+polar": "-walkamp-polar",
+                "walk bounce+polar": "-bounce-polar", "device amplitude+polar": "-device-amp-polar"}
 """Run-folder tags: "ckanio-frame-v4", "ckanio-amp-v4-nll", "ckanio-polar-v4-speed-heading"; --framed-polar MODEL: the
 polar head inside the canonical frame; --device-polar MODEL: inside the device's heading frame; --twist pdr: PDR
 along the device's heading (its twist) instead of its y axis; --amplitude-polar MODEL: the polar head reading windows
 with the step amplitude taken out; --walk-amplitude-polar MODEL: the polar head reading the walker's own amplitude
-out of a 30-s horizon."""
+out of a 30-s horizon; --walk-bounce-polar MODEL: the polar head reading each window's bounce against the walker's;
+--device-amplitude-polar MODEL: the demo's method inside the device's heading frame (its speed cannot depend on the
+world's heading: round fifteen)."""
 
 
 WALK_PREFIX, WALK_SUFFIX = "walk amplitude ", " s+polar"

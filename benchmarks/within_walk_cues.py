@@ -15,7 +15,11 @@ force a_w (ImuSequence.features) less its block mean d:
 
 and over a walk's (or a placement segment's) blocks, the Pearson correlation of the speed with each cue. A cue whose
 correlation is high inside a walk can be read as that walker speeds up and slows down; a cue the walker keeps while
-changing speed (user 2's cadence) cannot. ``horizontal_vs_turn``: the horizontal RMS's correlation with the turn rate
+changing speed (user 2's cadence) cannot. ``vertical_log_slope`` and ``horizontal_log_slope`` (per m/s): the
+least-squares slope of log(cue / its mean over the blocks) on the block speed less its mean, how much a cue changes
+with the speed inside the walk, whatever the hand's scale (round fifteen: the bounce's slope is the same sign for
+every walker, the horizontal's is not); ``horizontal_turn_log_slope``: the horizontal's on the turn rate, per 10 deg/s
+(does the hand sway more in the turns?). ``horizontal_vs_turn``: the horizontal RMS's correlation with the turn rate
 (does the phone's horizontal acceleration rise in the turns, whatever the speed?). The world's figure is the median over its placement segments of at least
 MIN_BLOCKS blocks, per placement.
 
@@ -45,6 +49,7 @@ MIN_SPEED_M_S = 0.3
 MIN_BLOCKS = 4
 NFFT_S = 20.0
 CUES = ("vertical_m_s2", "horizontal_m_s2", "amplitude_m_s2", "cadence_hz")
+SLOPES = ("vertical_log_slope", "horizontal_log_slope", "horizontal_turn_log_slope")
 
 
 def block_rows(seq, block_s: float = BLOCK_S) -> list[dict]:
@@ -84,8 +89,22 @@ def correlations(rows: list[dict]) -> dict:
     speed = np.array([r["speed_m_s"] for r in rows])
     out = {"blocks": len(rows), "speed_std_m_s": float(speed.std()) if len(rows) else float("nan")}
     out.update({cue: corr("speed_m_s", cue) for cue in CUES})
+    for cue, key in (("vertical_m_s2", "vertical_log_slope"), ("horizontal_m_s2", "horizontal_log_slope")):
+        out[key] = log_slope(speed, np.array([r[cue] for r in rows]))
+    out["horizontal_turn_log_slope"] = log_slope(np.array([r["turn_deg_s"] for r in rows]) / 10.0,
+                                                 np.array([r["horizontal_m_s2"] for r in rows]))
     out["horizontal_vs_turn"] = corr("horizontal_m_s2", "turn_deg_s")
     return out
+
+
+def log_slope(speed: np.ndarray, cue: np.ndarray) -> float:
+    """d log(cue / mean cue) / d speed (per unit of ``speed``) by least squares over the blocks; NaN for fewer than 3,
+    no spread or a cue that is not positive."""
+    if len(speed) < 3 or speed.std() == 0 or not (cue > 0).all():
+        return float("nan")
+    x = speed - speed.mean()
+    y = np.log(cue / cue.mean())
+    return float((x * (y - y.mean())).sum() / (x * x).sum())
 
 
 def segments(rows: list[dict]) -> list[list[dict]]:
@@ -108,7 +127,7 @@ def world_summary(sequences, block_s: float = BLOCK_S) -> dict:
             if len(seg) >= MIN_BLOCKS:
                 per.setdefault(seg[0]["placement"], []).append(correlations(seg))
     return {p: {"segments": len(c), **{k: float(np.nanmedian([x[k] for x in c]))
-                                              for k in ("speed_std_m_s", *CUES, "horizontal_vs_turn")}}
+                                              for k in ("speed_std_m_s", *CUES, *SLOPES, "horizontal_vs_turn")}}
             for p, c in sorted(per.items())}
 
 

@@ -114,7 +114,7 @@ def test_the_frame_inside_stays_exactly_equivariant_and_the_prefix_is_not_shared
 
 
 def test_bad_amplitude_arguments_are_refused():
-    with pytest.raises(UsageError, match="amplitude must be raw or normalized"):
+    with pytest.raises(UsageError, match="amplitude must be raw, normalized or bounce"):
         create_model("ckanio", amplitude="loud", **_args("ckanio"))
     with pytest.raises(UsageError, match="pdr"):
         create_model("pdr", amplitude="normalized")

@@ -86,6 +86,9 @@ def test_within_walk_cues_read_a_planted_walk():
         else:
             assert np.isnan(c["cadence_hz"]) or abs(c["cadence_hz"]) < 0.3   # one cadence: nothing to follow
         assert np.isnan(c["horizontal_vs_turn"]) or abs(c["horizontal_vs_turn"]) < 0.3   # a straight walk
+        # the bounce is 2 v sin: its log std changes with the speed as log v does (a slope fitted apart)
+        assert c["vertical_log_slope"] == pytest.approx(np.polyfit(speeds, np.log(speeds), 1)[0], rel=0.05)
+        assert np.isnan(c["horizontal_log_slope"]) and np.isnan(c["horizontal_turn_log_slope"])   # none at all
     rows = [{"placement": p, "speed_m_s": 1.0, **dict.fromkeys(within_walk_cues.CUES, 1.0)} for p in "aabba"]
     assert [len(s) for s in within_walk_cues.segments(rows)] == [2, 2, 1]
 

@@ -135,6 +135,14 @@ def test_real_walks_are_inferred_once_per_orientation_and_fusion(tmp_path, monke
     assert sim_to_real.wrapper_args(w30) == ("--model-args", "head", "polar", "--amplitude-horizon-s", "30")
     assert (w120, sim_to_real.wrapper_tag(w120)) == ("walk amplitude 120 s+polar", "-walkamp120-polar")
     assert sim_to_real.wrapper_args(w120)[-2:] == ("--amplitude-horizon-s", "120")
+    # --walk-bounce-polar MODEL: the window's bounce against the walker's (a model argument on an input setting)
+    assert sim_to_real.wrapper_tag("walk bounce+polar") == "-bounce-polar"
+    assert sim_to_real.wrapper_args("walk bounce+polar") == (
+        "--model-args", "amplitude", "bounce", "head", "polar", "--amplitude-horizon-s", "30", "--amplitude-axes",
+        "vertical")
+    assert sim_to_real.wrapper_args("device amplitude+polar") == (
+        "--model-args", "frame", "device", "amplitude", "normalized", "head", "polar")
+    assert sim_to_real.wrapper_tag("device amplitude+polar") == "-device-amp-polar"
     assert sim_to_real.wrapper_args("frame") == sim_to_real.WRAPPER_ARGS["frame"] and sim_to_real.wrapper_args(None) == ()
 
 

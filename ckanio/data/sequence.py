@@ -56,19 +56,21 @@ class ImuSequence:
         return float(self.t[-1] - self.t[0])
 
     def features(self, remove_gravity: bool = False, forward_axis: bool = False,
-                 heading: bool = False, amplitude_horizon_s: float | None = None) -> np.ndarray:
+                 heading: bool = False, amplitude_horizon_s: float | None = None,
+                 amplitude_axes: str = "all") -> np.ndarray:
         """The network input: (N, 6) float32 ``[gyro_world, acc_world]``.
 
         ``remove_gravity`` subtracts g from the world z axis of acc (the paper's "w/o gravity");
         ``forward_axis`` appends the device's y axis in the world frame, 3 channels (``WindowConfig.forward_axis``);
         ``heading`` then appends the device's heading (geometry.device_heading: its twist about z, as a horizontal
         unit vector), 3 channels (``WindowConfig.device_heading``); ``amplitude_horizon_s`` first takes the walker's
-        own amplitude out of acc (``WindowConfig.amplitude_horizon_s``, ckanio/data/walk_amplitude.py).
+        own amplitude out of acc (``WindowConfig.amplitude_horizon_s``, ckanio/data/walk_amplitude.py; over the
+        ``amplitude_axes``).
         """
         gyro_w = quat_rotate(self.q_world_device, self.gyro)
         acc_w = quat_rotate(self.q_world_device, self.acc)
         if amplitude_horizon_s is not None:
-            acc_w = walk_scaled(acc_w, self.rate_hz, amplitude_horizon_s)
+            acc_w = walk_scaled(acc_w, self.rate_hz, amplitude_horizon_s, amplitude_axes)
         if remove_gravity:
             acc_w[:, 2] -= GRAVITY_M_S2
         parts = [gyro_w, acc_w]

@@ -24,6 +24,17 @@ the IMU, and commutes with every rotation about z (e is a norm). Gyro and the ot
 subtracted afterwards where the run was trained without it (``remove_gravity``). Our choice: no paper does this; the
 horizon (30 s) spans a few dozen strides and is shorter than every synthetic walk; REF and FLOOR are declared here
 and are the per-window normalisation's too.
+
+The bounce's form (``--amplitude-axes vertical``, ``WindowConfig.amplitude_axes``): the same gate (a sample walks by
+its 3-axis e), the RMS over the vertical deviation only, e_z,i = d_i,z^2:
+
+    r_i^2 = mean of e_z,j over the counted j in (i - n, i];   k_i = REF / sqrt(r_i^2 + FLOOR^2)
+
+so the walk's vertical deviation comes out at REF and the horizontal keeps its ratio to it. Why (round fifteen,
+docs/read-at-every-heading.md): within a walk the bounce's log std follows the speed on every OxIOD walk (0.43-0.99 per
+m/s) and in the world (hand-held 0.79), where the horizontal acceleration does not on user 1's walks (-0.38, 0.00;
+user 2 0.44-0.48): read against the walk's bounce, a window's amplitude means the same speed change for both users.
+ckanio/models/amplitude.py's ``bounce`` reads it per window.
 """
 
 from __future__ import annotations
@@ -42,6 +53,9 @@ GATE_S = 1.0
 """Seconds of the causal mean that says whether a sample is walking."""
 DEFAULT_HORIZON_S = 30.0
 """The horizon the benchmarks train with (benchmarks/sim_to_real.py ``--walk-amplitude-polar``)."""
+AXES = ("all", "vertical")
+"""``--amplitude-axes``: the walker's RMS over the three axes' deviation (the default) or over the vertical's (the
+bounce)."""
 
 
 def horizon_samples(horizon_s: float, rate_hz: float) -> int:
@@ -51,6 +65,12 @@ def horizon_samples(horizon_s: float, rate_hz: float) -> int:
     return max(1, int(round(float(horizon_s) * float(rate_hz))))
 
 
+def check_axes(axes: str) -> None:
+    """ValueError unless ``axes`` is one of AXES."""
+    if axes not in AXES:
+        raise ValueError(f"the amplitude axes must be one of {', '.join(AXES)}, got {axes!r}")
+
+
 def deviation_energy(acc_w: np.ndarray) -> np.ndarray:
     """(N,) e = |a_w - g e_z|^2 (m^2/s^4) of world-frame specific forces (N, 3)."""
     d = np.asarray(acc_w, dtype=np.float64).copy()
@@ -58,15 +78,23 @@ def deviation_energy(acc_w: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", d, d)
 
 
-def walk_gain(acc_w: np.ndarray, rate_hz: float, horizon_s: float) -> np.ndarray:
-    """(N,) k_i of the module doc for world-frame specific forces ``acc_w`` (N, 3) sampled at ``rate_hz``."""
+def vertical_energy(acc_w: np.ndarray) -> np.ndarray:
+    """(N,) e_z = (a_w,z - g)^2 (m^2/s^4): the bounce's part of ``deviation_energy``."""
+    return (np.asarray(acc_w, dtype=np.float64)[:, 2] - GRAVITY_M_S2) ** 2
+
+
+def walk_gain(acc_w: np.ndarray, rate_hz: float, horizon_s: float, axes: str = "all") -> np.ndarray:
+    """(N,) k_i of the module doc for world-frame specific forces ``acc_w`` (N, 3) sampled at ``rate_hz``; ``axes``
+    "vertical": the bounce's form (the gate still reads all three axes)."""
+    check_axes(axes)
     e = deviation_energy(acc_w)
+    measured = e if axes == "all" else vertical_energy(acc_w)
     n, m = horizon_samples(horizon_s, rate_hz), horizon_samples(GATE_S, rate_hz)
     hi = np.arange(1, len(e) + 1)
     s = np.concatenate([[0.0], np.cumsum(e)])
     recent = (s[hi] - s[np.maximum(0, hi - m)]) / np.minimum(hi, m)
     counted = recent > FLOOR_M_S2 ** 2
-    s = np.concatenate([[0.0], np.cumsum(np.where(counted, e, 0.0))])
+    s = np.concatenate([[0.0], np.cumsum(np.where(counted, measured, 0.0))])
     c = np.concatenate([[0], np.cumsum(counted)])
     lo = np.maximum(0, hi - n)
     count = c[hi] - c[lo]
@@ -83,9 +111,10 @@ def apply_gain(acc_w: np.ndarray, k: np.ndarray) -> np.ndarray:
     return out
 
 
-def walk_scaled(acc_w: np.ndarray, rate_hz: float, horizon_s: float) -> np.ndarray:
-    """``acc_w`` (N, 3) with the walker's amplitude over the last ``horizon_s`` taken out (module doc)."""
-    return apply_gain(acc_w, walk_gain(acc_w, rate_hz, horizon_s))
+def walk_scaled(acc_w: np.ndarray, rate_hz: float, horizon_s: float, axes: str = "all") -> np.ndarray:
+    """``acc_w`` (N, 3) with the walker's amplitude (``axes`` "vertical": bounce) over the last ``horizon_s`` taken
+    out (module doc)."""
+    return apply_gain(acc_w, walk_gain(acc_w, rate_hz, horizon_s, axes))
 
 
 class RunningWalkGain:
@@ -93,7 +122,9 @@ class RunningWalkGain:
     last m samples' e (the gate) and of the last n samples' counted e, with their running sums. Memory: m + n floats
     and n flags."""
 
-    def __init__(self, rate_hz: float, horizon_s: float) -> None:
+    def __init__(self, rate_hz: float, horizon_s: float, axes: str = "all") -> None:
+        check_axes(axes)
+        self.vertical = axes == "vertical"
         self.n, self.m = horizon_samples(horizon_s, rate_hz), horizon_samples(GATE_S, rate_hz)
         self.recent = np.zeros(self.m, np.float64)
         self.e = np.zeros(self.n, np.float64)
@@ -102,7 +133,9 @@ class RunningWalkGain:
 
     def push(self, acc_w_row: np.ndarray) -> float:
         """The gain k of this sample (its world-frame specific force (3,)), itself included in the horizon."""
-        e = float(deviation_energy(np.asarray(acc_w_row, np.float64)[None])[0])
+        row = np.asarray(acc_w_row, np.float64)[None]
+        e = float(deviation_energy(row)[0])
+        measured = float(vertical_energy(row)[0]) if self.vertical else e
         g = self.i % self.m
         self.recent_total += e - self.recent[g]
         self.recent[g] = e
@@ -111,9 +144,9 @@ class RunningWalkGain:
         if self.counted[slot]:                     # the sample leaving the horizon
             self.total -= self.e[slot]
             self.count -= 1
-        self.e[slot], self.counted[slot] = (e if ok else 0.0), ok
+        self.e[slot], self.counted[slot] = (measured if ok else 0.0), ok
         if ok:
-            self.total += e
+            self.total += measured
             self.count += 1
         self.i += 1
         r2 = self.total / self.count if self.count else 0.0

@@ -39,6 +39,9 @@ class WindowConfig:
     """Seconds: divide the acceleration's deviation from gravity by the walker's own RMS over the last this many
     seconds (ckanio/data/walk_amplitude.py: the walker's amplitude out, its changes with speed kept; causal, so the
     stream computes the same). None: as recorded."""
+    amplitude_axes: str = "all"
+    """With ``amplitude_horizon_s``: the walker's RMS over the three axes ("all") or over the vertical only
+    ("vertical": the walk's bounce, ckanio/data/walk_amplitude.py; what ``--model-args amplitude bounce`` reads)."""
     frame_targets: Annotated[bool, tyro.conf.Suppress] = False
     """Set by the run plan from the protocol, not by users. Per-frame velocity targets (B, W, D) instead of the window mean (B, D): RoNIN's
     sequence-to-sequence protocol for its LSTM and TCN (``TrainConfig.protocol = "sequence"``)."""
@@ -93,7 +96,8 @@ class WindowSet:
         for k, seq in enumerate(sequences):
             require_window(seq, cfg.window)
             local = np.arange(0, seq.n - cfg.window, cfg.stride)
-            feats.append(seq.features(cfg.remove_gravity, cfg.forward_axis, cfg.device_heading, cfg.amplitude_horizon_s))
+            feats.append(seq.features(cfg.remove_gravity, cfg.forward_axis, cfg.device_heading, cfg.amplitude_horizon_s,
+                                      cfg.amplitude_axes))
             targets.append(window_targets(seq, cfg.window, cfg.target_dim)[local].astype(np.float32))
             if cfg.frame_targets:
                 frames.append(frame_velocity(seq, cfg.target_dim).astype(np.float32))

@@ -127,7 +127,8 @@ def infer_stream(run: Path, samples: Iterable, out_csv: Path | None = None, back
     odo = StreamingOdometry(model, cfg.windows.window, cfg.windows.stride, cfg.windows.history,
                             cfg.windows.remove_gravity, backend=runner, forward_axis=cfg.windows.forward_axis,
                             device_heading=cfg.windows.device_heading, heading_fusion_s=heading_fusion_s,
-                            amplitude_horizon_s=cfg.windows.amplitude_horizon_s, rate_hz=cfg.windows.rate_hz or 200.0)
+                            amplitude_horizon_s=cfg.windows.amplitude_horizon_s, rate_hz=cfg.windows.rate_hz or 200.0,
+                            amplitude_axes=cfg.windows.amplitude_axes)
     bar = Progress("stream", 1, "win", quiet)
     axes = "xyz"[:cfg.windows.target_dim]
     header = "t," + ",".join(f"v{a}" for a in axes) + "," + ",".join(axes) + "\n"

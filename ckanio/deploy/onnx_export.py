@@ -58,6 +58,17 @@ def check_exportable(run: Path) -> torch.nn.Module:
     return model
 
 
+def walk_amplitude_meaning(windows: dict) -> str:
+    """What the input's acc needs before the window where the run took the walker's amplitude out (config.json's
+    windows; ckanio/data/walk_amplitude.py), "" where it did not."""
+    horizon = windows.get("amplitude_horizon_s")
+    if not horizon:
+        return ""
+    what = "bounce (vertical RMS)" if windows.get("amplitude_axes") == "vertical" else "amplitude"
+    return (f"acc with the walker's own {what} over the last {horizon:g} s taken out "
+            "(ckanio/data/walk_amplitude.py, before the window); ")
+
+
 def export_onnx(run: Path, out_dir: Path) -> list[Path]:
     """Write model.onnx (+ .json) into ``out_dir``; returns the files written."""
     from ckanio.storage.ownership import check_output_dir, claim_dir
@@ -76,10 +87,7 @@ def export_onnx(run: Path, out_dir: Path) -> list[Path]:
     meta = {"model": cfg["model"]["name"], "model_args": cfg["model"]["args"], "opset": OPSET,
             "input": {"name": "imu", "shape": ["batch", channels, window], "dtype": "float32",
                       "meaning": "world-frame [gyro x,y,z rad/s, acc x,y,z m/s^2] of one window, time last; "
-                                 + (f"acc with the walker's own amplitude over the last "
-                                    f"{cfg['windows']['amplitude_horizon_s']:g} s taken out "
-                                    "(ckanio/data/walk_amplitude.py, before the window); "
-                                    if cfg["windows"].get("amplitude_horizon_s") else "")
+                                 + walk_amplitude_meaning(cfg["windows"])
                                  + ("then the device's y axis in the world frame; " if cfg["windows"].get("forward_axis")
                                     else "")
                                  + ("then the device's heading (geometry.device_heading); "

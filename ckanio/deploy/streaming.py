@@ -51,13 +51,14 @@ class StreamingOdometry:
     def __init__(self, model: torch.nn.Module, window: int = 200, stride: int = 10, history: int = 1,
                  remove_gravity: bool = False, p0=None, backend=None, forward_axis: bool = False,
                  device_heading: bool = False, heading_fusion_s: Hold | None = None,
-                 amplitude_horizon_s: float | None = None, rate_hz: float = 200.0) -> None:
+                 amplitude_horizon_s: float | None = None, rate_hz: float = 200.0,
+                 amplitude_axes: str = "all") -> None:
         self.model, self.window, self.stride, self.history = model.eval(), window, stride, history
         self.remove_gravity, self.backend, self.forward_axis = remove_gravity, backend, forward_axis
         self.device_heading = device_heading
         self.gain = None                            # the walker's amplitude out (ckanio/data/walk_amplitude.py)
         if amplitude_horizon_s is not None:
-            self.gain = RunningWalkGain(rate_hz, amplitude_horizon_s)
+            self.gain = RunningWalkGain(rate_hz, amplitude_horizon_s, amplitude_axes)
         self.size = history * window + 1          # a window is read one sample after it is full (as in batch)
         self.ring = np.zeros((self.size, input_channels(forward_axis, device_heading)), np.float32)
         self.times = np.zeros(window, np.float64)   # the last `window` timestamps (for the centre time)

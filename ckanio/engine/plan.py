@@ -22,6 +22,7 @@ from ckanio.config.experiment import ExperimentConfig
 from ckanio.config.train import VELOCITY_LOSSES, TrainConfig
 from ckanio.data.dataset import DataSpec, fixed_test_split, load_dataset, resolved_spec
 from ckanio.data.sequence import ImuSequence
+from ckanio.data.walk_amplitude import AXES
 from ckanio.data.windows import WindowConfig, WindowSet, require_window, split_sequences
 from ckanio.models.layers.standardize import InputStandardization
 from ckanio.models.registry import ModelInfo, create_model, model_info, sigma_variant
@@ -128,6 +129,11 @@ def check_windows(w: WindowConfig) -> None:
         raise UsageError(f"--stride must be a positive integer, got {w.stride!r}")
     if w.target_dim not in (2, 3):
         raise UsageError(f"--target-dim must be 2 or 3, got {w.target_dim!r}")
+    if w.amplitude_axes not in AXES:
+        raise UsageError(f"--amplitude-axes must be one of {', '.join(AXES)}, got {w.amplitude_axes!r}")
+    if w.amplitude_axes != "all" and w.amplitude_horizon_s is None:
+        raise UsageError(f"--amplitude-axes {w.amplitude_axes} says which axes the walker's amplitude is read over: "
+                         "it needs --amplitude-horizon-s")
     if w.amplitude_horizon_s is not None:
         h = w.amplitude_horizon_s
         if isinstance(h, bool) or not isinstance(h, (int, float)) or not h > 0 or h == float("inf"):
@@ -144,6 +150,10 @@ def build_model(cfg: ExperimentConfig) -> tuple[torch.nn.Module, dict]:
         if cfg.windows.rate_hz is None:
             raise UsageError(f"model {cfg.model} needs one sample rate for all walks: set --rate-hz")
         args.setdefault("rate_hz", cfg.windows.rate_hz)
+    if args.get("amplitude") == "bounce" and (cfg.windows.amplitude_horizon_s is None
+                                              or cfg.windows.amplitude_axes != "vertical"):
+        raise UsageError("--model-args amplitude bounce reads a window's bounce against the walker's: it needs "
+                         "--amplitude-horizon-s T --amplitude-axes vertical (ckanio/models/amplitude.py)")
     torch.manual_seed(cfg.train.seed)
     try:
         model = create_model(cfg.model, **args)

@@ -100,7 +100,8 @@ def create_model(name: str, **kwargs) -> nn.Module:
     """The registered model ``name`` built from its arguments; ``frame="canonical"`` wraps it in EqNIO's canonical
     yaw frame (ckanio/models/canonical.py), ``frame="device"`` in the device's heading frame
     (ckanio/models/device_frame.py), ``frame="world"`` (or none) is the model as published;
-    ``amplitude="normalized"`` hands it windows with the step amplitude taken out (ckanio/models/amplitude.py);
+    ``amplitude="normalized"`` hands it windows with the step amplitude taken out (ckanio/models/amplitude.py;
+    ``"bounce"``: scaled to the window's own bounce);
     ``head="polar"`` gives it one more output, read as the speed beside a unit direction (ckanio/models/polar.py)."""
     info = model_info(name)
     frame = kwargs.pop("frame", "world")
@@ -111,7 +112,7 @@ def create_model(name: str, **kwargs) -> nn.Module:
     from ckanio.models import amplitude as amplitude_wrapper
     amplitude = kwargs.pop("amplitude", "raw")
     if amplitude not in amplitude_wrapper.AMPLITUDES:
-        raise UsageError(f"model argument amplitude must be raw or normalized, got {amplitude!r}")
+        raise UsageError(f"model argument amplitude must be raw, normalized or bounce, got {amplitude!r}")
     hidden = kwargs.pop("frame_hidden", None)
     pool = kwargs.pop("frame_pool", None)
     if frame not in ("world", "canonical", "device"):
@@ -138,11 +139,11 @@ def create_model(name: str, **kwargs) -> nn.Module:
             raise UsageError(f"model {name} is a closed form with its own heading; frame device is for learned models")
         from ckanio.models import device_frame
         model = device_frame.wrap(model, info.inputs, kwargs.get("window", 200))
-    if amplitude == "normalized":
+    if amplitude in amplitude_wrapper.WRAPPED:
         if hasattr(model, "calibrate"):
             raise UsageError(f"model {name} reads the step's amplitude by design (its closed form); "
-                             "amplitude normalized is for learned models")
-        model = amplitude_wrapper.wrap(model)
+                             f"amplitude {amplitude} is for learned models")
+        model = amplitude_wrapper.wrap(model, amplitude)
     return model
 
 
