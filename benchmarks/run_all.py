@@ -88,6 +88,8 @@ SEPARATE = {
     "learning_fixes": "about 2 hours: the working forms beside the faithful one (issue 29)",
     "loss_comparison": "about 15 minutes of training per seed: the losses on real walks (issue 30)",
     "realism": "needs ../shared/data/oxiod_handheld; a minute: the generator versions against real walks",
+    "rotations": "needs trained runs of one method (--runs RUN..., --rotations K..., --pdr FOLDER); about 2 min a run "
+                 "and K: each run read at K turns about gravity on the real walks, against itself and PDR",
     "seed_ensemble": "needs trained runs of one method (sim_to_real's seeds; --members RUN..., --size, --pdr FOLDER); "
                      "about 3 min an ensemble: a seed ensemble on the real walks against one model and PDR",
     "sim_to_real": "about 2 hours: models trained on synthetic walks scored on real phone walks",

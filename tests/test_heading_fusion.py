@@ -138,8 +138,9 @@ def test_score_walks_and_the_demo_s_real_walk_lines_give_both_from_one_pass(tiny
     names = [r["name"] for r in score_walks(tiny_run, REAL_DATA, None, "walk")]
     rows = [x for x in every.splitlines() if x.startswith("real phone walk ")]
     assert len(rows) == len(names) == 4 and all(n in r for n, r in zip(names, rows)) and "(--heading-fusion walk)" in every
-    hint = every.splitlines()[-1]                                      # the command that writes them for the viewer
+    hint, turns = every.splitlines()[-2:]                              # the command that writes them for the viewer
     assert hint.startswith("to look at them: workbench infer ") and f"--data {REAL_DATA} --heading-fusion walk" in hint
+    assert f"workbench ensemble {tiny_run} --rotations 4 --out {tiny_run}-rot4" in turns   # and reads it at 4 turns
 
 
 def test_eval_scores_the_test_split_fused_into_its_own_folder(tiny_run, tmp_path):

@@ -42,10 +42,15 @@ X_RANGE = (-3.0, 3.0)
 
 
 def run_label(config: dict) -> str:
-    """A run's name in the viewer and recordings: its model's, a seed ensemble's with its size ("ensemble of 3")."""
+    """A run's name in the viewer and recordings: its model's, a seed ensemble's with its size ("ensemble of 3") and
+    its rotations ("ensemble of 1 at 8 rotations")."""
     model = config["model"]
-    members = (model.get("args") or {}).get("members")
-    return f"{model['name']} of {len(members)}" if model["name"] == ENSEMBLE and members else model["name"]
+    args = model.get("args") or {}
+    members = args.get("members")
+    if model["name"] != ENSEMBLE or not members:
+        return model["name"]
+    rotations = args.get("rotations", 1)
+    return f"{model['name']} of {len(members)}" + (f" at {rotations} rotations" if rotations > 1 else "")
 
 
 @dataclass

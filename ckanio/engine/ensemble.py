@@ -1,6 +1,8 @@
 """A seed ensemble's run folder, from trained runs of one method (``workbench ensemble RUN RUN ... --out DIR``).
 
     build_ensemble([run_0, run_1, ...], out)  -> out/ : a run folder like any other (ckanio/storage/run_folder.py)
+    build_ensemble([run_0, ...], out, rotations=K)  : each member also read at K turns about gravity
+                                                      (ckanio/models/ensemble.py); one run is enough then
 
 The members must be seeds of one method (ckanio/study/identity.py: their configurations differ in the seed only), on
 one dataset with one split (so the ensemble's test walks are theirs); two members of one seed are refused (the same
@@ -26,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ckanio.models.ensemble import NAME, EnsembleModel
+from ckanio.models.ensemble import NAME, EnsembleModel, check_rotations
 from ckanio.storage.atomic import atomic_torch_save, atomic_write_json
 from ckanio.storage.ownership import check_output_dir, claim_dir, is_owned, relabel, remove_owned
 from ckanio.storage.run_folder import (
@@ -42,10 +44,9 @@ from ckanio.utils.errors import OutputError, RunError, UsageError
 from ckanio.utils.progress import log
 
 
-def check_members(runs: list[Path]) -> list[dict]:
+def check_members(runs: list[Path], rotations: int = 1) -> list[dict]:
     """The members' config.json dicts, after every check of the module doc (one clear error naming the run)."""
-    if len(runs) < 2:
-        raise UsageError(f"an ensemble needs at least 2 runs, got {len(runs)}")
+    check_rotations(rotations, len(runs))
     resolved = [Path(r).resolve() for r in runs]
     if len(set(resolved)) < len(resolved):
         twice = [str(r) for r in runs if resolved.count(Path(r).resolve()) > 1]
@@ -75,9 +76,9 @@ def check_members(runs: list[Path]) -> list[dict]:
     return configs
 
 
-def build_ensemble(runs: list[Path], out: Path, quiet: bool = False) -> dict:
-    """Write the seed ensemble of ``runs`` into ``out`` (module doc) and score it on their test split; returns the
-    evaluation's summary with ``written_to``."""
+def build_ensemble(runs: list[Path], out: Path, quiet: bool = False, rotations: int = 1) -> dict:
+    """Write the seed ensemble of ``runs`` (each read at ``rotations`` turns about gravity) into ``out`` (module doc)
+    and score it on their test split; returns the evaluation's summary with ``written_to``."""
     from ckanio.engine.execute import evaluate_run
 
     runs, out = [Path(r) for r in runs], Path(out)
@@ -86,14 +87,16 @@ def build_ensemble(runs: list[Path], out: Path, quiet: bool = False) -> dict:
     check_output_dir(out, "run")
     if out.exists() and any(out.iterdir()):
         raise OutputError(out, "is not empty; an ensemble is written into a new or empty folder")
-    configs = check_members(runs)
+    configs = check_members(runs, rotations)
     ckpts = [load_checkpoint(r / CHECKPOINT) for r in runs]
-    model = EnsembleModel([model_from_checkpoint(c, r / CHECKPOINT) for c, r in zip(ckpts, runs)])
+    model = EnsembleModel([model_from_checkpoint(c, r / CHECKPOINT) for c, r in zip(ckpts, runs)], rotations)
     members = [{"name": c["model"], "args": c["model_args"]} for c in ckpts]
+    args = {"members": members, **({"rotations": rotations} if rotations > 1 else {})}   # K = 1: as before
     n_parameters = int(sum(p.numel() for p in model.parameters()))
-    log(f"ensemble of {len(runs)} runs (seeds {', '.join(str(c['seed']) for c in configs)}): "
-        f"{n_parameters:,} parameters", quiet)
-    config = {**configs[0], "model": {"name": NAME, "args": {"members": members}, "n_parameters": n_parameters},
+    seeds = ", ".join(str(c["seed"]) for c in configs)
+    log(f"ensemble of {len(runs)} run{'s' if len(runs) > 1 else ''} (seeds {seeds})"
+        + (f" at {rotations} rotations" if rotations > 1 else "") + f": {n_parameters:,} parameters", quiet)
+    config = {**configs[0], "model": {"name": NAME, "args": args, "n_parameters": n_parameters},
               "ensemble": {"members": [{"run": str(r.resolve()), "seed": c["seed"], "epoch": k.get("epoch"),
                                         "val_loss": k.get("val_loss")} for r, c, k in zip(runs, configs, ckpts)]},
               "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
@@ -103,7 +106,7 @@ def build_ensemble(runs: list[Path], out: Path, quiet: bool = False) -> dict:
     try:
         claim_dir(tmp, "partial")
         atomic_write_json(tmp / CONFIG, config)
-        atomic_torch_save(tmp / CHECKPOINT, {"model": NAME, "model_args": {"members": members},
+        atomic_torch_save(tmp / CHECKPOINT, {"model": NAME, "model_args": args,
                                              "state_dict": model.state_dict(), "epoch": None,
                                              "val_loss": float(np.mean(val)) if val else float("nan")})
         summary = evaluate_run(tmp, quiet=quiet, into_run=True)

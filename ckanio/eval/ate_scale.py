@@ -70,6 +70,24 @@ def along_true_direction(v_est: np.ndarray, v_gt: np.ndarray, t: np.ndarray, sta
     return p
 
 
+def direction_bias(v_est: np.ndarray, v_gt: np.ndarray, min_speed_m_s: float = 0.3) -> np.ndarray:
+    """(2,) c (m/s): the part of the speed error that follows the true walking direction u in the world's axes, the
+    least-squares fit |v_est| - |v_gt| = c0 + c . u over the windows faster than ``min_speed_m_s`` (both (K, 2)).
+
+    A model whose speed depends on where in the world it walks has |c| > 0; walking laps, the error c . u points the
+    same way each lap and adds up (the integral of (c . u) u over the walk): a bias |c| of 1-3 % of the speed is most
+    of the ATE the demo's method's speeds cause on the OxIOD walks (docs/read-at-every-heading.md)."""
+    v, g = (np.asarray(a, dtype=np.float64)[:, :2] for a in (v_est, v_gt))
+    speed = np.linalg.norm(g, axis=1)
+    moving = speed >= min_speed_m_s
+    if moving.sum() < 3:
+        raise ValueError("fewer than 3 moving windows: no walking direction to fit")
+    u = g[moving] / speed[moving, None]
+    x = np.column_stack([np.ones(moving.sum()), u])
+    coef, *_ = np.linalg.lstsq(x, np.linalg.norm(v[moving], axis=1) - speed[moving], rcond=None)
+    return coef[1:]
+
+
 def distance_error(v_est: np.ndarray, v_gt: np.ndarray, t: np.ndarray, starts: np.ndarray, window: int) -> float:
     """RMS (m) over the windows of D_est - D_gt, D the distance walked since the first window's centre: the trapezoid
     integral of the window speeds |v| (K, 2) over the window centres' times."""

@@ -14,6 +14,19 @@ Why (issue "Real phones, round two"): on the four OxIOD walks the demo's method'
 (docs/the-demo-on-real-walks.md); the errors of seeds are partly independent, and their mean removes that part. Our
 choice: no paper in Table 1 ensembles; it is the plainest way to spend more training on one method.
 
+Read at rotations (``workbench ensemble RUN [RUN ...] --rotations K``; K = 1 is the plain mean above): each member
+also reads every window turned about gravity by theta_k = 2 pi k / K, and its velocity is turned back,
+
+    v = 1/(M K) sum_m sum_k R_k^T member_m(R_k x)      R_k the turn by theta_k about z, applied to each 3-channel
+                                                        vector of x (every input channel is a world-frame vector:
+                                                        gyro, acc, the device's axis, its heading) and to v's x, y
+
+which is equivariant under the K turns exactly (v(R_j x) = R_j v(x), what frame averaging over a group gives: Puny et
+al., ICLR 2022), whatever the members; one run at K > 1 is a model too. Why (round fifteen,
+docs/read-at-every-heading.md): trained with random yaw, the demo's method's speed still depends on the world-frame
+direction of its input by 1-3 % of the speed, the same way over a whole real walk and differently for each seed;
+walking laps, that error adds up lap after lap, and it is most of the ATE the speeds cause on the OxIOD walks.
+
 Every member must take the same input (the window, its history, the device's heading): the ensemble has the members'
 common ``context_windows``, ``per_window_input`` and ``reads_device_heading``, and nothing else of theirs (no
 ``eksa``, ``finish`` or sigma: what would it show of M models?); ``named_modules`` lists every member's layers.
@@ -22,6 +35,8 @@ out (``built_from_runs``), ``workbench train --model ensemble`` is refused.
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 import torch.nn as nn
@@ -35,13 +50,36 @@ SHARED = ("context_windows", "per_window_input", "reads_device_heading")
 _DEFAULTS = {"context_windows": 1, "per_window_input": False, "reads_device_heading": False}
 
 
+def turned(x: torch.Tensor, theta: float) -> torch.Tensor:
+    """(B, C, L) windows (C a multiple of 3: world-frame vectors) with each vector's x, y turned by ``theta`` (rad)."""
+    c, s = math.cos(theta), math.sin(theta)
+    v = x.reshape(x.shape[0], -1, 3, x.shape[-1])
+    out = torch.stack([c * v[:, :, 0] - s * v[:, :, 1], s * v[:, :, 0] + c * v[:, :, 1], v[:, :, 2]], 2)
+    return out.reshape(x.shape)
+
+
+def turned_back(v: torch.Tensor, theta: float) -> torch.Tensor:
+    """(B, D) velocities (D 2 or 3) with x, y turned by ``-theta``."""
+    c, s = math.cos(theta), math.sin(theta)
+    xy = torch.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], 1)
+    return torch.cat([xy, v[:, 2:]], 1)
+
+
+def check_rotations(rotations: int, members: int) -> None:
+    """UsageError unless ``rotations`` is a positive integer and there are 2 members or more, or rotations to read."""
+    if isinstance(rotations, bool) or not isinstance(rotations, int) or rotations < 1:
+        raise UsageError(f"--rotations must be a positive integer, got {rotations!r}")
+    if members < 2 and rotations < 2:
+        raise UsageError(f"an ensemble needs at least 2 members or --rotations of at least 2, got {members} run(s)")
+
+
 class EnsembleModel(nn.Module):
     canonical = False
 
-    def __init__(self, members: list[nn.Module]) -> None:
+    def __init__(self, members: list[nn.Module], rotations: int = 1) -> None:
         super().__init__()
-        if len(members) < 2:
-            raise UsageError(f"an ensemble needs at least 2 members, got {len(members)}")
+        check_rotations(rotations, len(members))
+        self.rotations = rotations
         if any(getattr(m, "canonical", False) for m in members):
             raise UsageError("a model in the canonical frame has a frame of its own per member; "
                              "an ensemble of them is not offered")
@@ -54,13 +92,19 @@ class EnsembleModel(nn.Module):
         self.members = nn.ModuleList(members)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, C, L) windows -> (B, D) the members' mean velocity, m/s."""
-        return torch.stack([m(x) for m in self.members]).mean(0)
+        """(B, C, L) windows -> (B, D) the members' mean velocity over the rotations, m/s."""
+        if self.rotations == 1:
+            return torch.stack([m(x) for m in self.members]).mean(0)
+        if x.shape[1] % 3:
+            raise UsageError(f"rotations turn world-frame vectors: {x.shape[1]} input channels are not 3-vectors")
+        thetas = [2 * math.pi * k / self.rotations for k in range(self.rotations)]
+        return torch.stack([turned_back(m(turned(x, th)), th) for th in thetas for m in self.members]).mean(0)
 
 
 @register_model(NAME, display="seed ensemble", built_from_runs=True)
-def ensemble(members: list[dict] | None = None) -> EnsembleModel:
-    """``members``: one {"name": model, "args": its model arguments} per member, as their config.json records them."""
+def ensemble(members: list[dict] | None = None, rotations: int = 1) -> EnsembleModel:
+    """``members``: one {"name": model, "args": its model arguments} per member, as their config.json records them;
+    ``rotations``: K of the module doc (1: none)."""
     if not members:
         raise UsageError("an ensemble is built from trained runs, not trained: "
                          "workbench ensemble RUN RUN ... --out DIR")
@@ -68,4 +112,4 @@ def ensemble(members: list[dict] | None = None) -> EnsembleModel:
         built = [create_model(m["name"], **m.get("args", {})) for m in members]
     except (KeyError, TypeError) as e:
         raise UsageError(f"an ensemble member must be {{'name': ..., 'args': {{...}}}} ({e})") from None
-    return EnsembleModel(built)
+    return EnsembleModel(built, rotations)

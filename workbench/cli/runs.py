@@ -234,10 +234,14 @@ class EnsembleArgs:
     """Build a seed ensemble from trained runs of one method (their configurations differ in the seed only): a run
     folder whose model gives the members' mean velocity (ckanio/models/ensemble.py), scored on their test split, that
     infer, eval, export, view, record, analyze and compare read like any run."""
-    runs: tyro.conf.Positional[Annotated[tuple[Path, ...], tyro.conf.arg(metavar="RUN RUN [RUN ...]")]]
-    """Trained run folders, seeds of one method."""
+    runs: tyro.conf.Positional[Annotated[tuple[Path, ...], tyro.conf.arg(metavar="RUN [RUN ...]")]]
+    """Trained run folders, seeds of one method (one with --rotations)."""
     out: Path | None = None
     """Output folder (new or empty); default sessions/<time>-ensemble-<first run's name>."""
+    rotations: int = 1
+    """Also read every window at this many turns about gravity, each velocity turned back, all averaged (frame
+    averaging: the speed no longer depends on the walking direction in the world; ckanio/models/ensemble.py); with
+    2 or more, one run is enough."""
     quiet: bool = False
     """No progress output."""
 
@@ -246,8 +250,10 @@ class EnsembleArgs:
         from workbench.reports.tables import format_run
 
         out = self.out or DEFAULT_SESSIONS / f"{time.strftime('%Y%m%d-%H%M%S')}-ensemble-{self.runs[0].name}"
-        build_ensemble(list(self.runs), out, quiet=self.quiet)
+        build_ensemble(list(self.runs), out, quiet=self.quiet, rotations=self.rotations)
         print(format_run(out))
-        print(f"\nrun folder: {out} (a seed ensemble of {len(self.runs)} runs); on new walks: "
+        at = f" at {self.rotations} rotations" if self.rotations > 1 else ""
+        runs = f"{len(self.runs)} run" + ("s" if len(self.runs) > 1 else "")
+        print(f"\nrun folder: {out} (a seed ensemble of {runs}{at}); on new walks: "
               f"workbench infer {out} --data KIND:PATH; open it with: workbench view {out}")
         return 0

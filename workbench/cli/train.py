@@ -111,6 +111,9 @@ def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HO
     out = f"{run}-{spec.kind}-fused{hold_name(hold)}"
     lines.append(f"to look at them: workbench infer {run} --data {data} --heading-fusion {hold_name(hold)} --out {out} "
                  f"&& workbench view {out}")
+    lines.append(f"read at 4 turns about gravity, its speed no longer depends on the heading (lower ATE on these walks, "
+                 f"docs/read-at-every-heading.md): workbench ensemble {run} --rotations 4 --out {run}-rot4, then the "
+                 f"same infer on {run}-rot4")
     return "\n".join(lines)
 
 

@@ -1,0 +1,169 @@
+"""Trained runs read at rotations about gravity, on the real walks: each seed alone and the same seed read at K turns
+(ckanio/models/ensemble.py ``rotations``; docs/read-at-every-heading.md), against PDR along the twist and standing
+still.
+
+    python benchmarks/rotations.py --runs RUN_0 RUN_1 RUN_2 --rotations 4 8 --pdr PDR_FOLDER \
+        --data oxiod:../shared/data/oxiod_handheld --work sessions/_rotations --out benchmarks/rotations.json
+
+Per run and K: ``workbench ensemble RUN --rotations K --out WORK/rot<K>-<run's name>`` (scored on the run's synthetic
+test split as it is built), and each run and each of those inferred on the real walks with one hold per walk
+(FOLDER-oxiod-fusedwalk; kept and reused when there). Per walk and folder: the distance (path ratio), the yaw-aligned
+ATE, the ATE of its speeds along the true walking direction and its direction bias |c| (m/s; both
+ckanio/eval/ate_scale.py: the part of the speed error that follows where in the world the walker heads), and c fitted
+on each half of the walk apart (a bias of the model's, not chance, is the same in both). Then, walks x
+seeds paired (ckanio/study/stats.py): each K against the runs alone on the ATE, on the speeds' ATE and on the
+synthetic test walks' ATE, and against PDR along the twist and standing still.
+
+The K a user should take is chosen on the synthetic test walks only, the rule fixed before the real walks were read:
+the smallest K whose mean synthetic test ATE is within 1 % of the lowest K's (``chosen_rotations``). Prints
+progress; about 2 minutes per run and K on 2 cores (K forward passes a window).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine import stamp  # noqa: E402
+from seed_ensemble import compare, grid, inferred, scored, synthetic_ate  # noqa: E402
+
+WITHIN = 0.01
+"""The rule's tolerance: a K within 1 % of the best mean synthetic test ATE is as good."""
+
+
+def rotated(run: Path, k: int, work: Path) -> Path:
+    """WORK/rot<K>-<run's name>: ``run`` read at ``k`` rotations, built when absent (checked to be it when there)."""
+    from ckanio.engine.ensemble import build_ensemble
+    out = work / f"rot{k}-{run.name}"
+    if (out / "metrics.csv").is_file():
+        config = json.loads((out / "config.json").read_text())
+        held = [m["run"] for m in config["ensemble"]["members"]]
+        if held != [str(run.resolve())] or config["model"]["args"].get("rotations") != k:
+            raise SystemExit(f"{out} holds another model ({held}); remove it or choose another --work")
+        return out
+    print(f"  $ workbench ensemble {run} --rotations {k} --out {out}", flush=True)
+    build_ensemble([run], out, quiet=True, rotations=k)
+    return out
+
+
+def speed_rows(folder: Path) -> dict[str, dict]:
+    """Per walk of an inference folder: the ATE of its speeds along the true direction and its direction bias |c|."""
+    from ckanio.eval.ate_scale import direction_bias, walk_curves
+    from ckanio.storage.run_folder import read_config, read_predictions
+    window = int(read_config(folder)["windows"]["window"])
+    out = {}
+    for name, r in read_predictions(folder).items():
+        c = direction_bias(r["v_pred"], r["v_gt"])
+        half = len(r["v_pred"]) // 2
+        halves = [direction_bias(r["v_pred"][sl], r["v_gt"][sl]) for sl in (slice(0, half), slice(half, None))]
+        out[name] = {"true_direction_ate_m": walk_curves(r, window, scales=(1.0,), truth=False)["true_direction_ate_m"],
+                     "direction_bias_m_s": float(np.hypot(*c)), "direction_bias_xy_m_s": [float(x) for x in c],
+                     "direction_bias_halves_xy_m_s": [[float(x) for x in h] for h in halves]}
+    return out
+
+
+def method_rows(folders: list[Path]) -> list[dict]:
+    """Per seed: {walk: path ratio, ATE, standing still, the speeds' ATE, direction bias}."""
+    rows = []
+    for f in folders:
+        scores, speeds = scored(f)[0], speed_rows(f)
+        rows.append({w: {**scores[w], **speeds[w]} for w in scores})
+    return rows
+
+
+def cosine(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
+
+
+def bias_agreement(rows: list[dict], walks: list[str]) -> dict:
+    """How alike the direction biases are: the median cosine between a walk's two halves (over seeds x walks) and
+    between two seeds on one walk (over walks x pairs of seeds; None for one seed)."""
+    halves = [cosine(*r[w]["direction_bias_halves_xy_m_s"]) for r in rows for w in walks]
+    pairs = [cosine(rows[i][w]["direction_bias_xy_m_s"], rows[j][w]["direction_bias_xy_m_s"])
+             for w in walks for i in range(len(rows)) for j in range(i + 1, len(rows))]
+    return {"halves_cos_median": float(np.median(halves)),
+            "seeds_cos_median": float(np.median(pairs)) if pairs else None}
+
+
+def chosen(synthetic: dict[int, float]) -> int:
+    """The smallest K whose mean synthetic test ATE is within WITHIN of the lowest (module doc)."""
+    best = min(synthetic.values())
+    return min(k for k, v in synthetic.items() if v <= best * (1 + WITHIN))
+
+
+def summary(rows: list[dict], walks: list[str]) -> dict:
+    keys = ("path_ratio", "ate_yaw_aligned_m", "true_direction_ate_m", "direction_bias_m_s")
+    return {w: {**{k: float(np.mean([r[w][k] for r in rows])) for k in keys},
+                "ate_range_m": [min(r[w]["ate_yaw_aligned_m"] for r in rows),
+                                max(r[w]["ate_yaw_aligned_m"] for r in rows)],
+                "path_ratio_range": [min(r[w]["path_ratio"] for r in rows), max(r[w]["path_ratio"] for r in rows)]}
+            for w in walks}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--runs", nargs="+", type=Path, required=True, help="trained runs of one method (its seeds)")
+    p.add_argument("--rotations", nargs="+", type=int, default=[8], help="the K to read each run at (2 or more)")
+    p.add_argument("--pdr", type=Path, required=True, help="PDR along the twist: its inference folder on the walks")
+    p.add_argument("--data", default="oxiod:../shared/data/oxiod_handheld")
+    p.add_argument("--work", type=Path, required=True, help="where the rotated runs go")
+    p.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "rotations.json")
+    a = p.parse_args(argv)
+    bad = [str(r) for r in a.runs if not (r / "checkpoint.pt").is_file()]
+    bad += [str(a.pdr)] if not (a.pdr / "metrics.csv").is_file() else []
+    if bad or min(a.rotations) < 2:
+        why = (f"not a trained run / an inference folder: {', '.join(bad)}" if bad else
+               f"--rotations must each be 2 or more, got {a.rotations}")
+        print(f"{why}; nothing was written", file=sys.stderr)
+        return 2
+    a.work.mkdir(parents=True, exist_ok=True)
+    alone = method_rows([inferred(r, a.data) for r in a.runs])
+    pdr = scored(a.pdr)[0]
+    walks = sorted(set.intersection(*(set(r) for r in [*alone, pdr])))
+    ate, speed = "ate_yaw_aligned_m", "true_direction_ate_m"
+    still = np.array([[pdr[w]["standing_still_ate_m"] for w in walks]])
+    synth_alone = np.array([synthetic_ate(r) for r in a.runs])
+    result = {"runs": [str(r) for r in a.runs], "data": a.data, "pdr": str(a.pdr), "walks": walks, "within": WITHIN,
+              "methods": {"alone": {"seeds": alone, "walks": summary(alone, walks),
+                                    "direction_bias_agreement": bias_agreement(alone, walks),
+                                    "synthetic_test_mean_ate_m": float(synth_alone.mean())},
+                          "pdr along the twist": {"walks": pdr, "speeds": speed_rows(a.pdr)}},
+              "comparisons": [compare("alone / PDR along the twist", grid(alone, walks, ate), grid([pdr], walks, ate)),
+                              compare("alone / standing still", grid(alone, walks, ate), still)]}
+    synthetic = {}
+    for k in sorted(set(a.rotations)):
+        built = [rotated(r, k, a.work) for r in a.runs]
+        rows = method_rows([inferred(b, a.data) for b in built])
+        synth = np.array([synthetic_ate(b) for b in built])
+        synthetic[k] = float(synth.mean())
+        name = f"{k} rotations"
+        result["methods"][name] = {"folders": [str(b) for b in built], "seeds": rows, "walks": summary(rows, walks),
+                                   "direction_bias_agreement": bias_agreement(rows, walks),
+                                   "synthetic_test_mean_ate_m": synthetic[k]}
+        result["comparisons"] += [
+            compare(f"{name} / alone", grid(rows, walks, ate), grid(alone, walks, ate)),
+            compare(f"{name} / alone, the speeds along the true direction", grid(rows, walks, speed),
+                    grid(alone, walks, speed)),
+            compare(f"{name} / alone, on their synthetic test walks (ATE)", synth, synth_alone),
+            compare(f"{name} / PDR along the twist", grid(rows, walks, ate), grid([pdr], walks, ate)),
+            compare(f"{name} / standing still", grid(rows, walks, ate), still)]
+        print(f"{name}: " + ", ".join(f"{w} {v['path_ratio']:.2f} / {v[ate]:.2f} m (bias {v['direction_bias_m_s']:.3f})"
+                                      for w, v in result["methods"][name]["walks"].items()), flush=True)
+    result["chosen_rotations"] = chosen(synthetic)
+    for c in result["comparisons"]:
+        print(f"{c['comparison']}: {c['ratio']:.2f} [{c['ci_low']:.2f}, {c['ci_high']:.2f}] {c['verdict']}"
+              f"{'; below on every walk and seed' if c['below_on_every_walk_and_replicate'] else ''}")
+    print(f"chosen on the synthetic test walks: {result['chosen_rotations']} rotations")
+    a.out.write_text(json.dumps(stamp(result), indent=1) + "\n")
+    print(f"wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
