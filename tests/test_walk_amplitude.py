@@ -110,7 +110,6 @@ def test_a_run_trained_on_it_streams_as_its_batch(tiny_dataset, tmp_path):
     from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
     from ckanio.data.dataset import load_dataset
     from ckanio.data.windows import WindowSet
-    from ckanio.deploy.streaming import write_imu_csv
     from ckanio.storage.run_folder import read_predictions
     run = tmp_path / "run"
     windows = WindowConfig(stride=20, amplitude_horizon_s=5.0)
@@ -124,13 +123,19 @@ def test_a_run_trained_on_it_streams_as_its_batch(tiny_dataset, tmp_path):
     plain, walked = WindowSet([seq], WindowConfig(stride=20)), WindowSet([seq], windows)
     np.testing.assert_array_equal(plain.features[:, :3], walked.features[:, :3])
     assert np.abs(plain.features[:, 3:6] - walked.features[:, 3:6]).max() > 0.1
+    streams_as_batch_and_says_so(run, seq, tmp_path, "the walker's own amplitude over the last 5 s taken out")
+
+
+def streams_as_batch_and_says_so(run, seq, tmp_path, meaning: str) -> None:
+    """``workbench infer RUN --stream`` on ``seq``'s samples gives the run's batch predictions (the walker's gain
+    computed sample by sample), and the ONNX export's input meaning names what the input needs before the window."""
+    from ckanio.deploy.streaming import write_imu_csv
+    from ckanio.storage.run_folder import read_predictions
     out = tmp_path / "traj.csv"
     csv = write_imu_csv(seq, tmp_path / "imu.csv")
     assert main(["infer", str(run), "--stream", str(csv), "--out", str(out), "--backend", "torch", "--quiet"]) == 0
     got = np.loadtxt(out, delimiter=",", skiprows=1)
-    np.testing.assert_allclose(got[:, 1:3], read_predictions(run)[name]["v_pred"], atol=1e-4)
-    # a deployer reads what the input needs before the window from the export's metadata
+    np.testing.assert_allclose(got[:, 1:3], read_predictions(run)[seq.name]["v_pred"], atol=1e-4)
     pytest.importorskip("onnxruntime")
     assert main(["export", str(run), "--format", "onnx"]) == 0
-    meaning = json.loads((run / "export" / "model.onnx.json").read_text())["input"]["meaning"]
-    assert "the walker's own amplitude over the last 5 s taken out" in meaning
+    assert meaning in json.loads((run / "export" / "model.onnx.json").read_text())["input"]["meaning"]

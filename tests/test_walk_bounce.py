@@ -16,7 +16,7 @@ from ckanio.data.walk_amplitude import FLOOR_M_S2, REF_M_S2, RunningWalkGain, wa
 from ckanio.models.amplitude import normalize_amplitude
 from ckanio.utils.geometry import GRAVITY_M_S2
 from tests.conftest import TINY_MODEL
-from tests.test_walk_amplitude import RATE, gait
+from tests.test_walk_amplitude import RATE, gait, streams_as_batch_and_says_so
 from workbench.cli import main
 
 
@@ -122,7 +122,6 @@ def test_a_run_trained_on_the_bounce_streams_as_its_batch(tiny_dataset, tmp_path
     from ckanio import ExperimentConfig, TrainConfig, WindowConfig, run_experiment
     from ckanio.data.dataset import load_dataset
     from ckanio.data.windows import WindowSet
-    from ckanio.deploy.streaming import write_imu_csv
     from ckanio.storage.run_folder import read_predictions
     run = tmp_path / "run"
     windows = WindowConfig(stride=20, amplitude_horizon_s=5.0, amplitude_axes="vertical")
@@ -138,12 +137,5 @@ def test_a_run_trained_on_the_bounce_streams_as_its_batch(tiny_dataset, tmp_path
                      for ax in ("all", "vertical"))
     np.testing.assert_array_equal(every.features[:, :3], bounce.features[:, :3])
     assert np.abs(every.features[:, 3:6] - bounce.features[:, 3:6]).max() > 1e-3   # the axes change the input
-    out = tmp_path / "traj.csv"
-    csv = write_imu_csv(seq, tmp_path / "imu.csv")
-    assert main(["infer", str(run), "--stream", str(csv), "--out", str(out), "--backend", "torch", "--quiet"]) == 0
-    got = np.loadtxt(out, delimiter=",", skiprows=1)
-    np.testing.assert_allclose(got[:, 1:3], read_predictions(run)[name]["v_pred"], atol=1e-4)
-    pytest.importorskip("onnxruntime")
-    assert main(["export", str(run), "--format", "onnx"]) == 0
-    meaning = json.loads((run / "export" / "model.onnx.json").read_text())["input"]["meaning"]
-    assert "the walker's own bounce (vertical RMS) over the last 5 s taken out" in meaning
+    streams_as_batch_and_says_so(run, seq, tmp_path,
+                                 "the walker's own bounce (vertical RMS) over the last 5 s taken out")

@@ -231,17 +231,18 @@ class InferArgs:
 
 @dataclass
 class EnsembleArgs:
-    """Build a seed ensemble from trained runs of one method (their configurations differ in the seed only): a run
-    folder whose model gives the members' mean velocity (ckanio/models/ensemble.py), scored on their test split, that
-    infer, eval, export, view, record, analyze and compare read like any run."""
+    """Build a seed ensemble from trained runs of one method (their configurations differ in the seed only), or read
+    one run at --rotations K turns about gravity: a run folder whose model gives the members' mean velocity
+    (ckanio/models/ensemble.py), scored on their test split, that infer, eval, export, view, record, analyze and
+    compare read like any run."""
     runs: tyro.conf.Positional[Annotated[tuple[Path, ...], tyro.conf.arg(metavar="RUN [RUN ...]")]]
     """Trained run folders, seeds of one method (one with --rotations)."""
     out: Path | None = None
     """Output folder (new or empty); default sessions/<time>-ensemble-<first run's name>."""
     rotations: int = 1
     """Also read every window at this many turns about gravity, each velocity turned back, all averaged (frame
-    averaging: the speed no longer depends on the walking direction in the world; ckanio/models/ensemble.py); with
-    2 or more, one run is enough."""
+    averaging: the speed no longer depends on where in the world the walker heads; ckanio/models/ensemble.py).
+    With 2 or more, one run is enough."""
     quiet: bool = False
     """No progress output."""
 
