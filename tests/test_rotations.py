@@ -99,13 +99,14 @@ def test_one_run_read_at_rotations_is_a_run_folder_scoring_the_turned_reads(tiny
     assert not (tmp_path / "y").exists()
 
 
+@pytest.mark.slow   # 15 s: the plain ensemble's export is in the default run (tests/test_ensemble.py)
 def test_it_exports_to_onnx_and_runs_the_same():
     pytest.importorskip("onnxruntime")
     from ckanio.deploy.backends import Backend
     from ckanio.deploy.onnx_export import onnx_bytes
     torch.manual_seed(1)
     ens = create_model("ensemble", members=[{"name": "ckanio", "args": {**TINY_MODEL, "head": "polar"}}],
-                       rotations=4).eval()
+                       rotations=2).eval()                 # two turns put every op of the turned graph in it
     b = Backend(ens, "onnxruntime", onnx_model=onnx_bytes(ens, 200))
     x = torch.randn(8, 6, 200)
     with torch.no_grad():
