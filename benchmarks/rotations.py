@@ -51,13 +51,14 @@ def rotated(run: Path, k: int, work: Path) -> Path:
     return out
 
 
-def speed_rows(folder: Path) -> dict[str, dict]:
-    """Per walk of an inference folder: the ATE of its speeds along the true direction and its direction bias |c|."""
+def speed_rows(folder: Path, preds: dict | None = None) -> dict[str, dict]:
+    """Per walk of an inference folder (its predictions, read here unless given): the ATE of its speeds along the true
+    direction and its direction bias |c|."""
     from ckanio.eval.ate_scale import direction_bias, walk_curves
     from ckanio.storage.run_folder import read_config, read_predictions
     window = int(read_config(folder)["windows"]["window"])
     out = {}
-    for name, r in read_predictions(folder).items():
+    for name, r in (preds if preds is not None else read_predictions(folder)).items():
         c = direction_bias(r["v_pred"], r["v_gt"])
         half = len(r["v_pred"]) // 2
         halves = [direction_bias(r["v_pred"][sl], r["v_gt"][sl]) for sl in (slice(0, half), slice(half, None))]
@@ -71,7 +72,8 @@ def method_rows(folders: list[Path]) -> list[dict]:
     """Per seed: {walk: path ratio, ATE, standing still, the speeds' ATE, direction bias}."""
     rows = []
     for f in folders:
-        scores, speeds = scored(f)[0], speed_rows(f)
+        scores, preds = scored(f)                      # one read of the folder's predictions for both
+        speeds = speed_rows(f, preds)
         rows.append({w: {**scores[w], **speeds[w]} for w in scores})
     return rows
 
@@ -124,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     a.work.mkdir(parents=True, exist_ok=True)
     alone = method_rows([inferred(r, a.data) for r in a.runs])
-    pdr = scored(a.pdr)[0]
+    pdr, pdr_preds = scored(a.pdr)
     walks = sorted(set.intersection(*(set(r) for r in [*alone, pdr])))
     ate, speed = "ate_yaw_aligned_m", "true_direction_ate_m"
     still = np.array([[pdr[w]["standing_still_ate_m"] for w in walks]])
@@ -133,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
               "methods": {"alone": {"seeds": alone, "walks": summary(alone, walks),
                                     "direction_bias_agreement": bias_agreement(alone, walks),
                                     "synthetic_test_mean_ate_m": float(synth_alone.mean())},
-                          "pdr along the twist": {"walks": pdr, "speeds": speed_rows(a.pdr)}},
+                          "pdr along the twist": {"walks": pdr, "speeds": speed_rows(a.pdr, pdr_preds)}},
               "comparisons": [compare("alone / PDR along the twist", grid(alone, walks, ate), grid([pdr], walks, ate)),
                               compare("alone / standing still", grid(alone, walks, ate), still)]}
     synthetic = {}

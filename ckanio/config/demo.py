@@ -34,6 +34,10 @@ DEMO_SYNTHETIC_VERSION = 6
 """The generator version of the walks the demo writes and trains on."""
 DEMO_HOLD = "walk"
 """The heading fusion of the demo's real-walk lines: one hold per walk (offline: the whole walk is read first)."""
+DEMO_ROTATIONS = 4
+"""The turns about gravity the demo's last line tells a user to read its run at (``workbench ensemble RUN
+--rotations``): benchmarks/rotations.json's ``chosen_rotations``, the rule on the synthetic test walks
+(docs/read-at-every-heading.md)."""
 
 
 def demo_experiment(train: TrainConfig | None = None) -> ExperimentConfig:

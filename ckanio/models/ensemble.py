@@ -41,6 +41,7 @@ import math
 import torch
 import torch.nn as nn
 
+from ckanio.models.layers.canonical_frame import from_frame, to_frame
 from ckanio.models.registry import create_model, register_model
 from ckanio.utils.errors import UsageError
 
@@ -50,19 +51,22 @@ SHARED = ("context_windows", "per_window_input", "reads_device_heading")
 _DEFAULTS = {"context_windows": 1, "per_window_input": False, "reads_device_heading": False}
 
 
-def turned(x: torch.Tensor, theta: float) -> torch.Tensor:
-    """(B, C, L) windows (C a multiple of 3: world-frame vectors) with each vector's x, y turned by ``theta`` (rad)."""
+def turn_frame(theta: float, batch: int, like: torch.Tensor) -> torch.Tensor:
+    """(batch, 2, 2) the turn by ``theta`` rad about z, as the frame ckanio/models/layers/canonical_frame.py expresses
+    vectors in (its x_xy -> F x_xy and F^T back are the turn and its inverse)."""
     c, s = math.cos(theta), math.sin(theta)
-    v = x.reshape(x.shape[0], -1, 3, x.shape[-1])
-    out = torch.stack([c * v[:, :, 0] - s * v[:, :, 1], s * v[:, :, 0] + c * v[:, :, 1], v[:, :, 2]], 2)
-    return out.reshape(x.shape)
+    return torch.tensor([[c, -s], [s, c]], dtype=like.dtype, device=like.device).expand(batch, 2, 2)
+
+
+def turned(x: torch.Tensor, theta: float) -> torch.Tensor:
+    """(B, C, L) windows (C a multiple of 3: world-frame vectors) with each vector's x, y turned by ``theta`` (rad); the
+    gyro, a pseudo-vector, turns as a vector under a proper rotation."""
+    return to_frame(x, turn_frame(theta, x.shape[0], x), ("vector",) * (x.shape[1] // 3))
 
 
 def turned_back(v: torch.Tensor, theta: float) -> torch.Tensor:
     """(B, D) velocities (D 2 or 3) with x, y turned by ``-theta``."""
-    c, s = math.cos(theta), math.sin(theta)
-    xy = torch.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], 1)
-    return torch.cat([xy, v[:, 2:]], 1)
+    return from_frame(v, turn_frame(theta, v.shape[0], v))
 
 
 def check_rotations(rotations: int, members: int) -> None:

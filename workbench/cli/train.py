@@ -13,7 +13,13 @@ from typing import Annotated
 
 import tyro
 
-from ckanio.config.demo import DEMO_HOLD, DEMO_SYNTHETIC_VERSION, demo_experiment, with_demo_model_args
+from ckanio.config.demo import (
+    DEMO_HOLD,
+    DEMO_ROTATIONS,
+    DEMO_SYNTHETIC_VERSION,
+    demo_experiment,
+    with_demo_model_args,
+)
 from ckanio.config.experiment import ExperimentConfig
 from ckanio.data.synthetic.generate import SyntheticSpec
 from ckanio.utils.errors import UsageError
@@ -111,9 +117,10 @@ def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HO
     out = f"{run}-{spec.kind}-fused{hold_name(hold)}"
     lines.append(f"to look at them: workbench infer {run} --data {data} --heading-fusion {hold_name(hold)} --out {out} "
                  f"&& workbench view {out}")
-    lines.append(f"read at 4 turns about gravity, its speed no longer depends on the heading (lower ATE on these walks, "
-                 f"docs/read-at-every-heading.md): workbench ensemble {run} --rotations 4 --out {run}-rot4, then the "
-                 f"same infer on {run}-rot4")
+    k = DEMO_ROTATIONS
+    lines.append(f"read at {k} turns about gravity, its speed no longer depends on the heading (lower ATE on these "
+                 f"walks, docs/read-at-every-heading.md): workbench ensemble {run} --rotations {k} --out {run}-rot{k}, "
+                 f"then the same infer on {run}-rot{k}")
     return "\n".join(lines)
 
 
