@@ -14,6 +14,9 @@ on each half of the walk apart (a bias of the model's, not chance, is the same i
 seeds paired (ckanio/study/stats.py): each K against the runs alone on the ATE, on the speeds' ATE and on the
 synthetic test walks' ATE, and against PDR along the twist and standing still.
 
+With ``--mirrors`` each K is also read at its turns and their mirrors (``workbench ensemble RUN --rotations K
+--mirrors``, WORK/rot<K>m-<run's name>), compared with the same K's turns alone.
+
 The K a user should take is chosen on the synthetic test walks only, the rule fixed before the real walks were read:
 the smallest K whose mean synthetic test ATE is within 1 % of the lowest K's (``chosen_rotations``). Prints
 progress; about 2 minutes per run and K on 2 cores (K forward passes a window).
@@ -36,18 +39,20 @@ WITHIN = 0.01
 """The rule's tolerance: a K within 1 % of the best mean synthetic test ATE is as good."""
 
 
-def rotated(run: Path, k: int, work: Path) -> Path:
-    """WORK/rot<K>-<run's name>: ``run`` read at ``k`` rotations, built when absent (checked to be it when there)."""
+def rotated(run: Path, k: int, work: Path, mirrors: bool = False) -> Path:
+    """WORK/rot<K>[m]-<run's name>: ``run`` read at ``k`` rotations (and their mirrors), built when absent (checked to
+    be it when there)."""
     from ckanio.engine.ensemble import build_ensemble
-    out = work / f"rot{k}-{run.name}"
+    out = work / f"rot{k}{'m' if mirrors else ''}-{run.name}"
     if (out / "metrics.csv").is_file():
         config = json.loads((out / "config.json").read_text())
         held = [m["run"] for m in config["ensemble"]["members"]]
-        if held != [str(run.resolve())] or config["model"]["args"].get("rotations") != k:
+        args = config["model"]["args"]
+        if held != [str(run.resolve())] or args.get("rotations") != k or args.get("mirrors", False) != mirrors:
             raise SystemExit(f"{out} holds another model ({held}); remove it or choose another --work")
         return out
-    print(f"  $ workbench ensemble {run} --rotations {k} --out {out}", flush=True)
-    build_ensemble([run], out, quiet=True, rotations=k)
+    print(f"  $ workbench ensemble {run} --rotations {k}{' --mirrors' if mirrors else ''} --out {out}", flush=True)
+    build_ensemble([run], out, quiet=True, rotations=k, mirrors=mirrors)
     return out
 
 
@@ -112,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", nargs="+", type=Path, required=True, help="trained runs of one method (its seeds)")
     p.add_argument("--rotations", nargs="+", type=int, default=[8], help="the K to read each run at (2 or more)")
+    p.add_argument("--mirrors", action="store_true",
+                   help="also read each K's turns and their mirrors (against the turns alone, same K)")
     p.add_argument("--pdr", type=Path, required=True, help="PDR along the twist: its inference folder on the walks")
     p.add_argument("--data", default="oxiod:../shared/data/oxiod_handheld")
     p.add_argument("--work", type=Path, required=True, help="where the rotated runs go")
@@ -138,21 +145,25 @@ def main(argv: list[str] | None = None) -> int:
                           "pdr along the twist": {"walks": pdr, "speeds": speed_rows(a.pdr, pdr_preds)}},
               "comparisons": [compare("alone / PDR along the twist", grid(alone, walks, ate), grid([pdr], walks, ate)),
                               compare("alone / standing still", grid(alone, walks, ate), still)]}
-    synthetic = {}
-    for k in sorted(set(a.rotations)):
-        built = [rotated(r, k, a.work) for r in a.runs]
+    synthetic, read = {}, {}
+    for k, mirrors in [(k, m) for k in sorted(set(a.rotations)) for m in ((False, True) if a.mirrors else (False,))]:
+        built = [rotated(r, k, a.work, mirrors) for r in a.runs]
         rows = method_rows([inferred(b, a.data) for b in built])
         synth = np.array([synthetic_ate(b) for b in built])
-        synthetic[k] = float(synth.mean())
-        name = f"{k} rotations"
+        name = f"{k} rotations" + (" and their mirrors" if mirrors else "")
+        if not mirrors:
+            synthetic[k] = float(synth.mean())
+        read[name] = rows, synth
         result["methods"][name] = {"folders": [str(b) for b in built], "seeds": rows, "walks": summary(rows, walks),
                                    "direction_bias_agreement": bias_agreement(rows, walks),
-                                   "synthetic_test_mean_ate_m": synthetic[k]}
+                                   "synthetic_test_mean_ate_m": float(synth.mean())}
+        base, base_synth = read[f"{k} rotations"] if mirrors else (alone, synth_alone)
+        against = f"{k} rotations" if mirrors else "alone"
         result["comparisons"] += [
-            compare(f"{name} / alone", grid(rows, walks, ate), grid(alone, walks, ate)),
-            compare(f"{name} / alone, the speeds along the true direction", grid(rows, walks, speed),
-                    grid(alone, walks, speed)),
-            compare(f"{name} / alone, on their synthetic test walks (ATE)", synth, synth_alone),
+            compare(f"{name} / {against}", grid(rows, walks, ate), grid(base, walks, ate)),
+            compare(f"{name} / {against}, the speeds along the true direction", grid(rows, walks, speed),
+                    grid(base, walks, speed)),
+            compare(f"{name} / {against}, on their synthetic test walks (ATE)", synth, base_synth),
             compare(f"{name} / PDR along the twist", grid(rows, walks, ate), grid([pdr], walks, ate)),
             compare(f"{name} / standing still", grid(rows, walks, ate), still)]
         print(f"{name}: " + ", ".join(f"{w} {v['path_ratio']:.2f} / {v[ate]:.2f} m (bias {v['direction_bias_m_s']:.3f})"

@@ -52,18 +52,23 @@ def demo_wall_time() -> dict:
 
 def demo_real_walks(run: Path) -> dict | None:
     """What the demo's real-walk lines print, per walk (the same scoring, ckanio.deploy.infer.score_walks): its own
-    directions, its speeds along the phone's heading at the demo's hold, standing still's; None without ../shared."""
-    from ckanio.config.demo import DEMO_HOLD
+    directions, its speeds along the phone's heading at the demo's hold, standing still's, the model read at the
+    demo's turns about gravity (``walks``) and read once beside it (``walks_read_once``); None without ../shared."""
+    from ckanio.config.demo import DEMO_HOLD, DEMO_ROTATIONS
     from ckanio.data.dataset import DataSpec
     from ckanio.deploy.infer import score_walks
     from workbench.cli.train import REAL_DATA
     if not Path(DataSpec.parse(REAL_DATA).path).is_dir():
         return None
     keys = ("path_ratio", "ate_yaw_aligned_m")
-    return {"heading_fusion": DEMO_HOLD, "walks": {
-        r["name"]: {"model": {k: r["metrics"][k] for k in keys}, "fused": {k: r["heading_fusion"][k] for k in keys},
-                    "standing_still_ate_yaw_aligned_m": r["zero_velocity"]["ate_yaw_aligned_m"]}
-        for r in score_walks(run, REAL_DATA, None, heading_fusion_s=DEMO_HOLD)}}
+
+    def walks(rotations: int) -> dict:
+        return {r["name"]: {"model": {k: r["metrics"][k] for k in keys},
+                            "fused": {k: r["heading_fusion"][k] for k in keys},
+                            "standing_still_ate_yaw_aligned_m": r["zero_velocity"]["ate_yaw_aligned_m"]}
+                for r in score_walks(run, REAL_DATA, None, heading_fusion_s=DEMO_HOLD, rotations=rotations)}
+    return {"heading_fusion": DEMO_HOLD, "rotations": DEMO_ROTATIONS, "walks": walks(DEMO_ROTATIONS),
+            "walks_read_once": walks(1)}
 
 
 NAMES = ("attention_scaling", "throughput", "compile_payoff", "inference", "kan_layout", "shared_prefix", "infer_hour",

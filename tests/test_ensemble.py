@@ -116,7 +116,7 @@ def test_runs_that_are_not_seeds_of_one_method_are_refused_and_nothing_is_writte
     cases = [([tiny_run, resnet_run], RunError, "not a seed of .*differ in model"),
              ([tiny_run, two_runs[1]], UsageError, "two members have seed 0"),
              ([tiny_run, tiny_run], UsageError, "named twice"),
-             ([tiny_run], UsageError, "at least 2 members or --rotations"),
+             ([tiny_run], UsageError, "at least 2 members, --rotations of at least 2 or --mirrors"),
              ([tiny_run, tmp_path / "nowhere"], RunError, "does not exist")]
     for runs, error, match in cases:
         with pytest.raises(error, match=match):

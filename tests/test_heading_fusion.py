@@ -126,21 +126,27 @@ def test_score_walks_and_the_demo_s_real_walk_lines_give_both_from_one_pass(tiny
     plain, both = score_walks(tiny_run, REAL_DATA, walk)[0], score_walks(tiny_run, REAL_DATA, walk, 15.0)[0]
     assert both["metrics"] == plain["metrics"] and "heading_fusion" not in plain   # the model's own, unchanged
     assert both["heading_fusion"]["ate_yaw_aligned_m"] != plain["metrics"]["ate_yaw_aligned_m"]
-    text = real_walk_lines(tiny_run, REAL_DATA, walk[0], 15.0, quiet=False)
+    text = real_walk_lines(tiny_run, REAL_DATA, walk[0], 15.0, quiet=False, rotations=1)
     shown = capsys.readouterr()                # long work shows progress: what it reads (then the walks' bar, past 1 s)
-    assert f"reading the real phone walks of {DataSpec.parse(REAL_DATA).path} ({walk[0]})" in shown.out
+    assert f"reading the real phone walks of {DataSpec.parse(REAL_DATA).path} ({walk[0]}; the model read once)" in shown.out
     assert "(--heading-fusion 15)" in text.splitlines()[1], text
     line = [x for x in text.splitlines() if x.startswith("real phone walk ")]
     assert len(line) == 1 and walk[0] in line[0] and "x the distance" in line[0], text
     assert f"heading {both['heading_fusion']['path_ratio']:.2f} x, {both['heading_fusion']['ate_yaw_aligned_m']:.1f} m" in line[0]
     assert f"standing still: {both['zero_velocity']['ate_yaw_aligned_m']:.1f} m" in line[0]
-    every = real_walk_lines(tiny_run, REAL_DATA, "")                   # the demo's default: every walk, one hold each
-    names = [r["name"] for r in score_walks(tiny_run, REAL_DATA, None, "walk")]
+    hint = text.splitlines()[-1]                                       # the command that writes them for the viewer
+    assert hint.startswith(f"to look at them: workbench infer {tiny_run} --data {REAL_DATA} --heading-fusion 15 ")
+    every = real_walk_lines(tiny_run, REAL_DATA, "")   # the demo's default: every walk, one hold each, read at 4 turns
     rows = [x for x in every.splitlines() if x.startswith("real phone walk ")]
-    assert len(rows) == len(names) == 4 and all(n in r for n, r in zip(names, rows)) and "(--heading-fusion walk)" in every
-    hint, turns = every.splitlines()[-2:]                              # the command that writes them for the viewer
-    assert hint.startswith("to look at them: workbench infer ") and f"--data {REAL_DATA} --heading-fusion walk" in hint
-    assert f"workbench ensemble {tiny_run} --rotations 4 --out {tiny_run}-rot4" in turns   # and reads it at 4 turns
+    assert len(rows) == 4 and sum(walk[0] in x for x in rows) == 1, every
+    assert "the model read at 4 turns about gravity" in every and "(--heading-fusion walk)" in every
+    turned = score_walks(tiny_run, REAL_DATA, walk, "walk", rotations=4)[0]["heading_fusion"]
+    assert f"heading {turned['path_ratio']:.2f} x, {turned['ate_yaw_aligned_m']:.1f} m" in next(
+        x for x in rows if walk[0] in x), every
+    hint = every.splitlines()[-1]                      # the folder of those numbers: the run at 4 turns, inferred
+    assert hint.startswith(f"to look at them: workbench ensemble {tiny_run} --rotations 4 --out {tiny_run}-rot4 && "
+                           f"workbench infer {tiny_run}-rot4 --data {REAL_DATA} --heading-fusion walk --out "
+                           f"{tiny_run}-rot4-oxiod-fusedwalk && workbench view {tiny_run}-rot4-oxiod-fusedwalk"), hint
 
 
 def test_eval_scores_the_test_split_fused_into_its_own_folder(tiny_run, tmp_path):

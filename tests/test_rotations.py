@@ -67,7 +67,7 @@ def test_an_equivariant_member_comes_out_as_it_is_and_channels_must_be_vectors()
     for bad in (0, 1.5, True):
         with pytest.raises(UsageError, match="positive integer"):
             EnsembleModel([MeanAcc()], rotations=bad)
-    with pytest.raises(UsageError, match="at least 2 members or --rotations"):
+    with pytest.raises(UsageError, match="at least 2 members, --rotations of at least 2 or --mirrors"):
         EnsembleModel([MeanAcc()], rotations=1)
 
 
@@ -97,6 +97,39 @@ def test_one_run_read_at_rotations_is_a_run_folder_scoring_the_turned_reads(tiny
     with pytest.raises(UsageError, match="positive integer"):
         build_ensemble([tiny_run], tmp_path / "y", quiet=True, rotations=0)
     assert not (tmp_path / "y").exists()
+
+
+def test_scoring_walks_at_rotations_is_the_rotated_folder_inferred(tiny_run, tiny_dataset, tmp_path):
+    """What the demo prints for its real walks at K turns (score_walks, in memory) is what `workbench ensemble RUN
+    --rotations K` then `workbench infer` on that folder write; the model's own directions differ from the run read
+    once, standing still's do not, and K is checked."""
+    from ckanio.deploy.infer import infer_dataset, score_walks
+    data = f"ronin:{tiny_dataset}"
+    out = tmp_path / "rot3"
+    build_ensemble([tiny_run], out, quiet=True, rotations=3)
+    infer_dataset(out, data, tmp_path / "inferred", backend="torch", quiet=True, heading_fusion_s="walk")
+    import csv
+    with open(tmp_path / "inferred" / "metrics.csv", newline="") as f:
+        folder = {r["sequence"]: {k: float(v) for k, v in r.items() if k != "sequence"} for r in csv.DictReader(f)}
+    mine = score_walks(tiny_run, data, None, "walk", rotations=3)
+    once = score_walks(tiny_run, data, None, "walk")
+    assert {r["name"] for r in mine} == set(folder) and len(mine) >= 2
+    for r, o in zip(mine, once):
+        for k in ("path_ratio", "ate_yaw_aligned_m"):
+            assert r["heading_fusion"][k] == pytest.approx(folder[r["name"]][k], rel=1e-4, abs=1e-6), (r["name"], k)
+        assert r["metrics"]["ate_yaw_aligned_m"] != pytest.approx(o["metrics"]["ate_yaw_aligned_m"], rel=1e-6)
+        assert r["zero_velocity"] == o["zero_velocity"]
+    with pytest.raises(UsageError, match="positive integer"):
+        score_walks(tiny_run, data, None, "walk", rotations=0)
+
+
+def test_the_demo_refuses_bad_rotations_before_writing(tmp_path, capsys):
+    from workbench.cli import main
+    assert main(["demo", "--real-rotations", "0", "--no-view", "--out", str(tmp_path / "run"),
+                 "--data", f"synthetic:{tmp_path / 'data'}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--real-rotations must be a positive integer" in err[0], err
+    assert not (tmp_path / "run").exists() and not (tmp_path / "data").exists()
 
 
 @pytest.mark.slow   # 15 s: the plain ensemble's export is in the default run (tests/test_ensemble.py)
@@ -157,3 +190,13 @@ def test_the_benchmark_reads_each_run_at_its_rotations_and_pairs_them(tiny_run, 
     synth = {k: r["methods"][f"{k} rotations"]["synthetic_test_mean_ate_m"] for k in (2, 4)}
     assert r["chosen_rotations"] == min(k for k, v in synth.items() if v <= min(synth.values()) * 1.01)
     assert all(c["ci_low"] <= c["ratio"] <= c["ci_high"] for c in r["comparisons"])
+    again = tmp_path / "mirrors.json"                   # with --mirrors: the same K's turns reused, then mirrored
+    assert rotations.main(["--runs", str(run), "--rotations", "2", "--mirrors", "--pdr", str(pdr), "--data", data,
+                           "--work", str(work), "--out", str(again)]) == 0
+    m = json.loads(again.read_text())
+    assert set(m["methods"]) == {"alone", "2 rotations", "2 rotations and their mirrors", "pdr along the twist"}
+    assert m["methods"]["2 rotations"]["seeds"] == r["methods"]["2 rotations"]["seeds"]
+    folder = Path(m["methods"]["2 rotations and their mirrors"]["folders"][0])
+    assert folder.name == f"rot2m-{run.name}" and read_config(folder)["model"]["args"]["mirrors"] is True
+    names = [c["comparison"] for c in m["comparisons"]]
+    assert len(names) == 12 and names[7] == "2 rotations and their mirrors / 2 rotations", names

@@ -20,6 +20,7 @@ import torch
 from ckanio.eval.metrics import pde_curve, position_error
 from ckanio.explain.attribution import model_input
 from ckanio.models.ensemble import NAME as ENSEMBLE
+from ckanio.models.ensemble import reading
 from ckanio.models.layers.chebykan import ChebyKANConv1d, chebyshev_basis
 from ckanio.storage.run_folder import (
     CHECKPOINT,
@@ -43,14 +44,13 @@ X_RANGE = (-3.0, 3.0)
 
 def run_label(config: dict) -> str:
     """A run's name in the viewer and recordings: its model's, a seed ensemble's with its size ("ensemble of 3") and
-    its rotations ("ensemble of 1 at 8 rotations")."""
+    its rotations ("ensemble of 1 at 8 rotations", "... and their mirrors")."""
     model = config["model"]
     args = model.get("args") or {}
     members = args.get("members")
     if model["name"] != ENSEMBLE or not members:
         return model["name"]
-    rotations = args.get("rotations", 1)
-    return f"{model['name']} of {len(members)}" + (f" at {rotations} rotations" if rotations > 1 else "")
+    return f"{model['name']} of {len(members)}" + reading(args.get("rotations", 1), args.get("mirrors", False))
 
 
 @dataclass

@@ -3,7 +3,8 @@
     infer_dataset(run, "ronin:/new/walks", out, backend)  -> out/ (a run-like folder the viewer opens)
     infer_stream(run, samples, out_csv, backend)          -> a trajectory CSV from raw IMU, bounded memory
     score_walks(run, "oxiod:/real/walks", names)          -> per-walk metrics in memory (nothing written), with
-                                                             heading_fusion_s those of heading fusion beside them
+                                                             heading_fusion_s those of heading fusion beside them,
+                                                             with rotations=K the run read at K turns about gravity
 
 A dataset in a public layout has ground truth, so its folder gets metrics as an evaluation would;
 ``out`` holds config.json (the source run's, with ``data`` naming the new walks, all of them the
@@ -84,15 +85,22 @@ def infer_dataset(run: Path, data: str, out: Path, backend: str = "auto", quiet:
 
 
 def score_walks(run: Path, data: str, names: list[str] | None = None,
-                heading_fusion_s: Hold | None = None, quiet: bool = True) -> list[dict]:
+                heading_fusion_s: Hold | None = None, quiet: bool = True, rotations: int = 1,
+                mirrors: bool = False) -> list[dict]:
     """The run's best model on some walks of ``data``, in memory: per walk its name, duration and metrics,
     with standing still's (zero velocity) beside them as ``zero_velocity``; with ``heading_fusion_s`` also the metrics
     of its speeds along the phone's heading as ``heading_fusion`` (ckanio/eval/heading_fusion.py; the same model
-    pass); ``quiet=False`` shows the walks' progress. Writes nothing."""
+    pass); ``rotations`` K > 1: the model read at K turns about gravity (ckanio/models/ensemble.py, what ``workbench
+    ensemble RUN --rotations K`` writes as a folder; K forward passes a window), each turn also mirrored where
+    ``mirrors`` (2K); ``quiet=False`` shows the walks' progress. Writes nothing."""
+    from ckanio.models.ensemble import EnsembleModel, check_rotations
+    check_rotations(rotations, 2)                       # a positive integer; 1 reads the model once
     run = Path(run)
     config = read_config(run)
     cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))
     model = load_model(run, CHECKPOINT)
+    if rotations > 1 or mirrors:
+        model = EnsembleModel([model], rotations, mirrors).eval()
     sequences = load_dataset(data, names=names, rate_hz=cfg.windows.rate_hz)
     windows = per_sequence_windows(sequences, cfg.windows)
     results = evaluate_model(model, sequences, cfg.windows, device="cpu", quiet=quiet, windows=windows,

@@ -3,6 +3,7 @@
     build_ensemble([run_0, run_1, ...], out)  -> out/ : a run folder like any other (ckanio/storage/run_folder.py)
     build_ensemble([run_0, ...], out, rotations=K)  : each member also read at K turns about gravity
                                                       (ckanio/models/ensemble.py); one run is enough then
+    build_ensemble([run_0, ...], out, rotations=K, mirrors=True)  : and each turn also mirrored
 
 The members must be seeds of one method (ckanio/study/identity.py: their configurations differ in the seed only), on
 one dataset with one split (so the ensemble's test walks are theirs); two members of one seed are refused (the same
@@ -28,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ckanio.models.ensemble import NAME, EnsembleModel, check_rotations
+from ckanio.models.ensemble import NAME, EnsembleModel, check_rotations, reading
 from ckanio.storage.atomic import atomic_torch_save, atomic_write_json
 from ckanio.storage.ownership import check_output_dir, claim_dir, is_owned, relabel, remove_owned
 from ckanio.storage.run_folder import (
@@ -44,9 +45,9 @@ from ckanio.utils.errors import OutputError, RunError, UsageError
 from ckanio.utils.progress import log
 
 
-def check_members(runs: list[Path], rotations: int = 1) -> list[dict]:
+def check_members(runs: list[Path], rotations: int = 1, mirrors: bool = False) -> list[dict]:
     """The members' config.json dicts, after every check of the module doc (one clear error naming the run)."""
-    check_rotations(rotations, len(runs))
+    check_rotations(rotations, len(runs), mirrors=mirrors)
     resolved = [Path(r).resolve() for r in runs]
     if len(set(resolved)) < len(resolved):
         twice = [str(r) for r in runs if resolved.count(Path(r).resolve()) > 1]
@@ -76,9 +77,11 @@ def check_members(runs: list[Path], rotations: int = 1) -> list[dict]:
     return configs
 
 
-def build_ensemble(runs: list[Path], out: Path, quiet: bool = False, rotations: int = 1) -> dict:
-    """Write the seed ensemble of ``runs`` (each read at ``rotations`` turns about gravity) into ``out`` (module doc)
-    and score it on their test split; returns the evaluation's summary with ``written_to``."""
+def build_ensemble(runs: list[Path], out: Path, quiet: bool = False, rotations: int = 1,
+                   mirrors: bool = False) -> dict:
+    """Write the seed ensemble of ``runs`` (each read at ``rotations`` turns about gravity, and mirrored where
+    ``mirrors``) into ``out`` (module doc) and score it on their test split; returns the evaluation's summary with
+    ``written_to``."""
     from ckanio.engine.execute import evaluate_run
 
     runs, out = [Path(r) for r in runs], Path(out)
@@ -87,15 +90,16 @@ def build_ensemble(runs: list[Path], out: Path, quiet: bool = False, rotations: 
     check_output_dir(out, "run")
     if out.exists() and any(out.iterdir()):
         raise OutputError(out, "is not empty; an ensemble is written into a new or empty folder")
-    configs = check_members(runs, rotations)
+    configs = check_members(runs, rotations, mirrors)
     ckpts = [load_checkpoint(r / CHECKPOINT) for r in runs]
-    model = EnsembleModel([model_from_checkpoint(c, r / CHECKPOINT) for c, r in zip(ckpts, runs)], rotations)
+    model = EnsembleModel([model_from_checkpoint(c, r / CHECKPOINT) for c, r in zip(ckpts, runs)], rotations, mirrors)
     members = [{"name": c["model"], "args": c["model_args"]} for c in ckpts]
-    args = {"members": members, **({"rotations": rotations} if rotations > 1 else {})}   # K = 1: as before
+    args = {"members": members, **({"rotations": rotations} if rotations > 1 else {}),   # K = 1: as before
+            **({"mirrors": True} if mirrors else {})}
     n_parameters = int(sum(p.numel() for p in model.parameters()))
     seeds = ", ".join(str(c["seed"]) for c in configs)
     log(f"ensemble of {len(runs)} run{'s' if len(runs) > 1 else ''} (seeds {seeds})"
-        + (f" at {rotations} rotations" if rotations > 1 else "") + f": {n_parameters:,} parameters", quiet)
+        + reading(rotations, mirrors) + f": {n_parameters:,} parameters", quiet)
     config = {**configs[0], "model": {"name": NAME, "args": args, "n_parameters": n_parameters},
               "ensemble": {"members": [{"run": str(r.resolve()), "seed": c["seed"], "epoch": k.get("epoch"),
                                         "val_loss": k.get("val_loss")} for r, c, k in zip(runs, configs, ckpts)]},

@@ -22,7 +22,18 @@ also reads every window turned about gravity by theta_k = 2 pi k / K, and its ve
                                                         gyro, acc, the device's axis, its heading) and to v's x, y
 
 which is equivariant under the K turns exactly (v(R_j x) = R_j v(x), what frame averaging over a group gives: Puny et
-al., ICLR 2022), whatever the members; one run at K > 1 is a model too. Why (round fifteen,
+al., ICLR 2022), whatever the members; one run at K > 1 is a model too.
+
+And their mirrors (``--mirrors``): the group is then the K turns and the K turns after a mirror through the vertical
+xz plane, S = diag(1, -1) on x, y (the dihedral group of 2K elements, G_k,m = R_k S^m, m 0 or 1),
+
+    v = 1/(2 M K) sum_m sum_k sum_{s in 0,1} G^T member_m(G x)      G = R_k S^s
+
+with the gyro a pseudo-vector (w -> det(G) diag(G, 1) w: a mirrored walker turning left turns right) and every other
+channel a vector (canonical_frame.to_frame). A mirrored walk is a walk (the mirror image of a walker holding the
+phone in the other hand); the average cannot tell a left turn from a right one, so a speed error that follows the turn's
+sense (a lap walked one way round adds it up) is averaged out. Our choice (round sixteen, docs/read-at-every-heading.md):
+measured on the real walks beside the turns alone. Why (round fifteen,
 docs/read-at-every-heading.md): trained with random yaw, the demo's method's speed still depends on the world-frame
 direction of its input by 1-3 % of the speed, the same way over a whole real walk and differently for each seed;
 walking laps, that error adds up lap after lap, and it is most of the ATE the speeds cause on the OxIOD walks.
@@ -58,32 +69,54 @@ def turn_frame(theta: float, batch: int, like: torch.Tensor) -> torch.Tensor:
     return torch.tensor([[c, -s], [s, c]], dtype=like.dtype, device=like.device).expand(batch, 2, 2)
 
 
-def turned(x: torch.Tensor, theta: float) -> torch.Tensor:
-    """(B, C, L) windows (C a multiple of 3: world-frame vectors) with each vector's x, y turned by ``theta`` (rad); the
-    gyro, a pseudo-vector, turns as a vector under a proper rotation."""
-    return to_frame(x, turn_frame(theta, x.shape[0], x), ("vector",) * (x.shape[1] // 3))
+def group_frame(theta: float, mirrored: bool, batch: int, like: torch.Tensor) -> torch.Tensor:
+    """(batch, 2, 2) G = R(theta) S^m: the turn by ``theta`` after, where ``mirrored``, the mirror S = diag(1, -1)."""
+    f = turn_frame(theta, batch, like)
+    return f * torch.tensor([1.0, -1.0], dtype=like.dtype, device=like.device) if mirrored else f
 
 
-def turned_back(v: torch.Tensor, theta: float) -> torch.Tensor:
-    """(B, D) velocities (D 2 or 3) with x, y turned by ``-theta``."""
-    return from_frame(v, turn_frame(theta, v.shape[0], v))
+def kinds(channels: int) -> tuple[str, ...]:
+    """How each channel triple of a window transforms (ckanio/data/windows.py: the gyro first, a pseudo-vector; then
+    the acceleration and any device axis, vectors)."""
+    return ("pseudo",) + ("vector",) * (channels // 3 - 1)
 
 
-def check_rotations(rotations: int, members: int) -> None:
-    """UsageError unless ``rotations`` is a positive integer and there are 2 members or more, or rotations to read."""
+def turned(x: torch.Tensor, theta: float, mirrored: bool = False) -> torch.Tensor:
+    """(B, C, L) windows (C a multiple of 3: world-frame vectors) with each vector's x, y turned by ``theta`` (rad),
+    after a mirror through the xz plane where ``mirrored`` (the gyro, a pseudo-vector, then flips sign as well; under a
+    proper rotation it turns as a vector)."""
+    return to_frame(x, group_frame(theta, mirrored, x.shape[0], x), kinds(x.shape[1]))
+
+
+def turned_back(v: torch.Tensor, theta: float, mirrored: bool = False) -> torch.Tensor:
+    """(B, D) velocities (D 2 or 3) with x, y turned by ``-theta`` (then mirrored back where ``mirrored``)."""
+    return from_frame(v, group_frame(theta, mirrored, v.shape[0], v))
+
+
+def reading(rotations: int, mirrors: bool = False) -> str:
+    """How a model is read, in words: "" (once), " at 4 rotations", " at 4 rotations and their mirrors", " and its
+    mirror" (one turn)."""
+    at = f" at {rotations} rotations" if rotations > 1 else ""
+    return at + ((" and their mirrors" if rotations > 1 else " and its mirror") if mirrors else "")
+
+
+def check_rotations(rotations: int, members: int, option: str = "--rotations", mirrors: bool = False) -> None:
+    """UsageError unless ``rotations`` is a positive integer and there are 2 members or more, or rotations or mirrors
+    to read; ``option`` names the setting in the message."""
     if isinstance(rotations, bool) or not isinstance(rotations, int) or rotations < 1:
-        raise UsageError(f"--rotations must be a positive integer, got {rotations!r}")
-    if members < 2 and rotations < 2:
-        raise UsageError(f"an ensemble needs at least 2 members or --rotations of at least 2, got {members} run(s)")
+        raise UsageError(f"{option} must be a positive integer, got {rotations!r}")
+    if members < 2 and rotations < 2 and not mirrors:
+        raise UsageError(f"an ensemble needs at least 2 members, --rotations of at least 2 or --mirrors, "
+                         f"got {members} run(s)")
 
 
 class EnsembleModel(nn.Module):
     canonical = False
 
-    def __init__(self, members: list[nn.Module], rotations: int = 1) -> None:
+    def __init__(self, members: list[nn.Module], rotations: int = 1, mirrors: bool = False) -> None:
         super().__init__()
-        check_rotations(rotations, len(members))
-        self.rotations = rotations
+        check_rotations(rotations, len(members), mirrors=mirrors)
+        self.rotations, self.mirrors = rotations, bool(mirrors)
         if any(getattr(m, "canonical", False) for m in members):
             raise UsageError("a model in the canonical frame has a frame of its own per member; "
                              "an ensemble of them is not offered")
@@ -96,19 +129,20 @@ class EnsembleModel(nn.Module):
         self.members = nn.ModuleList(members)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, C, L) windows -> (B, D) the members' mean velocity over the rotations, m/s."""
-        if self.rotations == 1:
+        """(B, C, L) windows -> (B, D) the members' mean velocity over the rotations (and mirrors), m/s."""
+        if self.rotations == 1 and not self.mirrors:
             return torch.stack([m(x) for m in self.members]).mean(0)
         if x.shape[1] % 3:
             raise UsageError(f"rotations turn world-frame vectors: {x.shape[1]} input channels are not 3-vectors")
-        thetas = [2 * math.pi * k / self.rotations for k in range(self.rotations)]
-        return torch.stack([turned_back(m(turned(x, th)), th) for th in thetas for m in self.members]).mean(0)
+        group = [(2 * math.pi * k / self.rotations, s) for k in range(self.rotations)
+                 for s in ((False, True) if self.mirrors else (False,))]
+        return torch.stack([turned_back(m(turned(x, th, s)), th, s) for th, s in group for m in self.members]).mean(0)
 
 
 @register_model(NAME, display="seed ensemble", built_from_runs=True)
-def ensemble(members: list[dict] | None = None, rotations: int = 1) -> EnsembleModel:
+def ensemble(members: list[dict] | None = None, rotations: int = 1, mirrors: bool = False) -> EnsembleModel:
     """``members``: one {"name": model, "args": its model arguments} per member, as their config.json records them;
-    ``rotations``: K of the module doc (1: none)."""
+    ``rotations``: K of the module doc (1: none); ``mirrors``: each turn also read mirrored."""
     if not members:
         raise UsageError("an ensemble is built from trained runs, not trained: "
                          "workbench ensemble RUN RUN ... --out DIR")
@@ -116,4 +150,4 @@ def ensemble(members: list[dict] | None = None, rotations: int = 1) -> EnsembleM
         built = [create_model(m["name"], **m.get("args", {})) for m in members]
     except (KeyError, TypeError) as e:
         raise UsageError(f"an ensemble member must be {{'name': ..., 'args': {{...}}}} ({e})") from None
-    return EnsembleModel(built, rotations)
+    return EnsembleModel(built, rotations, mirrors)

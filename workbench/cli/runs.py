@@ -243,6 +243,9 @@ class EnsembleArgs:
     """Also read every window at this many turns about gravity, each velocity turned back, all averaged (frame
     averaging: the speed no longer depends on where in the world the walker heads; ckanio/models/ensemble.py).
     With 2 or more, one run is enough."""
+    mirrors: bool = False
+    """Also read every turn mirrored through a vertical plane (the gyro flipped as a pseudo-vector), so the speed
+    cannot follow the sense of the turns either; one run is enough."""
     quiet: bool = False
     """No progress output."""
 
@@ -251,9 +254,10 @@ class EnsembleArgs:
         from workbench.reports.tables import format_run
 
         out = self.out or DEFAULT_SESSIONS / f"{time.strftime('%Y%m%d-%H%M%S')}-ensemble-{self.runs[0].name}"
-        build_ensemble(list(self.runs), out, quiet=self.quiet, rotations=self.rotations)
+        from ckanio.models.ensemble import reading
+        build_ensemble(list(self.runs), out, quiet=self.quiet, rotations=self.rotations, mirrors=self.mirrors)
         print(format_run(out))
-        at = f" at {self.rotations} rotations" if self.rotations > 1 else ""
+        at = reading(self.rotations, self.mirrors)
         runs = f"{len(self.runs)} run" + ("s" if len(self.runs) > 1 else "")
         print(f"\nrun folder: {out} (a seed ensemble of {runs}{at}); on new walks: "
               f"workbench infer {out} --data KIND:PATH; open it with: workbench view {out}")

@@ -84,11 +84,13 @@ REAL_DATA = f"oxiod:{Path(__file__).resolve().parents[2].parent / 'shared' / 'da
 """The OxIOD handheld walks, where a checkout sits beside ../shared (the project's real-walk data)."""
 
 
-def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HOLD, quiet: bool = True) -> str:
+def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HOLD, quiet: bool = True,
+                    rotations: int = DEMO_ROTATIONS) -> str:
     """The demo's model on the real phone walks of ``data`` (``walk``: one of them; "": every one), a line each:
     the path length ratio and yaw-aligned ATE of its own directions, standing still's ATE, and the same with its
-    speeds along the phone's heading (``workbench infer --heading-fusion HOLD``; one model pass); ``quiet=False``
-    says what it reads and shows the walks' progress (about 20 s for the four OxIOD walks on 2 cores)."""
+    speeds along the phone's heading (``workbench infer --heading-fusion HOLD``; one model pass), the model read at
+    ``rotations`` turns about gravity (1: once; ``workbench ensemble RUN --rotations K``); ``quiet=False`` says what
+    it reads and shows the walks' progress (about 20 s a turn for the four OxIOD walks on 2 cores)."""
     if not data:
         return ""
     from ckanio.data.dataset import DataSpec
@@ -99,28 +101,33 @@ def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HO
     spec = DataSpec.parse(data)
     if not Path(spec.path).exists():
         return f"\nreal phone walk: {spec.path} is absent, so the demo cannot try one (see docs/real-walks.md)"
+    read = f"read at {rotations} turns about gravity" if rotations > 1 else "read once"
     if not quiet:
-        print(f"\nreading the real phone walks of {spec.path} ({walk or 'every walk'})", flush=True)
+        print(f"\nreading the real phone walks of {spec.path} ({walk or 'every walk'}; the model {read})", flush=True)
     try:
-        rows = score_walks(run, data, [walk] if walk else None, heading_fusion_s=hold, quiet=quiet)
+        rows = score_walks(run, data, [walk] if walk else None, heading_fusion_s=hold, quiet=quiet,
+                           rotations=rotations)
     except CkanioError as e:
         return f"\nreal phone walk: not tried ({e})"
-    lines = [f"\nreal phone walks ({spec.path}; never trained on): the distance walked / the true one and "
-             f"the ATE after the best yaw, of the model's own directions and of its speeds along the phone's heading "
-             f"(--heading-fusion {hold_name(hold)})"]
+    lines = [f"\nreal phone walks ({spec.path}; never trained on; the model {read}): the distance walked / the true "
+             f"one and the ATE after the best yaw, of the model's own directions and of its speeds along the phone's "
+             f"heading (--heading-fusion {hold_name(hold)})"]
     for r in rows:
         m, z, f = r["metrics"], r["zero_velocity"], r["heading_fusion"]
         lines.append(f"real phone walk {r['name']} ({r['duration_s']:.0f} s, {m['path_length_m']:.0f} m): "
                      f"{m['path_ratio']:.2f} x the distance, ATE {m['ate_yaw_aligned_m']:.1f} m; along the phone's "
                      f"heading {f['path_ratio']:.2f} x, {f['ate_yaw_aligned_m']:.1f} m "
                      f"(standing still: {z['ate_yaw_aligned_m']:.1f} m)")
-    out = f"{run}-{spec.kind}-fused{hold_name(hold)}"
-    lines.append(f"to look at them: workbench infer {run} --data {data} --heading-fusion {hold_name(hold)} --out {out} "
-                 f"&& workbench view {out}")
-    k = DEMO_ROTATIONS
-    lines.append(f"read at {k} turns about gravity, its speed no longer depends on the heading (lower ATE on these "
-                 f"walks, docs/read-at-every-heading.md): workbench ensemble {run} --rotations {k} --out {run}-rot{k}, "
-                 f"then the same infer on {run}-rot{k}")
+    infer = f"--data {data} --heading-fusion {hold_name(hold)}"
+    if rotations > 1:   # the same numbers as a folder the viewer opens: the run read at K turns, then inferred
+        turned = f"{run}-rot{rotations}"
+        lines.append(f"to look at them: workbench ensemble {run} --rotations {rotations} --out {turned} && workbench "
+                     f"infer {turned} {infer} --out {turned}-{spec.kind}-fused{hold_name(hold)} && workbench view "
+                     f"{turned}-{spec.kind}-fused{hold_name(hold)}   (why {rotations} turns: "
+                     "docs/read-at-every-heading.md)")
+    else:
+        out = f"{run}-{spec.kind}-fused{hold_name(hold)}"
+        lines.append(f"to look at them: workbench infer {run} {infer} --out {out} && workbench view {out}")
     return "\n".join(lines)
 
 
@@ -129,8 +136,8 @@ class DemoArgs:
     """Generate (or reuse) synthetic pedestrian walks under sessions/_data/ (generator v6), train CKANIO briefly (the
     demo's method: step amplitude taken out, a speed-and-direction head, the speed-heading loss, 2-s windows;
     ckanio/config/demo.py; model arguments given add to its wrappers, ``amplitude raw head vector`` giving the
-    published model), evaluate it on held-out walks, try it on the real phone walks beside the checkout, print the metrics and
-    open the browser workbench."""
+    published model), evaluate it on held-out walks, try it on the real phone walks beside the checkout (read at 4
+    turns about gravity, one hold per walk), print the metrics and open the browser workbench."""
     experiment: Annotated[ExperimentConfig, Flat] = field(default_factory=demo_experiment)
     synthetic: SyntheticSpec = field(default_factory=lambda: SyntheticSpec(version=DEMO_SYNTHETIC_VERSION))
     preset: Preset = "demo"
@@ -152,6 +159,9 @@ class DemoArgs:
     "" to skip)."""
     real_walk: str = ""
     """The walk of --real-data to try ("": every one)."""
+    real_rotations: int = DEMO_ROTATIONS
+    """Read the trained model at this many turns about gravity on the real walks (its velocity averaged over them,
+    workbench ensemble --rotations; docs/read-at-every-heading.md); 1: read it once."""
 
     def __call__(self) -> int:
         """The explicit generation step into a folder the project owns, then an ordinary run."""
@@ -169,6 +179,8 @@ class DemoArgs:
         from workbench.cli.common import serve_viser
         from workbench.reports.tables import format_run
 
+        from ckanio.models.ensemble import check_rotations
+        check_rotations(self.real_rotations, 2, "--real-rotations")   # before anything is written; 1 reads the model once
         cfg = with_demo_model_args(self.experiment)
         if cfg.data == ExperimentConfig.data:  # the default: a cache folder named after the walks it holds
             cfg = replace(cfg, data=f"synthetic:{DEFAULT_SESSIONS / '_data' / self.synthetic.folder_name()}")
@@ -190,7 +202,7 @@ class DemoArgs:
         run_experiment(cfg, run, resume=self.resume, quiet=self.quiet)
         print(format_run(run))
         print(health_lines(run))
-        print(real_walk_lines(run, self.real_data, self.real_walk, quiet=self.quiet))
+        print(real_walk_lines(run, self.real_data, self.real_walk, quiet=self.quiet, rotations=self.real_rotations))
         print(f"\nrun folder: {run}   wall time: {time.monotonic() - t0:.0f} s")
         if self.view:
             return serve_viser([run], self.host, self.port)
