@@ -22,21 +22,22 @@ also reads every window turned about gravity by theta_k = 2 pi k / K, and its ve
                                                         gyro, acc, the device's axis, its heading) and to v's x, y
 
 which is equivariant under the K turns exactly (v(R_j x) = R_j v(x), what frame averaging over a group gives: Puny et
-al., ICLR 2022), whatever the members; one run at K > 1 is a model too.
+al., ICLR 2022), whatever the members; one run at K > 1 is a model too. Why (round fifteen,
+docs/read-at-every-heading.md): trained with random yaw, the demo's method's speed still depends on the world-frame
+direction of its input by 1-3 % of the speed, the same way over a whole real walk and differently for each seed;
+walking laps, that error adds up lap after lap, and it is most of the ATE the speeds cause on the OxIOD walks.
 
 And their mirrors (``--mirrors``): the group is then the K turns and the K turns after a mirror through the vertical
-xz plane, S = diag(1, -1) on x, y (the dihedral group of 2K elements, G_k,m = R_k S^m, m 0 or 1),
+xz plane, S = diag(1, -1) on x, y (the dihedral group of 2K elements, G_k,s = R_k S^s, s 0 or 1),
 
     v = 1/(2 M K) sum_m sum_k sum_{s in 0,1} G^T member_m(G x)      G = R_k S^s
 
 with the gyro a pseudo-vector (w -> det(G) diag(G, 1) w: a mirrored walker turning left turns right) and every other
 channel a vector (canonical_frame.to_frame). A mirrored walk is a walk (the mirror image of a walker holding the
 phone in the other hand); the average cannot tell a left turn from a right one, so a speed error that follows the turn's
-sense (a lap walked one way round adds it up) is averaged out. Our choice (round sixteen, docs/read-at-every-heading.md):
-measured on the real walks beside the turns alone. Why (round fifteen,
-docs/read-at-every-heading.md): trained with random yaw, the demo's method's speed still depends on the world-frame
-direction of its input by 1-3 % of the speed, the same way over a whole real walk and differently for each seed;
-walking laps, that error adds up lap after lap, and it is most of the ATE the speeds cause on the OxIOD walks.
+sense (a lap walked one way round adds it up) is averaged out. Our choice (round sixteen, docs/turns-and-mirrors.md):
+measured on the real walks beside the turns alone: a tie with them over the demo's 9 seeds, so
+not what the demo reads.
 
 Every member must take the same input (the window, its history, the device's heading): the ensemble has the members'
 common ``context_windows``, ``per_window_input`` and ``reads_device_heading``, and nothing else of theirs (no
