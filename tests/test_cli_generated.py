@@ -162,3 +162,15 @@ def test_a_model_registered_here_shows_up_everywhere(tmp_path, tiny_dataset, cap
         assert data.labels == ["test-mean-linear"]
     finally:
         unregister_model("test-mean-linear")
+
+
+def test_an_options_help_is_its_docstring_in_one_paragraph():
+    """tyro 1.0.17 kept every indented continuation line of a field docstring as a line break (the help broke
+    mid-sentence); workbench/cli/parsing.py dedents before tyro joins the lines. A line that opens a list stays one."""
+    import tyro._docstrings as docstrings
+
+    from workbench.cli.parsing import _reflowed
+    from workbench.cli.runs import EnsembleArgs
+    assert _reflowed("Read it\n    at four turns;\n    - a list item\n    stays.") == "Read it at four turns;\n- a list item stays."
+    text = docstrings.get_field_docstring(EnsembleArgs, "rotations", ())
+    assert "\n" not in text and "all averaged (frame averaging: the speed" in text, text

@@ -6,10 +6,14 @@ dataclasses (each with a ``run()``), and this module parses argv into one of the
   itself is read first by tyro (``return_unknown_args``), so no argv is scanned by hand.
 - Errors are one line, built from tyro's parse-error event (``tyro._errors.on_parse_error``; tyro is
   pinned to the version this was written against, as that hook's docs ask), never from its box.
+- Help text reads as its docstring's paragraphs: tyro 1.0.17 joins a field docstring's single line breaks before
+  it dedents it, so each indented continuation line starts with a space, which its rule keeps as a break (every
+  wrapped docstring came out broken mid-sentence); ``_reflowed`` dedents first (``inspect.cleandoc``), then joins.
 """
 
 from __future__ import annotations
 
+import inspect
 import json
 import re
 from dataclasses import dataclass
@@ -17,9 +21,21 @@ from typing import Annotated, Any, Callable, Union
 
 import tyro
 import tyro._errors as tyro_errors
+import tyro._strings as tyro_strings
 
 from ckanio.config.presets import PRESETS
 from ckanio.utils.errors import UsageError
+
+
+_join_single_line_breaks = tyro_strings.remove_single_line_breaks
+
+
+def _reflowed(helptext: str) -> str:
+    """A docstring's text with its single line breaks joined, after its indentation is taken out (module doc)."""
+    return _join_single_line_breaks(inspect.cleandoc(helptext))
+
+
+tyro_strings.remove_single_line_breaks = _reflowed
 
 
 class _Refused(Exception):
