@@ -18,7 +18,8 @@ With ``--mirrors`` each K is also read at its turns and their mirrors (``workben
 --mirrors``, WORK/rot<K>m-<run's name>), compared with the same K's turns alone.
 
 The K a user should take is chosen on the synthetic test walks only, the rule fixed before the real walks were read:
-the smallest K whose mean synthetic test ATE is within 1 % of the lowest K's (``chosen_rotations``). Prints
+the smallest K whose mean synthetic test ATE is within 1 % of the lowest K's (``chosen_rotations``), then compared
+with each other K on the real walks and the synthetic ones. Prints
 progress; about 2 minutes per run and K on 2 cores (K forward passes a window).
 """
 
@@ -168,7 +169,14 @@ def main(argv: list[str] | None = None) -> int:
             compare(f"{name} / standing still", grid(rows, walks, ate), still)]
         print(f"{name}: " + ", ".join(f"{w} {v['path_ratio']:.2f} / {v[ate]:.2f} m (bias {v['direction_bias_m_s']:.3f})"
                                       for w, v in result["methods"][name]["walks"].items()), flush=True)
-    result["chosen_rotations"] = chosen(synthetic)
+    result["chosen_rotations"] = k = chosen(synthetic)
+    pick = f"{k} rotations"
+    for other in sorted(synthetic):     # the chosen K against each other K, paired by seed (ties the rule expects)
+        if other != k:
+            theirs = read[f"{other} rotations"]
+            result["comparisons"] += [
+                compare(f"{pick} / {other} rotations", grid(read[pick][0], walks, ate), grid(theirs[0], walks, ate)),
+                compare(f"{pick} / {other} rotations, on their synthetic test walks (ATE)", read[pick][1], theirs[1])]
     for c in result["comparisons"]:
         print(f"{c['comparison']}: {c['ratio']:.2f} [{c['ci_low']:.2f}, {c['ci_high']:.2f}] {c['verdict']}"
               f"{'; below on every walk and seed' if c['below_on_every_walk_and_replicate'] else ''}")

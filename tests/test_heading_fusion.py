@@ -136,17 +136,19 @@ def test_score_walks_and_the_demo_s_real_walk_lines_give_both_from_one_pass(tiny
     assert f"standing still: {both['zero_velocity']['ate_yaw_aligned_m']:.1f} m" in line[0]
     hint = text.splitlines()[-1]                                       # the command that writes them for the viewer
     assert hint.startswith(f"to look at them: workbench infer {tiny_run} --data {REAL_DATA} --heading-fusion 15 ")
-    every = real_walk_lines(tiny_run, REAL_DATA, "")   # the demo's default: every walk, one hold each, read at 4 turns
+    from ckanio.config.demo import DEMO_ROTATIONS as K
+    every = real_walk_lines(tiny_run, REAL_DATA, "")   # the demo's default: every walk, one hold each, read at K turns
     rows = [x for x in every.splitlines() if x.startswith("real phone walk ")]
     assert len(rows) == 4 and sum(walk[0] in x for x in rows) == 1, every
-    assert "the model read at 4 turns about gravity" in every and "(--heading-fusion walk)" in every
-    turned = score_walks(tiny_run, REAL_DATA, walk, "walk", rotations=4)[0]["heading_fusion"]
+    assert f"the model read at {K} turns about gravity" in every and "(--heading-fusion walk)" in every
+    turned = score_walks(tiny_run, REAL_DATA, walk, "walk", rotations=K)[0]["heading_fusion"]
     assert f"heading {turned['path_ratio']:.2f} x, {turned['ate_yaw_aligned_m']:.1f} m" in next(
         x for x in rows if walk[0] in x), every
-    hint = every.splitlines()[-1]                      # the folder of those numbers: the run at 4 turns, inferred
-    assert hint.startswith(f"to look at them: workbench ensemble {tiny_run} --rotations 4 --out {tiny_run}-rot4 && "
-                           f"workbench infer {tiny_run}-rot4 --data {REAL_DATA} --heading-fusion walk --out "
-                           f"{tiny_run}-rot4-oxiod-fusedwalk && workbench view {tiny_run}-rot4-oxiod-fusedwalk"), hint
+    hint = every.splitlines()[-1]                      # the folder of those numbers: the run at K turns, inferred
+    assert hint.startswith(f"to look at them: workbench ensemble {tiny_run} --rotations {K} --out {tiny_run}-rot{K} && "
+                           f"workbench infer {tiny_run}-rot{K} --data {REAL_DATA} --heading-fusion walk --out "
+                           f"{tiny_run}-rot{K}-oxiod-fusedwalk && workbench view {tiny_run}-rot{K}-oxiod-fusedwalk"), hint
+    assert K > 1                                       # the demo reads its real walks at turns, not once
 
 
 def test_eval_scores_the_test_split_fused_into_its_own_folder(tiny_run, tmp_path):

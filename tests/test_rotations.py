@@ -186,9 +186,13 @@ def test_the_benchmark_reads_each_run_at_its_rotations_and_pairs_them(tiny_run, 
             r["methods"]["pdr along the twist"]["walks"][w]["ate_yaw_aligned_m"])
         assert r["methods"]["4 rotations"]["walks"][w]["direction_bias_m_s"] >= 0
     names = [c["comparison"] for c in r["comparisons"]]
-    assert names[:2] == ["alone / PDR along the twist", "alone / standing still"] and len(names) == 12
+    assert names[:2] == ["alone / PDR along the twist", "alone / standing still"] and len(names) == 14
     synth = {k: r["methods"][f"{k} rotations"]["synthetic_test_mean_ate_m"] for k in (2, 4)}
-    assert r["chosen_rotations"] == min(k for k, v in synth.items() if v <= min(synth.values()) * 1.01)
+    k = r["chosen_rotations"]
+    assert k == min(k for k, v in synth.items() if v <= min(synth.values()) * 1.01)
+    other = 6 - k                                       # the chosen K against the other, last
+    assert names[-2:] == [f"{k} rotations / {other} rotations",
+                          f"{k} rotations / {other} rotations, on their synthetic test walks (ATE)"], names
     assert all(c["ci_low"] <= c["ratio"] <= c["ci_high"] for c in r["comparisons"])
     again = tmp_path / "mirrors.json"                   # with --mirrors: the same K's turns reused, then mirrored
     assert rotations.main(["--runs", str(run), "--rotations", "2", "--mirrors", "--pdr", str(pdr), "--data", data,

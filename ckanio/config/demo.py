@@ -6,7 +6,7 @@ amplitude taken out (``amplitude normalized``, ckanio/models/amplitude.py), its 
 direction (``head polar``, ckanio/models/polar.py), trained on the speed and the heading apart (``--loss
 speed-heading``), on 2-s windows (400 samples at 200 Hz), in generator v6's world (walkers who slow in turns and keep
 stepping); on the real walks it walks the speeds along the phone's own heading at one hold per walk
-(``--heading-fusion walk``, ckanio/eval/heading_fusion.py), the model read at 4 turns about gravity (since
+(``--heading-fusion walk``, ckanio/eval/heading_fusion.py), the model read at 2 turns about gravity (since
 2026-12-25, ``DEMO_ROTATIONS``). Measured at the demo's budget (6 epochs, seed 0,
 2026-12-24): synthetic test ATE 0.35x standing still's (the former demo, plain CKANIO with MSE on v4: 0.37x); the four
 OxIOD walks walked at 0.87-0.93 of their distance, every one below standing still's ATE (the former: 0.53 on the
@@ -35,11 +35,12 @@ DEMO_SYNTHETIC_VERSION = 6
 """The generator version of the walks the demo writes and trains on."""
 DEMO_HOLD = "walk"
 """The heading fusion of the demo's real-walk lines: one hold per walk (offline: the whole walk is read first)."""
-DEMO_ROTATIONS = 4
+DEMO_ROTATIONS = 2
 """The turns about gravity the demo reads its trained model at on the real walks (``workbench demo --real-rotations``,
-what ``workbench ensemble RUN --rotations K`` writes as a folder; its synthetic test walks are read once):
-benchmarks/rotations.json's ``chosen_rotations``, the rule on the synthetic test walks (docs/read-at-every-heading.md;
-over 9 seeds read at 4 turns against read once on the real walks: a win)."""
+what ``workbench ensemble RUN --rotations K`` writes as a folder; its synthetic test walks are read once): the rule on
+the synthetic test walks (the smallest K within 1 % of the best mean ATE) over K in 2, 4, 8, benchmarks/rotations_k248.json's
+``chosen_rotations`` (docs/turns-and-mirrors.md). Over the demo's method's 9 seeds on the real walks 2 turns beat one
+reading (0.79 [0.70, 0.89]) and tie 4 (1.01 [0.98, 1.04]) at half the passes."""
 
 
 def demo_experiment(train: TrainConfig | None = None) -> ExperimentConfig:

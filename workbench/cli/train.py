@@ -124,7 +124,7 @@ def real_walk_lines(run: Path, data: str, walk: str, hold: float | str = DEMO_HO
         lines.append(f"to look at them: workbench ensemble {run} --rotations {rotations} --out {turned} && workbench "
                      f"infer {turned} {infer} --out {turned}-{spec.kind}-fused{hold_name(hold)} && workbench view "
                      f"{turned}-{spec.kind}-fused{hold_name(hold)}   (why {rotations} turns: "
-                     "docs/read-at-every-heading.md)")
+                     "docs/turns-and-mirrors.md)")
     else:
         out = f"{run}-{spec.kind}-fused{hold_name(hold)}"
         lines.append(f"to look at them: workbench infer {run} {infer} --out {out} && workbench view {out}")
@@ -136,7 +136,7 @@ class DemoArgs:
     """Generate (or reuse) synthetic pedestrian walks under sessions/_data/ (generator v6), train CKANIO briefly (the
     demo's method: step amplitude taken out, a speed-and-direction head, the speed-heading loss, 2-s windows;
     ckanio/config/demo.py; model arguments given add to its wrappers, ``amplitude raw head vector`` giving the
-    published model), evaluate it on held-out walks, try it on the real phone walks beside the checkout (read at 4
+    published model), evaluate it on held-out walks, try it on the real phone walks beside the checkout (read at 2
     turns about gravity, one hold per walk), print the metrics and open the browser workbench."""
     experiment: Annotated[ExperimentConfig, Flat] = field(default_factory=demo_experiment)
     synthetic: SyntheticSpec = field(default_factory=lambda: SyntheticSpec(version=DEMO_SYNTHETIC_VERSION))
@@ -161,7 +161,7 @@ class DemoArgs:
     """The walk of --real-data to try ("": every one)."""
     real_rotations: int = DEMO_ROTATIONS
     """Read the trained model at this many turns about gravity on the real walks (its velocity averaged over them,
-    workbench ensemble --rotations; docs/read-at-every-heading.md); 1: read it once."""
+    workbench ensemble --rotations; docs/turns-and-mirrors.md); 1: read it once."""
 
     def __call__(self) -> int:
         """The explicit generation step into a folder the project owns, then an ordinary run."""
