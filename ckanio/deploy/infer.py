@@ -93,8 +93,8 @@ def score_walks(run: Path, data: str, names: list[str] | None = None,
     pass); ``rotations`` K > 1: the model read at K turns about gravity (ckanio/models/ensemble.py, what ``workbench
     ensemble RUN --rotations K`` writes as a folder; K forward passes a window), each turn also mirrored where
     ``mirrors`` (2K); ``quiet=False`` shows the walks' progress. Writes nothing."""
-    from ckanio.models.ensemble import EnsembleModel, check_rotations
-    check_rotations(rotations, 2)                       # a positive integer; 1 reads the model once
+    from ckanio.models.ensemble import EnsembleModel, check_turn_count
+    check_turn_count(rotations)                         # 1 reads the model once
     run = Path(run)
     config = read_config(run)
     cfg = ExperimentConfig.from_dict(config, str(run / CONFIG))

@@ -101,11 +101,16 @@ def reading(rotations: int, mirrors: bool = False) -> str:
     return at + ((" and their mirrors" if rotations > 1 else " and its mirror") if mirrors else "")
 
 
-def check_rotations(rotations: int, members: int, option: str = "--rotations", mirrors: bool = False) -> None:
-    """UsageError unless ``rotations`` is a positive integer and there are 2 members or more, or rotations or mirrors
-    to read; ``option`` names the setting in the message."""
+def check_turn_count(rotations: int, option: str = "--rotations") -> None:
+    """UsageError unless ``rotations`` is a positive integer (1: the model read once); ``option`` names the setting."""
     if isinstance(rotations, bool) or not isinstance(rotations, int) or rotations < 1:
         raise UsageError(f"{option} must be a positive integer, got {rotations!r}")
+
+
+def check_rotations(rotations: int, members: int, mirrors: bool = False) -> None:
+    """UsageError unless ``rotations`` is a positive integer and there are 2 members or more, or rotations or mirrors
+    to read."""
+    check_turn_count(rotations)
     if members < 2 and rotations < 2 and not mirrors:
         raise UsageError(f"an ensemble needs at least 2 members, --rotations of at least 2 or --mirrors, "
                          f"got {members} run(s)")

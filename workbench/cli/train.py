@@ -179,8 +179,8 @@ class DemoArgs:
         from workbench.cli.common import serve_viser
         from workbench.reports.tables import format_run
 
-        from ckanio.models.ensemble import check_rotations
-        check_rotations(self.real_rotations, 2, "--real-rotations")   # before anything is written; 1 reads the model once
+        from ckanio.models.ensemble import check_turn_count
+        check_turn_count(self.real_rotations, "--real-rotations")   # before anything is written; 1 reads it once
         cfg = with_demo_model_args(self.experiment)
         if cfg.data == ExperimentConfig.data:  # the default: a cache folder named after the walks it holds
             cfg = replace(cfg, data=f"synthetic:{DEFAULT_SESSIONS / '_data' / self.synthetic.folder_name()}")
