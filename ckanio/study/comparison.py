@@ -35,6 +35,7 @@ from ckanio.study.identity import (
     method_settings,
     settings_key,
 )
+from ckanio.study.per_walk import per_walk as per_walk_ratios
 from ckanio.study.stats import N_BOOT, paired_ratio
 from ckanio.utils.errors import RunError, UsageError
 
@@ -195,9 +196,14 @@ def resolve_baseline(baseline: str | None, methods: list[str]) -> str:
 
 def compare(paths: list[Path], baseline: str | None = None, metrics: tuple[str, ...] = ("ate_m", "rte_m"),
             n_boot: int = N_BOOT, seed: int = 0, labels: dict[Path, str] | None = None,
-            interval: str = "t", evaluation: str | None = None) -> list[dict]:
+            interval: str = "t", evaluation: str | None = None, per_walk: bool = False,
+            fixed_baseline: bool = False) -> list[dict]:
     """Every method against ``baseline`` (default: the first method found) on every column and metric, from each
-    run's own evaluation or, with ``evaluation``, from RUN/evaluations/<evaluation>/ of every run."""
+    run's own evaluation or, with ``evaluation``, from RUN/evaluations/<evaluation>/ of every run.
+
+    ``per_walk``: each result also holds ``per_walk`` (ckanio/study/per_walk.py): each test walk's ratio of seed means
+    with its seeds-only interval, and whether the method wins on every walk. ``fixed_baseline``: the baseline has no
+    training seed (a closed form: PDR's K fitted in closed form; its one run stands for every seed of the method)."""
     for m in metrics:
         if m not in METRICS:
             raise UsageError(f"unknown metric {m!r}; choose from {', '.join(METRICS)}")
@@ -213,15 +219,22 @@ def compare(paths: list[Path], baseline: str | None = None, metrics: tuple[str, 
             raise UsageError(f"{method} and {baseline} on {column} were scored on different test walks; refusing to compare")
         if method == baseline and len(methods) > 1:
             continue
+        if fixed_baseline and len(base.by_seed) != 1:
+            raise UsageError(f"--fixed-baseline: {baseline} on {column} has {len(base.by_seed)} seeds; a baseline "
+                             "without a training seed is one run")
         for metric in metrics:
             seeds_a, a = scores.array(metric)
             seeds_b, b = base.array(metric)
+            if fixed_baseline:      # one run, the same for every seed of the method: paired with each of them
+                seeds_b, b = seeds_a, np.repeat(b, len(a), axis=0)
             c = paired_ratio(a, b, n_boot=n_boot, seed=seed, pair_seeds=seeds_a == seeds_b, method=interval)
+            walks = per_walk_ratios(a, b, scores.walks, pair_seeds=seeds_a == seeds_b).to_dict() if per_walk else None
             out.append({"method": method, "baseline": baseline, "column": column, "metric": metric,
                         "ratio": c.ratio, "ci_low": c.ci_low, "ci_high": c.ci_high, "n_walks": c.n_walks,
                         "n_seeds": min(c.n_seeds_a, c.n_seeds_b), "n_seeds_method": c.n_seeds_a,
                         "n_seeds_baseline": c.n_seeds_b, "verdict": c.verdict, "half_width": c.half_width,
-                        "df": c.df, "interval": interval, "n_boot": c.n_boot})
+                        "df": c.df, "interval": interval, "n_boot": c.n_boot, "fixed_baseline": fixed_baseline,
+                        **({"per_walk": walks} if walks else {})})
     return out
 
 
@@ -232,7 +245,14 @@ def format_results(results: list[dict]) -> str:
     for r in results:
         lines.append(f"{r['method']:>{wm}} vs {r['baseline']:<{wb}} {r['column']:<22} {r['metric']:<6} "
                      f"ratio {r['ratio']:.3f}  95% CI [{r['ci_low']:.3f}, {r['ci_high']:.3f}]  "
-                     f"{r['n_walks']} walks x {r['n_seeds_method']}/{r['n_seeds_baseline']} seeds  {r['verdict']}")
+                     f"{r['n_walks']} walks x {r['n_seeds_method']}/{r['n_seeds_baseline']} seeds  {r['verdict']}"
+                     + ("  (baseline fixed: one run for every seed)" if r.get("fixed_baseline") else ""))
+        if "per_walk" in r:
+            walks = r["per_walk"]["walks"]
+            ww = max(len(w) for w in walks)
+            lines += [f"{'':>{wm}}    {w:<{ww}} ratio {c['ratio']:.3f}  95% CI [{c['ci_low']:.3f}, {c['ci_high']:.3f}]  "
+                      f"{c['n_seeds_a']} seeds  {c['verdict']}" for w, c in walks.items()]
+            lines.append(f"{'':>{wm}}    each walk over its seeds: {r['per_walk']['every_walk']}")
     return "\n".join(lines)
 
 

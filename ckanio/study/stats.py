@@ -271,6 +271,17 @@ def mean_interval(a, n_boot: int = N_BOOT, seed: int = 0, level: float = 0.95) -
     return m, m * math.exp(-half), m * math.exp(half)
 
 
+def variance_parts(a, b) -> tuple[float, float]:
+    """(V_walk, V_seed) of (1) for walks_needed, from a paired study (a, b: (S, W), the same seed values): W times the
+    walk part and S times the seed part of paired_ratio's variance (the residual counted once, in the seed part)."""
+    a, b = _check(a, "a"), _check(b, "b")
+    if a.shape != b.shape:
+        raise UsageError(f"variance_parts needs a paired study (same seeds and walks), got {a.shape} and {b.shape}")
+    s, w = a.shape
+    vw, vs, ve = _two_way(a / a.mean() - b / b.mean())
+    return w * vw, s * max(vs - min(ve, vs), 0.0)
+
+
 def walks_needed(rel_half_width: float, v_walk: float, v_seed: float, seeds: int, level: float = 0.95) -> int | None:
     """Test walks for an interval of +-``rel_half_width`` (0.1 = +-10 %) on the ratio at ``seeds`` seeds, from the
     per-walk and per-seed variances of (1) (``v_walk`` = W Var_walk-part, ``v_seed`` = S Var_seed-part). None when

@@ -243,6 +243,12 @@ class CompareArgs:
     """ate_m, rte_m, pde, ate_euclid_m, rte_euclid_m (repeatable; none: ate_m and rte_m)."""
     boot: int = 2000
     """Bootstrap resamples."""
+    per_walk: bool = False
+    """Also each test walk on its own: its ratio of seed means, an interval over the seeds alone (what the method
+    gives on THIS walk, not on a new one) and whether the method wins on every walk (ckanio/study/per_walk.py)."""
+    fixed_baseline: bool = False
+    """The baseline has no training seed (a closed form: PDR with its K fitted in closed form, standing still): its
+    one run stands for every seed of each method, so the verdict needs the methods' seeds only."""
     json: bool = False
     """JSON: method, baseline, column, metric, ratio, ci_low, ci_high, n_walks, n_seeds, ..."""
 
@@ -255,6 +261,7 @@ class CompareArgs:
         )
 
         results = compare(list(self.paths), self.baseline, tuple(self.metric or ("ate_m", "rte_m")), n_boot=self.boot,
-                          labels=parse_labels(self.label), interval=self.interval, evaluation=self.evaluation)
+                          labels=parse_labels(self.label), interval=self.interval, evaluation=self.evaluation,
+                          per_walk=self.per_walk, fixed_baseline=self.fixed_baseline)
         print(to_json(results) if self.json else format_results(results))
         return 0
