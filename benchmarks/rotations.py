@@ -12,14 +12,17 @@ ATE, the ATE of its speeds along the true walking direction and its direction bi
 ckanio/eval/ate_scale.py: the part of the speed error that follows where in the world the walker heads), and c fitted
 on each half of the walk apart (a bias of the model's, not chance, is the same in both). Then, walks x
 seeds paired (ckanio/study/stats.py): each K against the runs alone on the ATE, on the speeds' ATE and on the
-synthetic test walks' ATE, and against PDR along the twist and standing still.
+synthetic test walks' ATE, and against PDR along the twist and standing still; those two also each walk over its
+seeds (``per_walk``: ckanio/study/per_walk.py, the walk held fixed, PDR and standing still without seed).
 
 With ``--mirrors`` each K is also read at its turns and their mirrors (``workbench ensemble RUN --rotations K
 --mirrors``, WORK/rot<K>m-<run's name>), compared with the same K's turns alone.
 
 The K a user should take is chosen on the synthetic test walks only, the rule fixed before the real walks were read:
 the smallest K whose mean synthetic test ATE is within 1 % of the lowest K's (``chosen_rotations``), then compared
-with each other K on the real walks and the synthetic ones. Prints
+with each other K on the real walks and the synthetic ones, and against PDR over each block of 3 seeds in order
+(``three_seed_blocks``: the issue's bar is stated over 3 seeds); and how many walks like these a pooled win
+against PDR would take at the ratio seen (``pooled_win_needs``). Prints
 progress; about 2 minutes per run and K on 2 cores (K forward passes a window).
 """
 
@@ -105,6 +108,16 @@ def chosen(synthetic: dict[int, float]) -> int:
     return min(k for k, v in synthetic.items() if v <= best * (1 + WITHIN))
 
 
+def pooled_win_needs(a: np.ndarray, b: np.ndarray) -> dict:
+    """Walks like these (at the seeds given) for the pooled interval to exclude 1 at the ratio seen: stats.walks_needed
+    from the study's own variance parts (V_walk / W + V_seed / S); None where more walks cannot get there."""
+    from ckanio.study.stats import variance_parts, walks_needed
+    ratio = float(a.mean() / b.mean())
+    v_walk, v_seed = variance_parts(a, b)
+    need = walks_needed(1 / ratio - 1, v_walk, v_seed, len(a)) if ratio < 1 else None
+    return {"ratio": ratio, "seeds": len(a), "walks_now": a.shape[1], "v_walk": v_walk, "v_seed": v_seed, "walks": need}
+
+
 def summary(rows: list[dict], walks: list[str]) -> dict:
     keys = ("path_ratio", "ate_yaw_aligned_m", "true_direction_ate_m", "direction_bias_m_s")
     return {w: {**{k: float(np.mean([r[w][k] for r in rows])) for k in keys},
@@ -144,8 +157,9 @@ def main(argv: list[str] | None = None) -> int:
                                     "direction_bias_agreement": bias_agreement(alone, walks),
                                     "synthetic_test_mean_ate_m": float(synth_alone.mean())},
                           "pdr along the twist": {"walks": pdr, "speeds": speed_rows(a.pdr, pdr_preds)}},
-              "comparisons": [compare("alone / PDR along the twist", grid(alone, walks, ate), grid([pdr], walks, ate)),
-                              compare("alone / standing still", grid(alone, walks, ate), still)]}
+              "comparisons": [compare("alone / PDR along the twist", grid(alone, walks, ate), grid([pdr], walks, ate),
+                                      walks=walks),
+                              compare("alone / standing still", grid(alone, walks, ate), still, walks=walks)]}
     synthetic, read = {}, {}
     for k, mirrors in [(k, m) for k in sorted(set(a.rotations)) for m in ((False, True) if a.mirrors else (False,))]:
         built = [rotated(r, k, a.work, mirrors) for r in a.runs]
@@ -165,8 +179,8 @@ def main(argv: list[str] | None = None) -> int:
             compare(f"{name} / {against}, the speeds along the true direction", grid(rows, walks, speed),
                     grid(base, walks, speed)),
             compare(f"{name} / {against}, on their synthetic test walks (ATE)", synth, base_synth),
-            compare(f"{name} / PDR along the twist", grid(rows, walks, ate), grid([pdr], walks, ate)),
-            compare(f"{name} / standing still", grid(rows, walks, ate), still)]
+            compare(f"{name} / PDR along the twist", grid(rows, walks, ate), grid([pdr], walks, ate), walks=walks),
+            compare(f"{name} / standing still", grid(rows, walks, ate), still, walks=walks)]
         print(f"{name}: " + ", ".join(f"{w} {v['path_ratio']:.2f} / {v[ate]:.2f} m (bias {v['direction_bias_m_s']:.3f})"
                                       for w, v in result["methods"][name]["walks"].items()), flush=True)
     result["chosen_rotations"] = k = chosen(synthetic)
@@ -177,10 +191,24 @@ def main(argv: list[str] | None = None) -> int:
             result["comparisons"] += [
                 compare(f"{pick} / {other} rotations", grid(read[pick][0], walks, ate), grid(theirs[0], walks, ate)),
                 compare(f"{pick} / {other} rotations, on their synthetic test walks (ATE)", read[pick][1], theirs[1])]
-    for c in result["comparisons"]:
+    # the issue's "measured over 3 seeds": the chosen K against PDR, each walk over each block of 3 seeds in order
+    result["three_seed_blocks"] = [
+        {"seeds": list(range(i, i + 3)), **compare(f"{pick}, seeds {i}-{i + 2} / PDR along the twist",
+                                                  grid(read[pick][0][i:i + 3], walks, ate), grid([pdr], walks, ate),
+                                                  walks=walks)}
+        for i in range(0, len(a.runs) - 2, 3)]
+    mine, theirs = grid(read[pick][0], walks, ate), np.repeat(grid([pdr], walks, ate), len(a.runs), 0)
+    result["pooled_win_needs"] = pooled_win_needs(mine, theirs)
+    for c in result["comparisons"] + result["three_seed_blocks"]:
         print(f"{c['comparison']}: {c['ratio']:.2f} [{c['ci_low']:.2f}, {c['ci_high']:.2f}] {c['verdict']}"
-              f"{'; below on every walk and seed' if c['below_on_every_walk_and_replicate'] else ''}")
+              f"{'; below on every walk and seed' if c['below_on_every_walk_and_replicate'] else ''}"
+              + (f"; each walk over its seeds: {c['per_walk']['every_walk']} ("
+                 + ", ".join(f"{v['ratio']:.2f} [{v['ci_low']:.2f}, {v['ci_high']:.2f}]"
+                             for v in c["per_walk"]["walks"].values()) + ")" if "per_walk" in c else ""))
     print(f"chosen on the synthetic test walks: {result['chosen_rotations']} rotations")
+    n = result["pooled_win_needs"]
+    print(f"{pick} / PDR along the twist over walks like these: a win at the ratio seen ({n['ratio']:.2f}) needs "
+          f"{n['walks']} walks at {n['seeds']} seeds (V_walk {n['v_walk']:.3f}, V_seed {n['v_seed']:.4f})")
     a.out.write_text(json.dumps(stamp(result), indent=1) + "\n")
     print(f"wrote {a.out}")
     return 0

@@ -135,15 +135,20 @@ def grid(rows: list[dict], walks: list[str], key: str) -> np.ndarray:
     return np.array([[r[w][key] for w in walks] for r in rows])
 
 
-def compare(name: str, a: np.ndarray, b: np.ndarray, pair_seeds: bool = True) -> dict:
+def compare(name: str, a: np.ndarray, b: np.ndarray, pair_seeds: bool = True, walks: list[str] | None = None) -> dict:
     """a / b over walks x seeds; a deterministic b of one row (PDR, standing still) repeated over a's seeds, as
-    benchmarks/sim_to_real_report.py does; ``pair_seeds=False`` for two methods whose seeds have nothing in common."""
+    benchmarks/sim_to_real_report.py does; ``pair_seeds=False`` for two methods whose seeds have nothing in common.
+    With ``walks`` (their names) also each walk over its seeds (ckanio/study/per_walk.py; b of one row fixed)."""
+    from ckanio.study.per_walk import per_walk
     from ckanio.study.stats import paired_ratio
+    fixed = len(b) == 1 and len(a) > 1
+    each = per_walk(a, b, walks, fixed_b=fixed, pair_seeds=pair_seeds).to_dict() if walks is not None else None
     b = np.repeat(b, len(a), 0) if len(b) == 1 else b
     c = paired_ratio(a, b, pair_seeds=pair_seeds)
     return {"comparison": name, "ratio": c.ratio, "ci_low": c.ci_low, "ci_high": c.ci_high, "verdict": c.verdict,
             "n_walks": c.n_walks, "n_seeds": [c.n_seeds_a, c.n_seeds_b], "seeds_paired": bool(c.paired_seeds),
-            "below_on_every_walk_and_replicate": bool((a < (b.mean(0) if len(b) != len(a) else b)).all())}
+            "below_on_every_walk_and_replicate": bool((a < (b.mean(0) if len(b) != len(a) else b)).all()),
+            **({"per_walk": each} if each else {})}
 
 
 def main(argv: list[str] | None = None) -> int:

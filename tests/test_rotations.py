@@ -194,6 +194,12 @@ def test_the_benchmark_reads_each_run_at_its_rotations_and_pairs_them(tiny_run, 
     assert names[-2:] == [f"{k} rotations / {other} rotations",
                           f"{k} rotations / {other} rotations, on their synthetic test walks (ATE)"], names
     assert all(c["ci_low"] <= c["ratio"] <= c["ci_high"] for c in r["comparisons"])
+    each = r["comparisons"][0]["per_walk"]              # each walk over its seeds, against PDR and standing still
+    assert set(each["walks"]) == set(r["walks"]) and each["every_walk"] == "not on every walk"
+    assert all(v["ratio"] == 1 and v["verdict"] == "tie" for v in each["walks"].values())   # the run is its PDR
+    assert r["comparisons"][1]["per_walk"]["every_walk"] == "undecided"     # one seed against standing still
+    assert "per_walk" not in r["comparisons"][4]        # a synthetic comparison: other walks, not named
+    assert r["three_seed_blocks"] == [] and r["pooled_win_needs"]["walks_now"] == 2   # one run: no block of 3
     again = tmp_path / "mirrors.json"                   # with --mirrors: the same K's turns reused, then mirrored
     assert rotations.main(["--runs", str(run), "--rotations", "2", "--mirrors", "--pdr", str(pdr), "--data", data,
                            "--work", str(work), "--out", str(again)]) == 0
