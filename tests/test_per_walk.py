@@ -129,3 +129,36 @@ def test_walks_needed_from_a_studys_own_variance_parts_gives_back_its_walks():
     assert walks_needed(rel * 0.7, v_walk, v_seed, 9) > 6
     with pytest.raises(UsageError, match="paired study"):
         variance_parts(a, b[:3])
+
+
+def test_workbench_compare_against_standing_still(tmp_path, capsys):
+    """`workbench compare --standing-still`: the baseline is each walk's first true position held, read from the first
+    run's predictions.h5, a fixed baseline; against an independent formula (a walk along x at speed u for T s: the
+    element-wise ATE of the held start is sqrt(mean(x^2) / 2)). Refused beside --baseline."""
+    import json
+
+    from ckanio.storage.run_folder import write_predictions
+    from tests.test_stats import fake_run
+    from workbench.cli import main
+    t = np.linspace(0.0, 20.0, 401)
+    speeds = {"w0": 0.5, "w1": 1.0, "w2": 1.5}
+    still = {w: float(np.sqrt(np.mean((u * t) ** 2) / 2)) for w, u in speeds.items()}
+    factor = {"w0": 0.4, "w1": 0.5, "w2": 1.3}
+    runs = []
+    for seed in range(3):
+        noise = np.exp(np.random.default_rng(seed).normal(0, 0.02, 3))
+        run = fake_run(tmp_path / f"ck{seed}", "ckanio", seed,
+                       {w: factor[w] * still[w] * n for (w, n) in zip(speeds, noise)})
+        gt = {w: np.stack([u * t, 0 * t], 1) for w, u in speeds.items()}
+        write_predictions(run, [{"name": w, "t": t, "p_gt": gt[w], "p_pred": gt[w], "t_window": t[::20],
+                                 "v_gt": np.zeros((21, 2)), "v_pred": np.zeros((21, 2))} for w in speeds])
+        runs.append(run)
+    assert main(["compare", *map(str, runs), "--standing-still", "--per-walk", "--metric", "ate_m", "--json"]) == 0
+    (r,) = json.loads(capsys.readouterr().out)
+    assert r["baseline"] == "standing still" and r["fixed_baseline"] and r["n_seeds_baseline"] == 3
+    got = r["per_walk"]["walks"]
+    assert [got[w]["verdict"] for w in speeds] == ["win", "win", "loss"]
+    for w in speeds:
+        assert got[w]["ratio"] == pytest.approx(factor[w], rel=0.05)
+    assert main(["compare", *map(str, runs), "--standing-still", "--baseline", "ckanio"]) == 2
+    assert "--standing-still is the baseline" in capsys.readouterr().err

@@ -121,6 +121,13 @@ def trajectory_metrics(est: np.ndarray, gt: np.ndarray, rate_hz: float) -> dict[
     }
 
 
+def standing_still_metrics(gt: np.ndarray, t: np.ndarray) -> dict[str, float]:
+    """Every metric of standing still on one walk: its first true position held, (N, D) m at times ``t`` (N,) s, the
+    reference any estimate must beat (zero velocity from the start)."""
+    rate_hz = (len(t) - 1) / float(t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else 1.0
+    return trajectory_metrics(np.repeat(gt[:1], len(gt), axis=0), gt, rate_hz)
+
+
 CONVENTIONS = {
     "ate_m": "RoNIN element-wise RMSE over N x D coordinates, m (Table 1 convention)",
     "rte_m": "RoNIN element-wise RMSE of 1-minute relative displacements, m (scaled for short sequences)",

@@ -52,6 +52,7 @@ class Scores:
     walks: list[str]
     data: str
     by_seed: dict[int, dict[str, dict[str, float]]] = field(default_factory=dict)  # seed -> walk -> metric -> v
+    sources: list[Path] = field(default_factory=list)   # the folders its scores were read from (metrics.csv)
 
     def array(self, metric: str) -> tuple[list[int], np.ndarray]:
         seeds = sorted(self.by_seed)
@@ -62,9 +63,9 @@ INEXACT_BACKENDS = ("onnxruntime-int8",)
 """Backends whose numbers are not the model's (int8): never compared with the exact ones."""
 
 
-def _run_scores(run: Path, evaluation: str | None = None) -> tuple[dict, str, str, list[str], int, dict, str]:
-    """(config, column, data identity, test walks, seed, walk -> metrics, backend) of one run folder: its own
-    evaluation (the one training wrote), or RUN/evaluations/<evaluation>/ (``workbench eval``)."""
+def _run_scores(run: Path, evaluation: str | None = None) -> tuple[dict, str, str, list[str], int, dict, str, Path]:
+    """(config, column, data identity, test walks, seed, walk -> metrics, backend, the folder read) of one run folder:
+    its own evaluation (the one training wrote), or RUN/evaluations/<evaluation>/ (``workbench eval``)."""
     if not (run / CONFIG).is_file() or not (run / METRICS_CSV).is_file():
         raise RunError(run, "is not a finished run folder (needs config.json and metrics.csv)")
     config = read_config(run)
@@ -75,7 +76,7 @@ def _run_scores(run: Path, evaluation: str | None = None) -> tuple[dict, str, st
     data = scored_data_identity(run, config, source)
     spec = config["data"]["spec"]
     return (config, Path(DataSpec.parse(spec).path).name, data, walks, int(config.get("seed", 0)), rows,
-            str(summary.get("backend") or "torch"))
+            str(summary.get("backend") or "torch"), source)
 
 
 def check_backends(backends: dict[Path, str]) -> None:
@@ -88,7 +89,8 @@ def check_backends(backends: dict[Path, str]) -> None:
                          "in one comparison (compare evaluations of one backend: --evaluation NAME)")
 
 
-def _add(table: dict, method: str, column: str, data: str, walks: list[str], seed: int, rows: dict, where: Path) -> None:
+def _add(table: dict, method: str, column: str, data: str, walks: list[str], seed: int, rows: dict, where: Path,
+         source: Path) -> None:
     key = (method, column)
     s = table.setdefault(key, Scores(method, column, walks, data))
     if s.walks != walks or s.data != data:
@@ -98,6 +100,7 @@ def _add(table: dict, method: str, column: str, data: str, walks: list[str], see
         raise UsageError(f"{where}: a second run of {method} with seed {seed} on {column} (the same configuration); "
                          "give each seed once, or tell them apart with --label RUN=NAME")
     s.by_seed[seed] = rows
+    s.sources.append(source)
 
 
 def _unique(paths: list[Path]) -> list[Path]:
@@ -147,9 +150,9 @@ def collect(paths: list[Path], labels: dict[Path, str] | None = None,
         check_backends({p: sc[6] for p, sc in scored})
         settings = {p: method_settings(sc[0]) for p, sc in scored}
         auto = method_labels({settings_key(s): s for s in settings.values()})
-        for p, (config, column, data, walks, seed, rows, _) in scored:
+        for p, (config, column, data, walks, seed, rows, _, source) in scored:
             method = labels.get(p.resolve()) or auto[settings_key(settings[p])]
-            _add(table, method, column, data, walks, seed, rows, p)
+            _add(table, method, column, data, walks, seed, rows, p, source)
         return table
     from ckanio.study.matrix import MatrixConfig, cell_dir
     first, found = None, []
@@ -169,10 +172,10 @@ def collect(paths: list[Path], labels: dict[Path, str] | None = None,
             for m in cfg.methods:
                 cell = cell_dir(d, col, m)
                 if (cell / METRICS_CSV).is_file() and (cell / CONFIG).is_file():
-                    _, _, data, walks, seed, rows, backends[cell] = _run_scores(cell, evaluation)
+                    _, _, data, walks, seed, rows, backends[cell], source = _run_scores(cell, evaluation)
                     name = labels.get(d.resolve())
                     _add(table, f"{m} ({name})" if name else auto[(m, settings_key(ms))], col.name, data, walks,
-                         seed, rows, cell)
+                         seed, rows, cell, source)
     if not table:
         raise RunError(paths[0], "holds no finished cells")
     check_backends(backends)
@@ -194,20 +197,49 @@ def resolve_baseline(baseline: str | None, methods: list[str]) -> str:
     raise UsageError(f"--baseline {baseline!r} is not among the methods found ({', '.join(methods)})")
 
 
+STANDING_STILL = "standing still"
+"""The baseline of ``compare(..., standing_still=True)``: each walk's first true position held."""
+
+
+def add_standing_still(table: dict[tuple[str, str], Scores]) -> None:
+    """Standing still as a method of one run on every column, scored on the first method's walks from the truth in
+    its first folder's predictions.h5 (ckanio.eval.metrics.standing_still_metrics); every method of a column is
+    checked to be on the same walks as it is compared."""
+    from ckanio.eval.metrics import standing_still_metrics
+    from ckanio.storage.run_folder import read_predictions
+    for column in list(dict.fromkeys(c for _, c in table)):
+        first = next(sc for (_, c), sc in table.items() if c == column)
+        preds = read_predictions(first.sources[0])
+        missing = [w for w in first.walks if w not in preds]
+        if missing:
+            raise RunError(first.sources[0], f"predictions.h5 lacks walk {missing[0]} (standing still needs its truth)")
+        rows = {w: standing_still_metrics(preds[w]["p_gt"], preds[w]["t"]) for w in first.walks}
+        table[(STANDING_STILL, column)] = Scores(STANDING_STILL, column, first.walks, first.data, {0: rows},
+                                                 [first.sources[0]])
+
+
 def compare(paths: list[Path], baseline: str | None = None, metrics: tuple[str, ...] = ("ate_m", "rte_m"),
             n_boot: int = N_BOOT, seed: int = 0, labels: dict[Path, str] | None = None,
             interval: str = "t", evaluation: str | None = None, per_walk: bool = False,
-            fixed_baseline: bool = False) -> list[dict]:
+            fixed_baseline: bool = False, standing_still: bool = False) -> list[dict]:
     """Every method against ``baseline`` (default: the first method found) on every column and metric, from each
     run's own evaluation or, with ``evaluation``, from RUN/evaluations/<evaluation>/ of every run.
 
     ``per_walk``: each result also holds ``per_walk`` (ckanio/study/per_walk.py): each test walk's ratio of seed means
     with its seeds-only interval, and whether the method wins on every walk. ``fixed_baseline``: the baseline has no
-    training seed (a closed form: PDR's K fitted in closed form; its one run stands for every seed of the method)."""
+    training seed (a closed form: PDR's K fitted in closed form; its one run stands for every seed of the method).
+    ``standing_still``: the baseline is standing still (each walk's first true position held), a fixed baseline."""
     for m in metrics:
         if m not in METRICS:
             raise UsageError(f"unknown metric {m!r}; choose from {', '.join(METRICS)}")
     table = collect(paths, labels, evaluation)
+    if standing_still:
+        if baseline is not None:
+            raise UsageError(f"--standing-still is the baseline; --baseline {baseline!r} would be another one")
+        if any(m == STANDING_STILL for m, _ in table):
+            raise UsageError(f"a method is already named {STANDING_STILL!r}; rename it with --label")
+        add_standing_still(table)
+        baseline, fixed_baseline = STANDING_STILL, True
     methods = list(dict.fromkeys(m for m, _ in table))
     baseline = resolve_baseline(baseline, methods)
     out = []

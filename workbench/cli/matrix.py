@@ -249,6 +249,9 @@ class CompareArgs:
     fixed_baseline: bool = False
     """The baseline has no training seed (a closed form: PDR with its K fitted in closed form, standing still): its
     one run stands for every seed of each method, so the verdict needs the methods' seeds only."""
+    standing_still: bool = False
+    """The baseline is standing still: each walk's first true position held (from the first run's predictions.h5),
+    the error any estimate must beat; a fixed baseline (no seed). Not with --baseline."""
     json: bool = False
     """JSON: method, baseline, column, metric, ratio, ci_low, ci_high, n_walks, n_seeds, ..."""
 
@@ -262,6 +265,7 @@ class CompareArgs:
 
         results = compare(list(self.paths), self.baseline, tuple(self.metric or ("ate_m", "rte_m")), n_boot=self.boot,
                           labels=parse_labels(self.label), interval=self.interval, evaluation=self.evaluation,
-                          per_walk=self.per_walk, fixed_baseline=self.fixed_baseline)
+                          per_walk=self.per_walk, fixed_baseline=self.fixed_baseline,
+                          standing_still=self.standing_still)
         print(to_json(results) if self.json else format_results(results))
         return 0
