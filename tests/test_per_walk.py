@@ -110,7 +110,7 @@ def test_workbench_compare_per_walk_against_a_closed_form(tmp_path, capsys):
         assert (got[w]["ratio"], got[w]["ci_low"], got[w]["ci_high"]) == pytest.approx((c.ratio, c.ci_low, c.ci_high))
     assert main([*args[:-1], "--per-walk", "--fixed-baseline"]) == 0
     text = capsys.readouterr().out
-    assert "w3" in text and "loss" in text and "each walk over its seeds: not on every walk" in text
+    assert "w3" in text and "loss" in text and "each walk over its seeds (these walks; the line above is walks like these): not on every walk" in text
     twin = fake_run(tmp_path / "pdr1", "pdr", 1, pdr)
     assert main(["compare", *map(str, runs), str(twin), "--baseline", "pdr", "--fixed-baseline"]) == 2
     assert "has 2 seeds" in capsys.readouterr().err

@@ -284,7 +284,8 @@ def format_results(results: list[dict]) -> str:
             ww = max(len(w) for w in walks)
             lines += [f"{'':>{wm}}    {w:<{ww}} ratio {c['ratio']:.3f}  95% CI [{c['ci_low']:.3f}, {c['ci_high']:.3f}]  "
                       f"{c['n_seeds_a']} seeds  {c['verdict']}" for w, c in walks.items()]
-            lines.append(f"{'':>{wm}}    each walk over its seeds: {r['per_walk']['every_walk']}")
+            lines.append(f"{'':>{wm}}    each walk over its seeds (these walks; the line above is walks like these): "
+                         f"{r['per_walk']['every_walk']}")
     return "\n".join(lines)
 
 
