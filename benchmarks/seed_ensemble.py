@@ -41,13 +41,13 @@ KEYS = ("path_ratio", "ate_yaw_aligned_m")
 def scored(folder: Path) -> tuple[dict[str, dict], dict[str, dict]]:
     """An inference folder read once: ({walk: {path_ratio, ate_yaw_aligned_m, standing_still_ate_m}} from its
     metrics.csv, standing still from its predictions (the start held); its predictions.h5)."""
-    from ckanio.eval.metrics import trajectory_metrics
+    from ckanio.eval.metrics import standing_still_metrics
     from ckanio.storage.run_folder import read_metrics, read_predictions
     preds = read_predictions(folder)
     out = {}
     for row in read_metrics(folder):
-        gt = preds[row["sequence"]]["p_gt"]
-        still = trajectory_metrics(np.repeat(gt[:1], len(gt), 0), gt, 200.0)["ate_yaw_aligned_m"]
+        p = preds[row["sequence"]]
+        still = standing_still_metrics(p["p_gt"], p["t"])["ate_yaw_aligned_m"]
         out[row["sequence"]] = {**{k: float(row[k]) for k in KEYS}, "standing_still_ate_m": float(still)}
     return out, preds
 

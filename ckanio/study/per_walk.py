@@ -32,8 +32,6 @@ import numpy as np
 from ckanio.study.stats import Comparison, paired_ratio
 from ckanio.utils.errors import UsageError
 
-EVERY_WALK = ("win on every walk", "loss on every walk", "not on every walk", "undecided")
-
 
 @dataclass
 class PerWalk:
@@ -76,4 +74,3 @@ def per_walk(a, b, walks: list[str] | None = None, fixed_b: bool = False, level:
         raise UsageError(f"{len(walks)} walk names for {a.shape[1]} and {b.shape[1]} scored walks")
     return PerWalk(walks, [paired_ratio(a[:, [j]], b[:, [j]], level=level, pair_seeds=pair_seeds)
                            for j in range(a.shape[1])])
-
